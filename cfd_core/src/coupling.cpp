@@ -269,6 +269,8 @@ bool CouplingOptions::IsValid(std::string* error) const {
     return bad("coupling_interval = " + std::to_string(coupling_interval) +
                "; must be an integer >= 1 (fluid step = N x DEM step)");
   if (probe_every < 1) return bad("probe_every = " + std::to_string(probe_every) + "; must be >= 1");
+  if (!(coarse_grain_ratio >= 1.0) || !std::isfinite(coarse_grain_ratio))
+    return bad("coarse_grain_ratio = " + fmt(coarse_grain_ratio) + "; must be a finite number >= 1 (1: no coarse graining)");
   const bool lo = std::isnan(drop_low_m), hi = std::isnan(drop_high_m);
   if (lo != hi) return bad("drop_low_m and drop_high_m: give both or neither");
   if (!lo && !(drop_high_m > drop_low_m))
@@ -330,16 +332,17 @@ void CfdDemCoupling::EvaluateDragCoefficients() {
   const std::vector<double>& eps = map_.fluid_fraction();
   bool bad = false;
   std::size_t bad_i = 0;
+  const double cg = opt_.coarse_grain_ratio, cg3 = cg * cg * cg;
 #pragma omp parallel for schedule(static) if (np > dem::kParallelMin)
   for (std::size_t i = 0; i < np; ++i) {
     u_at_p_[i] = map_.Interpolate(i, u_cell);
     DragInput in;
     in.fluid_fraction = std::clamp(map_.Interpolate(i, eps), opt_.mapping.min_fluid_fraction, 1.0);
-    in.diameter_m = 2.0 * p.radius_m[i];
+    in.diameter_m = 2.0 * p.radius_m[i] / cg;
     in.fluid_density_kg_m3 = so.density_kg_m3;
     in.fluid_viscosity_pa_s = so.viscosity_pa_s;
     in.slip_speed_m_s = (u_at_p_[i] - p.velocity_m_s[i]).norm();
-    const double b = law_->coefficient_per_particle(in);
+    const double b = cg3 * law_->coefficient_per_particle(in);
     if (!std::isfinite(b)) {
 #pragma omp critical
       {

@@ -24,8 +24,15 @@ namespace dem = demcal::dem;
 
 constexpr double kRhoF = 1000.0, kMu = 1e-3, kG = 9.81;
 
-TEST(SettlingSphere, ReachesTheTerminalSpeedOfItsDragLawWithinThreePercent) {
-  const auto t0 = std::chrono::steady_clock::now();
+struct Settled {
+  double w_sim = 0, w_before = 0, w_law = 0, w_std = 0, eps = 0, u_f = 0;
+  long steps = 0;
+};
+
+// One sphere (or a coarse-grained parcel of diameter cg d holding cg^3
+// reference spheres) released at rest; w_law is the drag law's terminal speed
+// of the ORIGINAL sphere (diameter d) at the parcel's eps.
+Settled SettleOne(double cg) {
   const double d = ReferenceSpheres::diameter_m, rho_p = ReferenceSpheres::density_kg_m3;
   const double dx = 5 * d;
   GridSpec spec;
@@ -50,12 +57,13 @@ TEST(SettlingSphere, ReachesTheTerminalSpeedOfItsDragLawWithinThreePercent) {
   c.static_friction = 0.3;
   sys.materials().SetPair(m, m, c);
   // Off the cell centres so the stencil is a true 8-cell one.
-  sys.particles().AddSphere(dem::Vec3(0.3 * dx, 0.2 * dx, 17.3 * dx), 0.5 * d, rho_p, m);
+  sys.particles().AddSphere(dem::Vec3(0.3 * dx, 0.2 * dx, 17.3 * dx), 0.5 * d * cg, rho_p, m);
   sys.Setup();
 
   CouplingOptions co;
   co.drag_law = "gidaspow";
   co.coupling_interval = 10;
+  co.coarse_grain_ratio = cg;
   CfdDemCoupling coupling(std::move(solver), sys, co);
   const double t_end = std::getenv("T_END") ? std::atof(std::getenv("T_END")) : 1.0;
   std::vector<double> vz;
@@ -83,15 +91,45 @@ TEST(SettlingSphere, ReachesTheTerminalSpeedOfItsDragLawWithinThreePercent) {
   }
   const double w_law = 0.5 * (lo + hi);
   const double w_std = terminal_speed_m_s(d, rho_p, kRhoF, kMu, kG);
-  const double u_f = coupling.fluid_velocity_at_particles_m_s()[0].z();
-  const double err = w_sim / w_law - 1;
+  Settled r;
+  r.w_sim = w_sim;
+  r.w_before = w_before;
+  r.w_law = w_law;
+  r.w_std = w_std;
+  r.eps = eps;
+  r.u_f = coupling.fluid_velocity_at_particles_m_s()[0].z();
+  r.steps = coupling.coupling_steps();
+  return r;
+}
+
+TEST(SettlingSphere, ReachesTheTerminalSpeedOfItsDragLawWithinThreePercent) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Settled s = SettleOne(1.0);
+  const double err = s.w_sim / s.w_law - 1;
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("[ measured ] settling sphere: w = %.5f m/s, drag-law terminal %.5f m/s (eps %.5f), w/w_law - 1 = %+.4f;"
               " standard curve %.5f m/s; fluid w at particle %+.2e m/s; change over last 0.1 s %.2e; %ld fluid steps,"
               " %.1f s\n",
-              w_sim, w_law, eps, err, w_std, u_f, (w_sim - w_before) / w_sim, coupling.coupling_steps(), secs);
+              s.w_sim, s.w_law, s.eps, err, s.w_std, s.u_f, (s.w_sim - s.w_before) / s.w_sim, s.steps, secs);
   EXPECT_NEAR(err, 0.0, 0.03);
-  EXPECT_LT(std::abs(w_sim - w_before) / w_sim, 0.002);
+  EXPECT_LT(std::abs(s.w_sim - s.w_before) / s.w_sim, 0.002);
+}
+
+// Coarse graining (CouplingOptions::coarse_grain_ratio): a parcel of 2 d
+// holding 8 reference spheres feels 8 x the drag of one sphere at the same
+// slip, and 8 x its weight, so it settles at the terminal speed of ONE
+// original sphere (the invariance the coarse-grain model is built on), not
+// at the faster speed of a real 2 d sphere. Tolerance 3 %, as test 4.
+TEST(SettlingSphere, CoarseGrainedParcelSettlesAtTheOriginalSpheresTerminalSpeed) {
+  const Settled s = SettleOne(2.0);
+  const double w_big = terminal_speed_m_s(2 * ReferenceSpheres::diameter_m, ReferenceSpheres::density_kg_m3, kRhoF,
+                                          kMu, kG);
+  const double err = s.w_sim / s.w_law - 1;
+  std::printf("[ measured ] coarse-grained parcel (l = 2): w = %.5f m/s, original sphere's drag-law terminal %.5f m/s"
+              " (err %+.4f); a real 2d sphere: %.5f m/s\n",
+              s.w_sim, s.w_law, err, w_big);
+  EXPECT_NEAR(err, 0.0, 0.03);
+  EXPECT_LT(s.w_sim, 0.8 * w_big);  // clearly not the big sphere's speed
 }
 
 TEST(Coupling, RefusesAmbientAirInTheDemSystem) {

@@ -130,6 +130,14 @@ struct CouplingOptions {
   int coupling_interval = 5;          // N: dt_fluid = N x dt_DEM, integer >= 1 (reference paper: 5)
   MappingOptions mapping;
   bool pressure_gradient_force = true;  // -V_p grad p (contains buoyancy); off only for tests
+  // Coarse graining (parcels of l^3 original particles, l = coarse_grain_ratio
+  // >= 1, parcel diameter l d): the drag law is evaluated at the original
+  // diameter d = d_parcel / l and multiplied by l^3, so the drag per unit
+  // volume of bed is that of the original particles at the same fluid
+  // fraction and slip (Sakai & Koshizuka 2009, Chem. Eng. Sci. 64, 533,
+  // "coarse grain model"; Bierwisch et al. 2009, J. Mech. Phys. Solids 57, 10).
+  // The pressure-gradient force -V_parcel grad p needs no factor. 1: none.
+  double coarse_grain_ratio = 1.0;
   // Probes, recorded after every coupling step: section-average pressure at
   // these heights, and the drop p(low) - p(high) between two sections (both
   // NaN: no drop recorded).

@@ -1,0 +1,124 @@
+// CFD-DEM runs of the conical spouted bed (issue 6): the characteristic curve
+// (bed pressure drop against inlet air velocity) and the minimum spouting
+// velocity U_ms, for one load and one parameter set.
+//
+// Chain: the DEM bed (a fill checkpoint from FillSpoutedBed, or a fill made
+// here) in the vessel of a SpoutedBedGeometry; the gas on a cut-cell Grid over
+// the whole profile (Venturi entrance to column outlet); CfdDemCoupling with
+// the chosen drag law; the inlet velocity imposed at the Venturi entrance (the
+// reference paper's "inlet velocity"), the pressure drop read at the inlet
+// section of the bed (the retention screen, z = pressure_section_z_m) against
+// the outlet, without the gas's own hydrostatic head.
+//
+// Protocols (SpoutProtocol):
+//  - points: independent runs per velocity (the reference paper's protocol:
+//    each from the static bed, point_time_s simulated, the last
+//    average_time_s averaged);
+//  - ramp: one quasi-steady run, the inlet velocity rising linearly from
+//    u_low to u_high, held hold_time_s, then falling back to u_low; the
+//    record is cut into velocity bins per branch;
+//  - falling: only the falling half (start spouting at u_high, hold, fall).
+// U_ms by two criteria (docs/spouted_bed.md):
+//  - pressure: on the falling branch, the lowest velocity before the
+//    pressure drop leaves the stable-spouting level (rises above
+//    dp_stable (1 + dp_jump_fraction));
+//  - solid fraction: on the central vertical plane (y = 0), the time-averaged
+//    solid fraction of each velocity bin; spouting while a 4-connected path of
+//    cells below channel_solid_fraction joins the bed inlet (the lowest
+//    layer of open cells above the screen) to the freeboard above the bed
+//    surface; U_ms is the lowest falling-branch velocity with a channel.
+// Also dp_peak (max of the rising branch) and dp_stable (mean of the falling
+// branch over its stable-spouting bins).
+//
+// Coarse graining (quick mode): parcels of diameter l d (l =
+// coarse_grain_ratio), n / l^3 of them, drag scaled as in
+// CouplingOptions::coarse_grain_ratio; same coefficients.
+#pragma once
+
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "demcal/calib/parameter_set.hpp"
+#include "demcal/calib/spouted_bed_geometry.hpp"
+
+namespace demcal::calib {
+
+enum class SpoutProtocol { points, ramp, falling };
+
+struct SpoutRunOptions {
+  int load_g = 400;           // 400 | 300 | 200: the reference paper's particle count
+  int n_particles = 0;        // 0: reference count / coarse_grain_ratio^3
+  double coarse_grain_ratio = 1.0;
+  std::string drag_law = "gidaspow";  // the reference paper's
+  std::string mapping = "trilinear";
+  SpoutProtocol protocol = SpoutProtocol::falling;
+  // Velocities are superficial at the Venturi entrance (m/s).
+  double u_low_m_s = 8.0;
+  double u_high_m_s = 18.0;
+  double ramp_rate_m_s2 = 2.0;      // |dU/dt| of the ramps
+  double hold_time_s = 0.5;         // at u_high before falling
+  double start_time_s = 0.3;        // ramp/falling: at u_start before ramping (falling: at u_high)
+  double bin_width_m_s = 0.5;       // velocity bins of the branches
+  std::vector<double> velocities_m_s;  // points protocol
+  double point_time_s = 9.0;        // points protocol: simulated per point
+  double average_time_s = 2.0;      // points protocol: last part averaged
+  // Gas: air at about 20 C, 1 atm (assumed; the reference paper's text gives
+  // no gas properties).
+  double gas_density_kg_m3 = 1.205;
+  double gas_viscosity_pa_s = 1.81e-5;
+  double cell_size_m = 0;           // 0: 3 x the original particle diameter
+  double dem_time_step_s = 0;       // 0: 1e-5 s x coarse_grain_ratio
+  int coupling_interval = 5;        // fluid step = N x DEM step (reference paper: 5)
+  double dp_jump_fraction = 0.10;   // pressure criterion threshold
+  double channel_solid_fraction = 0.25;  // solid-fraction criterion threshold
+  std::string bed_checkpoint;       // fill checkpoint; empty: fill here
+  std::string out_dir;              // empty: no files
+  std::string checkpoint_path;      // coupled checkpoint (resume); empty: out_dir/spout_checkpoint
+  double checkpoint_every_s = 0.25; // simulated seconds between checkpoints (0: never)
+  bool resume = false;              // continue from checkpoint_path if it exists
+  bool write_fields = true;         // HDF5/XDMF snapshots per velocity bin
+  std::function<void(const std::string&)> log;  // progress lines; may be empty
+};
+
+struct SpoutCurvePoint {
+  std::string branch;       // "rising" | "falling" | "point"
+  double u_m_s = 0;         // bin centre (mean inlet velocity of the samples)
+  double dp_pa = 0;         // mean bed pressure drop
+  double dp_sd_pa = 0;      // standard deviation of the samples
+  int samples = 0;
+  bool channel = false;     // solid-fraction criterion: open channel in this bin
+  double axis_solid_fraction_max = 0;  // largest time-averaged solid fraction on the axis in the bed
+};
+
+struct SpoutResult {
+  std::vector<SpoutCurvePoint> curve;
+  double u_ms_pressure_m_s = std::numeric_limits<double>::quiet_NaN();
+  double u_ms_solid_fraction_m_s = std::numeric_limits<double>::quiet_NaN();
+  double dp_peak_pa = std::numeric_limits<double>::quiet_NaN();
+  double dp_stable_pa = std::numeric_limits<double>::quiet_NaN();
+  double bed_weight_per_area_pa = 0;   // W / A_bottom, for scale
+  int n_particles = 0;
+  double particle_diameter_m = 0;
+  double coarse_grain_ratio = 1;
+  double simulated_time_s = 0;
+  double wall_time_s = 0;
+  std::string turbulence_model;
+  std::string notes;                   // what the criteria found (human-readable)
+};
+
+// Runs the protocol. Throws InputError for bad options, std::runtime_error
+// for a failed simulation (e.g. Courant limit).
+SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geometry, const SpoutRunOptions& options);
+
+// The quick-mode options (clearly a reduced run): coarse_grain_ratio 1.5 and
+// shorter ramps; see docs/spouted_bed.md.
+SpoutRunOptions QuickSpoutOptions(int load_g);
+
+// The reference paper's particle count for a load: 29,399 / 20,743 / 13,857.
+int ReferenceParticleCount(int load_g);
+
+std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o);
+
+}  // namespace demcal::calib
