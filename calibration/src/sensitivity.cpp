@@ -374,6 +374,9 @@ EvaluateReport EvaluateStudyPoints(const StudyPlan& plan, const Evaluator& evalu
     r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     WriteAtomically(dir / (p.id + ".json"), PointRecordJson(r));
     ++rep.n_computed;
+    char took[64];
+    std::snprintf(took, sizeof(took), " done in %.3g s", r.wall_time_s);
+    Log(o, "rank " + std::to_string(comm.rank) + ": point " + p.id + took);
   }
   if (comm.barrier) comm.barrier();
   return rep;
