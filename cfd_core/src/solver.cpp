@@ -1,12 +1,15 @@
 // Volume-averaged incompressible flow solver: see solver.hpp for the
 // equations, discretisation and boundary conditions.
 #include "demcal/cfd/solver.hpp"
+#include "demcal/cfd/turbulence.hpp"
 #include "format_number.hpp"
 
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <numbers>
 #include <sstream>
 #include <stdexcept>
 
@@ -27,6 +30,42 @@ constexpr double kMinWallFraction = 0.02;
 struct Idx {
   int i, j, k;
 };
+
+// dr/dz of the vessel profile at z (0 beyond its end points).
+double profile_slope(const RevolutionProfile& p, double z) {
+  const auto& zs = p.z_points_m();
+  const auto& rs = p.r_points_m();
+  for (std::size_t s = 0; s + 1 < zs.size(); ++s)
+    if (z >= zs[s] && z <= zs[s + 1]) return (rs[s + 1] - rs[s]) / (zs[s + 1] - zs[s]);
+  return 0.0;
+}
+
+// Signed distance [m] from the point (rho, z) of a meridian plane to the
+// vessel surface r(z) (positive inside), and the inward unit normal of the
+// nearest profile segment as (n_rho, n_z). The profile is extended at
+// constant radius beyond its end points, as RevolutionProfile does.
+double profile_distance(const RevolutionProfile& p, double rho, double z, double* n_rho, double* n_z) {
+  std::vector<double> zs = p.z_points_m(), rs = p.r_points_m();
+  const double ext = 1e3 * (1.0 + std::abs(zs.back() - zs.front()) + p.max_radius_m());
+  zs.insert(zs.begin(), zs.front() - ext);
+  rs.insert(rs.begin(), rs.front());
+  zs.push_back(zs.back() + ext);
+  rs.push_back(rs.back());
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t s = 0; s + 1 < zs.size(); ++s) {
+    const double dz = zs[s + 1] - zs[s], dr = rs[s + 1] - rs[s];
+    const double len2 = dz * dz + dr * dr;
+    const double t = std::clamp(((z - zs[s]) * dz + (rho - rs[s]) * dr) / len2, 0.0, 1.0);
+    const double d = std::hypot(z - (zs[s] + t * dz), rho - (rs[s] + t * dr));
+    if (d < best) {
+      best = d;
+      const double len = std::sqrt(len2);
+      *n_rho = -dz / len;
+      *n_z = dr / len;
+    }
+  }
+  return p.radius_at(z) > rho ? best : -best;
+}
 
 }  // namespace
 
@@ -61,6 +100,17 @@ bool SolverOptions::IsValid(std::string* error) const {
     return bad("pressure_tolerance", pressure_tolerance, "must be in (0, 1)");
   if (pressure_max_iterations < 1)
     return bad("pressure_max_iterations", pressure_max_iterations, "must be >= 1");
+  if (turbulence_model != "laminar" && turbulence_model != "k_epsilon") {
+    if (error)
+      *error = "solver options: turbulence_model = \"" + turbulence_model + "\"; must be \"laminar\" or \"k_epsilon\"";
+    return false;
+  }
+  if (!(inlet_turbulence_intensity > 0.0 && inlet_turbulence_intensity <= 1.0))
+    return bad("inlet_turbulence_intensity", inlet_turbulence_intensity, "must be in (0, 1]");
+  if (!(inlet_turbulence_length_m >= 0.0) || !std::isfinite(inlet_turbulence_length_m))
+    return bad("inlet_turbulence_length_m", inlet_turbulence_length_m,
+               "must be finite and >= 0 (0: 0.07 x inlet hydraulic diameter)");
+  if (!(max_eddy_viscosity_ratio > 0.0)) return bad("max_eddy_viscosity_ratio", max_eddy_viscosity_ratio, "must be > 0");
   if (error) error->clear();
   return true;
 }
@@ -77,6 +127,8 @@ FlowSolver::FlowSolver(Grid grid, SolverOptions options)
   beta_.assign(nc, 0.0);
   vp_.assign(nc, Eigen::Vector3d::Zero());
   classify();
+  keps_ = opt_.k_epsilon();
+  if (keps_) setup_turbulence();
 }
 
 void FlowSolver::classify() {
@@ -188,7 +240,7 @@ void FlowSolver::classify() {
               } else if (d == 2 && s > 0) {  // outlet plane: zero gradient
                 nbr = {-2, h};
               } else {
-                nbr = {-1, h};
+                nbr = {-1, h, true, 1.0};
               }
             } else {
               const std::size_t fn = g.face(ax, q[0], q[1], q[2]);
@@ -196,11 +248,15 @@ void FlowSolver::classify() {
                 nbr = {static_cast<long long>(fn), h};
               } else {
                 // Distance from the node to the vessel wall along the grid line.
-                double t = h;
+                double t = h, wall_cos = 1.0;
                 if (d < 2) {
                   const double r = g.vessel().radius_at(pc.z());
                   const double c = pc[d], o = pc[1 - d];
-                  if (r * r > o * o) t = std::sqrt(r * r - o * o) - s * c;
+                  if (r * r > o * o) {
+                    t = std::sqrt(r * r - o * o) - s * c;
+                    const double slope = profile_slope(g.vessel(), pc.z());
+                    wall_cos = std::sqrt(r * r - o * o) / r / std::sqrt(1.0 + slope * slope);
+                  }
                 } else {
                   const double rho = std::hypot(pc.x(), pc.y());
                   auto inside = [&](double tt) { return g.vessel().radius_at(pc.z() + s * tt) > rho; };
@@ -211,9 +267,11 @@ void FlowSolver::classify() {
                       (inside(mid) ? lo : hi) = mid;
                     }
                     t = 0.5 * (lo + hi);
+                    const double slope = profile_slope(g.vessel(), pc.z() + s * t);
+                    wall_cos = std::abs(slope) / std::sqrt(1.0 + slope * slope);
                   }
                 }
-                nbr = {-1, std::clamp(t, kMinWallFraction * h, h)};
+                nbr = {-1, std::clamp(t, kMinWallFraction * h, h), true, wall_cos};
               }
             }
             nb_[a][f][dir] = nbr;
@@ -335,7 +393,7 @@ void FlowSolver::build_pressure_matrix(double dt) {
             q[d] += (n == &np) ? 1 : -1;
             en = face_eps(static_cast<Axis>(a), static_cast<std::size_t>(fn), q[0], q[1], q[2]);
           }
-          cp += mu * 0.5 * (ef + en) * 2.0 / ((hm + hp) * n->h);
+          cp += (keps_ ? link_viscosity(a, f, d, *n) : mu) * 0.5 * (ef + en) * 2.0 / ((hm + hp) * n->h);
         }
       }
       const double diag = rho * ef / dt + bf + cp;
@@ -429,6 +487,13 @@ StepReport FlowSolver::step(double dt) {
     throw std::invalid_argument("flow solver: time step = " + fmt(dt) + " s; must be finite and > 0");
   const Grid& g = grid_;
   const double h = g.dx(), rho = opt_.density_kg_m3, mu = opt_.viscosity_pa_s;
+  StepReport turb;
+  if (keps_) {
+    // mu_t from k^n, e^n: the momentum coefficients (and so the projection
+    // matrix) change every step.
+    update_eddy_viscosity(&turb);
+    matrix_dirty_ = true;
+  }
   if (matrix_dirty_ || dt != matrix_dt_) build_pressure_matrix(dt);
   Impl& m = *impl_;
   const double dt_eps = eps_changed_ ? dt : 0.0;
@@ -480,7 +545,7 @@ StepReport FlowSolver::step(double dt) {
             q[d] += s ? 1 : -1;
             en = face_eps(ax, static_cast<std::size_t>(n.face), q[0], q[1], q[2]);
           }
-          const double c = mu * 0.5 * (ef + en) * 2.0 / ((hm + hp) * n.h);
+          const double c = (keps_ ? link_viscosity(a, f, d, n) : mu) * 0.5 * (ef + en) * 2.0 / ((hm + hp) * n.h);
           cp += c;
           off += c * (s ? upl : um);
         }
@@ -517,6 +582,8 @@ StepReport FlowSolver::step(double dt) {
   Eigen::VectorXd x = m.cg.solveWithGuess(b, x0);
   Eigen::setNbThreads(eigen_threads);
   StepReport rep;
+  rep.clipped_eddy_viscosity_cells = turb.clipped_eddy_viscosity_cells;
+  rep.max_eddy_viscosity_ratio = turb.max_eddy_viscosity_ratio;
   rep.time_step_s = dt;
   rep.pressure_iterations = static_cast<int>(m.cg.iterations());
   rep.pressure_residual = m.cg.error();
@@ -574,6 +641,7 @@ StepReport FlowSolver::step(double dt) {
           std::max(rep.max_divergence_per_s, std::abs(div[cell_unknown_[c]]) / (kappa[c] * h * h * h));
   rep.max_velocity_change_m_s = change;
   rep.max_speed_m_s = speed;
+  if (keps_) advance_turbulence(dt);
   eps_old_ = eps_;
   eps_changed_ = false;
   time_ += dt;
@@ -684,6 +752,10 @@ FlowState FlowSolver::state() const {
   s.time_s = time_;
   s.inlet_velocity_m_s = opt_.inlet_velocity_m_s;
   s.fluid_fraction_changed = eps_changed_;
+  if (keps_) {
+    s.turbulent_kinetic_energy_m2_s2 = k_;
+    s.dissipation_rate_m2_s3 = ep_;
+  }
   return s;
 }
 
@@ -693,6 +765,13 @@ void FlowSolver::restore(const FlowState& s) {
             s.beta_n_s_m4.size() == nc && s.particle_velocity_m_s.size() == nc;
   for (int a = 0; a < 3; ++a) ok = ok && s.velocity_m_s[a].size() == vel_[a].size();
   if (!ok) throw std::invalid_argument("flow solver: restored state does not match the grid (" + std::to_string(nc) + " cells)");
+  const bool has_turb = !s.turbulent_kinetic_energy_m2_s2.empty() || !s.dissipation_rate_m2_s3.empty();
+  if (keps_ && (s.turbulent_kinetic_energy_m2_s2.size() != nc || s.dissipation_rate_m2_s3.size() != nc))
+    throw std::invalid_argument("flow solver: restored state has " + std::to_string(s.turbulent_kinetic_energy_m2_s2.size()) +
+                                " k and " + std::to_string(s.dissipation_rate_m2_s3.size()) +
+                                " epsilon values; the k_epsilon solver needs " + std::to_string(nc));
+  if (!keps_ && has_turb)
+    throw std::invalid_argument("flow solver: restored state carries k-epsilon fields; this solver is laminar");
   set_inlet_velocity(s.inlet_velocity_m_s);
   vel_ = s.velocity_m_s;
   p_ = s.pressure_pa;
@@ -702,6 +781,10 @@ void FlowSolver::restore(const FlowState& s) {
   vp_ = s.particle_velocity_m_s;
   time_ = s.time_s;
   eps_changed_ = s.fluid_fraction_changed;
+  if (keps_) {
+    k_ = s.turbulent_kinetic_energy_m2_s2;
+    ep_ = s.dissipation_rate_m2_s3;
+  }
   matrix_dirty_ = true;
 }
 
@@ -791,6 +874,245 @@ std::pair<double, double> FlowSolver::divergence() const {
     scale = std::max(scale, abs_sum[u]);
   }
   return {per_s, scale > 0.0 ? rel / scale : 0.0};
+}
+
+
+// ---- k-epsilon (see solver.hpp and turbulence.hpp) ----------------------------
+
+double FlowSolver::inlet_k() const {
+  return turbulence::InletK(opt_.inlet_turbulence_intensity, opt_.inlet_velocity_m_s);
+}
+
+double FlowSolver::inlet_epsilon() const {
+  double l = opt_.inlet_turbulence_length_m;
+  if (!(l > 0.0)) {
+    const double area = grid_.open_area_z_faces_m2(0);
+    l = area > 0.0 ? 0.07 * std::sqrt(4.0 * area / std::numbers::pi) : grid_.dx();
+  }
+  return turbulence::InletEpsilon(inlet_k(), l);
+}
+
+void FlowSolver::setup_turbulence() {
+  const Grid& g = grid_;
+  const std::size_t nc = g.cell_count();
+  const double h = g.dx();
+  k_.assign(nc, inlet_k());
+  ep_.assign(nc, inlet_epsilon());
+  mut_.assign(nc, 0.0);
+  for (int a = 0; a < 3; ++a) {
+    mut_face_[a].assign(vel_[a].size(), 0.0);
+    k_face_[a].assign(vel_[a].size(), 0.0);
+  }
+  wall_y_.assign(nc, 0.0);
+  wall_n_.assign(nc, Eigen::Vector3d::Zero());
+  const auto& kappa = g.cell_open_fraction();
+  for (int k = 0; k < g.nz(); ++k)
+    for (int j = 0; j < g.ny(); ++j)
+      for (int i = 0; i < g.nx(); ++i) {
+        const std::size_t c = g.cell(i, j, k);
+        if (cell_unknown_[c] < 0) continue;
+        bool wall = kappa[c] < 1.0 - 1e-12;
+        for (int a = 0; a < 3 && !wall; ++a) {
+          int hi[3] = {i, j, k};
+          hi[a] += 1;
+          const Axis ax = static_cast<Axis>(a);
+          wall = type_[a][g.face(ax, i, j, k)] == FaceType::blocked ||
+                 type_[a][g.face(ax, hi[0], hi[1], hi[2])] == FaceType::blocked;
+        }
+        if (!wall) continue;
+        const Eigen::Vector3d x = g.cell_centre(i, j, k);
+        const double rho = std::hypot(x.x(), x.y());
+        double n_rho = -1.0, n_z = 0.0;
+        const double d = profile_distance(g.vessel(), rho, x.z(), &n_rho, &n_z);
+        wall_y_[c] = std::max({d, 0.5 * kappa[c] * h, kMinWallFraction * h});
+        const Eigen::Vector2d e_rho = rho > 0.0 ? Eigen::Vector2d(x.x() / rho, x.y() / rho) : Eigen::Vector2d(1.0, 0.0);
+        wall_n_[c] = Eigen::Vector3d(n_rho * e_rho.x(), n_rho * e_rho.y(), n_z);
+      }
+}
+
+void FlowSolver::set_turbulence(std::vector<double> k, std::vector<double> e) {
+  if (!keps_) throw std::invalid_argument("flow solver: set_turbulence needs turbulence_model = \"k_epsilon\"");
+  const std::size_t nc = grid_.cell_count();
+  if (k.size() != nc || e.size() != nc)
+    throw std::invalid_argument("flow solver: k, epsilon sizes = " + std::to_string(k.size()) + ", " +
+                                std::to_string(e.size()) + "; must equal the cell count " + std::to_string(nc));
+  for (std::size_t c = 0; c < nc; ++c)
+    if (!(k[c] > 0.0 && std::isfinite(k[c]) && e[c] > 0.0 && std::isfinite(e[c])))
+      throw std::invalid_argument("flow solver: k[" + std::to_string(c) + "] = " + fmt(k[c]) + ", epsilon = " +
+                                  fmt(e[c]) + "; both must be finite and > 0");
+  k_ = std::move(k);
+  ep_ = std::move(e);
+}
+
+std::vector<double> FlowSolver::eddy_viscosity() const {
+  if (!keps_) return {};
+  std::vector<double> out(grid_.cell_count(), 0.0);
+  const double rho = opt_.density_kg_m3, cap = opt_.max_eddy_viscosity_ratio * opt_.viscosity_pa_s;
+  for (std::size_t c = 0; c < out.size(); ++c)
+    if (cell_unknown_[c] >= 0) out[c] = std::min(rho * turbulence::kCmu * k_[c] * k_[c] / ep_[c], cap);
+  return out;
+}
+
+void FlowSolver::update_eddy_viscosity(StepReport* rep) {
+  const Grid& g = grid_;
+  const double rho = opt_.density_kg_m3, mu = opt_.viscosity_pa_s, cap = opt_.max_eddy_viscosity_ratio * mu;
+  int clipped = 0;
+  double ratio = 0.0;
+  for (std::size_t c = 0; c < mut_.size(); ++c) {
+    if (cell_unknown_[c] < 0) {
+      mut_[c] = 0.0;
+      continue;
+    }
+    const double m = rho * turbulence::kCmu * k_[c] * k_[c] / ep_[c];
+    if (m > cap) ++clipped;
+    mut_[c] = std::min(m, cap);
+    ratio = std::max(ratio, mut_[c] / mu);
+  }
+  for (int a = 0; a < 3; ++a) {
+    for_faces(g, a, [&](int i, int j, int k, std::size_t f) {
+      const FaceType t = type_[a][f];
+      if (t == FaceType::interior) {
+        int lo[3] = {i, j, k};
+        lo[a] -= 1;
+        const std::size_t cl = g.cell(lo[0], lo[1], lo[2]), cr = g.cell(i, j, k);
+        mut_face_[a][f] = 0.5 * (mut_[cl] + mut_[cr]);
+        k_face_[a][f] = 0.5 * (k_[cl] + k_[cr]);
+      } else if (t == FaceType::outlet) {
+        const std::size_t cl = g.cell(i, j, k - 1);
+        mut_face_[a][f] = mut_[cl];
+        k_face_[a][f] = k_[cl];
+      } else {
+        mut_face_[a][f] = 0.0;
+        k_face_[a][f] = 0.0;
+      }
+    });
+  }
+  rep->clipped_eddy_viscosity_cells = clipped;
+  rep->max_eddy_viscosity_ratio = ratio;
+}
+
+double FlowSolver::link_viscosity(int a, std::size_t f, int d, const Neighbour& n) const {
+  const double mu = opt_.viscosity_pa_s;
+  if (n.face >= 0) return mu + 0.5 * (mut_face_[a][f] + mut_face_[a][static_cast<std::size_t>(n.face)]);
+  if (n.wall && d != a) {
+    // Log-law wall: the link carries tau_w times the wall normal's component
+    // along the line, tau_w at the normal distance y_n = h cos.
+    return turbulence::WallViscosity_pa_s(opt_.density_kg_m3, mu, k_face_[a][f], n.h * n.wall_cos);
+  }
+  return mu + mut_face_[a][f];
+}
+
+void FlowSolver::advance_turbulence(double dt) {
+  using namespace turbulence;
+  const Grid& g = grid_;
+  const double h = g.dx(), rho = opt_.density_kg_m3, mu = opt_.viscosity_pa_s;
+  const auto& kappa = g.cell_open_fraction();
+  const std::vector<Eigen::Vector3d> uc = cell_velocity();
+  const double kin = inlet_k(), ein = inlet_epsilon();
+  std::vector<double> kn = k_, en = ep_;
+  const int nx = g.nx(), ny = g.ny(), nz = g.nz();
+  const int n[3] = {nx, ny, nz};
+#pragma omp parallel for schedule(static) if (g.cell_count() > kParallelCells)
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const std::size_t c = g.cell(i, j, k);
+        if (cell_unknown_[c] < 0) continue;
+        const double vol = kappa[c] * h * h * h;
+        const double m_dt = rho * eps_[c] * vol / dt;
+        double ak = m_dt, bk = m_dt * k_[c], ae = m_dt, be = m_dt * ep_[c];
+        double grad[3][3];
+        const int idx[3] = {i, j, k};
+        for (int a = 0; a < 3; ++a) {
+          const Axis ax = static_cast<Axis>(a);
+          const auto& ap = g.face_open_fraction(ax);
+          int hi[3] = {i, j, k};
+          hi[a] += 1;
+          const std::size_t flo = g.face(ax, i, j, k), fhi = g.face(ax, hi[0], hi[1], hi[2]);
+          grad[a][a] = (vel_[a][fhi] - vel_[a][flo]) / h;
+          for (int side = 0; side < 2; ++side) {
+            const std::size_t f = side ? fhi : flo;
+            const FaceType t = type_[a][f];
+            if (t == FaceType::blocked) continue;
+            const int fi = side ? hi[0] : i, fj = side ? hi[1] : j, fk = side ? hi[2] : k;
+            const double ef = face_eps(ax, f, fi, fj, fk);
+            const double q = ef * ap[f] * h * h * vel_[a][f];
+            const double qin = side ? -q : q;  // > 0: gas enters the cell through f
+            if (t == FaceType::interior) {
+              int nb[3] = {i, j, k};
+              nb[a] += side ? 1 : -1;
+              const std::size_t cn = g.cell(nb[0], nb[1], nb[2]);
+              if (qin > 0.0) {
+                ak += rho * qin;
+                bk += rho * qin * k_[cn];
+                ae += rho * qin;
+                be += rho * qin * ep_[cn];
+              }
+              const double mt = 0.5 * (mut_[c] + mut_[cn]);
+              const double dk = ef * (mu + mt / kSigmaK) * ap[f] * h;
+              const double de = ef * (mu + mt / kSigmaEps) * ap[f] * h;
+              ak += dk;
+              bk += dk * k_[cn];
+              ae += de;
+              be += de * ep_[cn];
+            } else if (t == FaceType::inlet && qin > 0.0) {
+              ak += rho * qin;
+              bk += rho * qin * kin;
+              ae += rho * qin;
+              be += rho * qin * ein;
+            }
+            // outlet: zero gradient (inflow carries the cell's own value).
+          }
+        }
+        const double src_vol = eps_[c] * vol;
+        if (wall_y_[c] > 0.0) {
+          const double y = wall_y_[c];
+          const Eigen::Vector3d& nw = wall_n_[c];
+          const double ut = (uc[c] - uc[c].dot(nw) * nw).norm();
+          const double pk = WallProduction(rho, mu, k_[c], y, ut);
+          const double r = WallDissipation(rho, mu, k_[c], y) / k_[c];
+          ak += src_vol * rho * r;
+          bk += src_vol * pk;
+          kn[c] = std::max(bk / ak, kMinK);
+          en[c] = std::max(WallDissipation(rho, mu, kn[c], y), kMinEpsilon);
+          continue;
+        }
+        // Off-diagonal velocity gradients from the cell-centred velocities.
+        for (int b = 0; b < 3; ++b) {
+          int lo[3] = {i, j, k}, hi[3] = {i, j, k};
+          lo[b] -= 1;
+          hi[b] += 1;
+          const bool has_lo = idx[b] > 0 && cell_unknown_[g.cell(lo[0], lo[1], lo[2])] >= 0;
+          const bool has_hi = idx[b] < n[b] - 1 && cell_unknown_[g.cell(hi[0], hi[1], hi[2])] >= 0;
+          for (int a = 0; a < 3; ++a) {
+            if (a == b) continue;
+            double gab = 0.0;
+            if (has_lo && has_hi)
+              gab = (uc[g.cell(hi[0], hi[1], hi[2])][a] - uc[g.cell(lo[0], lo[1], lo[2])][a]) / (2.0 * h);
+            else if (has_hi)
+              gab = (uc[g.cell(hi[0], hi[1], hi[2])][a] - uc[c][a]) / h;
+            else if (has_lo)
+              gab = (uc[c][a] - uc[g.cell(lo[0], lo[1], lo[2])][a]) / h;
+            grad[a][b] = gab;
+          }
+        }
+        double ss = 0.0;  // 2 S:S
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) {
+            const double sab = 0.5 * (grad[a][b] + grad[b][a]);
+            ss += 2.0 * sab * sab;
+          }
+        const double pk = mut_[c] * ss;
+        const double r = ep_[c] / k_[c];
+        ak += src_vol * rho * r;
+        bk += src_vol * pk;
+        ae += src_vol * kC2 * rho * r;
+        be += src_vol * kC1 * r * pk;
+        kn[c] = std::max(bk / ak, kMinK);
+        en[c] = std::max(be / ae, kMinEpsilon);
+      }
+  k_.swap(kn);
+  ep_.swap(en);
 }
 
 }  // namespace demcal::cfd

@@ -31,6 +31,42 @@
 // velocity, scaled so the volume flow equals inlet_velocity x the open area
 // of the bottom layer); z-max open faces are a fixed-pressure outlet
 // (zero-gradient velocity before projection).
+//
+// Turbulence (SolverOptions::turbulence_model): "laminar" (default; the
+// equations above, mu the molecular viscosity) or "k_epsilon", the standard
+// model of Launder & Spalding (1974, Comput. Methods Appl. Mech. Eng. 3, 269)
+// in volume-averaged form (constants, wall functions and references in
+// turbulence.hpp):
+//   d(eps rho k)/dt + div(eps rho u k) = div(eps (mu + mu_t/sigma_k) grad k) + eps (P_k - rho e)
+//   d(eps rho e)/dt + div(eps rho u e) = div(eps (mu + mu_t/sigma_e) grad e) + eps e/k (C1 P_k - C2 rho e)
+//   mu_t = rho C_mu k^2/e,  P_k = mu_t 2 S:S,
+// and mu replaced by mu + mu_t in the momentum viscous term (tau = mu_eff
+// grad u; the transpose part and -2/3 rho k I are left out: the latter is
+// absorbed in p). Discretisation: k and e cell-centred, written like the
+// momentum in advective form (conservative form minus k, e times
+// continuity); first-order upwind convection with the face volume fluxes
+// eps_f a_f dx^2 u_f; diffusion through interior faces (arithmetic face
+// means of eps and mu_t), none through walls, inlet and outlet faces;
+// P_k from the cell velocity gradients (normal components from the cell's
+// own faces, the others central differences of the cell-centred
+// velocities, one-sided next to closed cells); destruction implicit
+// (rho e^n/k^n k^{n+1}, C2 rho e^n/k^n e^{n+1}), the diagonal (convection,
+// diffusion, time) implicit and neighbour values explicit, so k and e stay
+// positive at any dt. k, e are advanced after the projection with the new
+// face velocities; mu_t enters the next step's momentum equation.
+// Momentum: mu_t is cell-centred; on a velocity node it is the mean of its
+// two cells and on a link of the viscous stencil the mean of the two nodes
+// (arithmetic), clipped to max_eddy_viscosity_ratio x mu (StepReport counts
+// the clipped cells). Walls: cells that are cut (open fraction < 1) or have
+// a closed face are wall cells: P_k and e from the log-law wall function at
+// the cell's wall distance y_P = max(normal distance of the centre to the
+// vessel wall, kappa_c dx / 2, 0.02 dx) and its tangential velocity; in the
+// momentum equation each wall link of a velocity node tangential to it gets
+// the wall viscosity mu_w = tau_w y_n / U_P with y_n the normal wall
+// distance (the grid-line distance times the wall normal's component along
+// the line, so the staircase of links carries the wall's true area).
+// Inlet: k = 3/2 (I U)^2, e = C_mu^3/4 k^3/2 / l, convected in; outlet:
+// zero gradient. Initial k, e: the inlet values everywhere.
 #pragma once
 
 #include <Eigen/Core>
@@ -58,6 +94,16 @@ struct SolverOptions {
   double min_open_fraction = 1e-3;  // cells below are solid
   double pressure_tolerance = 1e-10;  // CG relative residual
   int pressure_max_iterations = 5000;
+  // Turbulence: "laminar" (default) or "k_epsilon" (see the file comment).
+  std::string turbulence_model = "laminar";
+  // Inlet turbulence intensity I (k_in = 3/2 (I U_in)^2), in (0, 1].
+  double inlet_turbulence_intensity = 0.05;
+  // Inlet length scale l [m] (e_in = C_mu^3/4 k_in^3/2 / l); 0: 0.07 x the
+  // hydraulic diameter of the inlet, sqrt(4 A_inlet / pi).
+  double inlet_turbulence_length_m = 0.0;
+  // mu_t is clipped to this multiple of mu (robustness; counted in StepReport).
+  double max_eddy_viscosity_ratio = 1e5;
+  bool k_epsilon() const { return turbulence_model == "k_epsilon"; }
   // Empty when valid; otherwise a message naming field, value and rule.
   bool IsValid(std::string* error) const;
 };
@@ -73,6 +119,10 @@ struct StepReport {
   double max_relative_divergence = 0.0;
   double max_velocity_change_m_s = 0.0;  // max |u^{n+1} - u^n| over faces
   double max_speed_m_s = 0.0;
+  // k-epsilon only: cells whose mu_t was clipped to max_eddy_viscosity_ratio
+  // x mu in this step's momentum equation, and the largest mu_t / mu.
+  int clipped_eddy_viscosity_cells = 0;
+  double max_eddy_viscosity_ratio = 0.0;
 };
 
 // Complete dynamic state of a FlowSolver (checkpoint / restart). Arrays use
@@ -86,6 +136,8 @@ struct FlowState {
   double time_s = 0.0;
   double inlet_velocity_m_s = 0.0;
   bool fluid_fraction_changed = false;
+  // k-epsilon only (empty when laminar): cell-centred k [m2/s2], e [m2/s3].
+  std::vector<double> turbulent_kinetic_energy_m2_s2, dissipation_rate_m2_s3;
 };
 
 struct SteadyReport {
@@ -144,6 +196,20 @@ class FlowSolver {
   // Cell-centred velocity [m/s]: mean of the two face values per axis
   // (blocked faces count as 0, the no-slip value).
   std::vector<Eigen::Vector3d> cell_velocity() const;
+  // Turbulence. "laminar" or "k_epsilon".
+  const std::string& turbulence_model() const { return opt_.turbulence_model; }
+  // Cell-centred k [m2/s2], e [m2/s3] and mu_t [Pa s] (empty when laminar).
+  const std::vector<double>& turbulent_kinetic_energy() const { return k_; }
+  const std::vector<double>& dissipation_rate() const { return ep_; }
+  std::vector<double> eddy_viscosity() const;
+  // Sets k and e (k_epsilon only; sizes = cell count, values > 0; throws
+  // std::invalid_argument otherwise).
+  void set_turbulence(std::vector<double> k_m2_s2, std::vector<double> epsilon_m2_s3);
+  // Inlet k and e from the current inlet velocity and the options.
+  double inlet_k() const;
+  double inlet_epsilon() const;
+  // Whether open cell c is treated as a wall cell by the wall functions.
+  bool is_wall_cell(std::size_t c) const { return !wall_y_.empty() && wall_y_[c] > 0.0; }
   // Checkpoint / restart: the full dynamic state; restore() checks sizes.
   FlowState state() const;
   void restore(const FlowState& s);
@@ -166,11 +232,19 @@ class FlowSolver {
   struct Neighbour {
     long long face = -1;  // same-axis face index; -1 wall (value 0), -2 zero gradient
     double h = 0.0;       // distance to neighbour node or wall [m]
+    bool wall = false;    // face == -1 is a vessel wall (not the inlet plane)
+    double wall_cos = 1.0;  // |wall normal . grid line| at the wall point
   };
 
   void classify();
   void build_pressure_matrix(double dt);
   double face_eps(Axis a, std::size_t f, int i, int j, int k) const;
+  void setup_turbulence();
+  void update_eddy_viscosity(StepReport* rep);
+  void advance_turbulence(double dt);
+  // Viscosity on the stencil link from face f (axis a) to neighbour n along
+  // axis d (k-epsilon only).
+  double link_viscosity(int a, std::size_t f, int d, const Neighbour& n) const;
   void divergence_of(const std::array<std::vector<double>, 3>& vel, double dt, std::vector<double>& div,
                      std::vector<double>& abs_sum) const;
 
@@ -188,6 +262,13 @@ class FlowSolver {
   double inlet_face_velocity_ = 0.0;
   double time_ = 0.0;
   bool eps_changed_ = false;
+  // k-epsilon (empty when laminar).
+  bool keps_ = false;
+  std::vector<double> k_, ep_;            // cell-centred k, e
+  std::vector<double> mut_;               // cell mu_t used by the momentum equation (clipped)
+  std::array<std::vector<double>, 3> mut_face_, k_face_;  // on velocity nodes
+  std::vector<double> wall_y_;            // wall cells: y_P > 0; others 0
+  std::vector<Eigen::Vector3d> wall_n_;   // wall cells: unit wall normal (into the fluid)
 
   struct Impl;
   std::shared_ptr<Impl> impl_;  // sparse matrix + factorisation cache

@@ -1,0 +1,208 @@
+// Standard k-epsilon model (SolverOptions::turbulence_model = "k_epsilon"):
+// decay of homogeneous turbulence against the model's exact solution,
+// turbulent pipe flow against Blasius' friction factor, option validation.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "demcal/cfd/grid.hpp"
+#include "demcal/cfd/solver.hpp"
+#include "demcal/cfd/turbulence.hpp"
+
+namespace {
+
+using demcal::cfd::Axis;
+using demcal::cfd::FlowSolver;
+using demcal::cfd::Grid;
+using demcal::cfd::GridSpec;
+using demcal::cfd::RevolutionProfile;
+using demcal::cfd::SolverOptions;
+namespace turb = demcal::cfd::turbulence;
+constexpr double kPi = std::numbers::pi;
+
+// Air-like fluid.
+constexpr double kRho = 1.2;
+constexpr double kMu = 1.8e-5;
+
+Grid pipe_grid(double diameter, int n_across, double dx, int nz) {
+  GridSpec s;
+  s.nx = s.ny = n_across;
+  s.nz = nz;
+  s.cell_size_m = dx;
+  s.origin_m = Eigen::Vector3d(-0.5 * n_across * dx, -0.5 * n_across * dx, 0.0);
+  return Grid(s, RevolutionProfile::cylinder(0.5 * diameter, 0.0, nz * dx));
+}
+
+SolverOptions air_k_epsilon() {
+  SolverOptions opt;
+  opt.density_kg_m3 = kRho;
+  opt.viscosity_pa_s = kMu;
+  opt.gravity_m_s2 = Eigen::Vector3d::Zero();
+  opt.turbulence_model = "k_epsilon";
+  return opt;
+}
+
+// Homogeneous decay: gas at rest, uniform k0, e0. With no mean strain and no
+// gradients the model reduces to dk/dt = -e, de/dt = -C2 e^2/k, solved
+// exactly by k = k0 (1 + t/tau)^-n, e = e0 (1 + t/tau)^-(n+1), n = 1/(C2-1),
+// tau = n k0/e0 (turbulence.hpp HomogeneousDecay). Box of 9^3 cells inside a
+// wide cylinder: the boundary cells are wall cells (wall functions), the
+// 5^3 interior cells see no gradient except what diffuses in from the walls
+// (diffusion length sqrt((nu + nu_t) 5 tau) ~ 1.3 mm << 2 cells of 50 mm).
+// The semi-implicit update (destruction implicit with the ratio e^n/k^n) is
+// first-order in dt: the error after 5 tau is about 0.6/N for dt = tau/N
+// (worked out with the same recursion by hand: -0.59 % for k at N = 100),
+// so at N = 200 the required 1 % holds with margin; halving dt must halve the
+// error (first order), which checks that the error is the time
+// discretisation's and nothing else.
+TEST(KEpsilon, HomogeneousDecayMatchesExactSolution) {
+  const double k0 = 1e-2, e0 = 1.0;  // m2/s2, m2/s3: tau = 10.9 ms, nu_t = 9e-6 m2/s
+  const double n = 1.0 / (turb::kC2 - 1.0), tau = n * k0 / e0;
+  const int nc = 9;
+  const double dx = 0.05;
+  double err_k[2] = {0, 0}, err_e[2] = {0, 0};
+  for (int run = 0; run < 2; ++run) {
+    const int steps_per_tau = run == 0 ? 200 : 100;
+    SolverOptions opt = air_k_epsilon();
+    GridSpec s;
+    s.nx = s.ny = s.nz = nc;
+    s.cell_size_m = dx;
+    s.origin_m = Eigen::Vector3d(-0.5 * nc * dx, -0.5 * nc * dx, 0.0);
+    FlowSolver solver(Grid(s, RevolutionProfile::cylinder(nc * dx, 0.0, nc * dx)), opt);
+    const std::size_t cells = solver.grid().cell_count();
+    solver.set_turbulence(std::vector<double>(cells, k0), std::vector<double>(cells, e0));
+    const double dt = tau / steps_per_tau;
+    const int steps = 5 * steps_per_tau;
+    for (int i = 0; i < steps; ++i) (void)solver.step(dt);
+    const auto exact = turb::HomogeneousDecay(k0, e0, solver.time_s());
+    double worst_k = 0.0, worst_e = 0.0;
+    const Grid& g = solver.grid();
+    for (int k = 2; k < nc - 2; ++k)
+      for (int j = 2; j < nc - 2; ++j)
+        for (int i = 2; i < nc - 2; ++i) {
+          const std::size_t c = g.cell(i, j, k);
+          ASSERT_FALSE(solver.is_wall_cell(c));
+          const double ek = solver.turbulent_kinetic_energy()[c] / exact.k_m2_s2 - 1.0;
+          const double ee = solver.dissipation_rate()[c] / exact.epsilon_m2_s3 - 1.0;
+          if (std::abs(ek) > std::abs(worst_k)) worst_k = ek;
+          if (std::abs(ee) > std::abs(worst_e)) worst_e = ee;
+        }
+    err_k[run] = worst_k;
+    err_e[run] = worst_e;
+    std::printf("[ measured ] decay to t = 5 tau (k/k0 = %.4f), dt = tau/%d: k/k_exact - 1 = %+.5f, "
+                "eps/eps_exact - 1 = %+.5f\n",
+                exact.k_m2_s2 / k0, steps_per_tau, worst_k, worst_e);
+    // The velocity stays zero (no mean flow appears).
+    double vmax = 0.0;
+    for (int a = 0; a < 3; ++a)
+      for (double v : solver.velocity(static_cast<Axis>(a))) vmax = std::max(vmax, std::abs(v));
+    EXPECT_EQ(vmax, 0.0);
+  }
+  EXPECT_LT(std::abs(err_k[0]), 0.01);
+  EXPECT_LT(std::abs(err_e[0]), 0.01);
+  // First order: dt twice as large, error twice as large (within 10 %).
+  EXPECT_NEAR(err_k[1] / err_k[0], 2.0, 0.2);
+  EXPECT_NEAR(err_e[1] / err_e[0], 2.0, 0.2);
+}
+
+TEST(KEpsilon, OptionValidationNamesFieldAndValue) {
+  SolverOptions opt = air_k_epsilon();
+  std::string err;
+  EXPECT_TRUE(opt.IsValid(&err)) << err;
+  opt.turbulence_model = "k_omega";
+  EXPECT_FALSE(opt.IsValid(&err));
+  EXPECT_NE(err.find("turbulence_model"), std::string::npos) << err;
+  EXPECT_NE(err.find("k_omega"), std::string::npos) << err;
+  EXPECT_NE(err.find("laminar"), std::string::npos) << err;
+  EXPECT_THROW(FlowSolver(pipe_grid(0.03, 13, 3e-3, 4), opt), std::invalid_argument);
+  opt.turbulence_model = "k_epsilon";
+  opt.inlet_turbulence_intensity = 0.0;
+  EXPECT_FALSE(opt.IsValid(&err));
+  EXPECT_NE(err.find("inlet_turbulence_intensity = 0"), std::string::npos) << err;
+  opt.inlet_turbulence_intensity = 0.05;
+  opt.inlet_turbulence_length_m = -1.0;
+  EXPECT_FALSE(opt.IsValid(&err));
+  EXPECT_NE(err.find("inlet_turbulence_length_m = -1"), std::string::npos) << err;
+  opt.inlet_turbulence_length_m = 0.0;
+  opt.max_eddy_viscosity_ratio = 0.0;
+  EXPECT_FALSE(opt.IsValid(&err));
+  EXPECT_NE(err.find("max_eddy_viscosity_ratio = 0"), std::string::npos) << err;
+
+  // Laminar solver: no k-epsilon fields, restore refuses them.
+  SolverOptions lam = air_k_epsilon();
+  lam.turbulence_model = "laminar";
+  FlowSolver laminar(pipe_grid(0.03, 13, 3e-3, 4), lam);
+  EXPECT_EQ(laminar.turbulence_model(), "laminar");
+  EXPECT_TRUE(laminar.turbulent_kinetic_energy().empty());
+  FlowSolver keps(pipe_grid(0.03, 13, 3e-3, 4), air_k_epsilon());
+  EXPECT_THROW(laminar.restore(keps.state()), std::invalid_argument);
+  EXPECT_THROW(keps.restore(laminar.state()), std::invalid_argument);
+  EXPECT_THROW(laminar.set_turbulence({}, {}), std::invalid_argument);
+  std::vector<double> k(keps.grid().cell_count(), 1e-3), e(k.size(), 1e-3);
+  e[3] = 0.0;
+  EXPECT_THROW(keps.set_turbulence(k, e), std::invalid_argument);
+}
+
+// Inlet values: k = 3/2 (I U)^2, e = C_mu^3/4 k^3/2 / (0.07 D) by default.
+TEST(KEpsilon, InletValuesFromIntensityAndLengthScale) {
+  SolverOptions opt = air_k_epsilon();
+  opt.inlet_velocity_m_s = 10.0;
+  const double d = 11 * 3e-3;
+  FlowSolver solver(pipe_grid(d, 13, 3e-3, 4), opt);
+  const double k = 1.5 * std::pow(0.05 * 10.0, 2);
+  EXPECT_NEAR(solver.inlet_k(), k, 1e-12 * k);
+  const double e = std::pow(0.09, 0.75) * std::pow(k, 1.5) / (0.07 * d);
+  EXPECT_NEAR(solver.inlet_epsilon(), e, 1e-6 * e);  // open area exact to 1e-8 (test_grid)
+  for (double v : solver.turbulent_kinetic_energy()) EXPECT_EQ(v, solver.inlet_k());
+}
+
+// Fully developed turbulent pipe flow, Re_D = 3e4 (air, D = 33 mm, U = 13.6
+// m/s), 11 cells across the diameter like the laminar pipe test, uniform
+// inlet with I = 5 %, l = 0.07 D. Expected: Blasius (1913) f = 0.316 Re^-1/4
+// (smooth pipes, Re < 1e5): 0.0240 at 3e4, versus laminar 64/Re = 0.0021.
+// The first velocity nodes lie at y+ ~ 75 (log layer) so the wall functions
+// apply. f = (dp/dz) D / (rho U^2 / 2) from the section pressures.
+TEST(KEpsilon, TurbulentPipeFrictionFactorMatchesBlasius) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const double dx = 3e-3;
+  const double diameter = 11 * dx;
+  const double re = 3e4;
+  const double u_mean = re * kMu / (kRho * diameter);
+  const int length_d = 15;
+  const int nz = length_d * 11;
+  SolverOptions opt = air_k_epsilon();
+  opt.inlet_velocity_m_s = u_mean;
+  opt.cfl = 0.9;
+  opt.pressure_tolerance = 1e-7;
+  FlowSolver solver(pipe_grid(diameter, 13, dx, nz), opt);
+  const auto steady = solver.run_to_steady_state(1e-5, 3000);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  auto friction = [&](double z0_d, double z1_d) {
+    const double dpdz = solver.pressure_drop(z0_d * diameter, z1_d * diameter) / ((z1_d - z0_d) * diameter);
+    return dpdz * diameter / (0.5 * kRho * u_mean * u_mean);
+  };
+  const double f_blasius = 0.316 * std::pow(re, -0.25);
+  const double f_laminar = 64.0 / re;
+  for (int z = 1; z + 2 <= length_d; z += 2)
+    std::printf("[ measured ] pipe Re=3e4: f(%d D..%d D) / Blasius = %.4f\n", z, z + 2, friction(z, z + 2) / f_blasius);
+  const double f = friction(9, 13);
+  const double w_centre = solver.velocity_at(Eigen::Vector3d(0, 0, 12 * diameter)).z();
+  std::printf("[ measured ] pipe Re=3e4, D = 11 dx: f(9 D..13 D) = %.5f, Blasius %.5f (%+.1f %%), laminar 64/Re %.5f;"
+              " centreline w/U = %.3f; max mu_t/mu %.0f, clipped cells %d\n",
+              f, f_blasius, 100 * (f / f_blasius - 1), f_laminar, w_centre / u_mean,
+              steady.last.max_eddy_viscosity_ratio, steady.last.clipped_eddy_viscosity_cells);
+  std::printf("[ measured ] %d steps (converged %d), %.3f s simulated, wall %.1f s, last CG iterations %d\n", steady.steps,
+              steady.converged ? 1 : 0, steady.time_s, secs, steady.last.pressure_iterations);
+  EXPECT_NEAR(f / f_blasius, 1.0, 0.15);
+  EXPECT_GT(f / f_laminar, 5.0);
+  const double q_exact = u_mean * kPi * diameter * diameter / 4;
+  EXPECT_NEAR(solver.volume_flow_rate(nz / 2), q_exact, 1e-5 * q_exact);
+}
+
+}  // namespace
