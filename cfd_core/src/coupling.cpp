@@ -514,6 +514,11 @@ void CfdDemCoupling::WriteCheckpoint(const std::string& prefix) const {
   h5::WriteDoubles(file, "scalars", scalars, {4});
   h5::WriteDoubles(file, "particle_beta_n_s_m", beta_p_.data(), {beta_p_.size()});
   h5::WriteString(file, "signature", signature(opt_));
+  h5::WriteString(file, "turbulence_model", std::string(turbulence_model()));
+  if (!s.turbulent_kinetic_energy_m2_s2.empty()) {
+    h5::WriteDoubles(file, "turbulent_kinetic_energy_m2_s2", s.turbulent_kinetic_energy_m2_s2.data(), {nc});
+    h5::WriteDoubles(file, "dissipation_rate_m2_s3", s.dissipation_rate_m2_s3.data(), {nc});
+  }
 }
 
 void CfdDemCoupling::ReadCheckpoint(const std::string& prefix) {
@@ -538,6 +543,16 @@ void CfdDemCoupling::ReadCheckpoint(const std::string& prefix) {
   s.time_s = sc[0];
   s.inlet_velocity_m_s = sc[1];
   s.fluid_fraction_changed = sc[2] != 0.0;
+  // Checkpoints written before the k-epsilon model have no model name: laminar.
+  const std::string turb =
+      H5Lexists(file, "turbulence_model", H5P_DEFAULT) > 0 ? h5::ReadString(file, "turbulence_model", path) : "laminar";
+  if (turb != turbulence_model())
+    throw std::invalid_argument(path + ": checkpoint written with turbulence model '" + turb + "'; this coupling uses '" +
+                                std::string(turbulence_model()) + "'");
+  if (turb == "k_epsilon") {
+    s.turbulent_kinetic_energy_m2_s2 = h5::ReadDoubles(file, "turbulent_kinetic_energy_m2_s2", path);
+    s.dissipation_rate_m2_s3 = h5::ReadDoubles(file, "dissipation_rate_m2_s3", path);
+  }
   solver_.restore(s);
   steps_ = static_cast<long>(sc[3]);
   fluid_fraction_initialized_ = true;

@@ -199,7 +199,6 @@ std::vector<FixedBedResult> RunFixedBed(const FixedBedOptions& options, const st
   const double vp = std::numbers::pi * d * d * d / 6.0;
   FixedBedResult res;
   res.drag_law = o.drag_law;
-  res.turbulence_model = std::string(CfdDemCoupling::turbulence_model());
 
   // Pour onto a floor at z = 0 (a DEM wall only: the gas passes it).
   const double floor = 0.0;
@@ -247,6 +246,7 @@ std::vector<FixedBedResult> RunFixedBed(const FixedBedOptions& options, const st
   co.drop_low_m = res.section_low_m;
   co.drop_high_m = res.section_high_m;
   CfdDemCoupling coupling(std::move(solver), *sys, co);
+  res.turbulence_model = std::string(coupling.turbulence_model());
   std::unique_ptr<FieldWriter> writer;
   if (!o.fields_prefix.empty()) writer = std::make_unique<FieldWriter>(o.fields_prefix);
   std::vector<FixedBedResult> out;

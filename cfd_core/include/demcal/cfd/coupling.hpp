@@ -195,8 +195,9 @@ class CfdDemCoupling {
   const CouplingOptions& options() const { return opt_; }
   dem::DemSystem& dem() { return *dem_; }
   long coupling_steps() const { return steps_; }
-  // "laminar" (no turbulence model is implemented; stated in every output).
-  static std::string_view turbulence_model() { return "laminar"; }
+  // The solver's turbulence model, "laminar" or "k_epsilon" (stated in every
+  // output: probe CSV comment, demcal fixed-bed).
+  std::string_view turbulence_model() const { return solver_.turbulence_model(); }
 
   // Per-particle results of the last ComputeParticleForces.
   const std::vector<double>& particle_beta_n_s_m() const { return beta_p_; }
@@ -217,7 +218,8 @@ class CfdDemCoupling {
   // Checkpoint of the coupled state: <prefix>.dem.h5 (dem::WriteCheckpoint)
   // and <prefix>.gas.h5 (gas fields, time, coupling step count, per-particle
   // drag coefficients; drag law, interval and mapping names, which reading
-  // checks). ReadCheckpoint expects a coupling built the same way.
+  // checks; with k-epsilon also k and epsilon, and the turbulence model name,
+  // which reading checks too). ReadCheckpoint expects a coupling built the same way.
   void WriteCheckpoint(const std::string& prefix) const;
   void ReadCheckpoint(const std::string& prefix);
 
