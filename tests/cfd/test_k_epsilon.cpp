@@ -161,48 +161,59 @@ TEST(KEpsilon, InletValuesFromIntensityAndLengthScale) {
   for (double v : solver.turbulent_kinetic_energy()) EXPECT_EQ(v, solver.inlet_k());
 }
 
-// Fully developed turbulent pipe flow, Re_D = 3e4 (air, D = 33 mm, U = 13.6
-// m/s), 11 cells across the diameter like the laminar pipe test, uniform
-// inlet with I = 5 %, l = 0.07 D. Expected: Blasius (1913) f = 0.316 Re^-1/4
+// Turbulent pipe flow, Re_D = 3e4 (air, D = 33 mm, U = 13.6 m/s), 11 cells
+// across the diameter like the laminar pipe test, uniform inlet with I = 5 %,
+// l = 0.07 D, run to steady state. Expected: Blasius (1913) f = 0.316 Re^-1/4
 // (smooth pipes, Re < 1e5): 0.0240 at 3e4, versus laminar 64/Re = 0.0021.
 // The first velocity nodes lie at y+ ~ 75 (log layer) so the wall functions
 // apply. f = (dp/dz) D / (rho U^2 / 2) from the section pressures.
-TEST(KEpsilon, TurbulentPipeFrictionFactorMatchesBlasius) {
+// Cost grows as the cube of the pipe length (cells x CG iterations x steps),
+// so the suite runs a 12 D pipe and measures f over 8-11 D, where the flow is
+// close to but not fully developed (f still falls by ~4 % per 2 D there;
+// measured +7 %); the 20 D variant (DISABLED_, about 4 min on one core)
+// measures 12-18 D (+2.2 %) and asserts 5 %.
+void RunTurbulentPipe(int length_d, double z0_d, double z1_d, double tolerance) {
   const auto t0 = std::chrono::steady_clock::now();
   const double dx = 3e-3;
   const double diameter = 11 * dx;
   const double re = 3e4;
   const double u_mean = re * kMu / (kRho * diameter);
-  const int length_d = 15;
   const int nz = length_d * 11;
   SolverOptions opt = air_k_epsilon();
   opt.inlet_velocity_m_s = u_mean;
   opt.cfl = 0.9;
-  opt.pressure_tolerance = 1e-7;
+  opt.pressure_tolerance = 1e-6;
   FlowSolver solver(pipe_grid(diameter, 13, dx, nz), opt);
   const auto steady = solver.run_to_steady_state(1e-5, 3000);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(steady.converged) << "steps " << steady.steps;
 
-  auto friction = [&](double z0_d, double z1_d) {
-    const double dpdz = solver.pressure_drop(z0_d * diameter, z1_d * diameter) / ((z1_d - z0_d) * diameter);
+  auto friction = [&](double a_d, double b_d) {
+    const double dpdz = solver.pressure_drop(a_d * diameter, b_d * diameter) / ((b_d - a_d) * diameter);
     return dpdz * diameter / (0.5 * kRho * u_mean * u_mean);
   };
   const double f_blasius = 0.316 * std::pow(re, -0.25);
   const double f_laminar = 64.0 / re;
   for (int z = 1; z + 2 <= length_d; z += 2)
-    std::printf("[ measured ] pipe Re=3e4: f(%d D..%d D) / Blasius = %.4f\n", z, z + 2, friction(z, z + 2) / f_blasius);
-  const double f = friction(9, 13);
-  const double w_centre = solver.velocity_at(Eigen::Vector3d(0, 0, 12 * diameter)).z();
-  std::printf("[ measured ] pipe Re=3e4, D = 11 dx: f(9 D..13 D) = %.5f, Blasius %.5f (%+.1f %%), laminar 64/Re %.5f;"
-              " centreline w/U = %.3f; max mu_t/mu %.0f, clipped cells %d\n",
-              f, f_blasius, 100 * (f / f_blasius - 1), f_laminar, w_centre / u_mean,
+    std::printf("[ measured ] pipe Re=3e4, %d D long: f(%d D..%d D) / Blasius = %.4f\n", length_d, z, z + 2,
+                friction(z, z + 2) / f_blasius);
+  const double f = friction(z0_d, z1_d);
+  const double w_centre = solver.velocity_at(Eigen::Vector3d(0, 0, z1_d * diameter)).z();
+  std::printf("[ measured ] pipe Re=3e4, D = 11 dx, %d D long: f(%.0f D..%.0f D) = %.5f, Blasius %.5f (%+.1f %%), "
+              "laminar 64/Re %.5f; centreline w/U at %.0f D = %.3f; max mu_t/mu %.0f, clipped cells %d\n",
+              length_d, z0_d, z1_d, f, f_blasius, 100 * (f / f_blasius - 1), f_laminar, z1_d, w_centre / u_mean,
               steady.last.max_eddy_viscosity_ratio, steady.last.clipped_eddy_viscosity_cells);
-  std::printf("[ measured ] %d steps (converged %d), %.3f s simulated, wall %.1f s, last CG iterations %d\n", steady.steps,
-              steady.converged ? 1 : 0, steady.time_s, secs, steady.last.pressure_iterations);
-  EXPECT_NEAR(f / f_blasius, 1.0, 0.15);
+  std::printf("[ measured ] %d steps, %.3f s simulated, wall %.1f s, last CG iterations %d\n", steady.steps,
+              steady.time_s, secs, steady.last.pressure_iterations);
+  EXPECT_NEAR(f / f_blasius, 1.0, tolerance);
   EXPECT_GT(f / f_laminar, 5.0);
+  EXPECT_EQ(steady.last.clipped_eddy_viscosity_cells, 0);
   const double q_exact = u_mean * kPi * diameter * diameter / 4;
   EXPECT_NEAR(solver.volume_flow_rate(nz / 2), q_exact, 1e-5 * q_exact);
 }
+
+TEST(KEpsilon, TurbulentPipeFrictionFactorNearBlasius) { RunTurbulentPipe(12, 8, 11, 0.15); }
+
+TEST(KEpsilon, DISABLED_TurbulentPipeFrictionFactorMatchesBlasiusDeveloped) { RunTurbulentPipe(20, 12, 18, 0.05); }
 
 }  // namespace
