@@ -6,11 +6,16 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
 #include <numbers>
 #include <string>
 #include <vector>
 
+#include "demcal/cfd/coupling.hpp"
 #include "demcal/cfd/grid.hpp"
+#include "demcal/cfd/packed_bed.hpp"
 #include "demcal/cfd/solver.hpp"
 #include "demcal/cfd/turbulence.hpp"
 
@@ -215,5 +220,75 @@ void RunTurbulentPipe(int length_d, double z0_d, double z1_d, double tolerance) 
 TEST(KEpsilon, TurbulentPipeFrictionFactorNearBlasius) { RunTurbulentPipe(12, 8, 11, 0.15); }
 
 TEST(KEpsilon, DISABLED_TurbulentPipeFrictionFactorMatchesBlasiusDeveloped) { RunTurbulentPipe(20, 12, 18, 0.05); }
+
+// Coupled checkpoint with k-epsilon: a small bed blown at 1.2 m/s; the run
+// restarted from a mid-run checkpoint ends bit for bit where the
+// uninterrupted one does (k, epsilon, pressure, particles); the probe CSV
+// states the model; a laminar coupling refuses the checkpoint.
+struct KepsBed {
+  std::unique_ptr<demcal::dem::DemSystem> sys;
+  std::unique_ptr<demcal::cfd::CfdDemCoupling> coupling;
+};
+
+KepsBed MakeKepsBed(const std::string& model) {
+  using namespace demcal::cfd;
+  const double d = ReferenceSpheres::diameter_m, diameter = 0.03;
+  PackingOptions po;
+  po.column_diameter_m = diameter;
+  po.particle_count = 200;
+  po.max_settle_time_s = 0.05;
+  KepsBed b;
+  b.sys = PackCylinderBed(RevolutionProfile::cylinder(0.5 * diameter, 0.0, 1.0), po);
+  SolverOptions so;
+  so.density_kg_m3 = ReferenceAir::density_kg_m3;
+  so.viscosity_pa_s = ReferenceAir::viscosity_pa_s;
+  so.inlet_velocity_m_s = 1.2;
+  so.turbulence_model = model;
+  CouplingOptions co;
+  co.coupling_interval = 5;
+  co.probe_heights_m = {0.0, 0.03};
+  b.coupling = std::make_unique<CfdDemCoupling>(FlowSolver(CylinderBedGrid(diameter, 0.0, 0.08, 3 * d), so), *b.sys, co);
+  return b;
+}
+
+TEST(KEpsilon, CoupledCheckpointRestartIsBitForBit) {
+  const auto dir = std::filesystem::temp_directory_path() / "demcal_test_k_epsilon_restart";
+  std::filesystem::create_directories(dir);
+  const std::string ckpt = (dir / "mid").string();
+  KepsBed a = MakeKepsBed("k_epsilon");
+  EXPECT_EQ(a.coupling->turbulence_model(), "k_epsilon");
+  a.coupling->Run(20);
+  a.coupling->WriteCheckpoint(ckpt);
+  a.coupling->Run(20);
+  KepsBed b = MakeKepsBed("k_epsilon");
+  b.coupling->ReadCheckpoint(ckpt);
+  b.coupling->Run(20);
+  const auto& sa = a.coupling->solver();
+  const auto& sb = b.coupling->solver();
+  EXPECT_EQ(sa.turbulent_kinetic_energy(), sb.turbulent_kinetic_energy());
+  EXPECT_EQ(sa.dissipation_rate(), sb.dissipation_rate());
+  EXPECT_EQ(sa.pressure(), sb.pressure());
+  EXPECT_EQ(a.sys->particles().position_m, b.sys->particles().position_m);
+  // k moved away from its uniform initial value (the model is active).
+  const auto& k = sa.turbulent_kinetic_energy();
+  const double kin = sa.inlet_k();
+  double dev = 0.0;
+  for (std::size_t c = 0; c < k.size(); ++c)
+    if (sa.is_open_cell(c)) dev = std::max(dev, std::abs(k[c] / kin - 1.0));
+  EXPECT_GT(dev, 0.01);
+  const std::string csv = (dir / "probes.csv").string();
+  a.coupling->WriteProbesCsv(csv);
+  std::ifstream c(csv);
+  std::string line;
+  std::getline(c, line);
+  EXPECT_NE(line.find("turbulence model k_epsilon"), std::string::npos) << line;
+  KepsBed lam = MakeKepsBed("laminar");
+  try {
+    lam.coupling->ReadCheckpoint(ckpt);
+    ADD_FAILURE() << "a laminar coupling read a k_epsilon checkpoint";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("turbulence model 'k_epsilon'"), std::string::npos) << e.what();
+  }
+}
 
 }  // namespace
