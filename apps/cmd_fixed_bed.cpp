@@ -26,6 +26,8 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--gas-viscosity-pa-s", o->gas_viscosity_pa_s, "gas viscosity (default: air 1.81e-5)");
   sub->add_option("--drag", o->drag_law, "drag law: gidaspow | wen_yu | ergun | di_felice | beetstra | koch_hill");
   sub->add_option("--mapping", *mapping, "void-fraction mapping: divided | trilinear | gaussian");
+  sub->add_option("--turbulence", o->turbulence_model,
+                  "gas turbulence model: laminar (default) | k_epsilon (standard k-epsilon, log-law wall functions)");
   sub->add_option("--cell-size-m", o->cell_size_m, "gas cell size (default and minimum: 3 particle diameters)");
   sub->add_option("--seed", o->seed, "seed of the packing jitter");
   sub->add_option("--fields", o->fields_prefix, "write gas fields to PREFIX.h5 + PREFIX.xmf (ParaView)");

@@ -179,6 +179,10 @@ bool FixedBedOptions::IsValid(std::string* error) const {
     if (error) *error = std::string("drag_law: ") + e.what();
     return false;
   }
+  if (turbulence_model != "laminar" && turbulence_model != "k_epsilon") {
+    if (error) *error = "turbulence_model = \"" + turbulence_model + "\": must be laminar or k_epsilon";
+    return false;
+  }
   if (error) error->clear();
   return true;
 }
@@ -235,6 +239,7 @@ std::vector<FixedBedResult> RunFixedBed(const FixedBedOptions& options, const st
   so.viscosity_pa_s = o.gas_viscosity_pa_s;
   so.inlet_velocity_m_s = velocities.front();
   so.cfl = 0.5;
+  so.turbulence_model = o.turbulence_model;
   FlowSolver solver(std::move(grid), so);
   CouplingOptions co;
   co.drag_law = o.drag_law;

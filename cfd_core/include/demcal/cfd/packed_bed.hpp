@@ -101,6 +101,7 @@ struct FixedBedOptions {
   double gas_viscosity_pa_s = ReferenceAir::viscosity_pa_s;
   std::string drag_law = "gidaspow";
   MappingMethod mapping = MappingMethod::trilinear;
+  std::string turbulence_model = "laminar";  // SolverOptions::turbulence_model: laminar | k_epsilon
   double cell_size_m = 0.0;              // 0: 3 particle diameters; must be >= 3 d
   std::uint32_t seed = 2026;
   double steady_tolerance = 1e-6;
