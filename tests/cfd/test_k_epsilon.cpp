@@ -174,9 +174,9 @@ TEST(KEpsilon, InletValuesFromIntensityAndLengthScale) {
 // apply. f = (dp/dz) D / (rho U^2 / 2) from the section pressures.
 // Cost grows as the cube of the pipe length (cells x CG iterations x steps),
 // so the suite runs a 12 D pipe and measures f over 8-11 D, where the flow is
-// close to but not fully developed (f still falls by ~4 % per 2 D there;
-// measured +7 %); the 20 D variant (DISABLED_, about 4 min on one core)
-// measures 12-18 D (+2.2 %) and asserts 5 %.
+// close to but not fully developed (f still falls by ~3-7 % per 2 D there;
+// measured +8.0 %); the 20 D variant (DISABLED_; 71 s on an idle core, ~4
+// min on a loaded one) measures 12-18 D (+2.2 %) and asserts 5 %.
 void RunTurbulentPipe(int length_d, double z0_d, double z1_d, double tolerance) {
   const auto t0 = std::chrono::steady_clock::now();
   const double dx = 3e-3;
