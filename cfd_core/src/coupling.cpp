@@ -86,6 +86,10 @@ void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
   for (int d = 0; d < 3; ++d) {
     const double s = (x[d] - g.origin()[d]) / h;
     own[d] = static_cast<int>(std::floor(s));
+    if (d == 2 && own[d] >= n[d] && opt_.ignore_above_top) {
+      count_[p] = 0;  // in the freeboard above the gas domain: no stencil, no gas force
+      return;
+    }
     if (own[d] < 0 || own[d] >= n[d])
       throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " at (" + fmt(x.x()) + ", " +
                                fmt(x.y()) + ", " + fmt(x.z()) + ") m lies outside the gas grid");
@@ -342,7 +346,7 @@ void CfdDemCoupling::EvaluateDragCoefficients() {
     in.fluid_density_kg_m3 = so.density_kg_m3;
     in.fluid_viscosity_pa_s = so.viscosity_pa_s;
     in.slip_speed_m_s = (u_at_p_[i] - p.velocity_m_s[i]).norm();
-    const double b = cg3 * law_->coefficient_per_particle(in);
+    const double b = map_.stencil_size(i) == 0 ? 0.0 : cg3 * law_->coefficient_per_particle(in);
     if (!std::isfinite(b)) {
 #pragma omp critical
       {

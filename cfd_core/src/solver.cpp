@@ -1,6 +1,7 @@
 // Volume-averaged incompressible flow solver: see solver.hpp for the
 // equations, discretisation and boundary conditions.
 #include "demcal/cfd/solver.hpp"
+#include "demcal/cfd/pressure_amg.hpp"
 #include "demcal/cfd/turbulence.hpp"
 #include "format_number.hpp"
 
@@ -74,6 +75,7 @@ struct FlowSolver::Impl {
   Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper,
                            Eigen::IncompleteCholesky<double>>
       cg;
+  AggregationAmg amg;                          // pressure_solver == "amg_cg"
   std::array<std::vector<double>, 3> k_face;  // projection coefficient eps_f / diag [m3 s/kg]
   Eigen::VectorXd rhs_boundary;               // outlet Dirichlet contributions
 };
@@ -100,6 +102,10 @@ bool SolverOptions::IsValid(std::string* error) const {
     return bad("pressure_tolerance", pressure_tolerance, "must be in (0, 1)");
   if (pressure_max_iterations < 1)
     return bad("pressure_max_iterations", pressure_max_iterations, "must be >= 1");
+  if (pressure_solver != "ic_cg" && pressure_solver != "amg_cg") {
+    if (error) *error = "solver options: pressure_solver = \"" + pressure_solver + "\"; must be \"ic_cg\" or \"amg_cg\"";
+    return false;
+  }
   if (turbulence_model != "laminar" && turbulence_model != "k_epsilon") {
     if (error)
       *error = "solver options: turbulence_model = \"" + turbulence_model + "\"; must be \"laminar\" or \"k_epsilon\"";
@@ -435,11 +441,26 @@ void FlowSolver::build_pressure_matrix(double dt) {
   for (std::size_t u = 0; u < n_unknowns_; ++u) trip.emplace_back(u, u, diag[u]);
   m.a.resize(static_cast<Eigen::Index>(n_unknowns_), static_cast<Eigen::Index>(n_unknowns_));
   m.a.setFromTriplets(trip.begin(), trip.end());
-  m.cg.setTolerance(opt_.pressure_tolerance);
-  m.cg.setMaxIterations(opt_.pressure_max_iterations);
-  m.cg.compute(m.a);
-  if (m.cg.info() != Eigen::Success)
-    throw std::runtime_error("flow solver: incomplete Cholesky factorisation of the pressure matrix failed");
+  if (opt_.pressure_solver == "amg_cg") {
+    if (!m.amg.ready()) {
+      std::vector<std::array<int, 3>> ijk(n_unknowns_);
+      for (int k = 0; k < g.nz(); ++k)
+        for (int j = 0; j < g.ny(); ++j)
+          for (int i = 0; i < g.nx(); ++i) {
+            const long long u = cell_unknown_[g.cell(i, j, k)];
+            if (u >= 0) ijk[static_cast<std::size_t>(u)] = {i, j, k};
+          }
+      m.amg.Setup(m.a, ijk);
+    } else {
+      m.amg.Refresh(m.a);
+    }
+  } else {
+    m.cg.setTolerance(opt_.pressure_tolerance);
+    m.cg.setMaxIterations(opt_.pressure_max_iterations);
+    m.cg.compute(m.a);
+    if (m.cg.info() != Eigen::Success)
+      throw std::runtime_error("flow solver: incomplete Cholesky factorisation of the pressure matrix failed");
+  }
   matrix_dt_ = dt;
   matrix_dirty_ = false;
 }
@@ -579,17 +600,32 @@ StepReport FlowSolver::step(double dt) {
     if (cell_unknown_[c] >= 0) x0[cell_unknown_[c]] = p_[c];
   const int eigen_threads = Eigen::nbThreads();
   if (n_unknowns_ <= kParallelCells) Eigen::setNbThreads(1);
-  Eigen::VectorXd x = m.cg.solveWithGuess(b, x0);
+  Eigen::VectorXd x;
+  int cg_iterations = 0;
+  double cg_error = 0.0;
+  bool cg_ok = true;
+  if (opt_.pressure_solver == "amg_cg") {
+    x = x0;
+    const PcgReport pr = m.amg.Solve(m.a, b, x, opt_.pressure_tolerance, opt_.pressure_max_iterations);
+    cg_iterations = pr.iterations;
+    cg_error = pr.relative_residual;
+    cg_ok = pr.converged;
+  } else {
+    x = m.cg.solveWithGuess(b, x0);
+    cg_iterations = static_cast<int>(m.cg.iterations());
+    cg_error = m.cg.error();
+    cg_ok = m.cg.info() == Eigen::Success;
+  }
   Eigen::setNbThreads(eigen_threads);
   StepReport rep;
   rep.clipped_eddy_viscosity_cells = turb.clipped_eddy_viscosity_cells;
   rep.max_eddy_viscosity_ratio = turb.max_eddy_viscosity_ratio;
   rep.time_step_s = dt;
-  rep.pressure_iterations = static_cast<int>(m.cg.iterations());
-  rep.pressure_residual = m.cg.error();
-  if (m.cg.info() != Eigen::Success && !(m.cg.error() <= 10.0 * opt_.pressure_tolerance))
-    throw std::runtime_error("flow solver: pressure CG did not converge: residual " + fmt(m.cg.error()) + " after " +
-                             std::to_string(m.cg.iterations()) + " iterations (tolerance " +
+  rep.pressure_iterations = cg_iterations;
+  rep.pressure_residual = cg_error;
+  if (!cg_ok && !(cg_error <= 10.0 * opt_.pressure_tolerance))
+    throw std::runtime_error("flow solver: pressure CG did not converge: residual " + fmt(cg_error) + " after " +
+                             std::to_string(cg_iterations) + " iterations (tolerance " +
                              fmt(opt_.pressure_tolerance) + ")");
   for (std::size_t c = 0; c < p_.size(); ++c)
     if (cell_unknown_[c] >= 0) p_[c] = x[cell_unknown_[c]];

@@ -251,7 +251,14 @@ void ReadCheckpoint(DemSystem& s, const std::string& path) {
   H5Handle f(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (f < 0) throw SimulationError("cannot open checkpoint " + path);
   const std::string sig = ReadStringAttr(f, "model_signature");
-  const std::string mine = ModelSignature(s);
+  std::string mine = ModelSignature(s);
+  if (sig.find("load_n=") == std::string::npos) {
+    // Checkpoints written before the load-dependent Coulomb limit existed
+    // have no load_n/load_scale fields: they equal a system with the limit
+    // off (load_n = 0, load_scale = 0), and only such a system reads them.
+    const std::string off = ",load_n=0,load_scale=0";
+    for (std::size_t k; (k = mine.find(off)) != std::string::npos;) mine.erase(k, off.size());
+  }
   if (sig != mine)
     throw SetupError("checkpoint " + path + " was written with a different model or coefficients:\n  file:   " + sig +
                      "\n  system: " + mine);

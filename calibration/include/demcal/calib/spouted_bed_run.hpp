@@ -56,7 +56,7 @@ struct SpoutRunOptions {
   SpoutProtocol protocol = SpoutProtocol::falling;
   // Velocities are superficial at the Venturi entrance (m/s).
   double u_low_m_s = 8.0;
-  double u_high_m_s = 18.0;
+  double u_high_m_s = 19.0;
   double ramp_rate_m_s2 = 2.0;      // |dU/dt| of the ramps
   double hold_time_s = 0.5;         // at u_high before falling
   double start_time_s = 0.3;        // ramp/falling: at u_start before ramping (falling: at u_high)
@@ -68,7 +68,14 @@ struct SpoutRunOptions {
   // no gas properties).
   double gas_density_kg_m3 = 1.205;
   double gas_viscosity_pa_s = 1.81e-5;
-  double cell_size_m = 0;           // 0: 3 x the original particle diameter
+  // Relative residual of the pressure CG. 1e-6: the divergence it leaves is
+  // far below the d(eps)/dt of a moving bed; 1e-10 (the solver's default for
+  // the single-phase validation cases) costs about twice the iterations.
+  double pressure_tolerance = 1e-6;
+  std::string pressure_solver = "amg_cg";   // cfd::SolverOptions::pressure_solver
+  std::string turbulence_model = "laminar"; // or "k_epsilon" (the reference paper's)
+  double cell_size_m = 0;           // 0: 3 x the original particle diameter (8.79 mm: the Venturi throat's
+                                    // 16 mm stays open on an even grid)
   double dem_time_step_s = 0;       // 0: 1e-5 s x coarse_grain_ratio
   int coupling_interval = 5;        // fluid step = N x DEM step (reference paper: 5)
   double dp_jump_fraction = 0.10;   // pressure criterion threshold
@@ -79,6 +86,7 @@ struct SpoutRunOptions {
   double checkpoint_every_s = 0.25; // simulated seconds between checkpoints (0: never)
   bool resume = false;              // continue from checkpoint_path if it exists
   bool write_fields = true;         // HDF5/XDMF snapshots per velocity bin
+  double log_every_s = 0.05;        // simulated seconds between progress lines
   std::function<void(const std::string&)> log;  // progress lines; may be empty
 };
 

@@ -78,6 +78,12 @@ struct MappingOptions {
   // raised to it. 0.3 lies below random close packing (0.36) so a resolved
   // packed bed is never clamped.
   double min_fluid_fraction = 0.3;
+  // Particles above the top of the gas grid (thrown out of a spout into a
+  // freeboard taller than the gas domain): false = error; true = they get no
+  // stencil, no solid volume and no gas force until they fall back (the gas
+  // above the domain is taken as still). Below or beside the grid is always
+  // an error.
+  bool ignore_above_top = false;
   bool IsValid(std::string* error) const;
 };
 

@@ -94,6 +94,13 @@ struct SolverOptions {
   double min_open_fraction = 1e-3;  // cells below are solid
   double pressure_tolerance = 1e-10;  // CG relative residual
   int pressure_max_iterations = 5000;
+  // Pressure solver: "ic_cg" (default: Eigen ConjugateGradient with
+  // IncompleteCholesky, refactorised whenever the matrix changes) or
+  // "amg_cg" (conjugate gradients preconditioned by the aggregation
+  // multigrid of pressure_amg.hpp; a few times faster when the matrix
+  // changes every step, as in CFD-DEM runs). Both stop at the same relative
+  // residual pressure_tolerance.
+  std::string pressure_solver = "ic_cg";
   // Turbulence: "laminar" (default) or "k_epsilon" (see the file comment).
   std::string turbulence_model = "laminar";
   // Inlet turbulence intensity I (k_in = 3/2 (I U_in)^2), in (0, 1].

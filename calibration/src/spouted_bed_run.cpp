@@ -1,0 +1,600 @@
+// CFD-DEM runs of the conical spouted bed: see spouted_bed_run.hpp and
+// docs/spouted_bed.md ("CFD-DEM runs").
+#include "demcal/calib/spouted_bed_run.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <array>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <stdexcept>
+
+#include "demcal/calib/input_error.hpp"
+#include "demcal/calib/spouted_bed_fill.hpp"
+#include "demcal/cfd/coupling.hpp"
+#include "demcal/cfd/field_io.hpp"
+#include "demcal/dem/io.hpp"
+
+namespace demcal::calib {
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+using Clock = std::chrono::steady_clock;
+
+InputError OptionError(const std::string& field, const std::string& value, const std::string& rule) {
+  return InputError("spout options", 0, InputError::FieldKind::key, field, value, rule);
+}
+
+std::string Num(double v) { return FormatNumberForMessage(v); }
+
+const char* BranchName(int b) { return b == 0 ? "rising" : b == 1 ? "falling" : b == 2 ? "point" : "hold"; }
+
+// Inlet velocity and branch (0 rising, 1 falling, -1 not recorded) of the
+// ramp / falling protocols at time t since the start of the run.
+struct Schedule {
+  SpoutProtocol protocol;
+  double u_low, u_high, rate, hold, start;
+  double rise_time() const { return protocol == SpoutProtocol::ramp ? (u_high - u_low) / rate : 0.0; }
+  double fall_start() const {
+    return protocol == SpoutProtocol::ramp ? start + rise_time() + hold : start + hold;
+  }
+  double end() const { return fall_start() + (u_high - u_low) / rate; }
+  std::pair<double, int> at(double t) const {
+    if (protocol == SpoutProtocol::ramp) {
+      if (t < start) return {u_low, 0};
+      if (t < start + rise_time()) return {u_low + rate * (t - start), 0};
+    }
+    if (t < fall_start()) return {u_high, -1};
+    return {std::max(u_low, u_high - rate * (t - fall_start())), 1};
+  }
+};
+
+// Accumulators of one velocity bin of one branch.
+struct Bin {
+  double u_sum = 0, dp_sum = 0, dp_sq = 0;
+  int n = 0;
+  std::vector<double> phi_sum;  // central-plane solid fraction, nx * nz
+  int phi_n = 0;
+};
+
+struct RunState {
+  std::map<std::pair<int, int>, Bin> bins;  // (branch, bin index)
+  std::vector<std::array<double, 3>> series;  // t, u, dp (every record_every steps)
+  double time_s = 0;                          // simulated time since the start of the run
+  long steps = 0;
+};
+
+nlohmann::json StateToJson(const RunState& s) {
+  nlohmann::json j;
+  j["time_s"] = s.time_s;
+  j["steps"] = s.steps;
+  j["series"] = s.series;
+  nlohmann::json b = nlohmann::json::array();
+  for (const auto& [k, v] : s.bins)
+    b.push_back({{"branch", k.first}, {"index", k.second}, {"u_sum", v.u_sum}, {"dp_sum", v.dp_sum},
+                 {"dp_sq", v.dp_sq}, {"n", v.n}, {"phi_sum", v.phi_sum}, {"phi_n", v.phi_n}});
+  j["bins"] = b;
+  return j;
+}
+
+RunState StateFromJson(const nlohmann::json& j) {
+  RunState s;
+  s.time_s = j.at("time_s");
+  s.steps = j.at("steps");
+  s.series = j.at("series").get<std::vector<std::array<double, 3>>>();
+  for (const auto& b : j.at("bins")) {
+    Bin v;
+    v.u_sum = b.at("u_sum");
+    v.dp_sum = b.at("dp_sum");
+    v.dp_sq = b.at("dp_sq");
+    v.n = b.at("n");
+    v.phi_sum = b.at("phi_sum").get<std::vector<double>>();
+    v.phi_n = b.at("phi_n");
+    s.bins[{b.at("branch").get<int>(), b.at("index").get<int>()}] = std::move(v);
+  }
+  return s;
+}
+
+void WriteFileAtomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp);
+    if (!f) throw std::runtime_error("cannot write " + tmp);
+    f << text;
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+// The coupled model of one run: DEM scene + gas solver + coupling.
+struct Model {
+  DemScene scene;
+  std::unique_ptr<cfd::CfdDemCoupling> coupling;
+  int jc0 = 0, jc1 = 0;  // the two cell rows straddling y = 0
+  int k_bed0 = 0;        // lowest cell layer with its centre above the screen
+};
+
+}  // namespace
+
+int ReferenceParticleCount(int load_g) {
+  // Reference paper, section 4.2: "29,399, 20,743, and 13,857 particles".
+  if (load_g == 400) return 29399;
+  if (load_g == 300) return 20743;
+  if (load_g == 200) return 13857;
+  throw OptionError("load_g", std::to_string(load_g), "must be 400, 300 or 200");
+}
+
+SpoutRunOptions QuickSpoutOptions(int load_g) {
+  SpoutRunOptions o;
+  o.load_g = load_g;
+  o.coarse_grain_ratio = 1.5;
+  o.cell_size_m = 3.0 * 2.93e-3;  // 3 original diameters (2 parcel diameters), as the full run
+  o.coupling_interval = 8;        // fluid step 1.2e-4 s (Courant about 0.7 in the 19 m/s throat jet)
+  o.protocol = SpoutProtocol::ramp;
+  o.u_low_m_s = 8.0;
+  o.u_high_m_s = 19.0;
+  o.ramp_rate_m_s2 = 15.0;
+  o.start_time_s = 0.1;
+  o.hold_time_s = 0.15;
+  o.bin_width_m_s = 1.0;
+  o.checkpoint_every_s = 0.25;
+  return o;
+}
+
+namespace {
+
+void Validate(const SpoutRunOptions& o) {
+  ReferenceParticleCount(o.load_g);
+  if (!(o.coarse_grain_ratio >= 1.0 && o.coarse_grain_ratio <= 4.0))
+    throw OptionError("coarse_grain_ratio", Num(o.coarse_grain_ratio), "must be in [1, 4]");
+  if (o.n_particles < 0) throw OptionError("n_particles", std::to_string(o.n_particles), "must be >= 0");
+  if (o.protocol != SpoutProtocol::points) {
+    if (!(o.u_low_m_s > 0)) throw OptionError("u_low_m_s", Num(o.u_low_m_s), "must be > 0");
+    if (!(o.u_high_m_s > o.u_low_m_s))
+      throw OptionError("u_high_m_s", Num(o.u_high_m_s), "must be above u_low_m_s = " + Num(o.u_low_m_s));
+    if (!(o.ramp_rate_m_s2 > 0)) throw OptionError("ramp_rate_m_s2", Num(o.ramp_rate_m_s2), "must be > 0");
+    if (!(o.bin_width_m_s > 0)) throw OptionError("bin_width_m_s", Num(o.bin_width_m_s), "must be > 0");
+    if (!(o.hold_time_s >= 0)) throw OptionError("hold_time_s", Num(o.hold_time_s), "must be >= 0");
+    if (!(o.start_time_s >= 0)) throw OptionError("start_time_s", Num(o.start_time_s), "must be >= 0");
+  } else {
+    if (o.velocities_m_s.empty()) throw OptionError("velocities_m_s", "[]", "the points protocol needs velocities");
+    for (double u : o.velocities_m_s)
+      if (!(u > 0)) throw OptionError("velocities_m_s", Num(u), "every velocity must be > 0");
+    if (!(o.point_time_s > 0)) throw OptionError("point_time_s", Num(o.point_time_s), "must be > 0");
+    if (!(o.average_time_s > 0 && o.average_time_s < o.point_time_s))
+      throw OptionError("average_time_s", Num(o.average_time_s), "must be in (0, point_time_s)");
+  }
+  if (!(o.gas_density_kg_m3 > 0)) throw OptionError("gas_density_kg_m3", Num(o.gas_density_kg_m3), "must be > 0");
+  if (!(o.gas_viscosity_pa_s > 0)) throw OptionError("gas_viscosity_pa_s", Num(o.gas_viscosity_pa_s), "must be > 0");
+  if (!(o.pressure_tolerance > 0 && o.pressure_tolerance < 1e-3))
+    throw OptionError("pressure_tolerance", Num(o.pressure_tolerance), "must be in (0, 1e-3)");
+  if (o.cell_size_m < 0) throw OptionError("cell_size_m", Num(o.cell_size_m), "must be >= 0 (0: 3 d)");
+  if (o.dem_time_step_s < 0) throw OptionError("dem_time_step_s", Num(o.dem_time_step_s), "must be >= 0 (0: default)");
+  if (o.coupling_interval < 1)
+    throw OptionError("coupling_interval", std::to_string(o.coupling_interval), "must be an integer >= 1");
+  if (!(o.dp_jump_fraction > 0)) throw OptionError("dp_jump_fraction", Num(o.dp_jump_fraction), "must be > 0");
+  if (!(o.channel_solid_fraction > 0 && o.channel_solid_fraction < 0.6))
+    throw OptionError("channel_solid_fraction", Num(o.channel_solid_fraction), "must be in (0, 0.6)");
+  if (!(o.log_every_s > 0)) throw OptionError("log_every_s", Num(o.log_every_s), "must be > 0");
+  cfd::make_drag_law(o.drag_law);  // throws on an unknown name
+}
+
+double DemStep(const SpoutRunOptions& o) {
+  return o.dem_time_step_s > 0 ? o.dem_time_step_s : 1e-5 * o.coarse_grain_ratio;
+}
+int ParticleCount(const SpoutRunOptions& o) {
+  if (o.n_particles > 0) return o.n_particles;
+  const double l = o.coarse_grain_ratio;
+  return static_cast<int>(std::lround(ReferenceParticleCount(o.load_g) / (l * l * l)));
+}
+
+FillOptions FillOptionsFor(const ParameterSet& set, const SpoutRunOptions& o) {
+  FillOptions f;
+  f.time_step_s = DemStep(o);
+  f.particle_diameter_m = set.particle.diameter_m * o.coarse_grain_ratio;
+  return f;
+}
+
+Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const SpoutRunOptions& o) {
+  Model m;
+  m.scene = MakeSpoutedBedScene(set, g, ParticleCount(o), FillOptionsFor(set, o));
+  std::vector<std::pair<double, double>> zr;
+  for (std::size_t i = 0; i < g.z_m.size(); ++i) zr.emplace_back(g.z_m[i], g.r_m[i]);
+  const double dx = o.cell_size_m > 0 ? o.cell_size_m : 3.0 * set.particle.diameter_m;
+  cfd::Grid grid = cfd::Grid::covering(cfd::RevolutionProfile(zr), dx, 1);
+  cfd::SolverOptions so;
+  so.density_kg_m3 = o.gas_density_kg_m3;
+  so.viscosity_pa_s = o.gas_viscosity_pa_s;
+  so.pressure_tolerance = o.pressure_tolerance;
+  so.pressure_solver = o.pressure_solver;
+  so.turbulence_model = o.turbulence_model;
+  so.inlet_velocity_m_s = o.protocol == SpoutProtocol::points ? o.velocities_m_s.front()
+                          : o.protocol == SpoutProtocol::ramp ? o.u_low_m_s
+                                                              : o.u_high_m_s;
+  m.jc0 = grid.ny() / 2 - 1;
+  m.jc1 = grid.ny() / 2;
+  m.k_bed0 = static_cast<int>(std::ceil((g.bed_bottom_z_m - grid.origin().z()) / dx - 0.5));
+  cfd::FlowSolver solver(std::move(grid), so);
+  cfd::CouplingOptions co;
+  co.drag_law = o.drag_law;
+  co.coupling_interval = o.coupling_interval;
+  co.mapping.method = cfd::ParseMappingMethod(o.mapping);
+  co.coarse_grain_ratio = o.coarse_grain_ratio;
+  co.mapping.ignore_above_top = true;  // the column continues above the gas outlet (docs/spouted_bed.md)
+  m.coupling = std::make_unique<cfd::CfdDemCoupling>(std::move(solver), *m.scene.system, co);
+  return m;
+}
+
+// Central-plane solid fraction (mean of the two rows straddling y = 0), nx*nz.
+void AddPlane(const Model& m, std::vector<double>& acc) {
+  const cfd::Grid& g = m.coupling->solver().grid();
+  const auto& eps = m.coupling->map().fluid_fraction();
+  const auto& solid = m.coupling->map().solid_volume_m3();
+  const auto& kappa = g.cell_open_fraction();
+  acc.resize(static_cast<std::size_t>(g.nx()) * g.nz(), 0.0);
+  for (int k = 0; k < g.nz(); ++k)
+    for (int i = 0; i < g.nx(); ++i) {
+      double s = 0;
+      for (int j : {m.jc0, m.jc1}) {
+        const std::size_t c = g.cell(i, j, k);
+        // unclamped solid fraction of the open volume
+        s += kappa[c] > 1e-3 ? std::min(1.0, solid[c] / (kappa[c] * g.cell_volume_m3())) : 0.0;
+      }
+      (void)eps;
+      acc[static_cast<std::size_t>(k) * g.nx() + i] += 0.5 * s;
+    }
+}
+
+// Solid-fraction criterion on a time-averaged plane: a 4-connected path of
+// open cells with phi < threshold from the freeboard (the top open layer) to
+// the lowest layer above the screen, inside the cone bottom radius.
+bool OpenChannel(const cfd::Grid& g, const SpoutedBedGeometry& geo, const std::vector<double>& phi, int k_bed0,
+                 double threshold, double* axis_max) {
+  const int nx = g.nx(), nz = g.nz();
+  auto open = [&](int i, int k) {
+    const Eigen::Vector3d c = g.cell_centre(i, g.ny() / 2, k);
+    return std::abs(c.x()) < geo.RadiusAt_m(c.z()) && c.z() > geo.bed_bottom_z_m;
+  };
+  std::vector<char> seen(static_cast<std::size_t>(nx) * nz, 0);
+  std::vector<std::pair<int, int>> stack;
+  for (int i = 0; i < nx; ++i)
+    if (open(i, nz - 1) && phi[(nz - 1) * nx + i] < threshold) stack.emplace_back(i, nz - 1);
+  bool reached = false;
+  while (!stack.empty()) {
+    auto [i, k] = stack.back();
+    stack.pop_back();
+    const std::size_t id = static_cast<std::size_t>(k) * nx + i;
+    if (seen[id]) continue;
+    seen[id] = 1;
+    if (k == k_bed0) reached = true;
+    const int di[4] = {1, -1, 0, 0}, dk[4] = {0, 0, 1, -1};
+    for (int q = 0; q < 4; ++q) {
+      const int a = i + di[q], b = k + dk[q];
+      if (a < 0 || a >= nx || b < k_bed0 || b >= nz) continue;
+      if (!open(a, b) || phi[static_cast<std::size_t>(b) * nx + a] >= threshold) continue;
+      stack.emplace_back(a, b);
+    }
+  }
+  // Largest solid fraction on the axis (the two columns straddling x = 0)
+  // between the screen and the static bed's top region: a closed spout shows
+  // a dense plug there.
+  double mx = 0;
+  for (int k = k_bed0; k < nz; ++k) {
+    const double zc = g.cell_centre(0, 0, k).z();
+    if (zc > geo.bed_bottom_z_m + 0.12) break;
+    mx = std::max({mx, phi[static_cast<std::size_t>(k) * nx + nx / 2 - 1], phi[static_cast<std::size_t>(k) * nx + nx / 2]});
+  }
+  if (axis_max) *axis_max = mx;
+  return reached;
+}
+
+}  // namespace
+
+SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o) {
+  Validate(o);
+  const auto wall0 = Clock::now();
+  auto log = [&](const std::string& s) {
+    if (o.log) o.log(s);
+  };
+  namespace fs = std::filesystem;
+  if (!o.out_dir.empty()) fs::create_directories(o.out_dir);
+  const std::string ckpt = !o.checkpoint_path.empty() ? o.checkpoint_path
+                           : o.out_dir.empty()         ? std::string()
+                                                       : o.out_dir + "/spout_checkpoint";
+
+  // ---- the static bed
+  std::string bed = o.bed_checkpoint;
+  if (bed.empty()) {
+    if (o.out_dir.empty()) throw OptionError("bed_checkpoint", "\"\"", "give a fill checkpoint or an out_dir to fill into");
+    bed = o.out_dir + "/bed_checkpoint.h5";
+    if (!(o.resume && fs::exists(bed))) {
+      FillOptions f = FillOptionsFor(set, o);
+      f.checkpoint_path = bed;
+      f.log = o.log;
+      log("filling the bed: " + std::to_string(ParticleCount(o)) + " particles of " +
+          Num(f.particle_diameter_m * 1e3) + " mm");
+      const FillResult fr = FillSpoutedBed(set, geo, ParticleCount(o), f);
+      log("bed filled: height " + Num(fr.bed_height_m * 100) + " cm, voidage " + Num(fr.bed_voidage) +
+          (fr.settled ? "" : " (NOT settled)"));
+      if (!o.out_dir.empty()) WriteFileAtomically(o.out_dir + "/bed_fill.json", FillResultJson(fr) + "\n");
+    }
+  } else if (!fs::exists(bed)) {
+    throw OptionError("bed_checkpoint", "\"" + bed + "\"", "file not found (make one with `demcal fill`)");
+  }
+
+  SpoutResult res;
+  res.n_particles = ParticleCount(o);
+  res.particle_diameter_m = set.particle.diameter_m * o.coarse_grain_ratio;
+  res.coarse_grain_ratio = o.coarse_grain_ratio;
+  {
+    const double mass = res.n_particles * set.particle.density_kg_m3 * kPi * std::pow(res.particle_diameter_m, 3) / 6;
+    res.bed_weight_per_area_pa = mass * 9.81 / (kPi * geo.cone_bottom_radius_m * geo.cone_bottom_radius_m);
+  }
+
+  const double z_low = geo.pressure_section_z_m;
+  const Schedule sched{o.protocol, o.u_low_m_s, o.u_high_m_s, o.ramp_rate_m_s2, o.hold_time_s, o.start_time_s};
+  const double ckpt_every = o.checkpoint_every_s;
+  RunState st;
+  std::string nx_nz;
+  cfd::CouplingTimings timings_total;
+
+  auto run_segment = [&](Model& m, double t_end, auto&& velocity_branch_at, double t_record_from) {
+    cfd::CfdDemCoupling& cpl = *m.coupling;
+    const cfd::Grid& g = cpl.solver().grid();
+    const double z_high = g.origin().z() + (g.nz() - 0.5) * g.dx();
+    const double dtf = cpl.fluid_time_step_s();
+    double next_log = st.time_s, next_ckpt = st.time_s + ckpt_every;
+    long cg_its = 0, cg_n = 0;
+    const auto w0 = Clock::now();
+    const double t0 = st.time_s;
+    while (st.time_s < t_end - 1e-12) {
+      auto [u, branch] = velocity_branch_at(st.time_s);
+      cpl.solver().set_inlet_velocity(u);
+      const cfd::StepReport rep = cpl.Step();
+      cg_its += rep.pressure_iterations;
+      ++cg_n;
+      st.time_s += dtf;
+      ++st.steps;
+      const double dp = cpl.FrictionalPressureDrop(z_low, z_high);
+      if (!std::isfinite(dp)) throw std::runtime_error("spout: pressure drop not finite at t = " + Num(st.time_s));
+      if (st.steps % 4 == 0) st.series.push_back({st.time_s, u, dp});
+      if (branch >= 0 && st.time_s >= t_record_from) {
+        const int idx = branch == 2 ? static_cast<int>(std::lround(u * 1000))
+                                    : static_cast<int>(std::floor((u - o.u_low_m_s) / o.bin_width_m_s + 1e-9));
+        Bin& b = st.bins[{branch, idx}];
+        b.u_sum += u;
+        b.dp_sum += dp;
+        b.dp_sq += dp * dp;
+        ++b.n;
+        if (st.steps % 5 == 0) {
+          AddPlane(m, b.phi_sum);
+          ++b.phi_n;
+        }
+      }
+      if (st.time_s >= next_log - 1e-12) {
+        const double el = std::chrono::duration<double>(Clock::now() - w0).count();
+        const double rate = (st.time_s - t0) > 0 ? el / (st.time_s - t0) : 0;
+        char buf[256];
+        std::snprintf(buf, sizeof buf,
+                      "t = %.3f s of %.3f  U = %.2f m/s  dp = %.1f Pa  [%s]  CG %.0f it/step  %.0f s wall, ~%.0f s left",
+                      st.time_s, t_end, u, dp, BranchName(branch), cg_n ? double(cg_its) / cg_n : 0.0, el,
+                      rate * (t_end - st.time_s));
+        cg_its = cg_n = 0;
+        log(buf);
+        next_log += o.log_every_s;
+      }
+      if (!ckpt.empty() && ckpt_every > 0 && st.time_s >= next_ckpt - 1e-12) {
+        cpl.WriteCheckpoint(ckpt);
+        WriteFileAtomically(ckpt + ".state.json", StateToJson(st).dump());
+        next_ckpt += ckpt_every;
+      }
+    }
+    const auto& t = cpl.timings();
+    timings_total.mapping_s += t.mapping_s;
+    timings_total.drag_s += t.drag_s;
+    timings_total.gas_solve_s += t.gas_solve_s;
+    timings_total.dem_s += t.dem_s;
+    timings_total.fluid_steps += t.fluid_steps;
+  };
+
+  Model model;
+  std::unique_ptr<cfd::FieldWriter> fields;
+  if (o.protocol != SpoutProtocol::points) {
+    model = BuildModel(set, geo, o);
+    const bool resumed = o.resume && !ckpt.empty() && fs::exists(ckpt + ".state.json");
+    if (resumed) {
+      model.coupling->ReadCheckpoint(ckpt);
+      std::ifstream f(ckpt + ".state.json");
+      st = StateFromJson(nlohmann::json::parse(f));
+      log("resumed from " + ckpt + " at t = " + Num(st.time_s) + " s");
+    } else {
+      dem::ReadCheckpoint(*model.scene.system, bed);
+    }
+    log(std::string("spout run: ") + std::to_string(res.n_particles) + " particles, grid " +
+        std::to_string(model.coupling->solver().grid().nx()) + " x " + std::to_string(model.coupling->solver().grid().ny()) +
+        " x " + std::to_string(model.coupling->solver().grid().nz()) + ", " + o.drag_law + ", " +
+        std::string(model.coupling->turbulence_model()) + ", simulated " + Num(sched.end()) + " s");
+    run_segment(model, sched.end(), [&](double t) { return sched.at(t); }, 0.0);
+  } else {
+    for (std::size_t p = 0; p < o.velocities_m_s.size(); ++p) {
+      const double u = o.velocities_m_s[p];
+      SpoutRunOptions op = o;
+      op.velocities_m_s = {u};
+      model = BuildModel(set, geo, op);
+      dem::ReadCheckpoint(*model.scene.system, bed);
+      const double t_begin = st.time_s;
+      log("point " + std::to_string(p + 1) + " of " + std::to_string(o.velocities_m_s.size()) + ": U = " + Num(u) +
+          " m/s, " + Num(o.point_time_s) + " s");
+      run_segment(model, t_begin + o.point_time_s, [u](double) { return std::pair<double, int>(u, 2); },
+                  t_begin + o.point_time_s - o.average_time_s);
+    }
+  }
+  res.turbulence_model = std::string(model.coupling->turbulence_model());
+  res.simulated_time_s = st.time_s;
+
+  // ---- curve and criteria
+  const cfd::Grid& g = model.coupling->solver().grid();
+  for (const auto& [key, b] : st.bins) {
+    if (b.n == 0) continue;
+    SpoutCurvePoint c;
+    c.branch = BranchName(key.first);
+    c.u_m_s = b.u_sum / b.n;
+    c.dp_pa = b.dp_sum / b.n;
+    c.dp_sd_pa = std::sqrt(std::max(0.0, b.dp_sq / b.n - c.dp_pa * c.dp_pa));
+    c.samples = b.n;
+    if (b.phi_n > 0) {
+      std::vector<double> phi(b.phi_sum);
+      for (double& v : phi) v /= b.phi_n;
+      c.channel = OpenChannel(g, geo, phi, model.k_bed0, o.channel_solid_fraction, &c.axis_solid_fraction_max);
+    }
+    res.curve.push_back(c);
+  }
+  std::vector<SpoutCurvePoint> falling, rising;
+  for (const auto& c : res.curve) (c.branch == "rising" ? rising : falling).push_back(c);
+  std::sort(falling.begin(), falling.end(), [](auto& a, auto& b) { return a.u_m_s > b.u_m_s; });
+  std::string notes;
+  if (!rising.empty()) {
+    res.dp_peak_pa = std::max_element(rising.begin(), rising.end(), [](auto& a, auto& b) { return a.dp_pa < b.dp_pa; })->dp_pa;
+  }
+  if (falling.size() >= 3) {
+    // Stable spouting: the upper third of the falling branch (highest
+    // velocities, well above U_ms by construction of u_high).
+    const std::size_t n3 = std::max<std::size_t>(1, falling.size() / 3);
+    double s = 0;
+    for (std::size_t i = 0; i < n3; ++i) s += falling[i].dp_pa;
+    const double stable = s / n3;
+    const double thr = stable * (1 + o.dp_jump_fraction);
+    std::size_t jump = falling.size();
+    for (std::size_t i = n3; i < falling.size(); ++i)
+      if (falling[i].dp_pa > thr) {
+        jump = i;
+        break;
+      }
+    double s2 = 0;
+    for (std::size_t i = 0; i < jump; ++i) s2 += falling[i].dp_pa;
+    res.dp_stable_pa = s2 / std::max<std::size_t>(1, jump);
+    if (jump < falling.size()) {
+      // Interpolate the threshold crossing between the last stable bin and the jump bin.
+      const auto& a = falling[jump - 1];
+      const auto& b = falling[jump];
+      const double thr2 = res.dp_stable_pa * (1 + o.dp_jump_fraction);
+      const double t = std::clamp((thr2 - a.dp_pa) / std::max(b.dp_pa - a.dp_pa, 1e-12), 0.0, 1.0);
+      res.u_ms_pressure_m_s = a.u_m_s + t * (b.u_m_s - a.u_m_s);
+      notes += "pressure criterion: dp leaves the stable level " + Num(res.dp_stable_pa) + " Pa by more than " +
+               Num(100 * o.dp_jump_fraction) + " % between " + Num(a.u_m_s) + " and " + Num(b.u_m_s) + " m/s. ";
+    } else {
+      notes += "pressure criterion: no rise of dp on the falling branch down to " + Num(falling.back().u_m_s) +
+               " m/s (U_ms below the range, or the bed does not collapse). ";
+    }
+    // Solid-fraction criterion: lowest velocity of the channel run from the top.
+    std::size_t last_open = falling.size();
+    for (std::size_t i = 0; i < falling.size(); ++i) {
+      if (!falling[i].channel) break;
+      last_open = i;
+    }
+    if (last_open == falling.size()) {
+      notes += "solid-fraction criterion: no open channel even at " + Num(falling.front().u_m_s) + " m/s. ";
+    } else if (last_open + 1 == falling.size()) {
+      notes += "solid-fraction criterion: channel open down to the lowest bin " + Num(falling.back().u_m_s) + " m/s. ";
+    } else {
+      res.u_ms_solid_fraction_m_s = 0.5 * (falling[last_open].u_m_s + falling[last_open + 1].u_m_s);
+      notes += "solid-fraction criterion: channel open at " + Num(falling[last_open].u_m_s) + " m/s, closed at " +
+               Num(falling[last_open + 1].u_m_s) + " m/s. ";
+    }
+  } else if (o.protocol == SpoutProtocol::points) {
+    notes += "points protocol: criteria from the falling branch need ramp or falling; see the curve. ";
+  }
+  res.notes = notes;
+  res.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+
+  // ---- files
+  if (!o.out_dir.empty()) {
+    {
+      std::ofstream f(o.out_dir + "/curve.csv");
+      f << "# demcal spout: " << res.n_particles << " particles (coarse-grain ratio " << o.coarse_grain_ratio
+        << "), drag " << o.drag_law << ", mapping " << o.mapping << ", turbulence " << res.turbulence_model
+        << "; dp = frictional pressure drop from the bed inlet section (z = " << z_low << " m) to the outlet\n";
+      f << "branch,u_m_s,dp_pa,dp_sd_pa,samples,channel,axis_solid_fraction_max\n";
+      for (const auto& c : res.curve)
+        f << c.branch << ',' << c.u_m_s << ',' << c.dp_pa << ',' << c.dp_sd_pa << ',' << c.samples << ','
+          << (c.channel ? 1 : 0) << ',' << c.axis_solid_fraction_max << '\n';
+    }
+    {
+      std::ofstream f(o.out_dir + "/series.csv");
+      f << "time_s,u_m_s,dp_pa\n";
+      for (const auto& s : st.series) f << s[0] << ',' << s[1] << ',' << s[2] << '\n';
+    }
+    {
+      // Central-plane time-averaged solid fraction per bin (long format).
+      std::ofstream f(o.out_dir + "/plane_solid_fraction.csv");
+      f << "branch,u_m_s,x_m,z_m,solid_fraction\n";
+      for (const auto& [key, b] : st.bins) {
+        if (b.phi_n == 0 || b.n == 0) continue;
+        for (int k = 0; k < g.nz(); ++k)
+          for (int i = 0; i < g.nx(); ++i) {
+            const Eigen::Vector3d c = g.cell_centre(i, 0, k);
+            if (std::abs(c.x()) > geo.RadiusAt_m(c.z()) + g.dx()) continue;
+            f << BranchName(key.first) << ',' << b.u_sum / b.n << ',' << c.x() << ',' << c.z() << ','
+              << b.phi_sum[static_cast<std::size_t>(k) * g.nx() + i] / b.phi_n << '\n';
+          }
+      }
+    }
+    if (o.write_fields) {
+      cfd::FieldWriter fw(o.out_dir + "/gas_final");
+      fw.Write(model.coupling->solver());
+      dem::SnapshotWriter pw(o.out_dir + "/particles_final");
+      pw.Write(*model.scene.system);
+    }
+    nlohmann::json tj = {{"fluid_steps", timings_total.fluid_steps},
+                         {"mapping_s", timings_total.mapping_s},
+                         {"drag_s", timings_total.drag_s},
+                         {"gas_solve_s", timings_total.gas_solve_s},
+                         {"dem_s", timings_total.dem_s}};
+    WriteFileAtomically(o.out_dir + "/timings.json", tj.dump(2) + "\n");
+    WriteFileAtomically(o.out_dir + "/result.json", SpoutResultJson(res, o) + "\n");
+  }
+  return res;
+}
+
+std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  nlohmann::json j;
+  j["load_g"] = o.load_g;
+  j["reduced_run"] = o.coarse_grain_ratio > 1.0;
+  j["coarse_grain_ratio"] = o.coarse_grain_ratio;
+  j["n_particles"] = r.n_particles;
+  j["particle_diameter_m"] = r.particle_diameter_m;
+  j["protocol"] = o.protocol == SpoutProtocol::points ? "points" : o.protocol == SpoutProtocol::ramp ? "ramp" : "falling";
+  j["drag_law"] = o.drag_law;
+  j["mapping"] = o.mapping;
+  j["turbulence_model"] = r.turbulence_model;
+  j["u_ms_m_s"] = {{"pressure_falling_branch", num(r.u_ms_pressure_m_s)},
+                   {"solid_fraction_channel", num(r.u_ms_solid_fraction_m_s)}};
+  j["dp_peak_pa"] = num(r.dp_peak_pa);
+  j["dp_stable_pa"] = num(r.dp_stable_pa);
+  j["bed_weight_per_area_pa"] = r.bed_weight_per_area_pa;
+  j["simulated_time_s"] = r.simulated_time_s;
+  j["wall_time_s"] = r.wall_time_s;
+  j["criteria"] = {{"dp_jump_fraction", o.dp_jump_fraction}, {"channel_solid_fraction", o.channel_solid_fraction}};
+  j["ramp"] = {{"u_low_m_s", o.u_low_m_s}, {"u_high_m_s", o.u_high_m_s}, {"rate_m_s2", o.ramp_rate_m_s2},
+               {"hold_time_s", o.hold_time_s}, {"bin_width_m_s", o.bin_width_m_s}};
+  // Reference paper (section 4.2 and conclusions): measured U_ms.
+  const double measured = o.load_g == 400 ? 14.83 : o.load_g == 300 ? 13.21 : 11.83;
+  j["reference_measured_u_ms_m_s"] = measured;
+  if (std::isfinite(r.u_ms_pressure_m_s))
+    j["deviation_pressure_criterion_pct"] = 100 * (r.u_ms_pressure_m_s - measured) / measured;
+  if (std::isfinite(r.u_ms_solid_fraction_m_s))
+    j["deviation_solid_fraction_criterion_pct"] = 100 * (r.u_ms_solid_fraction_m_s - measured) / measured;
+  nlohmann::json c = nlohmann::json::array();
+  for (const auto& p : r.curve)
+    c.push_back({{"branch", p.branch}, {"u_m_s", p.u_m_s}, {"dp_pa", p.dp_pa}, {"dp_sd_pa", p.dp_sd_pa},
+                 {"samples", p.samples}, {"channel", p.channel}, {"axis_solid_fraction_max", p.axis_solid_fraction_max}});
+  j["curve"] = c;
+  j["notes"] = r.notes;
+  return j.dump(2);
+}
+
+}  // namespace demcal::calib
