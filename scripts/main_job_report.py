@@ -1,43 +1,301 @@
 #!/usr/bin/python3
-"""Assembles out/report.md from the JSON files of scripts/run_main_job.sh."""
+"""Assembles out/report.md from the JSON files of scripts/run_main_job.sh.
+
+Usage:
+  main_job_report.py [OUT]                 print the report (markdown) on stdout
+  main_job_report.py --write-fitted-set OUT BASE.toml DEST.toml
+      write DEST.toml: BASE.toml with the six coefficients (and their [std.*])
+      replaced by the values of OUT/fit_{free_fall,inclined_plane,launch_ramp}.json;
+      exit 1 (message on stderr) when a fit is missing or the result does not
+      read back.
+"""
 import json
+import math
 import os
+import re
 import sys
 
-out = sys.argv[1] if len(sys.argv) > 1 else "out"
+TESTS = ("free_fall", "inclined_plane", "launch_ramp")
+SPOUT = "spout_400g_quick"
+NOTE_KEY = "main_job_fitted_set"
+NOTE = ("the six contact coefficients and their [std.*] are the main job's fits (demcal fit); notes on them "
+        "below, if any, describe the base set's values")
 
 
-def load(name):
+def load_from(out, name):
     path = os.path.join(out, name)
     if not os.path.exists(path):
         return None
     with open(path) as f:
         text = f.read().strip()
-    return json.loads(text) if text else None
+    if not text:
+        return None
+    try:
+        return json.loads(text)
+    except ValueError:
+        return None
 
 
-print("# demcal main job report\n")
-print("Data: experiments_data/synthetic (synthetic, 3 % noise; see file headers).\n")
-print("## Fitted coefficients (Ceres, 95 % intervals from the covariance)\n")
-print("| test | pair | coefficient | value | std | rmse |")
-print("| --- | --- | --- | --- | --- | --- |")
-for t in ("free_fall", "inclined_plane", "launch_ramp"):
-    j = load(f"fit_{t}.json")
+def finite(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+# ---------------------------------------------------------------- fitted set
+def write_fitted_set(out, base_path, dest):
+    fits = {}
+    for t in TESTS:
+        j = load_from(out, f"fit_{t}.json")
+        if not j or not j.get("params"):
+            print(f"main_job_report.py: no fit result {os.path.join(out, f'fit_{t}.json')}", file=sys.stderr)
+            return 1
+        fits[t] = j
+    # (section, key) -> (value, source test)
+    values = {}
+    for t, j in fits.items():
+        for pair, coeffs in j["params"].items():
+            for k, v in coeffs.items():
+                if not finite(v):
+                    print(f"main_job_report.py: fit_{t}.json: {pair}.{k} is not finite", file=sys.stderr)
+                    return 1
+                values[(pair, k)] = (float(v), t)
+                s = (j.get("std") or {}).get(pair, {}).get(k)
+                if finite(s):
+                    values[(f"std.{pair}", k)] = (float(s), t)
+    with open(base_path) as f:
+        lines = f.read().splitlines()
+    base_name = None
+    section = ""
+    done = set()
+    body = []
+    noted = False
+    header_done = False
+    key_re = re.compile(r"^\s*([A-Za-z0-9_]+)\s*=")
+    for ln in lines:
+        if not header_done:
+            if ln.strip() == "" or ln.lstrip().startswith("#"):
+                continue  # the base file's leading comment block describes the base, not this set
+            header_done = True
+        m_sec = re.match(r"^\s*\[([^\]]+)\]\s*(#.*)?$", ln)
+        if m_sec:
+            section = m_sec.group(1).strip()
+            body.append(ln)
+            if section == "notes":
+                body.append(f"{NOTE_KEY} = {json.dumps(NOTE)}")
+                noted = True
+            continue
+        m = key_re.match(ln)
+        if m:
+            key = m.group(1)
+            if section == "" and key == "name":
+                mm = re.match(r'^\s*name\s*=\s*"([^"]*)"', ln)
+                base_name = mm.group(1) if mm else "base"
+                ln = None  # written below
+            elif section == "" and key == "provenance":
+                ln = None
+            elif (section, key) in values:
+                v, t = values[(section, key)]
+                ln = f"{key} = {v!r}  # fitted: demcal fit --test {t}"
+                done.add((section, key))
+        if ln is not None:
+            body.append(ln)
+    if not noted:
+        body += ["", "[notes]", f"{NOTE_KEY} = {json.dumps(NOTE)}"]
+    missing = sorted(set(values) - done)
+    std_missing = [m for m in missing if m[0].startswith("std.")]
+    if std_missing:
+        print(f"main_job_report.py: warning: {base_path} has no line for " +
+              ", ".join(f"[{s}] {k}" for s, k in std_missing) + "; those standard errors are not written",
+              file=sys.stderr)
+        for m in std_missing:
+            del values[m]
+        missing = [m for m in missing if m not in std_missing]
+    if missing:
+        print(f"main_job_report.py: {base_path} has no line for " +
+              ", ".join(f"[{s}] {k}" for s, k in missing), file=sys.stderr)
+        return 1
+    name = (base_name or "base") + "_fitted"
+    srcs = ", ".join(f"{t} ({', '.join(sorted({k for (s, k), (_, tt) in values.items() if tt == t and not s.startswith('std')}))})"
+                     for t in TESTS)
+    prov = (f"fitted: demcal fit (scripts/run_main_job.sh) {srcs}, each fit with the base set {base_path} for the "
+            f"coefficients it does not fit; [std.*] = the fits' standard errors; all other fields from the base set")
+    head = [
+        "# Parameter set written by scripts/main_job_report.py --write-fitted-set (main job):",
+        f"# {base_path} with the six contact coefficients replaced by the main job's fits",
+        "# (out/fit_*.json). Regenerated by every main job run; do not edit.",
+        "",
+        f"name = {json.dumps(name)}",
+        f"provenance = {json.dumps(prov)}",
+    ]
+    text = "\n".join(head + body) + "\n"
+    tmp = dest + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(text)
+    # read back
+    try:
+        import tomllib
+        with open(tmp, "rb") as f:
+            back = tomllib.load(f)
+        for (s, k), (v, _) in values.items():
+            node = back
+            for part in s.split("."):
+                node = node[part]
+            if not math.isclose(node[k], v, rel_tol=0, abs_tol=0):
+                raise ValueError(f"[{s}] {k} reads back as {node[k]!r}, not {v!r}")
+    except ImportError:
+        pass
+    except (ValueError, KeyError, TypeError) as e:
+        os.remove(tmp)
+        print(f"main_job_report.py: the fitted set does not read back: {e}", file=sys.stderr)
+        return 1
+    os.replace(tmp, dest)
+    print(f"wrote {dest} ('{name}'):")
+    for (s, k), (v, t) in sorted(values.items()):
+        print(f"  [{s}] {k} = {v:.6g}  (fit {t})")
+    return 0
+
+
+# ---------------------------------------------------------------- report
+def pct(a, b):
+    return 100.0 * (a - b) / b
+
+
+def fmt(v, spec, none="not found"):
+    return format(v, spec) if finite(v) else none
+
+
+def spout_section(out, load):
+    print("## Spouted bed (400 g, QUICK reduced run)\n")
+    status = load(f"{SPOUT}.status.json") or {}
+    j = load(f"{SPOUT}.json")
+    res_dir = os.path.join(out, SPOUT)
+    if status.get("status") == "skipped":
+        msg = f"Not run: skipped ({status.get('reason', 'DEMCAL_MAIN_JOB_SKIP_SPOUT=1')})."
+        if os.path.exists(os.path.join(res_dir, "result.json")):
+            msg += f" An earlier run's output in `{res_dir}/` is not reported here."
+        print(msg + "\n")
+        return
     if not j:
-        print(f"| {t} | - | - | not run | | |")
-        continue
-    for pair, coeffs in j.get("params", {}).items():
-        for k, v in coeffs.items():
-            std = j.get("std", {}).get(pair, {}).get(k, float("nan"))
-            print(f"| {t} | {pair} | {k} | {v:.5g} | {std:.2g} | {j.get('rmse', float('nan')):.3g} |")
-print()
-c = load("compare.json")
-if c:
-    print("## Parameter sets compared on the data\n")
-    print("```")
-    print(json.dumps(c.get("ranking", c), indent=1)[:3000])
-    print("```\n")
-for t in ("free_fall", "inclined_plane", "launch_ramp"):
-    d = load(f"diagnose_{t}.json")
-    if d:
-        print(f"## Diagnosis, {t}: cause = {d.get('cause')}, discrepancy detected = {d.get('discrepancy_detected')}\n")
+        # the command's stdout JSON is written only at the end of a successful run
+        rc = status.get("rc")
+        what = f"failed (exit {rc})" if status.get("status") == "failed" else "did not finish or did not run"
+        print(f"**The QUICK spout run {what}**: no result in `{os.path.join(out, SPOUT + '.json')}`; "
+              f"see `{os.path.join(out, SPOUT + '.log')}`.\n")
+        return
+    measured = j.get("reference_measured_u_ms_m_s")
+    ums = j.get("u_ms_m_s") or {}
+    cg = j.get("coarse_grain_ratio")
+    ramp = j.get("ramp") or {}
+    params = j.get("parameter_set") or status.get("params") or "?"
+    kind = status.get("params_kind")
+    if kind is None:
+        kind = "fitted" if "fitted" in os.path.basename(str(params)) else "measured"
+    if kind == "fitted":
+        pnote = (f"`{params}`: the base measured set with the six coefficients fitted above "
+                 "(`scripts/main_job_report.py --write-fitted-set`)")
+    else:
+        pnote = (f"`{params}`: the shipped **measured** set (placeholders for the reference paper's Table 4); "
+                 "not the fitted set (`out/fitted_set.toml` was not written: see `out/fitted_set.log`, or the run was started by hand)")
+    print(f"Parameter set: {pnote}.\n")
+    ratio = f"{cg:g}" if finite(cg) else "?"
+    n = j.get("n_particles")
+    d = j.get("particle_diameter_m")
+    if j.get("reduced_run"):
+        text = (f"**Indicative only.** This is the QUICK reduced run (`demcal spout --quick`): coarse-grained parcels, "
+                f"coarse-grain ratio {ratio}")
+        if n is not None and finite(d):
+            text += (f" ({n} parcels of {d * 1e3:.2f} mm instead of the reference paper's 29,399 particles "
+                     f"of 2.93 mm)")
+        text += ", fast velocity ramps"
+        if all(finite(ramp.get(k)) for k in ("u_low_m_s", "u_high_m_s", "rate_m_s2", "bin_width_m_s")):
+            text += (f" ({ramp['u_low_m_s']:g}-{ramp['u_high_m_s']:g}-{ramp['u_low_m_s']:g} m/s at "
+                     f"{ramp['rate_m_s2']:g} m/s2, {ramp['bin_width_m_s']:g} m/s bins)")
+        if finite(j.get("simulated_time_s")):
+            text += f", {j['simulated_time_s']:.2f} s simulated"
+        text += (". The bed has little time to settle into each regime and the parcels are larger than the "
+                 "particles, so its U_ms is indicative only, not the full-scale prediction "
+                 "(`demcal spout` without `--quick`).\n")
+        print(text)
+    else:
+        print(f"Full-scale run (coarse-grain ratio {ratio}).\n")
+    print("| criterion | simulated U_ms (m/s) | measured U_ms (m/s, reference paper) | deviation |")
+    print("| --- | --- | --- | --- |")
+    for key, label in (("pressure_falling_branch", "pressure drop, falling branch"),
+                       ("solid_fraction_channel", "solid-fraction channel (central plane)")):
+        v = ums.get(key)
+        dev = f"{pct(v, measured):+.1f} %" if finite(v) and finite(measured) else "-"
+        print(f"| {label} | {fmt(v, '.2f')} | {fmt(measured, '.2f', '?')} | {dev} |")
+    print()
+    print(f"- dp_peak (rising branch): {fmt(j.get('dp_peak_pa'), '.0f', 'n/a')} Pa")
+    print(f"- dp_stable (stable spouting, falling branch): {fmt(j.get('dp_stable_pa'), '.0f', 'n/a')} Pa")
+    if finite(j.get("bed_weight_per_area_pa")):
+        print(f"- bed weight per cone-bottom area (for scale): {j['bed_weight_per_area_pa']:.0f} Pa")
+    if finite(j.get("wall_time_s")):
+        print(f"- wall time: {j['wall_time_s'] / 60:.1f} min")
+    if j.get("notes"):
+        print(f"- criteria notes: {j['notes'].strip()}")
+    print()
+    pngs = j.get("plot_png")
+    # links relative to the report (written into OUT)
+    if pngs:
+        print(f"Characteristic curve: [{SPOUT}/curve.png]({SPOUT}/curve.png)\n")
+        print(f"![characteristic curve, 400 g QUICK]({SPOUT}/curve.png)\n")
+        print(f"Central-plane solid fraction per velocity bin: "
+              f"[{SPOUT}/solid_fraction_plane.png]({SPOUT}/solid_fraction_plane.png)\n")
+    else:
+        note = j.get("plot_note") or "no figures"
+        print(f"No figures: {note}. Data: [{SPOUT}/curve.csv]({SPOUT}/curve.csv).\n")
+
+
+def report(out):
+    def load(name):
+        return load_from(out, name)
+
+    print("# demcal main job report\n")
+    print("Data: experiments_data/synthetic (synthetic, 3 % noise; see file headers).\n")
+    print("## Fitted coefficients (Ceres, 95 % intervals from the covariance)\n")
+    print("| test | pair | coefficient | value | std | rmse |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for t in TESTS:
+        j = load(f"fit_{t}.json")
+        if not j:
+            print(f"| {t} | - | - | not run | | |")
+            continue
+        for pair, coeffs in j.get("params", {}).items():
+            for k, v in coeffs.items():
+                std = j.get("std", {}).get(pair, {}).get(k, float("nan"))
+                std = std if finite(std) else float("nan")
+                rmse = j.get("rmse")
+                rmse = rmse if finite(rmse) else float("nan")
+                print(f"| {t} | {pair} | {k} | {v:.5g} | {std:.2g} | {rmse:.3g} |")
+    print()
+    if os.path.exists(os.path.join(out, "fitted_set.toml")):
+        print("All six fitted coefficients in one parameter set: `fitted_set.toml` "
+              "(the set the spouted-bed step below is given).\n")
+    c = load("compare.json")
+    if c:
+        print("## Parameter sets compared on the data\n")
+        print("```")
+        print(json.dumps(c.get("ranking", c), indent=1)[:3000])
+        print("```\n")
+    for t in TESTS:
+        d = load(f"diagnose_{t}.json")
+        if d:
+            print(f"## Diagnosis, {t}: cause = {d.get('cause')}, discrepancy detected = {d.get('discrepancy_detected')}\n")
+    spout_section(out, load)
+
+
+def main(argv):
+    if len(argv) > 1 and argv[1] == "--write-fitted-set":
+        if len(argv) != 5:
+            print(__doc__.strip(), file=sys.stderr)
+            return 1
+        return write_fitted_set(argv[2], argv[3], argv[4])
+    if len(argv) > 1 and argv[1] in ("-h", "--help"):
+        print(__doc__.strip(), file=sys.stderr)
+        return 0
+    report(argv[1] if len(argv) > 1 else "out")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

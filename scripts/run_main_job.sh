@@ -6,8 +6,13 @@
 #      95 % intervals) to the drop, slide and roll data;
 #   3. the measured and literature parameter sets compared on the data;
 #   4. the discrepancy diagnosis of each test (residual plots in out/diagnose_*);
-# and writes out/report.md with the figures. Later stages (the spouted bed)
-# are added here as they land.
+#   5. the conical spouted bed, 400 g, QUICK reduced run (`demcal spout --quick`:
+#      coarse-grained parcels, fast ramps; about 10 min on 2 cores) with the
+#      fitted parameter set (out/fitted_set.toml: the base set with the six
+#      fitted coefficients; the base measured set if that cannot be written);
+#      skipped with DEMCAL_MAIN_JOB_SKIP_SPOUT=1;
+# and writes out/report.md with the figures. A failed spout run still gets the
+# report (which says so); the script then exits with the spout's status.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DEMCAL=${DEMCAL:-build/demcal}
@@ -19,9 +24,22 @@ for t in free_fall inclined_plane launch_ramp; do
   echo "== virtual $t ($PARAMS on $DATA/$t.csv) =="
   "$DEMCAL" virtual --test "$t" --params "$PARAMS" --data "$DATA/$t.csv" --json > "out/virtual_$t.json" 2> "out/virtual_$t.log"
   echo "== fit $t =="
-  "$DEMCAL" fit --test "$t" --params "$PARAMS" --data "$DATA/$t.csv" --json > "out/fit_$t.json" 2> "out/fit_$t.log"
+  "$DEMCAL" fit --test "$t" --params "$PARAMS" --data "$DATA/$t.csv" --out "out/fitted_$t.toml" --json > "out/fit_$t.json" 2> "out/fit_$t.log"
   grep -E "^\s+(pp|pw)\." "out/fit_$t.log" || true
 done
+# One set with all six fitted coefficients (each `demcal fit` writes the base
+# set with only its own test's coefficients replaced): the spouted bed uses it.
+echo "== fitted parameter set (all three fits) =="
+if /usr/bin/python3 scripts/main_job_report.py --write-fitted-set out "$PARAMS" out/fitted_set.toml > out/fitted_set.log 2>&1; then
+  SPOUT_PARAMS=out/fitted_set.toml
+  SPOUT_PARAMS_KIND=fitted
+else
+  rm -f out/fitted_set.toml
+  echo "could not write out/fitted_set.toml; the spouted bed uses $PARAMS" >> out/fitted_set.log
+  SPOUT_PARAMS=$PARAMS
+  SPOUT_PARAMS_KIND=measured
+fi
+cat out/fitted_set.log
 echo "== compare measured vs literature =="
 "$DEMCAL" compare --sets "$PARAMS,$LIT" --data "$DATA" --json > out/compare.json 2> out/compare.log
 tail -n 12 out/compare.log || true
@@ -29,6 +47,25 @@ for t in free_fall inclined_plane launch_ramp; do
   echo "== diagnose $t =="
   "$DEMCAL" diagnose --test "$t" --data "$DATA/$t.csv" --out-dir "out/diagnose_$t" --json > "out/diagnose_$t.json" 2> "out/diagnose_$t.log"
 done
+SPOUT_OUT=out/spout_400g_quick
+SPOUT_RC=0
+if [[ "${DEMCAL_MAIN_JOB_SKIP_SPOUT:-0}" == "1" ]]; then
+  echo "== spout 400 g QUICK: skipped (DEMCAL_MAIN_JOB_SKIP_SPOUT=1) =="
+  printf '{"status": "skipped", "reason": "DEMCAL_MAIN_JOB_SKIP_SPOUT=1", "params": "%s", "params_kind": "%s"}\n' \
+    "$SPOUT_PARAMS" "$SPOUT_PARAMS_KIND" > out/spout_400g_quick.status.json
+else
+  echo "== spout 400 g QUICK (reduced run, coarse-grained; ~10 min) with $SPOUT_PARAMS ($SPOUT_PARAMS_KIND) =="
+  # no stale curve/result from an earlier run may stand in for this one
+  rm -f "$SPOUT_OUT"/{result.json,curve.csv,series.csv,plane_solid_fraction.csv,curve.png,solid_fraction_plane.png}
+  "$DEMCAL" spout --quick --load-g 400 --params "$SPOUT_PARAMS" --out "$SPOUT_OUT" --json \
+    > out/spout_400g_quick.json 2> out/spout_400g_quick.log || SPOUT_RC=$?
+  if [[ $SPOUT_RC -eq 0 ]]; then status=ok; else status=failed; fi
+  printf '{"status": "%s", "rc": %d, "params": "%s", "params_kind": "%s", "out_dir": "%s", "log": "out/spout_400g_quick.log"}\n' \
+    "$status" "$SPOUT_RC" "$SPOUT_PARAMS" "$SPOUT_PARAMS_KIND" "$SPOUT_OUT" > out/spout_400g_quick.status.json
+  tail -n 4 out/spout_400g_quick.log || true
+  [[ $SPOUT_RC -eq 0 ]] || echo "demcal spout FAILED (exit $SPOUT_RC): see out/spout_400g_quick.log" >&2
+fi
 /usr/bin/python3 scripts/main_job_report.py out > out/report.md
 echo "== wrote out/report.md =="
 cat out/report.md
+exit "$SPOUT_RC"
