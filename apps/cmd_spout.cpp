@@ -25,11 +25,11 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   struct Args {
     int load_g = 400;
     std::string params = "experiments_data/parameter_sets/measured.toml";
-    std::string geometry, bed, out, protocol, drag = "gidaspow", mapping = "trilinear";
+    std::string geometry, bed, out, protocol, drag = "gidaspow", mapping = "trilinear", turbulence = "laminar";
     bool quick = false, resume = false, no_fields = false, no_plots = false;
     int particles = 0, interval = 0;
     double cg = 0, u_low = 0, u_high = 0, rate = 0, hold = -1, start = -1, bin = 0, point_time = 0, avg_time = 0;
-    double cell = 0, dt = 0, jump = 0, channel = 0, log_every = 0;
+    double cell = 0, dt = 0, jump = 0, channel = 0, log_every = 0, ckpt_every = -1, stop_at = 0;
     std::vector<double> velocities;
   };
   auto a = std::make_shared<Args>();
@@ -52,6 +52,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--point-time", a->point_time, "points: simulated time per point (s; default 9)");
   sub->add_option("--average-time", a->avg_time, "points: averaged final part (s; default 2)");
   sub->add_option("--drag-law", a->drag, "gidaspow (default), wen_yu, ergun, di_felice, beetstra, koch_hill");
+  sub->add_option("--turbulence", a->turbulence, "laminar (default) or k_epsilon (the reference paper's model)");
   sub->add_option("--mapping", a->mapping, "void-fraction mapping: trilinear (default), divided, gaussian");
   sub->add_option("--coarse-grain", a->cg, "coarse-grain ratio l >= 1 (parcels of l d; n / l^3 of them)");
   sub->add_option("--particles", a->particles, "override the particle (parcel) count");
@@ -63,6 +64,8 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--log-every", a->log_every, "simulated seconds between progress lines (default 0.05)");
   sub->add_option("--bed", a->bed, "fill checkpoint to start from (default: fill into the output directory)");
   sub->add_option("--out", a->out, "output directory (default out/spout_<load>g[_quick])");
+  sub->add_option("--checkpoint-every", a->ckpt_every, "simulated seconds between checkpoints (default 0.25; 0: none)");
+  sub->add_option("--stop-at", a->stop_at, "stop at this simulated time with a checkpoint (continue with --resume)");
   sub->add_flag("--resume", a->resume, "continue a killed run from its checkpoint in the output directory");
   sub->add_flag("--no-fields", a->no_fields, "do not write HDF5/XDMF fields");
   sub->add_flag("--no-plots", a->no_plots, "do not call scripts/plot_spout.py");
@@ -99,8 +102,11 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
       if (a->jump > 0) o.dp_jump_fraction = a->jump;
       if (a->channel > 0) o.channel_solid_fraction = a->channel;
       if (a->log_every > 0) o.log_every_s = a->log_every;
+      if (a->ckpt_every >= 0) o.checkpoint_every_s = a->ckpt_every;
+      if (a->stop_at > 0) o.stop_at_s = a->stop_at;
       o.drag_law = a->drag;
       o.mapping = a->mapping;
+      o.turbulence_model = a->turbulence;
       o.bed_checkpoint = a->bed;
       o.out_dir = !a->out.empty() ? a->out : "out/spout_" + std::to_string(a->load_g) + "g" + (a->quick ? "_quick" : "");
       o.resume = a->resume;
@@ -115,6 +121,12 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
                      "prediction\n",
                      o.coarse_grain_ratio);
       const calib::SpoutResult r = calib::RunSpout(set, g, o);
+      if (r.stopped) {
+        std::fprintf(stderr, "demcal spout: stopped at t = %.4f s as asked (--stop-at); rerun with --resume\n",
+                     r.simulated_time_s);
+        EmitJson(common, {{"stopped", true}, {"simulated_time_s", r.simulated_time_s}, {"out_dir", o.out_dir}});
+        return 3;
+      }
       nlohmann::json j = nlohmann::json::parse(calib::SpoutResultJson(r, o));
       j["parameter_set"] = a->params;
       j["out_dir"] = o.out_dir;

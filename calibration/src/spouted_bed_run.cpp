@@ -179,7 +179,22 @@ void Validate(const SpoutRunOptions& o) {
   if (!(o.channel_solid_fraction > 0 && o.channel_solid_fraction < 0.6))
     throw OptionError("channel_solid_fraction", Num(o.channel_solid_fraction), "must be in (0, 0.6)");
   if (!(o.log_every_s > 0)) throw OptionError("log_every_s", Num(o.log_every_s), "must be > 0");
-  cfd::make_drag_law(o.drag_law);  // throws on an unknown name
+  try {
+    cfd::make_drag_law(o.drag_law);
+  } catch (const std::invalid_argument&) {
+    std::string names;
+    for (const auto& n : cfd::drag_law_names()) names += (names.empty() ? "" : ", ") + n;
+    throw OptionError("drag_law", "\"" + o.drag_law + "\"", "must be one of " + names);
+  }
+  try {
+    cfd::ParseMappingMethod(o.mapping);
+  } catch (const std::invalid_argument&) {
+    throw OptionError("mapping", "\"" + o.mapping + "\"", "must be trilinear, divided or gaussian");
+  }
+  if (o.turbulence_model != "laminar" && o.turbulence_model != "k_epsilon")
+    throw OptionError("turbulence_model", "\"" + o.turbulence_model + "\"", "must be laminar or k_epsilon");
+  if (o.pressure_solver != "amg_cg" && o.pressure_solver != "ic_cg")
+    throw OptionError("pressure_solver", "\"" + o.pressure_solver + "\"", "must be amg_cg or ic_cg");
 }
 
 double DemStep(const SpoutRunOptions& o) {
@@ -248,47 +263,24 @@ void AddPlane(const Model& m, std::vector<double>& acc) {
     }
 }
 
-// Solid-fraction criterion on a time-averaged plane: a 4-connected path of
-// open cells with phi < threshold from the freeboard (the top open layer) to
-// the lowest layer above the screen, inside the cone bottom radius.
-bool OpenChannel(const cfd::Grid& g, const SpoutedBedGeometry& geo, const std::vector<double>& phi, int k_bed0,
-                 double threshold, double* axis_max) {
+bool OpenChannelOnGrid(const cfd::Grid& g, const SpoutedBedGeometry& geo, const std::vector<double>& phi, int k_bed0,
+                       double threshold, double* axis_max) {
   const int nx = g.nx(), nz = g.nz();
-  auto open = [&](int i, int k) {
-    const Eigen::Vector3d c = g.cell_centre(i, g.ny() / 2, k);
-    return std::abs(c.x()) < geo.RadiusAt_m(c.z()) && c.z() > geo.bed_bottom_z_m;
-  };
-  std::vector<char> seen(static_cast<std::size_t>(nx) * nz, 0);
-  std::vector<std::pair<int, int>> stack;
-  for (int i = 0; i < nx; ++i)
-    if (open(i, nz - 1) && phi[(nz - 1) * nx + i] < threshold) stack.emplace_back(i, nz - 1);
-  bool reached = false;
-  while (!stack.empty()) {
-    auto [i, k] = stack.back();
-    stack.pop_back();
-    const std::size_t id = static_cast<std::size_t>(k) * nx + i;
-    if (seen[id]) continue;
-    seen[id] = 1;
-    if (k == k_bed0) reached = true;
-    const int di[4] = {1, -1, 0, 0}, dk[4] = {0, 0, 1, -1};
-    for (int q = 0; q < 4; ++q) {
-      const int a = i + di[q], b = k + dk[q];
-      if (a < 0 || a >= nx || b < k_bed0 || b >= nz) continue;
-      if (!open(a, b) || phi[static_cast<std::size_t>(b) * nx + a] >= threshold) continue;
-      stack.emplace_back(a, b);
+  std::vector<char> inside(static_cast<std::size_t>(nx) * nz, 0);
+  for (int k = 0; k < nz; ++k)
+    for (int i = 0; i < nx; ++i) {
+      const Eigen::Vector3d c = g.cell_centre(i, g.ny() / 2, k);
+      inside[static_cast<std::size_t>(k) * nx + i] = std::abs(c.x()) < geo.RadiusAt_m(c.z()) && c.z() > geo.bed_bottom_z_m;
     }
-  }
-  // Largest solid fraction on the axis (the two columns straddling x = 0)
-  // between the screen and the static bed's top region: a closed spout shows
-  // a dense plug there.
+  // Largest solid fraction on the axis (the columns straddling x = 0) in the
+  // lowest 12 cm above the screen: a closed spout shows a dense plug there.
   double mx = 0;
   for (int k = k_bed0; k < nz; ++k) {
-    const double zc = g.cell_centre(0, 0, k).z();
-    if (zc > geo.bed_bottom_z_m + 0.12) break;
+    if (g.cell_centre(0, 0, k).z() > geo.bed_bottom_z_m + 0.12) break;
     mx = std::max({mx, phi[static_cast<std::size_t>(k) * nx + nx / 2 - 1], phi[static_cast<std::size_t>(k) * nx + nx / 2]});
   }
   if (axis_max) *axis_max = mx;
-  return reached;
+  return OpenSpoutChannel(phi, nx, nz, k_bed0, inside, threshold);
 }
 
 }  // namespace
@@ -338,7 +330,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   const Schedule sched{o.protocol, o.u_low_m_s, o.u_high_m_s, o.ramp_rate_m_s2, o.hold_time_s, o.start_time_s};
   const double ckpt_every = o.checkpoint_every_s;
   RunState st;
-  std::string nx_nz;
+  bool stopped = false;
   cfd::CouplingTimings timings_total;
 
   auto run_segment = [&](Model& m, double t_end, auto&& velocity_branch_at, double t_record_from) {
@@ -386,6 +378,14 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
         log(buf);
         next_log += o.log_every_s;
       }
+      if (o.stop_at_s > 0 && st.time_s >= o.stop_at_s - 1e-12 && st.time_s < t_end - 1e-12) {
+        if (ckpt.empty()) throw OptionError("stop_at_s", Num(o.stop_at_s), "needs a checkpoint path or out_dir");
+        cpl.WriteCheckpoint(ckpt);
+        WriteFileAtomically(ckpt + ".state.json", StateToJson(st).dump());
+        stopped = true;
+        log("stopped at t = " + Num(st.time_s) + " s (stop_at_s); continue with resume");
+        break;
+      }
       if (!ckpt.empty() && ckpt_every > 0 && st.time_s >= next_ckpt - 1e-12) {
         cpl.WriteCheckpoint(ckpt);
         WriteFileAtomically(ckpt + ".state.json", StateToJson(st).dump());
@@ -418,6 +418,10 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
         " x " + std::to_string(model.coupling->solver().grid().nz()) + ", " + o.drag_law + ", " +
         std::string(model.coupling->turbulence_model()) + ", simulated " + Num(sched.end()) + " s");
     run_segment(model, sched.end(), [&](double t) { return sched.at(t); }, 0.0);
+    if (!ckpt.empty() && !stopped) {  // final state: a resume after the end only re-analyses
+      model.coupling->WriteCheckpoint(ckpt);
+      WriteFileAtomically(ckpt + ".state.json", StateToJson(st).dump());
+    }
   } else {
     for (std::size_t p = 0; p < o.velocities_m_s.size(); ++p) {
       const double u = o.velocities_m_s[p];
@@ -430,10 +434,16 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
           " m/s, " + Num(o.point_time_s) + " s");
       run_segment(model, t_begin + o.point_time_s, [u](double) { return std::pair<double, int>(u, 2); },
                   t_begin + o.point_time_s - o.average_time_s);
+      if (stopped) break;
     }
   }
   res.turbulence_model = std::string(model.coupling->turbulence_model());
   res.simulated_time_s = st.time_s;
+  if (stopped) {
+    res.stopped = true;
+    res.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+    return res;
+  }
 
   // ---- curve and criteria
   const cfd::Grid& g = model.coupling->solver().grid();
@@ -448,66 +458,20 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
     if (b.phi_n > 0) {
       std::vector<double> phi(b.phi_sum);
       for (double& v : phi) v /= b.phi_n;
-      c.channel = OpenChannel(g, geo, phi, model.k_bed0, o.channel_solid_fraction, &c.axis_solid_fraction_max);
+      c.channel = OpenChannelOnGrid(g, geo, phi, model.k_bed0, o.channel_solid_fraction, &c.axis_solid_fraction_max);
     }
     res.curve.push_back(c);
   }
-  std::vector<SpoutCurvePoint> falling, rising;
-  for (const auto& c : res.curve) (c.branch == "rising" ? rising : falling).push_back(c);
-  std::sort(falling.begin(), falling.end(), [](auto& a, auto& b) { return a.u_m_s > b.u_m_s; });
-  std::string notes;
-  if (!rising.empty()) {
-    res.dp_peak_pa = std::max_element(rising.begin(), rising.end(), [](auto& a, auto& b) { return a.dp_pa < b.dp_pa; })->dp_pa;
+  {
+    const SpoutCriteria cr = ApplySpoutCriteria(res.curve, o.dp_jump_fraction);
+    res.u_ms_pressure_m_s = cr.u_ms_pressure_m_s;
+    res.u_ms_solid_fraction_m_s = cr.u_ms_solid_fraction_m_s;
+    res.dp_peak_pa = cr.dp_peak_pa;
+    res.dp_stable_pa = cr.dp_stable_pa;
+    res.notes = cr.notes;
+    if (o.protocol == SpoutProtocol::points)
+      res.notes += "points protocol: the U_ms criteria need a falling branch (ramp or falling protocol); see the curve. ";
   }
-  if (falling.size() >= 3) {
-    // Stable spouting: the upper third of the falling branch (highest
-    // velocities, well above U_ms by construction of u_high).
-    const std::size_t n3 = std::max<std::size_t>(1, falling.size() / 3);
-    double s = 0;
-    for (std::size_t i = 0; i < n3; ++i) s += falling[i].dp_pa;
-    const double stable = s / n3;
-    const double thr = stable * (1 + o.dp_jump_fraction);
-    std::size_t jump = falling.size();
-    for (std::size_t i = n3; i < falling.size(); ++i)
-      if (falling[i].dp_pa > thr) {
-        jump = i;
-        break;
-      }
-    double s2 = 0;
-    for (std::size_t i = 0; i < jump; ++i) s2 += falling[i].dp_pa;
-    res.dp_stable_pa = s2 / std::max<std::size_t>(1, jump);
-    if (jump < falling.size()) {
-      // Interpolate the threshold crossing between the last stable bin and the jump bin.
-      const auto& a = falling[jump - 1];
-      const auto& b = falling[jump];
-      const double thr2 = res.dp_stable_pa * (1 + o.dp_jump_fraction);
-      const double t = std::clamp((thr2 - a.dp_pa) / std::max(b.dp_pa - a.dp_pa, 1e-12), 0.0, 1.0);
-      res.u_ms_pressure_m_s = a.u_m_s + t * (b.u_m_s - a.u_m_s);
-      notes += "pressure criterion: dp leaves the stable level " + Num(res.dp_stable_pa) + " Pa by more than " +
-               Num(100 * o.dp_jump_fraction) + " % between " + Num(a.u_m_s) + " and " + Num(b.u_m_s) + " m/s. ";
-    } else {
-      notes += "pressure criterion: no rise of dp on the falling branch down to " + Num(falling.back().u_m_s) +
-               " m/s (U_ms below the range, or the bed does not collapse). ";
-    }
-    // Solid-fraction criterion: lowest velocity of the channel run from the top.
-    std::size_t last_open = falling.size();
-    for (std::size_t i = 0; i < falling.size(); ++i) {
-      if (!falling[i].channel) break;
-      last_open = i;
-    }
-    if (last_open == falling.size()) {
-      notes += "solid-fraction criterion: no open channel even at " + Num(falling.front().u_m_s) + " m/s. ";
-    } else if (last_open + 1 == falling.size()) {
-      notes += "solid-fraction criterion: channel open down to the lowest bin " + Num(falling.back().u_m_s) + " m/s. ";
-    } else {
-      res.u_ms_solid_fraction_m_s = 0.5 * (falling[last_open].u_m_s + falling[last_open + 1].u_m_s);
-      notes += "solid-fraction criterion: channel open at " + Num(falling[last_open].u_m_s) + " m/s, closed at " +
-               Num(falling[last_open + 1].u_m_s) + " m/s. ";
-    }
-  } else if (o.protocol == SpoutProtocol::points) {
-    notes += "points protocol: criteria from the falling branch need ramp or falling; see the curve. ";
-  }
-  res.notes = notes;
   res.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
 
   // ---- files
@@ -557,6 +521,99 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
     WriteFileAtomically(o.out_dir + "/result.json", SpoutResultJson(res, o) + "\n");
   }
   return res;
+}
+
+SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, double dp_jump_fraction) {
+  SpoutCriteria out;
+  std::vector<SpoutCurvePoint> falling, rising;
+  for (const auto& c : curve) {
+    if (c.branch == "rising") rising.push_back(c);
+    else if (c.branch == "falling") falling.push_back(c);
+  }
+  std::sort(falling.begin(), falling.end(), [](auto& a, auto& b) { return a.u_m_s > b.u_m_s; });
+  std::string notes;
+  if (!rising.empty()) {
+    out.dp_peak_pa = std::max_element(rising.begin(), rising.end(), [](auto& a, auto& b) { return a.dp_pa < b.dp_pa; })->dp_pa;
+  }
+  if (falling.size() >= 3) {
+    // Stable spouting: the upper third of the falling branch (highest
+    // velocities, well above U_ms by construction of u_high).
+    const std::size_t n3 = std::max<std::size_t>(1, falling.size() / 3);
+    double s = 0;
+    for (std::size_t i = 0; i < n3; ++i) s += falling[i].dp_pa;
+    const double stable = s / n3;
+    const double thr = stable * (1 + dp_jump_fraction);
+    std::size_t jump = falling.size();
+    for (std::size_t i = n3; i < falling.size(); ++i)
+      if (falling[i].dp_pa > thr) {
+        jump = i;
+        break;
+      }
+    double s2 = 0;
+    for (std::size_t i = 0; i < jump; ++i) s2 += falling[i].dp_pa;
+    out.dp_stable_pa = s2 / std::max<std::size_t>(1, jump);
+    if (jump < falling.size()) {
+      // Interpolate the threshold crossing between the last stable bin and the jump bin.
+      const auto& a = falling[jump - 1];
+      const auto& b = falling[jump];
+      const double thr2 = out.dp_stable_pa * (1 + dp_jump_fraction);
+      const double t = std::clamp((thr2 - a.dp_pa) / std::max(b.dp_pa - a.dp_pa, 1e-12), 0.0, 1.0);
+      out.u_ms_pressure_m_s = a.u_m_s + t * (b.u_m_s - a.u_m_s);
+      notes += "pressure criterion: dp leaves the stable level " + Num(out.dp_stable_pa) + " Pa by more than " +
+               Num(100 * dp_jump_fraction) + " % between " + Num(a.u_m_s) + " and " + Num(b.u_m_s) + " m/s. ";
+    } else {
+      notes += "pressure criterion: no rise of dp on the falling branch down to " + Num(falling.back().u_m_s) +
+               " m/s (U_ms below the range, or the bed does not collapse). ";
+    }
+    // Solid-fraction criterion: lowest velocity of the channel run from the top.
+    std::size_t last_open = falling.size();
+    for (std::size_t i = 0; i < falling.size(); ++i) {
+      if (!falling[i].channel) break;
+      last_open = i;
+    }
+    if (last_open == falling.size()) {
+      notes += "solid-fraction criterion: no open channel even at " + Num(falling.front().u_m_s) + " m/s. ";
+    } else if (last_open + 1 == falling.size()) {
+      notes += "solid-fraction criterion: channel open down to the lowest bin " + Num(falling.back().u_m_s) + " m/s. ";
+    } else {
+      out.u_ms_solid_fraction_m_s = 0.5 * (falling[last_open].u_m_s + falling[last_open + 1].u_m_s);
+      notes += "solid-fraction criterion: channel open at " + Num(falling[last_open].u_m_s) + " m/s, closed at " +
+               Num(falling[last_open + 1].u_m_s) + " m/s. ";
+    }
+  } else if (!falling.empty()) {
+    notes += "fewer than 3 falling-branch bins: no criteria. ";
+  }
+  out.notes = notes;
+  return out;
+}
+
+bool OpenSpoutChannel(const std::vector<double>& phi, int nx, int nz, int k_bed0, const std::vector<char>& inside,
+                      double threshold) {
+  if (phi.size() != static_cast<std::size_t>(nx) * nz || inside.size() != phi.size())
+    throw std::invalid_argument("OpenSpoutChannel: plane sizes do not match nx * nz");
+  std::vector<char> seen(phi.size(), 0);
+  std::vector<std::pair<int, int>> stack;
+  auto low = [&](int i, int k) {
+    const std::size_t id = static_cast<std::size_t>(k) * nx + i;
+    return inside[id] && phi[id] < threshold;
+  };
+  for (int i = 0; i < nx; ++i)
+    if (low(i, nz - 1)) stack.emplace_back(i, nz - 1);
+  while (!stack.empty()) {
+    auto [i, k] = stack.back();
+    stack.pop_back();
+    const std::size_t id = static_cast<std::size_t>(k) * nx + i;
+    if (seen[id]) continue;
+    seen[id] = 1;
+    if (k == k_bed0) return true;
+    const int di[4] = {1, -1, 0, 0}, dk[4] = {0, 0, 1, -1};
+    for (int q = 0; q < 4; ++q) {
+      const int a = i + di[q], b = k + dk[q];
+      if (a < 0 || a >= nx || b < k_bed0 || b >= nz || !low(a, b)) continue;
+      stack.emplace_back(a, b);
+    }
+  }
+  return false;
 }
 
 std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o) {

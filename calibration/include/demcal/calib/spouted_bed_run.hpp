@@ -85,6 +85,10 @@ struct SpoutRunOptions {
   std::string checkpoint_path;      // coupled checkpoint (resume); empty: out_dir/spout_checkpoint
   double checkpoint_every_s = 0.25; // simulated seconds between checkpoints (0: never)
   bool resume = false;              // continue from checkpoint_path if it exists
+  // Stop (checkpoint written, SpoutResult::stopped) once this simulated time
+  // is reached: 0 = run to the end. For tests of resume and for splitting a
+  // long run into sessions.
+  double stop_at_s = 0;
   bool write_fields = true;         // HDF5/XDMF snapshots per velocity bin
   double log_every_s = 0.05;        // simulated seconds between progress lines
   std::function<void(const std::string&)> log;  // progress lines; may be empty
@@ -114,6 +118,7 @@ struct SpoutResult {
   double wall_time_s = 0;
   std::string turbulence_model;
   std::string notes;                   // what the criteria found (human-readable)
+  bool stopped = false;                // stop_at_s reached: checkpoint written, no curve yet
 };
 
 // Runs the protocol. Throws InputError for bad options, std::runtime_error
@@ -128,5 +133,28 @@ SpoutRunOptions QuickSpoutOptions(int load_g);
 int ReferenceParticleCount(int load_g);
 
 std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o);
+
+// ---- the criteria on their own (used by RunSpout; exposed for tests)
+struct SpoutCriteria {
+  double u_ms_pressure_m_s = std::numeric_limits<double>::quiet_NaN();
+  double u_ms_solid_fraction_m_s = std::numeric_limits<double>::quiet_NaN();
+  double dp_peak_pa = std::numeric_limits<double>::quiet_NaN();
+  double dp_stable_pa = std::numeric_limits<double>::quiet_NaN();
+  std::string notes;
+};
+// From binned branches (SpoutCurvePoint with branch "rising"/"falling" and
+// `channel` set): dp_peak = max of the rising bins; on the falling branch,
+// sorted by falling velocity, the stable level is the mean dp of the upper
+// third of the bins (extended down to the last bin before the jump), the
+// pressure U_ms is where dp first exceeds stable x (1 + dp_jump_fraction)
+// (linear between the last stable bin and the first bin above it), and the
+// solid-fraction U_ms is the midpoint between the lowest bin of the
+// uninterrupted run of open-channel bins from the top and the next bin.
+SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, double dp_jump_fraction);
+// A 4-connected path of `inside` cells with phi < threshold from the top row
+// (k = nz - 1, the freeboard) down to row k_bed0 (the lowest layer above the
+// screen)? phi and inside: nx * nz, index k * nx + i.
+bool OpenSpoutChannel(const std::vector<double>& phi, int nx, int nz, int k_bed0, const std::vector<char>& inside,
+                      double threshold);
 
 }  // namespace demcal::calib

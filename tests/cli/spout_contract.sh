@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# demcal spout: bad options exit 2 naming the option and the rule; a tiny
+# coarse-grained run (400 parcels, 0.07 s of ramp) writes the contract files
+# (curve.csv, series.csv, plane_solid_fraction.csv, result.json with
+# u_ms_m_s and the two pressure drops, reduced_run true for coarse grain);
+# a run stopped part-way (--stop-at, exit 3) and resumed gives the same
+# curve as the uninterrupted run, bit for bit (restart is exact).
+set -u
+DEMCAL="$1"; ROOT="$2"
+TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
+export OMP_NUM_THREADS=1 OMP_WAIT_POLICY=passive
+fail=0
+bad() {  # name expected-text args...
+  local name=$1 want=$2; shift 2
+  "$DEMCAL" spout "$@" >/dev/null 2>"$TMP/err"; local rc=$?
+  local msg; msg=$(cat "$TMP/err")
+  if [ $rc -ne 2 ]; then echo "FAIL $name: exit $rc (want 2): $msg"; fail=1; return; fi
+  case "$msg" in *"$want"*) echo "ok   $name: $msg";; *) echo "FAIL $name: '$want' not in: $msg"; fail=1;; esac
+}
+bad load_g "load_g" --load-g 250 --out "$TMP/x" --no-plots
+bad protocol "--protocol" --protocol sideways --out "$TMP/x" --no-plots
+bad missing_bed "not found" --bed "$TMP/none.h5" --out "$TMP/x" --no-plots
+bad u_high "u_high_m_s" --u-low 10 --u-high 9 --out "$TMP/x" --no-plots
+bad drag "drag" --drag-law stokes --out "$TMP/x" --no-plots
+bad coarse "coarse_grain_ratio" --coarse-grain 0.5 --out "$TMP/x" --no-plots
+
+TINY=(--load-g 400 --particles 400 --coarse-grain 1.5 --cell-size-m 0.00879 --coupling-interval 8 --u-low 8 --u-high 9
+      --rate 40 --start-time 0.01 --hold 0.01 --bin-width 0.5 --checkpoint-every 0.02 --no-plots --no-fields)
+"$DEMCAL" spout "${TINY[@]}" --out "$TMP/a" --json > "$TMP/a.json" 2> "$TMP/a.log"; rc=$?
+if [ $rc -ne 0 ]; then echo "FAIL tiny run: exit $rc"; tail -5 "$TMP/a.log"; exit 1; fi
+for f in curve.csv series.csv plane_solid_fraction.csv result.json bed_checkpoint.h5 timings.json; do
+  [ -s "$TMP/a/$f" ] && echo "ok   file $f" || { echo "FAIL missing $f"; fail=1; }
+done
+/usr/bin/python3 - "$TMP/a/result.json" "$TMP/a/curve.csv" <<'PY' || fail=1
+import json, sys, csv
+r = json.load(open(sys.argv[1]))
+for k in ("u_ms_m_s", "dp_peak_pa", "dp_stable_pa", "reduced_run", "turbulence_model", "reference_measured_u_ms_m_s"):
+    assert k in r, f"result.json lacks {k}"
+assert set(r["u_ms_m_s"]) == {"pressure_falling_branch", "solid_fraction_channel"}, r["u_ms_m_s"]
+assert r["reduced_run"] is True and r["coarse_grain_ratio"] == 1.5
+assert r["reference_measured_u_ms_m_s"] == 14.83
+rows = [row for row in csv.reader(l for l in open(sys.argv[2]) if not l.startswith("#"))]
+branches = {row[0] for row in rows[1:]}
+assert {"rising", "falling"} <= branches, branches
+# the pressure drop of a bed with air flowing up through it is positive
+assert all(float(row[2]) > 0 for row in rows[1:]), rows
+print("ok   result.json and curve.csv contract;", len(rows) - 1, "bins; dp_peak", r["dp_peak_pa"])
+PY
+# stop part-way, resume, compare
+"$DEMCAL" spout "${TINY[@]}" --out "$TMP/b" --bed "$TMP/a/bed_checkpoint.h5" --stop-at 0.03 > /dev/null 2> "$TMP/b1.log"; rc=$?
+[ $rc -eq 3 ] && echo "ok   --stop-at exits 3" || { echo "FAIL --stop-at exit $rc"; fail=1; }
+"$DEMCAL" spout "${TINY[@]}" --out "$TMP/b" --bed "$TMP/a/bed_checkpoint.h5" --resume > /dev/null 2> "$TMP/b2.log"; rc=$?
+grep -q "resumed from" "$TMP/b2.log" && echo "ok   resumed" || { echo "FAIL no resume line"; fail=1; }
+if [ $rc -eq 0 ] && cmp -s <(grep -v '^#' "$TMP/a/curve.csv") <(grep -v '^#' "$TMP/b/curve.csv"); then
+  echo "ok   stopped + resumed curve identical to the uninterrupted one"
+else
+  echo "FAIL resumed curve differs (rc $rc)"; diff "$TMP/a/curve.csv" "$TMP/b/curve.csv" | head; fail=1
+fi
+exit $fail
