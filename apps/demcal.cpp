@@ -14,19 +14,6 @@ void EmitJson(const Common& common, const nlohmann::json& j) {
   if (common.json) std::cout << j.dump(2) << std::endl;
 }
 
-// Weak defaults so the executable links while subcommands are being added;
-// a subcommand file defines the strong symbol.
-#define DEMCAL_WEAK_REGISTER(name) \
-  __attribute__((weak)) void name(CLI::App&, Common&, Runner&) {}
-DEMCAL_WEAK_REGISTER(RegisterVirtual)
-DEMCAL_WEAK_REGISTER(RegisterFit)
-DEMCAL_WEAK_REGISTER(RegisterCompare)
-DEMCAL_WEAK_REGISTER(RegisterSynth)
-DEMCAL_WEAK_REGISTER(RegisterDiagnose)
-DEMCAL_WEAK_REGISTER(RegisterFixedBed)
-DEMCAL_WEAK_REGISTER(RegisterFill)
-DEMCAL_WEAK_REGISTER(RegisterSpout)
-DEMCAL_WEAK_REGISTER(RegisterSensitivity)
 
 }  // namespace demcal::app
 
