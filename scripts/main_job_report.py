@@ -163,6 +163,27 @@ def fmt(v, spec, none="not found"):
     return format(v, spec) if finite(v) else none
 
 
+def pressure_caution(j):
+    """A warning when the falling-branch dp rise of the pressure criterion is
+    not sustained below U_ms (fluctuations rather than the bed collapsing)."""
+    u_ms = (j.get("u_ms_m_s") or {}).get("pressure_falling_branch")
+    stable = j.get("dp_stable_pa")
+    jump = (j.get("criteria") or {}).get("dp_jump_fraction")
+    if not (finite(u_ms) and finite(stable) and finite(jump)):
+        return None
+    thr = stable * (1 + jump)
+    below = [c for c in j.get("curve") or [] if c.get("branch") == "falling" and finite(c.get("u_m_s"))
+             and finite(c.get("dp_pa")) and c["u_m_s"] < u_ms]
+    back = [c for c in below if c["dp_pa"] <= thr]
+    if not below or not back:
+        return None
+    us = ", ".join(f"{c['u_m_s']:.1f}" for c in sorted(back, key=lambda c: -c["u_m_s"]))
+    return (f"on the falling branch dp falls back to or below the threshold {thr:.0f} Pa "
+            f"(stable level +{100 * jump:g} %) in {len(back)} of the {len(below)} bins below the pressure "
+            f"criterion's U_ms (at {us} m/s): the crossing may be a fluctuation of dp rather than the collapse "
+            f"of the spout, so the pressure-criterion U_ms of this run is weak evidence.")
+
+
 def spout_section(out, load):
     print("## Spouted bed (400 g, QUICK reduced run)\n")
     status = load(f"{SPOUT}.status.json") or {}
@@ -232,8 +253,12 @@ def spout_section(out, load):
     if finite(j.get("wall_time_s")):
         print(f"- wall time: {j['wall_time_s'] / 60:.1f} min")
     if j.get("notes"):
-        print(f"- criteria notes: {j['notes'].strip()}")
+        notes = re.sub(r"\d+\.\d{5,}", lambda m: f"{float(m.group(0)):.4g}", j["notes"].strip())
+        print(f"- criteria notes: {notes}")
     print()
+    caution = pressure_caution(j)
+    if caution:
+        print(f"Caution: {caution}\n")
     pngs = j.get("plot_png")
     # links relative to the report (written into OUT)
     if pngs:

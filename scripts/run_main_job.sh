@@ -7,7 +7,7 @@
 #   3. the measured and literature parameter sets compared on the data;
 #   4. the discrepancy diagnosis of each test (residual plots in out/diagnose_*);
 #   5. the conical spouted bed, 400 g, QUICK reduced run (`demcal spout --quick`:
-#      coarse-grained parcels, fast ramps; about 10 min on 2 cores) with the
+#      coarse-grained parcels, fast ramps; 10-20 min on 2 cores) with the
 #      fitted parameter set (out/fitted_set.toml: the base set with the six
 #      fitted coefficients; the base measured set if that cannot be written);
 #      skipped with DEMCAL_MAIN_JOB_SKIP_SPOUT=1;
@@ -54,7 +54,7 @@ if [[ "${DEMCAL_MAIN_JOB_SKIP_SPOUT:-0}" == "1" ]]; then
   printf '{"status": "skipped", "reason": "DEMCAL_MAIN_JOB_SKIP_SPOUT=1", "params": "%s", "params_kind": "%s"}\n' \
     "$SPOUT_PARAMS" "$SPOUT_PARAMS_KIND" > out/spout_400g_quick.status.json
 else
-  echo "== spout 400 g QUICK (reduced run, coarse-grained; ~10 min) with $SPOUT_PARAMS ($SPOUT_PARAMS_KIND) =="
+  echo "== spout 400 g QUICK (reduced run, coarse-grained; 10-20 min) with $SPOUT_PARAMS ($SPOUT_PARAMS_KIND) =="
   # no stale curve/result from an earlier run may stand in for this one
   rm -f "$SPOUT_OUT"/{result.json,curve.csv,series.csv,plane_solid_fraction.csv,curve.png,solid_fraction_plane.png}
   "$DEMCAL" spout --quick --load-g 400 --params "$SPOUT_PARAMS" --out "$SPOUT_OUT" --json \
