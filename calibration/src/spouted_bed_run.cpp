@@ -544,8 +544,12 @@ SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, doub
     const double stable = s / n3;
     const double thr = stable * (1 + dp_jump_fraction);
     std::size_t jump = falling.size();
-    for (std::size_t i = n3; i < falling.size(); ++i)
-      if (falling[i].dp_pa > thr) {
+    // The collapse must persist: this bin and the next lower one both above
+    // the threshold (a single bin above it is a fluctuation of the spout;
+    // the bins hold 0.1-0.2 s of a signal that oscillates with about that
+    // period). The lowest bin alone cannot show a collapse.
+    for (std::size_t i = n3; i + 1 < falling.size(); ++i)
+      if (falling[i].dp_pa > thr && falling[i + 1].dp_pa > thr) {
         jump = i;
         break;
       }

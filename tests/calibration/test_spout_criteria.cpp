@@ -36,6 +36,21 @@ TEST(SpoutCriteria, FindsTheCollapseOnTheFallingBranchAndThePeakOnTheRisingBranc
   EXPECT_NEAR(r.u_ms_solid_fraction_m_s, 12.5, 1e-9);
 }
 
+// A single falling bin above the threshold (a fluctuation of the spout, as
+// in the quick 400 g run: 299 Pa against a 288 Pa threshold at 14.5 m/s,
+// 247 Pa in the bin below) is not a collapse.
+TEST(SpoutCriteria, IgnoresASingleBinFluctuation) {
+  std::vector<SpoutCurvePoint> c;
+  const double dp[] = {234, 294, 253, 268, 299, 247, 339, 263, 307, 246, 275};
+  for (int i = 0; i < 11; ++i) c.push_back(Bin("falling", 18.5 - i, dp[i], true));
+  const SpoutCriteria r = ApplySpoutCriteria(c, 0.10);
+  EXPECT_TRUE(std::isnan(r.u_ms_pressure_m_s)) << r.u_ms_pressure_m_s;
+  c[7].dp_pa = 340;  // now 12.5 and 11.5 m/s both lie above: a collapse at 12.5
+  const SpoutCriteria r2 = ApplySpoutCriteria(c, 0.10);
+  EXPECT_GT(r2.u_ms_pressure_m_s, 12.5);
+  EXPECT_LT(r2.u_ms_pressure_m_s, 13.5);
+}
+
 // A bed that spouts down to the lowest velocity: no jump, no U_ms (NaN), and
 // the notes say so; fewer than three falling bins: nothing at all.
 TEST(SpoutCriteria, ReportsNothingWhenThereIsNoCollapse) {

@@ -21,7 +21,7 @@
 // U_ms by two criteria (docs/spouted_bed.md):
 //  - pressure: on the falling branch, the lowest velocity before the
 //    pressure drop leaves the stable-spouting level (rises above
-//    dp_stable (1 + dp_jump_fraction));
+//    dp_stable (1 + dp_jump_fraction) in two consecutive bins);
 //  - solid fraction: on the central vertical plane (y = 0), the time-averaged
 //    solid fraction of each velocity bin; spouting while a 4-connected path of
 //    cells below channel_solid_fraction joins the bed inlet (the lowest
@@ -146,8 +146,9 @@ struct SpoutCriteria {
 // `channel` set): dp_peak = max of the rising bins; on the falling branch,
 // sorted by falling velocity, the stable level is the mean dp of the upper
 // third of the bins (extended down to the last bin before the jump), the
-// pressure U_ms is where dp first exceeds stable x (1 + dp_jump_fraction)
-// (linear between the last stable bin and the first bin above it), and the
+// pressure U_ms is where dp first exceeds stable x (1 + dp_jump_fraction) in
+// two consecutive bins (linear between the last stable bin and the first bin
+// above it; one bin above is a fluctuation, not a collapse), and the
 // solid-fraction U_ms is the midpoint between the lowest bin of the
 // uninterrupted run of open-channel bins from the top and the next bin.
 SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, double dp_jump_fraction);
