@@ -25,7 +25,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   struct Args {
     int load_g = 400;
     std::string params = "experiments_data/parameter_sets/measured.toml";
-    std::string geometry, bed, out, protocol, drag = "gidaspow", mapping = "trilinear", turbulence = "laminar";
+    std::string geometry, bed, out, protocol, drag = "gidaspow", mapping = "trilinear", turbulence = "laminar", pressure_solver = "amg_cg";
     bool quick = false, resume = false, no_fields = false, no_plots = false;
     int particles = 0, interval = 0;
     double cg = 0, u_low = 0, u_high = 0, rate = 0, hold = -1, start = -1, bin = 0, point_time = 0, avg_time = 0;
@@ -52,6 +52,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--point-time", a->point_time, "points: simulated time per point (s; default 9)");
   sub->add_option("--average-time", a->avg_time, "points: averaged final part (s; default 2)");
   sub->add_option("--drag-law", a->drag, "gidaspow (default), wen_yu, ergun, di_felice, beetstra, koch_hill");
+  sub->add_option("--pressure-solver", a->pressure_solver, "amg_cg (default) or ic_cg (Eigen CG + incomplete Cholesky)");
   sub->add_option("--turbulence", a->turbulence, "laminar (default) or k_epsilon (the reference paper's model)");
   sub->add_option("--mapping", a->mapping, "void-fraction mapping: trilinear (default), divided, gaussian");
   sub->add_option("--coarse-grain", a->cg, "coarse-grain ratio l >= 1 (parcels of l d; n / l^3 of them)");
@@ -107,6 +108,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
       o.drag_law = a->drag;
       o.mapping = a->mapping;
       o.turbulence_model = a->turbulence;
+      o.pressure_solver = a->pressure_solver;
       o.bed_checkpoint = a->bed;
       o.out_dir = !a->out.empty() ? a->out : "out/spout_" + std::to_string(a->load_g) + "g" + (a->quick ? "_quick" : "");
       o.resume = a->resume;
