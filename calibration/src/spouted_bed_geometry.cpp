@@ -15,6 +15,9 @@
 
 namespace demcal::calib {
 namespace {
+constexpr double kColumnExtensionAboveOutlet_m = 2.0;
+}  // namespace
+namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kLenTol = 0.05e-3;   // m
@@ -294,6 +297,11 @@ std::string DefaultSpoutedBedGeometryPath() {
 std::unique_ptr<dem::RevolutionWall> MakeVesselWall(const SpoutedBedGeometry& g, int material) {
   std::vector<double> z, r;
   g.BedProfile(z, r);
+  // The column continues above the gas outlet (its real height is not in
+  // the paper's text; assumed): particles thrown out of the fountain above
+  // the gas domain stay inside the column and fall back.
+  z.push_back(z.back() + kColumnExtensionAboveOutlet_m);
+  r.push_back(r.back());
   return std::make_unique<dem::RevolutionWall>(material, z, r, "spouted_bed_vessel");
 }
 

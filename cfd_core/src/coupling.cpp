@@ -82,14 +82,14 @@ void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
   double* w = &weights_[p * kMaxStencil];
   int m = 0;
   double sum = 0.0;
+  if (opt_.ignore_above_top && x.z() >= g.origin().z() + n[2] * h) {
+    count_[p] = 0;  // in the freeboard above the gas domain: no stencil, no gas force
+    return;
+  }
   int own[3];
   for (int d = 0; d < 3; ++d) {
     const double s = (x[d] - g.origin()[d]) / h;
     own[d] = static_cast<int>(std::floor(s));
-    if (d == 2 && own[d] >= n[d] && opt_.ignore_above_top) {
-      count_[p] = 0;  // in the freeboard above the gas domain: no stencil, no gas force
-      return;
-    }
     if (own[d] < 0 || own[d] >= n[d])
       throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " at (" + fmt(x.x()) + ", " +
                                fmt(x.y()) + ", " + fmt(x.z()) + ") m lies outside the gas grid");

@@ -87,7 +87,8 @@ SpoutedBedGeometry ParseSpoutedBedGeometry(std::string_view toml_text, const std
 std::string DefaultSpoutedBedGeometryPath();
 
 // Walls. The vessel: a RevolutionWall on BedProfile() (cone and column; the
-// particles never reach the Venturi). The retention screen: an infinite
+// particles never reach the Venturi), the column continued 2 m above the gas
+// outlet (assumed: particles thrown above the gas domain fall back inside). The retention screen: an infinite
 // PlaneWall z = bed_bottom_z_m, normal +z (the cone wall keeps every sphere
 // inside r < cone bottom radius there, so it acts as the screen disc; gas
 // passes it, particles do not).
