@@ -300,8 +300,14 @@ std::unique_ptr<dem::RevolutionWall> MakeVesselWall(const SpoutedBedGeometry& g,
   // The column continues above the gas outlet (its real height is not in
   // the paper's text; assumed): particles thrown out of the fountain above
   // the gas domain stay inside the column and fall back.
-  z.push_back(z.back() + kColumnExtensionAboveOutlet_m);
-  r.push_back(r.back());
+  // The last segment (the cylindrical column) is lengthened rather than a
+  // segment added, so the wall keeps its facets (and fill checkpoints their
+  // wall contact histories).
+  if (r.size() >= 2 && std::abs(r.back() - r[r.size() - 2]) < 1e-12) z.back() += kColumnExtensionAboveOutlet_m;
+  else {
+    z.push_back(z.back() + kColumnExtensionAboveOutlet_m);
+    r.push_back(r.back());
+  }
   return std::make_unique<dem::RevolutionWall>(material, z, r, "spouted_bed_vessel");
 }
 
