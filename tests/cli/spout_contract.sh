@@ -9,10 +9,11 @@ set -u
 DEMCAL="$1"; ROOT="$2"
 TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OMP_WAIT_POLICY=passive
+PARAMS=(--params "$ROOT/experiments_data/parameter_sets/measured.toml")
 fail=0
 bad() {  # name expected-text args...
   local name=$1 want=$2; shift 2
-  "$DEMCAL" spout "$@" >/dev/null 2>"$TMP/err"; local rc=$?
+  "$DEMCAL" spout "${PARAMS[@]}" "$@" >/dev/null 2>"$TMP/err"; local rc=$?
   local msg; msg=$(cat "$TMP/err")
   if [ $rc -ne 2 ]; then echo "FAIL $name: exit $rc (want 2): $msg"; fail=1; return; fi
   case "$msg" in *"$want"*) echo "ok   $name: $msg";; *) echo "FAIL $name: '$want' not in: $msg"; fail=1;; esac
@@ -24,7 +25,7 @@ bad u_high "u_high_m_s" --u-low 10 --u-high 9 --out "$TMP/x" --no-plots
 bad drag "drag" --drag-law stokes --out "$TMP/x" --no-plots
 bad coarse "coarse_grain_ratio" --coarse-grain 0.5 --out "$TMP/x" --no-plots
 
-TINY=(--load-g 400 --particles 400 --coarse-grain 1.5 --cell-size-m 0.00879 --coupling-interval 8 --u-low 8 --u-high 9
+TINY=("${PARAMS[@]}" --load-g 400 --particles 400 --coarse-grain 1.5 --cell-size-m 0.00879 --coupling-interval 8 --u-low 8 --u-high 9
       --rate 40 --start-time 0.01 --hold 0.01 --bin-width 0.5 --checkpoint-every 0.02 --no-plots --no-fields)
 "$DEMCAL" spout "${TINY[@]}" --out "$TMP/a" --json > "$TMP/a.json" 2> "$TMP/a.log"; rc=$?
 if [ $rc -ne 0 ]; then echo "FAIL tiny run: exit $rc"; tail -5 "$TMP/a.log"; exit 1; fi
