@@ -10,6 +10,7 @@
 #include "demcal/calib/parameter_set.hpp"
 #include "demcal/calib/spouted_bed_fill.hpp"
 #include "demcal/calib/spouted_bed_geometry.hpp"
+#include "demcal/calib/spouted_bed_run.hpp"
 
 namespace demcal::app {
 
@@ -36,15 +37,7 @@ void RegisterFill(CLI::App& app, Common& common, Runner& runner) {
   sub->callback([&common, &runner, args, sub] {
     runner = [&common, args, sub]() -> int {
       int n = args->particles;
-      if (n <= 0) {
-        // Reference paper, section 4.2: "29,399, 20,743 and 13,857 particles".
-        if (args->load_g == 400) n = 29399;
-        else if (args->load_g == 300) n = 20743;
-        else if (args->load_g == 200) n = 13857;
-        else
-          throw InputError("command line", 0, InputError::FieldKind::key, "--load-g", std::to_string(args->load_g),
-                           "must be 400, 300 or 200 (or give --particles)");
-      }
+      if (n <= 0) n = calib::ReferenceParticleCount(args->load_g);  // throws InputError for other loads
       const calib::ParameterSet set = calib::LoadParameterSet(args->params);
       const calib::SpoutedBedGeometry g = calib::LoadSpoutedBedGeometry(
           args->geometry.empty() ? calib::DefaultSpoutedBedGeometryPath() : args->geometry);

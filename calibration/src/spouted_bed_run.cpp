@@ -124,7 +124,8 @@ int ReferenceParticleCount(int load_g) {
   if (load_g == 400) return 29399;
   if (load_g == 300) return 20743;
   if (load_g == 200) return 13857;
-  throw OptionError("load_g", std::to_string(load_g), "must be 400, 300 or 200");
+  throw InputError("options", 0, InputError::FieldKind::key, "load_g", std::to_string(load_g),
+                   "must be 400, 300 or 200 (the reference paper's loads; give a particle count for others)");
 }
 
 SpoutRunOptions QuickSpoutOptions(int load_g) {
@@ -246,7 +247,6 @@ Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const Spo
 // Central-plane solid fraction (mean of the two rows straddling y = 0), nx*nz.
 void AddPlane(const Model& m, std::vector<double>& acc) {
   const cfd::Grid& g = m.coupling->solver().grid();
-  const auto& eps = m.coupling->map().fluid_fraction();
   const auto& solid = m.coupling->map().solid_volume_m3();
   const auto& kappa = g.cell_open_fraction();
   acc.resize(static_cast<std::size_t>(g.nx()) * g.nz(), 0.0);
@@ -258,7 +258,6 @@ void AddPlane(const Model& m, std::vector<double>& acc) {
         // unclamped solid fraction of the open volume
         s += kappa[c] > 1e-3 ? std::min(1.0, solid[c] / (kappa[c] * g.cell_volume_m3())) : 0.0;
       }
-      (void)eps;
       acc[static_cast<std::size_t>(k) * g.nx() + i] += 0.5 * s;
     }
 }
