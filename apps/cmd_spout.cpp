@@ -39,8 +39,8 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--params", a->params, "parameter set (TOML)");
   sub->add_option("--geometry", a->geometry, "vessel geometry (default experiments_data/spouted_bed/geometry.toml)");
   sub->add_flag("--quick", a->quick,
-                "REDUCED run: coarse-grained parcels (1.5 d, 1/3.4 of the particles), fast ramp 6-20-6 m/s at 10 m/s2; "
-                "under 10 min on 2 cores");
+                "REDUCED run: coarse-grained parcels (1.5 d, 1/3.4 of the particles), ramp 8-19-8 m/s at 15 m/s2 "
+                "(docs/spouted_bed.md gives its measured run time)");
   sub->add_option("--protocol", a->protocol, "ramp (rising then falling, default), falling, or points");
   sub->add_option("--velocities", a->velocities, "points protocol: inlet velocities (m/s)")->delimiter(',');
   sub->add_option("--u-low", a->u_low, "ramp: lowest inlet velocity (m/s)");
@@ -149,7 +149,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
       std::fprintf(stderr,
                    "demcal spout: %d g, %s: U_ms = %.2f m/s (pressure, falling branch), %.2f m/s (solid-fraction "
                    "channel) [-1: not found]; dp_peak %.0f Pa, dp_stable %.0f Pa; measured U_ms %.2f m/s; %.0f s wall\n",
-                   o.load_g, a->quick ? "QUICK (reduced)" : "full", show(r.u_ms_pressure_m_s),
+                   o.load_g, a->quick ? "QUICK (reduced)" : j.value("reduced_run", false) ? "REDUCED (coarse-grained)" : "full", show(r.u_ms_pressure_m_s),
                    show(r.u_ms_solid_fraction_m_s), show(r.dp_peak_pa), show(r.dp_stable_pa),
                    j["reference_measured_u_ms_m_s"].get<double>(), r.wall_time_s);
       if (!r.notes.empty()) std::fprintf(stderr, "%s\n", r.notes.c_str());

@@ -1,0 +1,142 @@
+// Issue 6, must-show 5: a reduced CFD-DEM spouted bed that must NOT spout at
+// a low inlet velocity and MUST spout at a high one. The test runs the whole
+// coupled chain (fill, cut-cell gas, drag both ways, void fraction, the
+// solid-fraction criterion), so it fails if the coupling breaks in either
+// direction:
+//  - no drag on the particles: no channel at 18 m/s;
+//  - no particles seen by the gas (eps = 1) or a wrong drag magnitude: the
+//    fixed-bed pressure drop at 6 m/s leaves the band around Ergun;
+//  - drag far too large: the bed spouts (or the channel opens) at 6 m/s.
+//
+// Reduced case (about 1-2 min on one core): the 200 g load as 4,106 parcels
+// of 1.5 d (coarse-grain drag scaling, cfd_core CouplingOptions), the
+// reference geometry with the cone truncated at 9 cm and a 7 cm column
+// (the 6 cm bed and its fountain fit; the gas grid is a quarter of the
+// full one), the independent-points protocol: 0.3 s per velocity from the
+// static bed, the last 0.1 s averaged.
+//
+// Velocities: the quick runs put U_ms of this load at 12 m/s (breakthrough
+// on the rising branch 12.5 m/s, docs/validation.md); 6 m/s is half of it,
+// 18 m/s one and a half times.
+//
+// Independent reference for the fixed bed at 6 m/s: Ergun's equation (Ergun
+// 1952, Chem. Eng. Prog. 48, 89; dp/L = 150 mu (1-eps)^2 U/(eps^3 d^2) +
+// 1.75 rho (1-eps) U^2/(eps^3 d)) integrated over the frustum of the settled
+// bed with one-dimensional flow, U(z) = Q / A(z), the fill's voidage and the
+// original particle diameter (a coarse-grained parcel carries the drag of
+// l^3 original particles). Tolerance 30 %: the one-dimensional estimate
+// ignores the radial spreading of the jet that enters through the cone
+// bottom, the looser wall layer of a poured bed (the fill's voidage is a
+// mean) and the +3.7 % bias of the closed cut faces (docs/cfd.md). Measured
+// when the test was written: -16 %.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+#include <string>
+
+#include "demcal/calib/parameter_set.hpp"
+#include "demcal/calib/spouted_bed_fill.hpp"
+#include "demcal/calib/spouted_bed_geometry.hpp"
+#include "demcal/calib/spouted_bed_run.hpp"
+
+namespace {
+using namespace demcal::calib;
+
+// The reference vessel, cone cut at cone_top_z_m and a column of the cone's
+// top radius up to top_z_m (z above the screen).
+SpoutedBedGeometry Truncated(SpoutedBedGeometry g, double cone_top_z_m, double top_z_m) {
+  const double r_top = g.RadiusAt_m(cone_top_z_m);
+  std::vector<double> z, r;
+  for (std::size_t i = 0; i < g.z_m.size() && g.z_m[i] < cone_top_z_m - 1e-9; ++i) {
+    z.push_back(g.z_m[i]);
+    r.push_back(g.r_m[i]);
+  }
+  z.insert(z.end(), {cone_top_z_m, top_z_m});
+  r.insert(r.end(), {r_top, r_top});
+  g.z_m = z;
+  g.r_m = r;
+  g.cone_top_z_m = cone_top_z_m;
+  g.top_z_m = top_z_m;
+  g.column_radius_m = r_top;
+  g.name += "_truncated_for_test";
+  return g;
+}
+
+double ErgunFrustum_pa(double q_m3_s, double r0_m, double tan_gamma, double h_m, double eps, double d_m,
+                       double mu_pa_s, double rho_kg_m3) {
+  const double a = 150.0 * mu_pa_s * (1 - eps) * (1 - eps) / (eps * eps * eps * d_m * d_m);
+  const double b = 1.75 * rho_kg_m3 * (1 - eps) / (eps * eps * eps * d_m);
+  const int n = 4000;
+  double dp = 0;
+  for (int i = 0; i < n; ++i) {
+    const double z = (i + 0.5) * h_m / n;
+    const double rz = r0_m + z * tan_gamma;
+    const double u = q_m3_s / (std::numbers::pi * rz * rz);
+    dp += (a * u + b * u * u) * h_m / n;
+  }
+  return dp;
+}
+
+TEST(SpoutOnset, ReducedBedDoesNotSpoutAtHalfAndSpoutsAtOneAndAHalfTimesUms) {
+  const std::string root = DEMCAL_SOURCE_DIR;
+  const ParameterSet set = LoadParameterSet(root + "/experiments_data/parameter_sets/measured.toml");
+  const SpoutedBedGeometry geo =
+      Truncated(LoadSpoutedBedGeometry(root + "/experiments_data/spouted_bed/geometry.toml"), 0.09, 0.16);
+  const std::string dir = std::string(DEMCAL_BINARY_DIR) + "/test_spout_onset";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+
+  SpoutRunOptions o;
+  o.load_g = 200;
+  o.coarse_grain_ratio = 1.5;
+  o.cell_size_m = 3.0 * set.particle.diameter_m;
+  o.coupling_interval = 8;
+  o.protocol = SpoutProtocol::points;
+  o.velocities_m_s = {6.0, 18.0};
+  o.point_time_s = 0.3;
+  o.average_time_s = 0.1;
+  o.write_fields = false;
+  o.checkpoint_every_s = 0;
+  o.out_dir = dir;
+
+  FillOptions f;
+  f.time_step_s = 1e-5 * o.coarse_grain_ratio;
+  f.particle_diameter_m = set.particle.diameter_m * o.coarse_grain_ratio;
+  f.checkpoint_path = dir + "/bed.h5";
+  const int n = static_cast<int>(std::lround(ReferenceParticleCount(200) / std::pow(o.coarse_grain_ratio, 3)));
+  const FillResult bed = FillSpoutedBed(set, geo, n, f);
+  ASSERT_TRUE(bed.settled);
+  // The truncated vessel holds the bed: its surface is below the cone cut.
+  ASSERT_LT(bed.bed_height_m, 0.08);
+  o.bed_checkpoint = f.checkpoint_path;
+
+  const SpoutResult r = RunSpout(set, geo, o);
+  ASSERT_EQ(r.curve.size(), 2u);
+  const SpoutCurvePoint& low = r.curve[0];
+  const SpoutCurvePoint& high = r.curve[1];
+  ASSERT_DOUBLE_EQ(low.u_m_s, 6.0);
+  ASSERT_DOUBLE_EQ(high.u_m_s, 18.0);
+
+  // 6 m/s: a fixed bed. No channel, a dense plug on the axis, a steady drop
+  // close to Ergun's.
+  EXPECT_FALSE(low.channel);
+  EXPECT_GT(low.axis_solid_fraction_max, 0.5);
+  const double q = 6.0 * std::numbers::pi / 4 * std::pow(2 * geo.venturi_inlet_radius_m, 2);
+  const double ergun = ErgunFrustum_pa(q, geo.cone_bottom_radius_m, std::tan(geo.cone_half_angle_deg * std::numbers::pi / 180),
+                                       bed.bed_height_m, bed.bed_voidage, set.particle.diameter_m, o.gas_viscosity_pa_s,
+                                       o.gas_density_kg_m3);
+  EXPECT_NEAR(low.dp_pa / ergun, 1.0, 0.30) << "dp " << low.dp_pa << " Pa, 1-D Ergun over the frustum " << ergun << " Pa";
+  EXPECT_LT(low.dp_sd_pa, 0.05 * low.dp_pa);
+
+  // 18 m/s: spouting. An open low-solid channel from the inlet to the
+  // freeboard, the axis emptied, the drop below the weight per bottom area.
+  EXPECT_TRUE(high.channel);
+  EXPECT_LT(high.axis_solid_fraction_max, 0.25);
+  EXPECT_GT(high.dp_pa, 0.0);
+  EXPECT_LT(high.dp_pa, r.bed_weight_per_area_pa);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
