@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
@@ -19,6 +20,60 @@ std::string SpoutPlotScript() {
   const std::filesystem::path geo(calib::DefaultSpoutedBedGeometryPath());
   return (geo.parent_path().parent_path().parent_path() / "scripts" / "plot_spout.py").string();
 }
+// --reanalyse DIR: the criteria on a finished run's curve.csv (the channel
+// flags per bin were computed by the run with its threshold); result.json
+// updated in place, the run's first result kept as result.orig.json.
+int Reanalyse(const Common& common, const std::string& dir, double jump, int closed_bins) {
+  namespace fs = std::filesystem;
+  const std::string rpath = dir + "/result.json";
+  std::ifstream in(rpath);
+  if (!in) throw InputError::File(rpath, 0, "not found: --reanalyse needs a finished run's folder");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError::File(rpath, 0, std::string("not valid JSON: ") + e.what());
+  }
+  const std::vector<calib::SpoutCurvePoint> curve = calib::ReadSpoutCurveCsv(dir + "/curve.csv");
+  if (jump <= 0) jump = j.value("/criteria/dp_jump_fraction"_json_pointer, 0.10);
+  if (closed_bins == 0) closed_bins = 2;
+  if (closed_bins < 1)
+    throw InputError("command line", 0, InputError::FieldKind::key, "--channel-closed-bins",
+                     std::to_string(closed_bins), "must be >= 1");
+  const calib::SpoutCriteria cr = calib::ApplySpoutCriteria(curve, jump, closed_bins);
+  if (!fs::exists(dir + "/result.orig.json")) fs::copy_file(rpath, dir + "/result.orig.json");
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  j["u_ms_m_s"] = {{"pressure_falling_branch", num(cr.u_ms_pressure_m_s)},
+                   {"solid_fraction_channel", num(cr.u_ms_solid_fraction_m_s)}};
+  j["u_ms_solid_fraction_first_closed_bin_m_s"] = num(cr.u_ms_solid_fraction_first_closed_m_s);
+  j["dp_peak_pa"] = num(cr.dp_peak_pa);
+  j["dp_stable_pa"] = num(cr.dp_stable_pa);
+  j["criteria"]["dp_jump_fraction"] = jump;
+  j["criteria"]["channel_closed_bins"] = closed_bins;
+  const double measured = j.value("reference_measured_u_ms_m_s", 0.0);
+  for (auto [key, v] : {std::pair{"deviation_pressure_criterion_pct", cr.u_ms_pressure_m_s},
+                        std::pair{"deviation_solid_fraction_criterion_pct", cr.u_ms_solid_fraction_m_s}}) {
+    if (std::isfinite(v) && measured > 0) j[key] = 100 * (v - measured) / measured;
+    else j.erase(key);
+  }
+  j["notes"] = cr.notes + "Reanalysed from curve.csv (demcal spout --reanalyse). ";
+  j["reanalysed"] = true;
+  {
+    std::ofstream out(rpath + ".tmp");
+    out << j.dump(1) << "\n";
+    if (!out) throw std::runtime_error("cannot write " + rpath + ".tmp");
+  }
+  fs::rename(rpath + ".tmp", rpath);
+  auto show = [](double v) { return std::isfinite(v) ? v : -1.0; };
+  std::fprintf(stderr,
+               "demcal spout --reanalyse %s: U_ms = %.2f m/s (pressure), %.2f m/s (solid-fraction channel, %d closed "
+               "bins), %.2f m/s (first closed bin) [-1: not found]; dp_peak %.0f Pa, dp_stable %.0f Pa\n%s\n",
+               dir.c_str(), show(cr.u_ms_pressure_m_s), show(cr.u_ms_solid_fraction_m_s), closed_bins,
+               show(cr.u_ms_solid_fraction_first_closed_m_s), show(cr.dp_peak_pa), show(cr.dp_stable_pa),
+               cr.notes.c_str());
+  EmitJson(common, j);
+  return 0;
+}
 }  // namespace
 
 void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
@@ -31,6 +86,8 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
     double cg = 0, u_low = 0, u_high = 0, rate = 0, hold = -1, start = -1, bin = 0, point_time = 0, avg_time = 0;
     double cell = 0, dt = 0, jump = 0, channel = 0, log_every = 0, ckpt_every = -1, stop_at = 0;
     std::vector<double> velocities;
+    std::string reanalyse;
+    int closed_bins = 0;
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -62,6 +119,11 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--coupling-interval", a->interval, "fluid step = N DEM steps (default 5, the reference paper's)");
   sub->add_option("--dp-jump", a->jump, "pressure criterion: relative rise above the stable level (default 0.10)");
   sub->add_option("--channel-solid-fraction", a->channel, "solid-fraction criterion threshold (default 0.25)");
+  sub->add_option("--channel-closed-bins", a->closed_bins,
+                  "solid-fraction criterion: closed-channel bins in a row that make a collapse (default 2)");
+  sub->add_option("--reanalyse", a->reanalyse,
+                  "apply the criteria again to a finished run's curve.csv in this folder and update its result.json "
+                  "(the first version is kept as result.orig.json); no simulation");
   sub->add_option("--log-every", a->log_every, "simulated seconds between progress lines (default 0.05)");
   sub->add_option("--bed", a->bed, "fill checkpoint to start from (default: fill into the output directory)");
   sub->add_option("--out", a->out, "output directory (default out/spout_<load>g[_quick])");
@@ -72,6 +134,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   sub->add_flag("--no-plots", a->no_plots, "do not call scripts/plot_spout.py");
   sub->callback([&common, &runner, a] {
     runner = [&common, a]() -> int {
+      if (!a->reanalyse.empty()) return Reanalyse(common, a->reanalyse, a->jump, a->closed_bins);
       calib::SpoutRunOptions o = a->quick ? calib::QuickSpoutOptions(a->load_g) : calib::SpoutRunOptions{};
       o.load_g = a->load_g;
       if (!a->protocol.empty()) {
@@ -102,6 +165,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
       if (a->interval > 0) o.coupling_interval = a->interval;
       if (a->jump > 0) o.dp_jump_fraction = a->jump;
       if (a->channel > 0) o.channel_solid_fraction = a->channel;
+      if (a->closed_bins != 0) o.channel_closed_bins = a->closed_bins;
       if (a->log_every > 0) o.log_every_s = a->log_every;
       if (a->ckpt_every >= 0) o.checkpoint_every_s = a->ckpt_every;
       if (a->stop_at > 0) o.stop_at_s = a->stop_at;

@@ -12,7 +12,9 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numeric>
+#include <sstream>
 #include <stdexcept>
+#include <cstdlib>
 
 #include "demcal/calib/input_error.hpp"
 #include "demcal/calib/spouted_bed_fill.hpp"
@@ -179,6 +181,8 @@ void Validate(const SpoutRunOptions& o) {
   if (!(o.dp_jump_fraction > 0)) throw OptionError("dp_jump_fraction", Num(o.dp_jump_fraction), "must be > 0");
   if (!(o.channel_solid_fraction > 0 && o.channel_solid_fraction < 0.6))
     throw OptionError("channel_solid_fraction", Num(o.channel_solid_fraction), "must be in (0, 0.6)");
+  if (o.channel_closed_bins < 1)
+    throw OptionError("channel_closed_bins", std::to_string(o.channel_closed_bins), "must be >= 1");
   if (!(o.log_every_s > 0)) throw OptionError("log_every_s", Num(o.log_every_s), "must be > 0");
   try {
     cfd::make_drag_law(o.drag_law);
@@ -462,9 +466,10 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
     res.curve.push_back(c);
   }
   {
-    const SpoutCriteria cr = ApplySpoutCriteria(res.curve, o.dp_jump_fraction);
+    const SpoutCriteria cr = ApplySpoutCriteria(res.curve, o.dp_jump_fraction, o.channel_closed_bins);
     res.u_ms_pressure_m_s = cr.u_ms_pressure_m_s;
     res.u_ms_solid_fraction_m_s = cr.u_ms_solid_fraction_m_s;
+    res.u_ms_solid_fraction_first_closed_m_s = cr.u_ms_solid_fraction_first_closed_m_s;
     res.dp_peak_pa = cr.dp_peak_pa;
     res.dp_stable_pa = cr.dp_stable_pa;
     res.notes = cr.notes;
@@ -481,6 +486,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
         << "), drag " << o.drag_law << ", mapping " << o.mapping << ", turbulence " << res.turbulence_model
         << "; dp = frictional pressure drop from the bed inlet section (z = " << z_low << " m) to the outlet\n";
       f << "branch,u_m_s,dp_pa,dp_sd_pa,samples,channel,axis_solid_fraction_max\n";
+      f.precision(17);  // round trip: --reanalyse reads this file back
       for (const auto& c : res.curve)
         f << c.branch << ',' << c.u_m_s << ',' << c.dp_pa << ',' << c.dp_sd_pa << ',' << c.samples << ','
           << (c.channel ? 1 : 0) << ',' << c.axis_solid_fraction_max << '\n';
@@ -522,7 +528,8 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   return res;
 }
 
-SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, double dp_jump_fraction) {
+SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, double dp_jump_fraction,
+                                 int channel_closed_bins) {
   SpoutCriteria out;
   std::vector<SpoutCurvePoint> falling, rising;
   for (const auto& c : curve) {
@@ -568,25 +575,100 @@ SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, doub
       notes += "pressure criterion: no rise of dp on the falling branch down to " + Num(falling.back().u_m_s) +
                " m/s (U_ms below the range, or the bed does not collapse). ";
     }
-    // Solid-fraction criterion: lowest velocity of the channel run from the top.
-    std::size_t last_open = falling.size();
-    for (std::size_t i = 0; i < falling.size(); ++i) {
-      if (!falling[i].channel) break;
-      last_open = i;
-    }
-    if (last_open == falling.size()) {
+    // Solid-fraction criterion. Going down the falling branch, the spout has
+    // collapsed at the first run of closed-channel bins that is at least
+    // channel_closed_bins long or that reaches the end of the branch (it is
+    // never seen to reopen); a shorter closed run followed by an open bin is
+    // a fluctuation of the pulsating spout (a quick-mode bin of 1 m/s at 15
+    // m/s2 lasts 0.067 s, less than the spout's 0.1 s period). U_ms is the
+    // midpoint between the last open bin above the collapse and the first
+    // closed one. Also kept: the first closed bin (channel_closed_bins = 1).
+    auto collapse = [&](int need, std::size_t* last_open) {
+      std::size_t lo = falling.size();
+      for (std::size_t i = 0; i < falling.size(); ++i) {
+        if (falling[i].channel) {
+          lo = i;
+          continue;
+        }
+        if (lo == falling.size()) break;  // closed at the top: never spouting
+        std::size_t j = i;
+        while (j < falling.size() && !falling[j].channel) ++j;
+        if (static_cast<int>(j - i) >= need || j == falling.size()) {
+          *last_open = lo;
+          return true;
+        }
+        i = j - 1;
+      }
+      *last_open = lo;
+      return false;
+    };
+    std::size_t lo1 = 0, lo = 0;
+    if (collapse(1, &lo1)) out.u_ms_solid_fraction_first_closed_m_s = 0.5 * (falling[lo1].u_m_s + falling[lo1 + 1].u_m_s);
+    const bool found = collapse(std::max(1, channel_closed_bins), &lo);
+    if (lo == falling.size()) {
       notes += "solid-fraction criterion: no open channel even at " + Num(falling.front().u_m_s) + " m/s. ";
-    } else if (last_open + 1 == falling.size()) {
-      notes += "solid-fraction criterion: channel open down to the lowest bin " + Num(falling.back().u_m_s) + " m/s. ";
+    } else if (!found) {
+      notes += "solid-fraction criterion: channel open down to the lowest bin " + Num(falling.back().u_m_s) +
+               " m/s (closed runs shorter than " + std::to_string(channel_closed_bins) + " bins ignored). ";
     } else {
-      out.u_ms_solid_fraction_m_s = 0.5 * (falling[last_open].u_m_s + falling[last_open + 1].u_m_s);
-      notes += "solid-fraction criterion: channel open at " + Num(falling[last_open].u_m_s) + " m/s, closed at " +
-               Num(falling[last_open + 1].u_m_s) + " m/s. ";
+      out.u_ms_solid_fraction_m_s = 0.5 * (falling[lo].u_m_s + falling[lo + 1].u_m_s);
+      notes += "solid-fraction criterion: channel open at " + Num(falling[lo].u_m_s) + " m/s, closed from " +
+               Num(falling[lo + 1].u_m_s) + " m/s (" + std::to_string(channel_closed_bins) +
+               " closed bins in a row, or to the end of the branch). ";
+      if (std::isfinite(out.u_ms_solid_fraction_first_closed_m_s) &&
+          out.u_ms_solid_fraction_first_closed_m_s != out.u_ms_solid_fraction_m_s)
+        notes += "First closed bin (single-bin rule): U_ms " + Num(out.u_ms_solid_fraction_first_closed_m_s) + " m/s. ";
     }
   } else if (!falling.empty()) {
     notes += "fewer than 3 falling-branch bins: no criteria. ";
   }
   out.notes = notes;
+  return out;
+}
+
+std::vector<SpoutCurvePoint> ReadSpoutCurveCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError::File(path, 0, "cannot open the curve file");
+  std::vector<SpoutCurvePoint> out;
+  std::string line;
+  std::size_t n = 0;
+  bool header = false;
+  const char* cols[] = {"branch", "u_m_s", "dp_pa", "dp_sd_pa", "samples", "channel", "axis_solid_fraction_max"};
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string s; std::getline(ss, s, ',');) f.push_back(s);
+    if (!header) {
+      for (int c = 0; c < 7; ++c)
+        if (c >= static_cast<int>(f.size()) || f[c] != cols[c])
+          throw InputError::Column(path, n, cols[c], c < static_cast<int>(f.size()) ? f[c] : "", "header column expected here");
+      header = true;
+      continue;
+    }
+    if (f.size() != 7) throw InputError::Column(path, n, "row", line, "must have 7 fields");
+    SpoutCurvePoint p;
+    p.branch = f[0];
+    if (p.branch != "rising" && p.branch != "falling" && p.branch != "point")
+      throw InputError::Column(path, n, "branch", f[0], "must be rising, falling or point");
+    auto num = [&](int c) {
+      char* end = nullptr;
+      const double v = std::strtod(f[c].c_str(), &end);
+      if (end == f[c].c_str() || *end != '\0' || !std::isfinite(v))
+        throw InputError::Column(path, n, cols[c], f[c], "must be a finite number");
+      return v;
+    };
+    p.u_m_s = num(1);
+    p.dp_pa = num(2);
+    p.dp_sd_pa = num(3);
+    p.samples = static_cast<int>(num(4));
+    if (f[5] != "0" && f[5] != "1") throw InputError::Column(path, n, "channel", f[5], "must be 0 or 1");
+    p.channel = f[5] == "1";
+    p.axis_solid_fraction_max = num(6);
+    out.push_back(p);
+  }
+  if (!header) throw InputError::File(path, n, "no header line (branch,u_m_s,...)");
   return out;
 }
 
@@ -638,7 +720,10 @@ std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o) {
   j["bed_weight_per_area_pa"] = r.bed_weight_per_area_pa;
   j["simulated_time_s"] = r.simulated_time_s;
   j["wall_time_s"] = r.wall_time_s;
-  j["criteria"] = {{"dp_jump_fraction", o.dp_jump_fraction}, {"channel_solid_fraction", o.channel_solid_fraction}};
+  j["criteria"] = {{"dp_jump_fraction", o.dp_jump_fraction},
+                   {"channel_solid_fraction", o.channel_solid_fraction},
+                   {"channel_closed_bins", o.channel_closed_bins}};
+  j["u_ms_solid_fraction_first_closed_bin_m_s"] = num(r.u_ms_solid_fraction_first_closed_m_s);
   j["ramp"] = {{"u_low_m_s", o.u_low_m_s}, {"u_high_m_s", o.u_high_m_s}, {"rate_m_s2", o.ramp_rate_m_s2},
                {"hold_time_s", o.hold_time_s}, {"bin_width_m_s", o.bin_width_m_s}};
   // Reference paper (section 4.2 and conclusions): measured U_ms.

@@ -3,6 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "demcal/calib/input_error.hpp"
 
 #include "demcal/calib/spouted_bed_run.hpp"
 
@@ -49,6 +53,69 @@ TEST(SpoutCriteria, IgnoresASingleBinFluctuation) {
   const SpoutCriteria r2 = ApplySpoutCriteria(c, 0.10);
   EXPECT_GT(r2.u_ms_pressure_m_s, 12.5);
   EXPECT_LT(r2.u_ms_pressure_m_s, 13.5);
+}
+
+// Solid-fraction criterion on the falling branch of the quick k-epsilon
+// 400 g run (2026-12-13): open 18.5, 17.5; closed 16.5; open 15.5; closed
+// 14.5 down to 8.5. A single closed bin with an open one below is a
+// fluctuation of the pulsating spout: U_ms = (15.5 + 14.5) / 2 = 15.0 m/s
+// with the default two-bin rule, (17.5 + 16.5) / 2 = 17.0 m/s by the first
+// closed bin (kept as u_ms_solid_fraction_first_closed_m_s). A closed run
+// that reaches the end of the branch is a collapse however short (it is
+// never seen to reopen): with a single closed bin at 11.5, open down to
+// 9.5 and closed at 8.5 (the last bin), U_ms = 9.0 m/s.
+TEST(SpoutCriteria, ChannelCollapseMustPersistForTwoBins) {
+  std::vector<SpoutCurvePoint> c;
+  const bool open[] = {true, true, false, true, false, false, false, false, false, false, false};
+  for (int i = 0; i < 11; ++i) c.push_back(Bin("falling", 18.5 - i, 300, open[i]));
+  const SpoutCriteria r = ApplySpoutCriteria(c, 0.10);
+  EXPECT_NEAR(r.u_ms_solid_fraction_m_s, 15.0, 1e-12);
+  EXPECT_NEAR(r.u_ms_solid_fraction_first_closed_m_s, 17.0, 1e-12);
+  const SpoutCriteria r1 = ApplySpoutCriteria(c, 0.10, 1);
+  EXPECT_NEAR(r1.u_ms_solid_fraction_m_s, 17.0, 1e-12);
+  const SpoutCriteria r3 = ApplySpoutCriteria(c, 0.10, 3);
+  EXPECT_NEAR(r3.u_ms_solid_fraction_m_s, 15.0, 1e-12);
+
+  std::vector<SpoutCurvePoint> e;
+  const bool open2[] = {true, true, true, true, true, true, true, false, true, true, false};
+  for (int i = 0; i < 11; ++i) e.push_back(Bin("falling", 18.5 - i, 300, open2[i]));
+  EXPECT_NEAR(ApplySpoutCriteria(e, 0.10).u_ms_solid_fraction_m_s, 9.0, 1e-12);
+  EXPECT_NEAR(ApplySpoutCriteria(e, 0.10).u_ms_solid_fraction_first_closed_m_s, 12.0, 1e-12);  // closed at 11.5
+  // Closed at the top bin: never spouting on this branch, no U_ms.
+  e[0].channel = false;
+  EXPECT_TRUE(std::isnan(ApplySpoutCriteria(e, 0.10).u_ms_solid_fraction_m_s));
+}
+
+// curve.csv round trip for --reanalyse, and its errors (file, line, column).
+TEST(SpoutCriteria, ReadsCurveCsvAndRejectsBadRows) {
+  const std::string dir = std::string(DEMCAL_BINARY_DIR) + "/test_spout_curve_csv";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream f(dir + "/curve.csv");
+    f << "# comment\nbranch,u_m_s,dp_pa,dp_sd_pa,samples,channel,axis_solid_fraction_max\n"
+         "rising,8.5,500,3,100,0,0.59\nfalling,18.5,250,40,100,1,0.15\n";
+  }
+  const auto c = ReadSpoutCurveCsv(dir + "/curve.csv");
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(c[1].branch, "falling");
+  EXPECT_TRUE(c[1].channel);
+  EXPECT_DOUBLE_EQ(c[1].axis_solid_fraction_max, 0.15);
+  {
+    std::ofstream f(dir + "/bad.csv");
+    f << "branch,u_m_s,dp_pa,dp_sd_pa,samples,channel,axis_solid_fraction_max\nfalling,18.5,abc,40,100,1,0.15\n";
+  }
+  try {
+    ReadSpoutCurveCsv(dir + "/bad.csv");
+    FAIL() << "no error";
+  } catch (const demcal::InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("bad.csv"), std::string::npos) << m;
+    EXPECT_NE(m.find("dp_pa"), std::string::npos) << m;
+    EXPECT_NE(m.find("abc"), std::string::npos) << m;
+    EXPECT_EQ(e.line, 2u);
+  }
+  EXPECT_THROW(ReadSpoutCurveCsv(dir + "/none.csv"), demcal::InputError);
+  std::filesystem::remove_all(dir);
 }
 
 // A bed that spouts down to the lowest velocity: no jump, no U_ms (NaN), and

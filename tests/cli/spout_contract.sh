@@ -47,6 +47,19 @@ assert {"rising", "falling"} <= branches, branches
 assert all(float(row[2]) > 0 for row in rows[1:]), rows
 print("ok   result.json and curve.csv contract;", len(rows) - 1, "bins; dp_peak", r["dp_peak_pa"])
 PY
+# --reanalyse: the criteria again on the finished run's curve.csv, result.json
+# updated, the first kept; a broken curve.csv exits 2 naming file, line, column
+"$DEMCAL" spout --reanalyse "$TMP/a" --channel-closed-bins 1 --json > "$TMP/re.json" 2> "$TMP/re.log"; rc=$?
+if [ $rc -eq 0 ] && [ -s "$TMP/a/result.orig.json" ] && /usr/bin/python3 -c "
+import json, sys
+r = json.load(open('$TMP/re.json')); o = json.load(open('$TMP/a/result.orig.json'))
+assert r['reanalysed'] is True and r['criteria']['channel_closed_bins'] == 1
+assert abs(r['dp_peak_pa'] - o['dp_peak_pa']) <= 1e-12 * abs(o['dp_peak_pa']) and r['n_particles'] == o['n_particles'], (r['dp_peak_pa'], o['dp_peak_pa'])
+"; then echo "ok   --reanalyse"; else echo "FAIL --reanalyse (rc $rc)"; cat "$TMP/re.log"; fail=1; fi
+mkdir -p "$TMP/broken" && cp "$TMP/a/result.json" "$TMP/broken/" && sed '3s/^\([a-z]*\),[^,]*,/\1,fast,/' "$TMP/a/curve.csv" > "$TMP/broken/curve.csv"
+"$DEMCAL" spout --reanalyse "$TMP/broken" > /dev/null 2> "$TMP/err"; rc=$?
+if [ $rc -eq 2 ] && grep -q "curve.csv" "$TMP/err" && grep -q "u_m_s" "$TMP/err" && grep -q "fast" "$TMP/err"; then
+  echo "ok   --reanalyse of a broken curve.csv: $(cat "$TMP/err")"; else echo "FAIL broken curve.csv: rc $rc: $(cat "$TMP/err")"; fail=1; fi
 # stop part-way, resume, compare
 "$DEMCAL" spout "${TINY[@]}" --out "$TMP/b" --bed "$TMP/a/bed_checkpoint.h5" --stop-at 0.03 > /dev/null 2> "$TMP/b1.log"; rc=$?
 [ $rc -eq 3 ] && echo "ok   --stop-at exits 3" || { echo "FAIL --stop-at exit $rc"; fail=1; }

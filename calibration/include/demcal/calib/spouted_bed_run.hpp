@@ -80,6 +80,7 @@ struct SpoutRunOptions {
   int coupling_interval = 5;        // fluid step = N x DEM step (reference paper: 5)
   double dp_jump_fraction = 0.10;   // pressure criterion threshold
   double channel_solid_fraction = 0.25;  // solid-fraction criterion threshold
+  int channel_closed_bins = 2;      // solid-fraction criterion: closed bins in a row that make a collapse
   std::string bed_checkpoint;       // fill checkpoint; empty: fill here
   std::string out_dir;              // empty: no files
   std::string checkpoint_path;      // coupled checkpoint (resume); empty: out_dir/spout_checkpoint
@@ -108,6 +109,7 @@ struct SpoutResult {
   std::vector<SpoutCurvePoint> curve;
   double u_ms_pressure_m_s = std::numeric_limits<double>::quiet_NaN();
   double u_ms_solid_fraction_m_s = std::numeric_limits<double>::quiet_NaN();
+  double u_ms_solid_fraction_first_closed_m_s = std::numeric_limits<double>::quiet_NaN();  // single-bin rule
   double dp_peak_pa = std::numeric_limits<double>::quiet_NaN();
   double dp_stable_pa = std::numeric_limits<double>::quiet_NaN();
   double bed_weight_per_area_pa = 0;   // W / A_bottom, for scale
@@ -138,6 +140,7 @@ std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o);
 struct SpoutCriteria {
   double u_ms_pressure_m_s = std::numeric_limits<double>::quiet_NaN();
   double u_ms_solid_fraction_m_s = std::numeric_limits<double>::quiet_NaN();
+  double u_ms_solid_fraction_first_closed_m_s = std::numeric_limits<double>::quiet_NaN();  // single-bin rule
   double dp_peak_pa = std::numeric_limits<double>::quiet_NaN();
   double dp_stable_pa = std::numeric_limits<double>::quiet_NaN();
   std::string notes;
@@ -148,10 +151,20 @@ struct SpoutCriteria {
 // third of the bins (extended down to the last bin before the jump), the
 // pressure U_ms is where dp first exceeds stable x (1 + dp_jump_fraction) in
 // two consecutive bins (linear between the last stable bin and the first bin
-// above it; one bin above is a fluctuation, not a collapse), and the
-// solid-fraction U_ms is the midpoint between the lowest bin of the
-// uninterrupted run of open-channel bins from the top and the next bin.
-SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, double dp_jump_fraction);
+// above it; one bin above is a fluctuation, not a collapse). The
+// solid-fraction U_ms: going down the falling branch, the spout has collapsed
+// at the first run of closed-channel bins at least channel_closed_bins long,
+// or reaching the end of the branch; a shorter closed run with an open bin
+// below it is a fluctuation. U_ms = midpoint between the last open bin above
+// the collapse and the first closed one. u_ms_solid_fraction_first_closed_m_s
+// is the same with channel_closed_bins = 1 (the first closed bin: the rule
+// before 2026-12-13, kept so both can be reported).
+SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, double dp_jump_fraction,
+                                 int channel_closed_bins = 2);
+// Reads a curve.csv written by RunSpout (comment lines '#'; columns branch,
+// u_m_s, dp_pa, dp_sd_pa, samples, channel, axis_solid_fraction_max). Throws
+// InputError (file, line, column, value, rule).
+std::vector<SpoutCurvePoint> ReadSpoutCurveCsv(const std::string& path);
 // A 4-connected path of `inside` cells with phi < threshold from the top row
 // (k = nz - 1, the freeboard) down to row k_bed0 (the lowest layer above the
 // screen)? phi and inside: nx * nz, index k * nx + i.
