@@ -19,6 +19,9 @@
 # deviation at each load and the trend d(200 g) - d(400 g) per candidate,
 # next to the reference paper's own deviations (0.9, 6.9, 20.5 %; trend
 # +19.6 points).
+# Criteria: solid_fraction_channel is the two-closed-bins rule (default since
+# 2026-12-13), solid_fraction_first_closed_bin the single-bin rule; runs made
+# before that rule: `demcal spout --reanalyse DIR` first.
 # Cost: one quick run is 5-17 minutes on one core (docs/spouted_bed.md).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
@@ -71,12 +74,16 @@ meas = {400: 14.83, 300: 13.21, 200: 11.83}
 paper = {400: 0.9, 300: 6.9, 200: 20.5}
 rows = ["| candidate | criterion | dev 400 g | dev 300 g | dev 200 g | trend d(200) - d(400) |", "|---|---|---|---|---|---|"]
 for c in cands:
-    for crit in ("solid_fraction_channel", "pressure_falling_branch"):
+    for crit in ("solid_fraction_channel", "solid_fraction_first_closed_bin", "pressure_falling_branch"):
         d = {}
         for L in (400, 300, 200):
             p = os.path.join(out, f"{c.replace(':', '_').replace('/', '_').replace('.', '_')}_{L}g", "result.json")
             if os.path.exists(p):
-                u = json.load(open(p))["u_ms_m_s"][crit]
+                r = json.load(open(p))
+                if crit == "solid_fraction_first_closed_bin":
+                    u = r.get("u_ms_solid_fraction_first_closed_bin_m_s")  # absent: run older than the two-bin rule
+                else:
+                    u = r["u_ms_m_s"][crit]
                 if u is not None:
                     d[L] = 100 * (u - meas[L]) / meas[L]
         f = lambda L: f"{d[L]:+.1f} %" if L in d else "n/a"
