@@ -245,6 +245,11 @@ def spout_section(out, load):
         v = ums.get(key)
         dev = f"{pct(v, measured):+.1f} %" if finite(v) and finite(measured) else "-"
         print(f"| {label} | {fmt(v, '.2f')} | {fmt(measured, '.2f', '?')} | {dev} |")
+    v1 = j.get("u_ms_solid_fraction_first_closed_bin_m_s")
+    if finite(v1) and v1 != ums.get("solid_fraction_channel"):
+        dev = f"{pct(v1, measured):+.1f} %" if finite(measured) else "-"
+        print(f"| solid-fraction channel, first closed bin (single-bin rule) | {fmt(v1, '.2f')} | "
+              f"{fmt(measured, '.2f', '?')} | {dev} |")
     print()
     print(f"- dp_peak (rising branch): {fmt(j.get('dp_peak_pa'), '.0f', 'n/a')} Pa")
     print(f"- dp_stable (stable spouting, falling branch): {fmt(j.get('dp_stable_pa'), '.0f', 'n/a')} Pa")
