@@ -4,7 +4,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
@@ -20,57 +19,16 @@ std::string SpoutPlotScript() {
   const std::filesystem::path geo(calib::DefaultSpoutedBedGeometryPath());
   return (geo.parent_path().parent_path().parent_path() / "scripts" / "plot_spout.py").string();
 }
-// --reanalyse DIR: the criteria on a finished run's curve.csv (the channel
-// flags per bin were computed by the run with its threshold); result.json
-// updated in place, the run's first result kept as result.orig.json.
+// --reanalyse DIR: calib::ReanalyseSpoutRun, then the same summary line as a run.
 int Reanalyse(const Common& common, const std::string& dir, double jump, int closed_bins) {
-  namespace fs = std::filesystem;
-  const std::string rpath = dir + "/result.json";
-  std::ifstream in(rpath);
-  if (!in) throw InputError::File(rpath, 0, "not found: --reanalyse needs a finished run's folder");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError::File(rpath, 0, std::string("not valid JSON: ") + e.what());
-  }
-  const std::vector<calib::SpoutCurvePoint> curve = calib::ReadSpoutCurveCsv(dir + "/curve.csv");
-  if (jump <= 0) jump = j.value("/criteria/dp_jump_fraction"_json_pointer, 0.10);
-  if (closed_bins == 0) closed_bins = 2;
-  if (closed_bins < 1)
-    throw InputError("command line", 0, InputError::FieldKind::key, "--channel-closed-bins",
-                     std::to_string(closed_bins), "must be >= 1");
-  const calib::SpoutCriteria cr = calib::ApplySpoutCriteria(curve, jump, closed_bins);
-  if (!fs::exists(dir + "/result.orig.json")) fs::copy_file(rpath, dir + "/result.orig.json");
-  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
-  j["u_ms_m_s"] = {{"pressure_falling_branch", num(cr.u_ms_pressure_m_s)},
-                   {"solid_fraction_channel", num(cr.u_ms_solid_fraction_m_s)}};
-  j["u_ms_solid_fraction_first_closed_bin_m_s"] = num(cr.u_ms_solid_fraction_first_closed_m_s);
-  j["dp_peak_pa"] = num(cr.dp_peak_pa);
-  j["dp_stable_pa"] = num(cr.dp_stable_pa);
-  j["criteria"]["dp_jump_fraction"] = jump;
-  j["criteria"]["channel_closed_bins"] = closed_bins;
-  const double measured = j.value("reference_measured_u_ms_m_s", 0.0);
-  for (auto [key, v] : {std::pair{"deviation_pressure_criterion_pct", cr.u_ms_pressure_m_s},
-                        std::pair{"deviation_solid_fraction_criterion_pct", cr.u_ms_solid_fraction_m_s}}) {
-    if (std::isfinite(v) && measured > 0) j[key] = 100 * (v - measured) / measured;
-    else j.erase(key);
-  }
-  j["notes"] = cr.notes + "Reanalysed from curve.csv (demcal spout --reanalyse). ";
-  j["reanalysed"] = true;
-  {
-    std::ofstream out(rpath + ".tmp");
-    out << j.dump(1) << "\n";
-    if (!out) throw std::runtime_error("cannot write " + rpath + ".tmp");
-  }
-  fs::rename(rpath + ".tmp", rpath);
-  auto show = [](double v) { return std::isfinite(v) ? v : -1.0; };
+  const nlohmann::json j = nlohmann::json::parse(calib::ReanalyseSpoutRun(dir, jump, closed_bins));
+  auto show = [&](const nlohmann::json& v) { return v.is_number() ? v.get<double>() : -1.0; };
   std::fprintf(stderr,
                "demcal spout --reanalyse %s: U_ms = %.2f m/s (pressure), %.2f m/s (solid-fraction channel, %d closed "
                "bins), %.2f m/s (first closed bin) [-1: not found]; dp_peak %.0f Pa, dp_stable %.0f Pa\n%s\n",
-               dir.c_str(), show(cr.u_ms_pressure_m_s), show(cr.u_ms_solid_fraction_m_s), closed_bins,
-               show(cr.u_ms_solid_fraction_first_closed_m_s), show(cr.dp_peak_pa), show(cr.dp_stable_pa),
-               cr.notes.c_str());
+               dir.c_str(), show(j["u_ms_m_s"]["pressure_falling_branch"]), show(j["u_ms_m_s"]["solid_fraction_channel"]),
+               j["criteria"]["channel_closed_bins"].get<int>(), show(j["u_ms_solid_fraction_first_closed_bin_m_s"]),
+               show(j["dp_peak_pa"]), show(j["dp_stable_pa"]), j.value("notes", "").c_str());
   EmitJson(common, j);
   return 0;
 }

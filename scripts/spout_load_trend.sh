@@ -70,8 +70,6 @@ done
 /usr/bin/python3 - "$OUT" $CANDS <<'PY'
 import json, os, sys
 out, cands = sys.argv[1], sys.argv[2:]
-meas = {400: 14.83, 300: 13.21, 200: 11.83}
-paper = {400: 0.9, 300: 6.9, 200: 20.5}
 rows = ["| candidate | criterion | dev 400 g | dev 300 g | dev 200 g | trend d(200) - d(400) |", "|---|---|---|---|---|---|"]
 for c in cands:
     for crit in ("solid_fraction_channel", "solid_fraction_first_closed_bin", "pressure_falling_branch"):
@@ -85,7 +83,8 @@ for c in cands:
                 else:
                     u = r["u_ms_m_s"][crit]
                 if u is not None:
-                    d[L] = 100 * (u - meas[L]) / meas[L]
+                    m = r["reference_measured_u_ms_m_s"]  # the reference paper's, written by the run
+                    d[L] = 100 * (u - m) / m
         f = lambda L: f"{d[L]:+.1f} %" if L in d else "n/a"
         t = f"{d[200] - d[400]:+.1f} points" if 200 in d and 400 in d else "n/a"
         rows.append(f"| {c} | {crit} | {f(400)} | {f(300)} | {f(200)} | {t} |")

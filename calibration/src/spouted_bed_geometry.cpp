@@ -15,9 +15,8 @@
 
 namespace demcal::calib {
 namespace {
+
 constexpr double kColumnExtensionAboveOutlet_m = 2.0;
-}  // namespace
-namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kLenTol = 0.05e-3;   // m

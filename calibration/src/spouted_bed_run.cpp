@@ -14,7 +14,6 @@
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
-#include <cstdlib>
 
 #include "demcal/calib/input_error.hpp"
 #include "demcal/calib/spouted_bed_fill.hpp"
@@ -701,8 +700,32 @@ bool OpenSpoutChannel(const std::vector<double>& phi, int nx, int nz, int k_bed0
   return false;
 }
 
+namespace {
+nlohmann::json NumOrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+// The criteria's part of result.json, one writer for a run and for
+// --reanalyse: U_ms by both criteria (and the single-bin value), the two
+// drops, the thresholds, the deviations from `measured` (absent when NaN),
+// the notes.
+void PutCriteria(nlohmann::json& j, const SpoutCriteria& c, double dp_jump_fraction, int channel_closed_bins,
+                 double measured) {
+  j["u_ms_m_s"] = {{"pressure_falling_branch", NumOrNull(c.u_ms_pressure_m_s)},
+                   {"solid_fraction_channel", NumOrNull(c.u_ms_solid_fraction_m_s)}};
+  j["u_ms_solid_fraction_first_closed_bin_m_s"] = NumOrNull(c.u_ms_solid_fraction_first_closed_m_s);
+  j["dp_peak_pa"] = NumOrNull(c.dp_peak_pa);
+  j["dp_stable_pa"] = NumOrNull(c.dp_stable_pa);
+  j["criteria"]["dp_jump_fraction"] = dp_jump_fraction;
+  j["criteria"]["channel_closed_bins"] = channel_closed_bins;
+  for (auto [key, v] : {std::pair{"deviation_pressure_criterion_pct", c.u_ms_pressure_m_s},
+                        std::pair{"deviation_solid_fraction_criterion_pct", c.u_ms_solid_fraction_m_s}}) {
+    if (std::isfinite(v) && measured > 0) j[key] = 100 * (v - measured) / measured;
+    else j.erase(key);
+  }
+  j["notes"] = c.notes;
+}
+}  // namespace
+
 std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o) {
-  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   nlohmann::json j;
   j["load_g"] = o.load_g;
   j["reduced_run"] = o.coarse_grain_ratio > 1.0;
@@ -713,33 +736,55 @@ std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o) {
   j["drag_law"] = o.drag_law;
   j["mapping"] = o.mapping;
   j["turbulence_model"] = r.turbulence_model;
-  j["u_ms_m_s"] = {{"pressure_falling_branch", num(r.u_ms_pressure_m_s)},
-                   {"solid_fraction_channel", num(r.u_ms_solid_fraction_m_s)}};
-  j["dp_peak_pa"] = num(r.dp_peak_pa);
-  j["dp_stable_pa"] = num(r.dp_stable_pa);
   j["bed_weight_per_area_pa"] = r.bed_weight_per_area_pa;
   j["simulated_time_s"] = r.simulated_time_s;
   j["wall_time_s"] = r.wall_time_s;
-  j["criteria"] = {{"dp_jump_fraction", o.dp_jump_fraction},
-                   {"channel_solid_fraction", o.channel_solid_fraction},
-                   {"channel_closed_bins", o.channel_closed_bins}};
-  j["u_ms_solid_fraction_first_closed_bin_m_s"] = num(r.u_ms_solid_fraction_first_closed_m_s);
+  j["criteria"]["channel_solid_fraction"] = o.channel_solid_fraction;
   j["ramp"] = {{"u_low_m_s", o.u_low_m_s}, {"u_high_m_s", o.u_high_m_s}, {"rate_m_s2", o.ramp_rate_m_s2},
                {"hold_time_s", o.hold_time_s}, {"bin_width_m_s", o.bin_width_m_s}};
   // Reference paper (section 4.2 and conclusions): measured U_ms.
   const double measured = o.load_g == 400 ? 14.83 : o.load_g == 300 ? 13.21 : 11.83;
   j["reference_measured_u_ms_m_s"] = measured;
-  if (std::isfinite(r.u_ms_pressure_m_s))
-    j["deviation_pressure_criterion_pct"] = 100 * (r.u_ms_pressure_m_s - measured) / measured;
-  if (std::isfinite(r.u_ms_solid_fraction_m_s))
-    j["deviation_solid_fraction_criterion_pct"] = 100 * (r.u_ms_solid_fraction_m_s - measured) / measured;
-  nlohmann::json c = nlohmann::json::array();
+  SpoutCriteria c;
+  c.u_ms_pressure_m_s = r.u_ms_pressure_m_s;
+  c.u_ms_solid_fraction_m_s = r.u_ms_solid_fraction_m_s;
+  c.u_ms_solid_fraction_first_closed_m_s = r.u_ms_solid_fraction_first_closed_m_s;
+  c.dp_peak_pa = r.dp_peak_pa;
+  c.dp_stable_pa = r.dp_stable_pa;
+  c.notes = r.notes;
+  PutCriteria(j, c, o.dp_jump_fraction, o.channel_closed_bins, measured);
+  nlohmann::json curve = nlohmann::json::array();
   for (const auto& p : r.curve)
-    c.push_back({{"branch", p.branch}, {"u_m_s", p.u_m_s}, {"dp_pa", p.dp_pa}, {"dp_sd_pa", p.dp_sd_pa},
-                 {"samples", p.samples}, {"channel", p.channel}, {"axis_solid_fraction_max", p.axis_solid_fraction_max}});
-  j["curve"] = c;
-  j["notes"] = r.notes;
+    curve.push_back({{"branch", p.branch}, {"u_m_s", p.u_m_s}, {"dp_pa", p.dp_pa}, {"dp_sd_pa", p.dp_sd_pa},
+                     {"samples", p.samples}, {"channel", p.channel}, {"axis_solid_fraction_max", p.axis_solid_fraction_max}});
+  j["curve"] = curve;
   return j.dump(2);
+}
+
+std::string ReanalyseSpoutRun(const std::string& dir, double dp_jump_fraction, int channel_closed_bins) {
+  namespace fs = std::filesystem;
+  const std::string rpath = dir + "/result.json";
+  std::ifstream in(rpath);
+  if (!in) throw InputError::File(rpath, 0, "not found: a finished run's folder is needed");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError::File(rpath, 0, std::string("not valid JSON: ") + e.what());
+  }
+  const std::vector<SpoutCurvePoint> curve = ReadSpoutCurveCsv(dir + "/curve.csv");
+  if (dp_jump_fraction <= 0) dp_jump_fraction = j.value("/criteria/dp_jump_fraction"_json_pointer, 0.10);
+  if (channel_closed_bins == 0) channel_closed_bins = SpoutRunOptions{}.channel_closed_bins;
+  if (channel_closed_bins < 1)
+    throw OptionError("channel_closed_bins", std::to_string(channel_closed_bins), "must be >= 1");
+  SpoutCriteria c = ApplySpoutCriteria(curve, dp_jump_fraction, channel_closed_bins);
+  c.notes += "Reanalysed from curve.csv (demcal spout --reanalyse). ";
+  if (!fs::exists(dir + "/result.orig.json")) fs::copy_file(rpath, dir + "/result.orig.json");
+  PutCriteria(j, c, dp_jump_fraction, channel_closed_bins, j.value("reference_measured_u_ms_m_s", 0.0));
+  j["reanalysed"] = true;
+  const std::string text = j.dump(2);
+  WriteFileAtomically(rpath, text + "\n");
+  return text;
 }
 
 }  // namespace demcal::calib

@@ -165,6 +165,12 @@ SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, doub
 // u_m_s, dp_pa, dp_sd_pa, samples, channel, axis_solid_fraction_max). Throws
 // InputError (file, line, column, value, rule).
 std::vector<SpoutCurvePoint> ReadSpoutCurveCsv(const std::string& path);
+// `demcal spout --reanalyse`: the criteria again on a finished run's
+// curve.csv (the channel flags per bin come from the run and its threshold);
+// dir/result.json rewritten with the new criteria fields, the first version
+// kept as result.orig.json. dp_jump_fraction <= 0: the run's; closed bins 0:
+// the default. Returns the new result.json text. Throws InputError.
+std::string ReanalyseSpoutRun(const std::string& dir, double dp_jump_fraction, int channel_closed_bins);
 // A 4-connected path of `inside` cells with phi < threshold from the top row
 // (k = nz - 1, the freeboard) down to row k_bed0 (the lowest layer above the
 // screen)? phi and inside: nx * nz, index k * nx + i.
