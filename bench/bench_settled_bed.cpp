@@ -25,7 +25,10 @@
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <algorithm>
+#include <cmath>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "demcal/dem/system.hpp"
@@ -96,11 +99,77 @@ void WriteDump(const std::string& path, const ParticleArrays& p, long step) {
   std::fclose(f);
 }
 
+// Contact history exported by LIGGGHTS (compute pair/gran/local id history,
+// one line per contact: id1 id2 periodic_flag s1 s2 s3, the Cundall-Strack
+// shear displacement of id1 against id2, tangential_model_history.h) into
+// demcal's list entries. demcal's spring is the integral of the tangential
+// velocity of i relative to j, as LIGGGHTS' shear: the same vector for
+// (i, j) = (id1, id2), the opposite one for the swapped pair. Walls: lines
+// "id s1 s2 s3 facet" (bench/compare_liggghts.sh writes them).
+struct ImportedHistory {
+  long pairs_read = 0, pairs_matched = 0, walls_read = 0, walls_matched = 0;
+};
+
+ImportedHistory ImportHistory(DemSystem& sys, const std::string& pair_path, const std::string& wall_path) {
+  ImportedHistory out;
+  if (pair_path.empty() && wall_path.empty()) return out;
+  const ParticleArrays& p = sys.particles();
+  std::unordered_map<long, int> slot;
+  for (std::size_t i = 0; i < p.size(); ++i) slot[static_cast<long>(p.id[i])] = static_cast<int>(i);
+  NeighborList& nl = sys.mutable_neighbor_list();
+  if (!pair_path.empty()) {
+    std::ifstream in(pair_path);
+    if (!in) throw std::runtime_error("cannot open " + pair_path);
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#' || line.rfind("ITEM", 0) == 0) continue;
+      std::istringstream ls(line);
+      double a, b, per, s1, s2, s3;
+      if (!(ls >> a >> b >> per >> s1 >> s2 >> s3)) continue;  // header lines of the dump
+      ++out.pairs_read;
+      const auto ia = slot.find(static_cast<long>(a)), ib = slot.find(static_cast<long>(b));
+      if (ia == slot.end() || ib == slot.end()) continue;
+      int i = ia->second, j = ib->second;
+      Vec3 xi(s1, s2, s3);
+      if (i > j) {
+        std::swap(i, j);
+        xi = -xi;
+      }
+      const auto first = nl.neighbor.begin() + nl.offset[i], last = nl.neighbor.begin() + nl.offset[i + 1];
+      const auto it = std::lower_bound(first, last, j);
+      if (it == last || *it != j) continue;
+      nl.history[it - nl.neighbor.begin()].tangential_spring_m = xi;
+      ++out.pairs_matched;
+    }
+  }
+  if (!wall_path.empty()) {
+    std::ifstream in(wall_path);
+    if (!in) throw std::runtime_error("cannot open " + wall_path);
+    std::vector<ContactHistory>& wh = sys.wall_history();
+    const std::size_t nf = p.size() ? wh.size() / p.size() : 0;
+    std::string line;
+    while (std::getline(in, line)) {
+      std::istringstream ls(line);
+      double id, s1, s2, s3;
+      int facet;
+      if (!(ls >> id >> s1 >> s2 >> s3 >> facet)) continue;
+      ++out.walls_read;
+      const auto ia = slot.find(static_cast<long>(id));
+      if (ia == slot.end() || facet < 0 || static_cast<std::size_t>(facet) >= nf) continue;
+      wh[ia->second * nf + facet].tangential_spring_m = Vec3(s1, s2, s3);
+      ++out.walls_matched;
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string dump_path = "bench/work/settled.dump", out_path;
+  std::string dump_path = "bench/work/settled.dump", out_path, contacts_path, wall_contacts_path;
   long steps = 5000;
+  int replicate = 1;         // stacked copies of the bed (scaling table)
+  double core_radius_m = 0;  // > 0: keep only the spheres within this radius of the axis (scaling table)
   double density = 1053.0, young = 5.0e6, poisson = 0.35, restitution = 0.7, mu_s = 0.5, mu_r = 0.05;
   double dt = 5.0e-6, skin = 0.6e-3, cyl_radius = 0.09, v_char = 2.0;
   for (int a = 1; a < argc; ++a) {
@@ -115,13 +184,42 @@ int main(int argc, char** argv) {
     if (k == "--dump") dump_path = next();
     else if (k == "--steps") steps = std::stol(next());
     else if (k == "--out") out_path = next();
+    else if (k == "--contacts") contacts_path = next();
+    else if (k == "--wall-contacts") wall_contacts_path = next();
+    else if (k == "--replicate") replicate = std::stoi(next());
+    else if (k == "--core-radius-m") core_radius_m = std::stod(next());
     else {
-      std::cerr << "usage: bench_settled_bed [--dump settled.dump] [--steps 5000] [--out final.dump]\n";
+      std::cerr << "usage: bench_settled_bed [--dump settled.dump] [--steps 5000] [--out final.dump]\n"
+                   "         [--contacts pair_history.txt] [--wall-contacts wall_history.txt]\n"
+                   "         [--replicate K] [--core-radius-m R]\n";
       return 2;
     }
   }
 
-  const std::vector<DumpAtom> atoms = ReadDump(dump_path);
+  std::vector<DumpAtom> atoms = ReadDump(dump_path);
+  // Scaling beds of the same kind: a core of the random bed (fewer spheres),
+  // or K copies stacked in z with a 1 mm gap (more spheres, same packing).
+  if (core_radius_m > 0) {
+    std::vector<DumpAtom> core;
+    for (const DumpAtom& a : atoms)
+      if (std::hypot(a.x.x(), a.x.y()) + a.r <= core_radius_m) core.push_back(a);
+    atoms = std::move(core);
+    cyl_radius = core_radius_m;
+  }
+  if (replicate > 1) {
+    double top = 0;
+    for (const DumpAtom& a : atoms) top = std::max(top, a.x.z() + a.r);
+    const std::size_t n0 = atoms.size();
+    long max_id = 0;
+    for (const DumpAtom& a : atoms) max_id = std::max(max_id, a.id);
+    for (int c = 1; c < replicate; ++c)
+      for (std::size_t k = 0; k < n0; ++k) {
+        DumpAtom a = atoms[k];
+        a.x.z() += c * (top + 1e-3);
+        a.id += c * (max_id + 1);
+        atoms.push_back(a);
+      }
+  }
 
   DemConfig cfg;
   cfg.time_step_s = dt;
@@ -143,7 +241,9 @@ int main(int argc, char** argv) {
   sys.materials().SetPair(abs, wall, c);
   sys.AddWall(std::make_unique<PlaneWall>(wall, Vec3(0, 0, 0), Vec3(0, 0, 1), "floor"));
   // Cylinder ends far from the bed so no particle meets a profile end vertex.
-  sys.AddWall(MakeCylinderWall(wall, cyl_radius, -0.1, 0.5));
+  double bed_top_m = 0;
+  for (const DumpAtom& a : atoms) bed_top_m = std::max(bed_top_m, a.x.z() + a.r);
+  sys.AddWall(MakeCylinderWall(wall, cyl_radius, -0.1, std::max(0.5, bed_top_m + 0.1)));
 
   ParticleArrays& p = sys.particles();
   for (const DumpAtom& d : atoms) {
@@ -154,6 +254,7 @@ int main(int argc, char** argv) {
 
   const auto t_setup0 = std::chrono::steady_clock::now();
   const TimeStepReport rep = sys.Setup();
+  const ImportedHistory imported = ImportHistory(sys, contacts_path, wall_contacts_path);
   const auto t0 = std::chrono::steady_clock::now();
   const double ke0 = sys.KineticEnergy_j();
   const int builds0 = sys.neighbor_list().builds();
@@ -171,9 +272,12 @@ int main(int argc, char** argv) {
       "{\"code\": \"demcal\", \"threads\": %d, \"particles\": %zu, \"steps\": %ld, \"loop_s\": %.6f, "
       "\"setup_s\": %.6f, \"ms_per_step\": %.6f, \"ns_per_particle_step\": %.3f, \"ke_start_j\": %.6e, "
       "\"ke_end_j\": %.6e, \"neighbor_builds\": %d, \"list_pairs\": %zu, \"k_n_pp_n_m\": %.6f, "
-      "\"k_n_pw_n_m\": %.6f, \"percent_of_rayleigh\": %.3f, \"steps_per_collision\": %.3f}\n",
+      "\"k_n_pw_n_m\": %.6f, \"percent_of_rayleigh\": %.3f, \"steps_per_collision\": %.3f, "
+      "\"history_pairs_read\": %ld, \"history_pairs_matched\": %ld, \"history_walls_read\": %ld, "
+      "\"history_walls_matched\": %ld}\n",
       omp_get_max_threads(), p.size(), steps, loop_s, setup_s, 1e3 * loop_s / steps, 1e9 * loop_s / (steps * n), ke0,
       ke1, sys.neighbor_list().builds() - builds0, sys.neighbor_list().num_pairs(), pp.k_linear_n_m, pw.k_linear_n_m,
-      rep.percent_of_rayleigh, rep.steps_per_collision);
+      rep.percent_of_rayleigh, rep.steps_per_collision, imported.pairs_read, imported.pairs_matched,
+      imported.walls_read, imported.walls_matched);
   return 0;
 }

@@ -441,9 +441,18 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   }
   res.turbulence_model = std::string(model.coupling->turbulence_model());
   res.simulated_time_s = st.time_s;
+  auto timings_json = [&]() {
+    return nlohmann::json{{"fluid_steps", timings_total.fluid_steps},
+                          {"mapping_s", timings_total.mapping_s},
+                          {"drag_s", timings_total.drag_s},
+                          {"gas_solve_s", timings_total.gas_solve_s},
+                          {"dem_s", timings_total.dem_s}};
+  };
   if (stopped) {
     res.stopped = true;
     res.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+    // The segment's own cost (this command only), for bench/spout_step.sh.
+    if (!o.out_dir.empty()) WriteFileAtomically(o.out_dir + "/timings.json", timings_json().dump(2) + "\n");
     return res;
   }
 
@@ -516,12 +525,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
       dem::SnapshotWriter pw(o.out_dir + "/particles_final");
       pw.Write(*model.scene.system);
     }
-    nlohmann::json tj = {{"fluid_steps", timings_total.fluid_steps},
-                         {"mapping_s", timings_total.mapping_s},
-                         {"drag_s", timings_total.drag_s},
-                         {"gas_solve_s", timings_total.gas_solve_s},
-                         {"dem_s", timings_total.dem_s}};
-    WriteFileAtomically(o.out_dir + "/timings.json", tj.dump(2) + "\n");
+    WriteFileAtomically(o.out_dir + "/timings.json", timings_json().dump(2) + "\n");
     WriteFileAtomically(o.out_dir + "/result.json", SpoutResultJson(res, o) + "\n");
   }
   return res;

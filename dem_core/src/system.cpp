@@ -160,14 +160,12 @@ TimeStepReport DemSystem::Setup() {
   }
   if (wall_history_.size() != p_.size() * total_wall_facets_)
     wall_history_.assign(p_.size() * total_wall_facets_, ContactHistory{});
-  const int nt = omp_get_max_threads();
-  thread_force_.assign(nt, std::vector<Vec3>(p_.size(), Vec3::Zero()));
-  thread_torque_.assign(nt, std::vector<Vec3>(p_.size(), Vec3::Zero()));
   for (auto& w : walls_) w->Update(time_s_);
   UpdateClumpMembers();
   nl_.Build(p_, cfg_.skin_m);
   UpdateWallCandidates();
-  ComputeForces();
+  UpdatePartition();
+  ComputeForces(/*kick=*/false);
   ready_ = true;
   return rep;
 }
@@ -179,6 +177,7 @@ void DemSystem::RebuildFromCheckpoint() {
   for (auto& w : walls_) w->Update(time_s_);
   UpdateClumpMembers();
   UpdateWallCandidates();
+  UpdatePartition();
   ready_ = true;
 }
 
@@ -223,175 +222,127 @@ void DemSystem::KickHalf() {
     p_.velocity_m_s[i] += (h / p_.mass_kg[i]) * p_.force_n[i];
     p_.angular_velocity_rad_s[i] += (h / p_.inertia_kg_m2[i]) * p_.torque_n_m[i];
   });
+  KickHalfClumps();
+}
+
+void DemSystem::KickHalfClumps() {
+  const double h = 0.5 * cfg_.time_step_s;
   for (Clump& c : clumps_) {
     c.velocity_m_s += (h / c.mass_kg) * c.force_n;
     c.angular_momentum += h * c.torque_n_m;
   }
 }
 
+int DemSystem::ForceParts() const {
+  const int nt = omp_get_max_threads();
+  return (nt > 1 && p_.size() > kParallelMin) ? nt : 1;
+}
+
+void DemSystem::UpdatePartition() {
+  // Rows of the half list split into contiguous parts of about equal work
+  // (pairs + a fixed cost per particle + the wall checks), one per thread.
+  // Part t writes the j side of its pairs directly while j lies in its own
+  // rows and into a spill buffer for j beyond them (j > i always), summed in
+  // part order after a barrier: deterministic for a fixed thread count, and
+  // with one part the same arithmetic, in the same order, as a serial loop.
+  const std::size_t n = p_.size();
+  const int parts = ForceParts();
+  part_begin_.assign(parts + 1, n);
+  part_begin_[0] = 0;
+  spill_lo_.assign(parts, n);
+  spill_hi_.assign(parts, n);
+  spill_force_.resize(parts);
+  spill_torque_.resize(parts);
+  if (parts == 1 || n == 0) {
+    part_begin_[1] = n;
+    return;
+  }
+  constexpr double kParticleCost = 3.0;  // integration + body forces, in units of one list pair
+  constexpr double kWallCost = 4.0;      // wall checks of a particle near a static wall
+  auto cost = [&](std::size_t i) {
+    return (nl_.offset[i + 1] - nl_.offset[i]) + kParticleCost +
+           (i < near_static_wall_.size() && near_static_wall_[i] ? kWallCost : 0.0);
+  };
+  double total = 0;
+  for (std::size_t i = 0; i < n; ++i) total += cost(i);
+  double acc = 0;
+  int t = 1;
+  for (std::size_t i = 0; i < n && t < parts; ++i) {
+    acc += cost(i);
+    while (t < parts && acc >= total * t / parts) part_begin_[t++] = i + 1;
+  }
+  for (int s = 0; s < parts; ++s) {
+    const std::size_t e = part_begin_[s + 1];
+    std::size_t hi = e;
+    for (std::size_t i = part_begin_[s]; i < e; ++i)
+      if (nl_.offset[i + 1] > nl_.offset[i]) hi = std::max(hi, static_cast<std::size_t>(nl_.neighbor[nl_.offset[i + 1] - 1]) + 1);
+    spill_lo_[s] = e;
+    spill_hi_[s] = hi;
+    spill_force_[s].resize(hi - e);
+    spill_torque_[s].resize(hi - e);
+  }
+}
+
 void DemSystem::Step() {
   if (!ready_) throw SimulationError("DemSystem::Step called before Setup()");
   const double dt = cfg_.time_step_s;
-  KickHalf();
+  const double h = 0.5 * dt;
   const std::size_t n = p_.size();
-  ParallelFor(n, [&](std::size_t i) {
-    if (p_.frozen[i] || p_.clump[i] >= 0) return;
-    p_.position_m[i] += dt * p_.velocity_m_s[i];
-  });
+  // Half kick, drift and the displacement since the list build in one pass.
+  const bool list_current = nl_.position_at_build_m.size() == n;
+  const double limit2 = 0.25 * nl_.skin_m * nl_.skin_m;
+  int need_rebuild = list_current ? 0 : 1;
+  auto kick_drift = [&](std::size_t i) -> int {
+    if (!(p_.frozen[i] || p_.clump[i] >= 0)) {
+      p_.velocity_m_s[i] += (h / p_.mass_kg[i]) * p_.force_n[i];
+      p_.angular_velocity_rad_s[i] += (h / p_.inertia_kg_m2[i]) * p_.torque_n_m[i];
+      p_.position_m[i] += dt * p_.velocity_m_s[i];
+    }
+    return list_current && (p_.position_m[i] - nl_.position_at_build_m[i]).squaredNorm() > limit2;
+  };
+  if (n > kParallelMin) {
+#pragma omp parallel for reduction(| : need_rebuild) schedule(static)
+    for (std::size_t i = 0; i < n; ++i) need_rebuild |= kick_drift(i);
+  } else {
+    for (std::size_t i = 0; i < n; ++i) need_rebuild |= kick_drift(i);
+  }
+  KickHalfClumps();
   for (Clump& c : clumps_) {
     c.position_m += dt * c.velocity_m_s;
     const Vec3 w = c.AngularVelocity();
     const double angle = w.norm() * dt;
     if (angle > 0) c.orientation = (Quat(Eigen::AngleAxisd(angle, w.normalized())) * c.orientation).normalized();
   }
-  UpdateClumpMembers();
+  if (!clumps_.empty()) {
+    UpdateClumpMembers();
+    if (list_current)
+      for (const Clump& c : clumps_)
+        for (int i : c.members)
+          if ((p_.position_m[i] - nl_.position_at_build_m[i]).squaredNorm() > limit2) need_rebuild = 1;
+  }
   time_s_ += dt;
   ++step_;
   for (auto& w : walls_) w->Update(time_s_);
-  if (nl_.NeedsRebuild(p_)) {
+  if (need_rebuild) {
     nl_.Build(p_, cfg_.skin_m);
     UpdateWallCandidates();
+    UpdatePartition();
   }
-  ComputeForces();
-  KickHalf();
+  // Forces, with the closing half kick of the free particles fused into the
+  // force pass where no body-force hook has to see the forces first.
+  const bool fused_kick = !hook_;
+  ComputeForces(fused_kick);
+  if (!fused_kick) KickHalf();
+  else KickHalfClumps();
   UpdateClumpMembers();
 }
 
-void DemSystem::ComputeForces() {
-  const std::size_t n = p_.size();
-  const double dt = cfg_.time_step_s;
-  for (std::size_t i = 0; i < n; ++i) {
-    p_.force_n[i] = p_.external_force_n[i];
-    p_.torque_n_m[i] = p_.external_torque_n_m[i];
-  }
-  const int nt = static_cast<int>(thread_force_.size());
-  const bool threaded = nt > 1 && n > kParallelMin;
-
-  // Particle-particle contacts over the half Verlet list. Threads write the
-  // j side into private buffers, summed afterwards in thread order, so the
-  // result is deterministic for a fixed thread count.
-  auto pair_row = [&](std::size_t i, Vec3* tf, Vec3* tt) {
-    const Vec3 xi = p_.position_m[i];
-    const double ri = p_.radius_m[i];
-    const int mi = p_.material[i];
-    for (int k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
-      const int j = nl_.neighbor[k];
-      const Vec3 d = p_.position_m[j] - xi;
-      const double rsum = ri + p_.radius_m[j];
-      const double r2 = d.squaredNorm();
-      ContactHistory& h = nl_.history[k];
-      if (r2 >= rsum * rsum) {
-        if (h.tangential_spring_m.x() != 0.0 || h.tangential_spring_m.y() != 0.0 ||
-            h.tangential_spring_m.z() != 0.0 || h.rolling_torque_n_m.squaredNorm() != 0.0)
-          h = ContactHistory{};
-        continue;
-      }
-      const double dist = std::sqrt(r2);
-      ContactKinematics kin;
-      kin.n = d / dist;
-      kin.overlap_m = rsum - dist;
-      const double rj = p_.radius_m[j];
-      kin.arm_i_m = ri - 0.5 * kin.overlap_m;
-      kin.arm_j_m = rj - 0.5 * kin.overlap_m;
-      kin.r_eff_m = ri * rj / rsum;
-      const double cmi = p_.contact_mass_kg[i], cmj = p_.contact_mass_kg[j];
-      kin.m_eff_kg = p_.frozen[j] ? cmi : (p_.frozen[i] ? cmj : cmi * cmj / (cmi + cmj));
-      const double ii = p_.inertia_kg_m2[i] + p_.mass_kg[i] * kin.arm_i_m * kin.arm_i_m;
-      const double ij = p_.inertia_kg_m2[j] + p_.mass_kg[j] * kin.arm_j_m * kin.arm_j_m;
-      kin.inertia_roll_kg_m2 = ii * ij / (ii + ij);
-      const Vec3& wi = p_.angular_velocity_rad_s[i];
-      const Vec3& wj = p_.angular_velocity_rad_s[j];
-      kin.v_rel_m_s = p_.velocity_m_s[i] - p_.velocity_m_s[j] + wi.cross(kin.arm_i_m * kin.n) +
-                      wj.cross(kin.arm_j_m * kin.n);
-      kin.omega_rel_rad_s = wi - wj;
-      const ContactResult res = law_.Compute(law_.Pair(mi, p_.material[j]), kin, h, dt);
-      tf[i] += res.force_on_i_n;
-      tf[j] -= res.force_on_i_n;
-      tt[i] += res.torque_on_i_n_m;
-      tt[j] += res.torque_on_j_n_m;
-    }
-  };
-  if (threaded) {
-#pragma omp parallel
-    {
-      const int t = omp_get_thread_num();
-      std::fill(thread_force_[t].begin(), thread_force_[t].end(), Vec3::Zero());
-      std::fill(thread_torque_[t].begin(), thread_torque_[t].end(), Vec3::Zero());
-      Vec3* tf = thread_force_[t].data();
-      Vec3* tt = thread_torque_[t].data();
-#pragma omp for schedule(static)
-      for (std::size_t i = 0; i < n; ++i) pair_row(i, tf, tt);
-    }
-  } else {
-    for (std::size_t i = 0; i < n; ++i) pair_row(i, p_.force_n.data(), p_.torque_n_m.data());
-  }
-  if (threaded) {
-    ParallelFor(n, [&](std::size_t i) {
-      Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
-      for (int t = 0; t < nt; ++t) {
-        f += thread_force_[t][i];
-        tq += thread_torque_[t][i];
-      }
-      p_.force_n[i] += f;
-      p_.torque_n_m[i] += tq;
-    });
-  }
-
-  // Particle-wall contacts (each particle writes only itself), body forces.
-  const int n_walls = static_cast<int>(walls_.size());
-  const int nf = total_wall_facets_;
-  const Vec3 g = cfg_.gravity_m_s2;
-  const AmbientAir air = cfg_.air;
-  ParallelFor(n, [&](std::size_t i) {
-    if (p_.frozen[i]) return;
-    const Vec3 xi = p_.position_m[i];
-    const double ri = p_.radius_m[i];
-    Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
-    if (n_walls > 0 && (any_moving_wall_ || near_static_wall_[i])) {
-      bool touched[64] = {false};
-      WallContact wc[kMaxWallContacts];
-      for (int w = 0; w < n_walls; ++w) {
-        const Wall& wall = *walls_[w];
-        const int nc = wall.Contacts(xi, ri, wc);
-        for (int c = 0; c < nc; ++c) {
-          const int slot = wall_facet_offset_[w] + wc[c].facet;
-          if (slot < 64) touched[slot] = true;
-          ContactHistory& h = wall_history_[i * nf + slot];
-          ContactKinematics kin;
-          kin.n = wc[c].n;
-          kin.overlap_m = wc[c].overlap_m;
-          kin.arm_i_m = ri - kin.overlap_m;
-          kin.arm_j_m = 0.0;
-          kin.r_eff_m = ri;
-          kin.m_eff_kg = p_.contact_mass_kg[i];
-          kin.inertia_roll_kg_m2 = p_.inertia_kg_m2[i] + p_.mass_kg[i] * kin.arm_i_m * kin.arm_i_m;
-          const Vec3& wi = p_.angular_velocity_rad_s[i];
-          kin.v_rel_m_s = p_.velocity_m_s[i] + wi.cross(kin.arm_i_m * kin.n) - wc[c].wall_velocity_m_s;
-          kin.omega_rel_rad_s = wi - wall.AngularVelocity_rad_s();
-          const ContactResult res = law_.Compute(law_.Pair(p_.material[i], wall.material()), kin, h, dt);
-          f += res.force_on_i_n;
-          tq += res.torque_on_i_n_m;
-        }
-      }
-      for (int s = 0; s < std::min(nf, 64); ++s)
-        if (!touched[s]) wall_history_[i * nf + s] = ContactHistory{};
-    }
-    // Gravity, and ambient air (drag on the standard curve, buoyancy).
-    f += p_.mass_kg[i] * g;
-    if (air.enabled) {
-      const Vec3& v = p_.velocity_m_s[i];
-      const double speed = v.norm();
-      const double diameter = 2.0 * ri;
-      const double re = air.density_kg_m3 * speed * diameter / air.viscosity_pa_s;
-      const double area = kPi * ri * ri;
-      f -= air.drag_multiplier * 0.5 * air.density_kg_m3 * StandardSphereDragCoefficient(re) * area * speed * v;
-      f -= air.density_kg_m3 * SphereVolume_m3(ri) * g;
-    }
-    p_.force_n[i] += f;
-    p_.torque_n_m[i] += tq;
-  });
+void DemSystem::ComputeForces(bool kick) {
+  if (part_begin_.size() != static_cast<std::size_t>(ForceParts()) + 1 || part_begin_.back() != p_.size())
+    UpdatePartition();
+  const ContactLawConfig& lc = law_.config();
+  DispatchContactModels(lc.normal, lc.rolling, [&]<NormalModel N, RollingModel R>() { ForcePass<N, R>(kick); });
   if (hook_) hook_(p_, time_s_);
-
   for (Clump& c : clumps_) {
     c.force_n.setZero();
     c.torque_n_m.setZero();
@@ -399,6 +350,183 @@ void DemSystem::ComputeForces() {
       c.force_n += p_.force_n[i];
       c.torque_n_m += (p_.position_m[i] - c.position_m).cross(p_.force_n[i]) + p_.torque_n_m[i];
     }
+  }
+}
+
+template <NormalModel kNormal, RollingModel kRolling>
+void DemSystem::ForcePass(bool kick) {
+  const double dt = cfg_.time_step_s;
+  const double h = 0.5 * dt;
+  const ContactLawConfig& lc = law_.config();
+  const int parts = static_cast<int>(part_begin_.size()) - 1;
+  Vec3* const force = p_.force_n.data();
+  Vec3* const torque = p_.torque_n_m.data();
+  const Vec3* const x = p_.position_m.data();
+  const Vec3* const v = p_.velocity_m_s.data();
+  const Vec3* const w = p_.angular_velocity_rad_s.data();
+  const double* const rad = p_.radius_m.data();
+  const double* const cmass = p_.contact_mass_kg.data();
+  const double* const mass = p_.mass_kg.data();
+  const double* const inertia = p_.inertia_kg_m2.data();
+  const int32_t* const mat = p_.material.data();
+  const uint8_t* const frozen = p_.frozen.data();
+  const int* const offset = nl_.offset.data();
+  const int* const nbr = nl_.neighbor.data();
+  ContactHistory* const hist = nl_.history.data();
+
+  // Particle-particle contacts of rows [b, e) over the half Verlet list.
+  auto pair_rows = [&](int part) {
+    const std::size_t b = part_begin_[part], e = part_begin_[part + 1];
+    for (std::size_t i = b; i < e; ++i) {
+      force[i] = p_.external_force_n[i];
+      torque[i] = p_.external_torque_n_m[i];
+    }
+    Vec3* const sf = spill_force_[part].data();
+    Vec3* const st = spill_torque_[part].data();
+    const std::size_t lo = spill_lo_[part];
+    std::fill(spill_force_[part].begin(), spill_force_[part].end(), Vec3::Zero());
+    std::fill(spill_torque_[part].begin(), spill_torque_[part].end(), Vec3::Zero());
+    for (std::size_t i = b; i < e; ++i) {
+      const Vec3 xi = x[i];
+      const double ri = rad[i];
+      const int mi = mat[i];
+      Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+      for (int k = offset[i]; k < offset[i + 1]; ++k) {
+        const int j = nbr[k];
+        const Vec3 d = x[j] - xi;
+        const double rsum = ri + rad[j];
+        const double r2 = d.squaredNorm();
+        ContactHistory& hk = hist[k];
+        if (r2 >= rsum * rsum) {
+          if (hk.tangential_spring_m.x() != 0.0 || hk.tangential_spring_m.y() != 0.0 ||
+              hk.tangential_spring_m.z() != 0.0 || hk.rolling_torque_n_m.squaredNorm() != 0.0)
+            hk = ContactHistory{};
+          continue;
+        }
+        const double dist = std::sqrt(r2);
+        ContactKinematics kin;
+        kin.n = d / dist;
+        kin.overlap_m = rsum - dist;
+        const double rj = rad[j];
+        kin.arm_i_m = ri - 0.5 * kin.overlap_m;
+        kin.arm_j_m = rj - 0.5 * kin.overlap_m;
+        kin.r_eff_m = ri * rj / rsum;
+        const double cmi = cmass[i], cmj = cmass[j];
+        kin.m_eff_kg = frozen[j] ? cmi : (frozen[i] ? cmj : cmi * cmj / (cmi + cmj));
+        if constexpr (kRolling != RollingModel::kNone) {
+          const double ii = inertia[i] + mass[i] * kin.arm_i_m * kin.arm_i_m;
+          const double ij = inertia[j] + mass[j] * kin.arm_j_m * kin.arm_j_m;
+          kin.inertia_roll_kg_m2 = ii * ij / (ii + ij);
+        } else {
+          kin.inertia_roll_kg_m2 = 0;
+        }
+        const Vec3& wi = w[i];
+        const Vec3& wj = w[j];
+        kin.v_rel_m_s = v[i] - v[j] + wi.cross(kin.arm_i_m * kin.n) + wj.cross(kin.arm_j_m * kin.n);
+        kin.omega_rel_rad_s = wi - wj;
+        const ContactResult res = ComputeContact<kNormal, kRolling>(lc, law_.Pair(mi, mat[j]), kin, hk, dt);
+        fi += res.force_on_i_n;
+        ti += res.torque_on_i_n_m;
+        if (static_cast<std::size_t>(j) < e) {
+          force[j] -= res.force_on_i_n;
+          torque[j] += res.torque_on_j_n_m;
+        } else {
+          sf[j - lo] -= res.force_on_i_n;
+          st[j - lo] += res.torque_on_j_n_m;
+        }
+      }
+      force[i] += fi;
+      torque[i] += ti;
+    }
+  };
+
+  // Spills of earlier parts, particle-wall contacts, body forces and the
+  // closing half kick for rows [b, e) (each particle writes only itself).
+  const int n_walls = static_cast<int>(walls_.size());
+  const int nf = total_wall_facets_;
+  const Vec3 g = cfg_.gravity_m_s2;
+  const AmbientAir air = cfg_.air;
+  auto finish_rows = [&](int part) {
+    const std::size_t b = part_begin_[part], e = part_begin_[part + 1];
+    for (int s = 0; s < part; ++s) {
+      const std::size_t lo = std::max(b, spill_lo_[s]), hi = std::min(e, spill_hi_[s]);
+      for (std::size_t i = lo; i < hi; ++i) {
+        force[i] += spill_force_[s][i - spill_lo_[s]];
+        torque[i] += spill_torque_[s][i - spill_lo_[s]];
+      }
+    }
+    for (std::size_t i = b; i < e; ++i) {
+      if (frozen[i]) continue;
+      const Vec3 xi = x[i];
+      const double ri = rad[i];
+      Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
+      if (n_walls > 0 && (any_moving_wall_ || near_static_wall_[i])) {
+        uint64_t touched = 0;
+        WallContact wc[kMaxWallContacts];
+        for (int wi = 0; wi < n_walls; ++wi) {
+          const Wall& wall = *walls_[wi];
+          const int nc = wall.Contacts(xi, ri, wc);
+          for (int c = 0; c < nc; ++c) {
+            const int slot = wall_facet_offset_[wi] + wc[c].facet;
+            if (slot < 64) touched |= uint64_t{1} << slot;
+            ContactHistory& hw = wall_history_[i * nf + slot];
+            ContactKinematics kin;
+            kin.n = wc[c].n;
+            kin.overlap_m = wc[c].overlap_m;
+            kin.arm_i_m = ri - kin.overlap_m;
+            kin.arm_j_m = 0.0;
+            kin.r_eff_m = ri;
+            kin.m_eff_kg = cmass[i];
+            kin.inertia_roll_kg_m2 = inertia[i] + mass[i] * kin.arm_i_m * kin.arm_i_m;
+            const Vec3& wp = w[i];
+            kin.v_rel_m_s = v[i] + wp.cross(kin.arm_i_m * kin.n) - wc[c].wall_velocity_m_s;
+            kin.omega_rel_rad_s = wp - wall.AngularVelocity_rad_s();
+            const ContactResult res =
+                ComputeContact<kNormal, kRolling>(lc, law_.Pair(mat[i], wall.material()), kin, hw, dt);
+            f += res.force_on_i_n;
+            tq += res.torque_on_i_n_m;
+          }
+        }
+        // Histories of facets not touched this step are reset (only those
+        // that hold a spring are written).
+        ContactHistory* const row = wall_history_.data() + i * nf;
+        for (int s = 0; s < std::min(nf, 64); ++s)
+          if (!(touched >> s & 1u) && (row[s].tangential_spring_m.squaredNorm() != 0.0 ||
+                                       row[s].rolling_torque_n_m.squaredNorm() != 0.0))
+            row[s] = ContactHistory{};
+      }
+      // Gravity, and ambient air (drag on the standard curve, buoyancy).
+      f += mass[i] * g;
+      if (air.enabled) {
+        const Vec3& vi = v[i];
+        const double speed = vi.norm();
+        const double diameter = 2.0 * ri;
+        const double re = air.density_kg_m3 * speed * diameter / air.viscosity_pa_s;
+        const double area = kPi * ri * ri;
+        f -= air.drag_multiplier * 0.5 * air.density_kg_m3 * StandardSphereDragCoefficient(re) * area * speed * vi;
+        f -= air.density_kg_m3 * SphereVolume_m3(ri) * g;
+      }
+      force[i] += f;
+      torque[i] += tq;
+      if (kick && p_.clump[i] < 0) {
+        p_.velocity_m_s[i] += (h / mass[i]) * force[i];
+        p_.angular_velocity_rad_s[i] += (h / inertia[i]) * torque[i];
+      }
+    }
+  };
+
+  if (parts == 1) {
+    pair_rows(0);
+    finish_rows(0);
+    return;
+  }
+#pragma omp parallel num_threads(parts)
+  {
+    const int nth = omp_get_num_threads();
+    const int t = omp_get_thread_num();
+    for (int part = t; part < parts; part += nth) pair_rows(part);
+#pragma omp barrier
+    for (int part = t; part < parts; part += nth) finish_rows(part);
   }
 }
 

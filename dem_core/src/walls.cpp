@@ -96,14 +96,20 @@ int RevolutionWall::Contacts(const Vec3& x, double radius_m, WallContact* out) c
   // smallest of the radii at both ends and at the profile points between);
   // its distance is then at least (r_min - rho) x the smallest cosine of a
   // segment's inclination from the vertical.
+  // Only segments whose z range meets [z - R, z + R] can come within R of
+  // the centre (any other point is more than R away in z alone).
+  const auto first_above = std::upper_bound(z_.begin(), z_.end(), z - radius_m);
   {
     double r_min = std::min(RadiusAt_m(z - radius_m), RadiusAt_m(z + radius_m));
-    auto it = std::upper_bound(z_.begin(), z_.end(), z - radius_m);
-    for (; it != z_.end() && *it < z + radius_m; ++it) r_min = std::min(r_min, r_[it - z_.begin()]);
+    for (auto it = first_above; it != z_.end() && *it < z + radius_m; ++it) r_min = std::min(r_min, r_[it - z_.begin()]);
     if ((r_min - rho) * min_cos_ > radius_m) return 0;
   }
   const Vec3 e_rho = rho > 1e-14 ? Vec3(x.x() / rho, x.y() / rho, 0.0) : Vec3::UnitX();
-  const int n_seg = NumFacets();
+  // Segment s spans [z_s, z_{s+1}]: from the one ending at or above z - R
+  // to the last one starting at or below z + R.
+  const int s_first = std::max(0, static_cast<int>(first_above - z_.begin()) - 1);
+  const int s_last = std::min(NumFacets(),
+                              static_cast<int>(std::upper_bound(z_.begin(), z_.end(), z + radius_m) - z_.begin()));
   struct Cand {
     double d, dr, dz, t;
     int seg;
@@ -111,7 +117,7 @@ int RevolutionWall::Contacts(const Vec3& x, double radius_m, WallContact* out) c
   Cand interior[kMaxWallContacts];
   int n_int = 0;
   Cand vertex_best{1e300, 0, 0, 0, -1};
-  for (int s = 0; s < n_seg; ++s) {
+  for (int s = s_first; s < s_last; ++s) {
     const double z0 = z_[s], r0 = r_[s], z1 = z_[s + 1], r1 = r_[s + 1];
     const double sz = z1 - z0, sr = r1 - r0;
     const double len2 = sz * sz + sr * sr;

@@ -178,39 +178,35 @@ inline double ContactLaw::NormalStiffness_n_m(const PairConstants& p, double r_e
   return 1.5 * k_h * std::sqrt(std::max(overlap_m, 0.0));
 }
 
-inline ContactResult ContactLaw::Compute(const PairConstants& p, const ContactKinematics& k, ContactHistory& h,
-                                         double dt_s) const {
+// The contact law specialised at compile time on its normal and rolling
+// sub-models (one dispatch per force pass, not per contact: the hot loops in
+// system.cpp call this directly; ContactLaw::Compute dispatches once).
+template <NormalModel kNormal, RollingModel kRolling>
+[[gnu::always_inline]] inline ContactResult ComputeContact(const ContactLawConfig& cfg, const PairConstants& p,
+                                                           const ContactKinematics& k, ContactHistory& h, double dt_s) {
   const Vec3& n = k.n;
   const double v_n = k.v_rel_m_s.dot(n);
   const Vec3 v_t = k.v_rel_m_s - v_n * n;
   const double delta = k.overlap_m;
 
   double f_n, k_tan, gamma_n;
-  switch (cfg_.normal) {
-    case NormalModel::kLinear: {
-      const double k_n = p.k_linear_n_m;
-      gamma_n = 2.0 * p.beta * std::sqrt(k.m_eff_kg * k_n);  // paper Eqs. 24-27
-      f_n = k_n * delta + gamma_n * v_n;                     // paper Eq. 20 (no clipping)
-      k_tan = k_n;
-      break;
-    }
-    case NormalModel::kHertzTsuji: {
-      const double k_h = 4.0 / 3.0 * p.y_eff_pa * std::sqrt(k.r_eff_m);
-      const double sd = std::sqrt(delta);
-      gamma_n = p.tsuji_alpha * std::sqrt(k.m_eff_kg * k_h) * std::sqrt(sd);  // Tsuji 1992 Eq. 12
-      f_n = std::max(0.0, k_h * delta * sd + gamma_n * v_n);
-      k_tan = 1.5 * k_h * sd;
-      break;
-    }
-    case NormalModel::kHertzKuwabaraKono:
-    default: {
-      const double k_h = 4.0 / 3.0 * p.y_eff_pa * std::sqrt(k.r_eff_m);
-      const double sd = std::sqrt(delta);
-      gamma_n = 1.5 * p.kk_dissipative_time_s * k_h * sd;  // Brilliantov 1996 Eq. 19
-      f_n = std::max(0.0, k_h * delta * sd + gamma_n * v_n);
-      k_tan = 1.5 * k_h * sd;
-      break;
-    }
+  if constexpr (kNormal == NormalModel::kLinear) {
+    const double k_n = p.k_linear_n_m;
+    gamma_n = 2.0 * p.beta * std::sqrt(k.m_eff_kg * k_n);  // paper Eqs. 24-27
+    f_n = k_n * delta + gamma_n * v_n;                     // paper Eq. 20 (no clipping)
+    k_tan = k_n;
+  } else if constexpr (kNormal == NormalModel::kHertzTsuji) {
+    const double k_h = 4.0 / 3.0 * p.y_eff_pa * std::sqrt(k.r_eff_m);
+    const double sd = std::sqrt(delta);
+    gamma_n = p.tsuji_alpha * std::sqrt(k.m_eff_kg * k_h) * std::sqrt(sd);  // Tsuji 1992 Eq. 12
+    f_n = std::max(0.0, k_h * delta * sd + gamma_n * v_n);
+    k_tan = 1.5 * k_h * sd;
+  } else {
+    const double k_h = 4.0 / 3.0 * p.y_eff_pa * std::sqrt(k.r_eff_m);
+    const double sd = std::sqrt(delta);
+    gamma_n = 1.5 * p.kk_dissipative_time_s * k_h * sd;  // Brilliantov 1996 Eq. 19
+    f_n = std::max(0.0, k_h * delta * sd + gamma_n * v_n);
+    k_tan = 1.5 * k_h * sd;
   }
   const double f_pos = std::max(f_n, 0.0);
 
@@ -226,8 +222,8 @@ inline ContactResult ContactLaw::Compute(const PairConstants& p, const ContactKi
     if (new2 > 0.0) xi *= std::sqrt(xi2 / new2);
   }
   xi += v_t * dt_s;
-  const double k_t = cfg_.tangential_stiffness_ratio * k_tan;
-  const double gamma_t = cfg_.tangential_damping_ratio * gamma_n;
+  const double k_t = cfg.tangential_stiffness_ratio * k_tan;
+  const double gamma_t = cfg.tangential_damping_ratio * gamma_n;
   Vec3 f_t = -k_t * xi - gamma_t * v_t;
   const double f_t_mag2 = f_t.squaredNorm();
   // Coulomb limit mu_s |F_n|, or with load-dependent friction
@@ -248,21 +244,21 @@ inline ContactResult ContactLaw::Compute(const PairConstants& p, const ContactKi
   r.normal_force_n = f_n;
   r.sliding = sliding;
 
-  if (cfg_.rolling == RollingModel::kNone) return r;
+  if constexpr (kRolling == RollingModel::kNone) return r;
   const Vec3 w_r = k.omega_rel_rad_s - k.omega_rel_rad_s.dot(n) * n;
   const double w_mag = w_r.norm();
   const double lever = k.r_eff_m;
   Vec3 m_roll = Vec3::Zero();
   // Largest torque that stops the relative rolling within one step without reversing it.
-  const double m_stop = k.inertia_roll_kg_m2 * w_mag / dt_s;
-  if (cfg_.rolling == RollingModel::kA || cfg_.rolling == RollingModel::kAB) {
+  [[maybe_unused]] const double m_stop = k.inertia_roll_kg_m2 * w_mag / dt_s;
+  if constexpr (kRolling == RollingModel::kA || kRolling == RollingModel::kAB) {
     if (w_mag > 0.0) m_roll -= std::min(p.mu_r * lever * f_pos, m_stop) * (w_r / w_mag);
   }
-  if (cfg_.rolling == RollingModel::kB || cfg_.rolling == RollingModel::kAB) {
+  if constexpr (kRolling == RollingModel::kB || kRolling == RollingModel::kAB) {
     const double m_b = p.mu_v_s_m * f_pos * lever * lever * w_mag;
     if (w_mag > 0.0) m_roll -= std::min(m_b, m_stop) * (w_r / w_mag);
   }
-  if (cfg_.rolling == RollingModel::kC) {
+  if constexpr (kRolling == RollingModel::kC) {
     Vec3& m_k = h.rolling_torque_n_m;
     const double mk2 = m_k.squaredNorm();
     if (mk2 > 0.0) {
@@ -278,13 +274,43 @@ inline ContactResult ContactLaw::Compute(const PairConstants& p, const ContactKi
       m_k *= (m_k_mag > 0.0 ? m_max / m_k_mag : 0.0);
       m_roll = m_k;  // fully mobilised: no damping (Ai Eq. 19, f = 0)
     } else {
-      const double c_r = 2.0 * cfg_.epsd_damping_ratio * std::sqrt(k.inertia_roll_kg_m2 * k_r);
+      const double c_r = 2.0 * cfg.epsd_damping_ratio * std::sqrt(k.inertia_roll_kg_m2 * k_r);
       m_roll = m_k - c_r * w_r;
     }
   }
   r.torque_on_i_n_m += m_roll;
   r.torque_on_j_n_m -= m_roll;
   return r;
+}
+
+
+// Calls f.template operator()<N, R>() for the configured sub-models: the one
+// runtime dispatch of a force pass.
+template <class F>
+inline decltype(auto) DispatchContactModels(NormalModel n, RollingModel r, F&& f) {
+  auto with_rolling = [&]<NormalModel N>() -> decltype(auto) {
+    switch (r) {
+      case RollingModel::kNone: return f.template operator()<N, RollingModel::kNone>();
+      case RollingModel::kA: return f.template operator()<N, RollingModel::kA>();
+      case RollingModel::kB: return f.template operator()<N, RollingModel::kB>();
+      case RollingModel::kC: return f.template operator()<N, RollingModel::kC>();
+      case RollingModel::kAB: break;
+    }
+    return f.template operator()<N, RollingModel::kAB>();
+  };
+  switch (n) {
+    case NormalModel::kLinear: return with_rolling.template operator()<NormalModel::kLinear>();
+    case NormalModel::kHertzTsuji: return with_rolling.template operator()<NormalModel::kHertzTsuji>();
+    case NormalModel::kHertzKuwabaraKono: break;
+  }
+  return with_rolling.template operator()<NormalModel::kHertzKuwabaraKono>();
+}
+
+inline ContactResult ContactLaw::Compute(const PairConstants& p, const ContactKinematics& k, ContactHistory& h,
+                                         double dt_s) const {
+  return DispatchContactModels(cfg_.normal, cfg_.rolling, [&]<NormalModel N, RollingModel R>() {
+    return ComputeContact<N, R>(cfg_, p, k, h, dt_s);
+  });
 }
 
 }  // namespace demcal::dem

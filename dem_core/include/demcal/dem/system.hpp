@@ -122,10 +122,17 @@ class DemSystem {
   void RebuildFromCheckpoint();  // recomputes forces after a restore, keeping the list
 
  private:
-  void ComputeForces();
+  // Contact and body forces; with kick, also the closing half kick of the
+  // free particles (fused into the same pass over the particles).
+  void ComputeForces(bool kick);
+  template <NormalModel kNormal, RollingModel kRolling>
+  void ForcePass(bool kick);
   void UpdateWallCandidates();
+  void UpdatePartition();
+  int ForceParts() const;
   void UpdateClumpMembers();
   void KickHalf();
+  void KickHalfClumps();
   std::vector<double> ReferenceRadii() const;
 
   DemConfig cfg_;
@@ -140,7 +147,10 @@ class DemSystem {
   std::vector<uint8_t> near_static_wall_;     // per particle, from the last list rebuild
   bool any_moving_wall_ = false;
   NeighborList nl_;
-  std::vector<std::vector<Vec3>> thread_force_, thread_torque_;
+  // Force pass split into contiguous row ranges, one per thread (UpdatePartition).
+  std::vector<std::size_t> part_begin_;          // parts + 1 row boundaries
+  std::vector<std::size_t> spill_lo_, spill_hi_; // j range a part writes into its spill buffers
+  std::vector<std::vector<Vec3>> spill_force_, spill_torque_;
   std::function<void(ParticleArrays&, double)> hook_;
   double time_s_ = 0;
   long step_ = 0;

@@ -1,0 +1,139 @@
+#!/usr/bin/env bash
+# DEM throughput of demcal against LIGGGHTS-PUBLIC 3.8.0, side by side in one
+# run (issue 11). The benchmark that counts is the random bed of
+# ../shared/bench/liggghts/pour_random.in; the lattice bed of settle.in is the
+# second line.
+#
+#   bench/compare_liggghts.sh                   # REPS=3 STEPS=5000 BEDS="random lattice"
+#   REPS=5 BEDS=random bench/compare_liggghts.sh
+#
+# Per bed:
+#  (a) makes the bed in LIGGGHTS once (pour_random.in: 150,000 steps, about
+#      30 min on one core; settle.in: about 5 min), reused from bench/work/;
+#  (b) exports the settled state at full precision: positions, radii,
+#      velocities, angular velocities (write_dump), and the contact history:
+#      the tangential springs of every particle pair (compute pair/gran/local
+#      id history) and of every wall contact (compute wall/gran/local), so
+#      that demcal starts from exactly the bed LIGGGHTS continues from;
+#  (c) runs bench.in's model for STEPS steps: LIGGGHTS on 1 process and on 2
+#      (mpirun -np 2, `processors 2 1 1`), demcal (build-bench/
+#      bench_settled_bed) on 1 and 2 OpenMP threads, interleaved L1 D1 L2 D2
+#      per repetition; best of REPS;
+#  (d) physics check: kinetic energy and bed height of both codes after the
+#      run; table; bench/results/compare_liggghts_<bed>.json.
+# Prints as its last line (contract, ../shared/design.md 6a):
+#   speedup_vs_liggghts 1t=X 2t=Y     (LIGGGHTS time / demcal time, random bed)
+# Needs an otherwise idle machine: a figure taken while anything else runs is
+# not a figure (the script prints `uptime` before and after).
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+REF=${LIGGGHTS_REF:-$ROOT/../shared/bench/liggghts}
+WORK=$ROOT/bench/work
+RESULTS=$ROOT/bench/results
+BUILD=${BUILD_DIR:-$ROOT/build-bench}
+BENCH_EXE=$BUILD/bench_settled_bed
+STEPS=${STEPS:-5000}
+REPS=${REPS:-3}
+BEDS=${BEDS:-random lattice}
+MPIRUN=(mpirun --allow-run-as-root -np 2)
+
+# ---- what it needs (Debian packages), and the demcal benchmark binary
+need=()
+for p in liggghts openmpi-bin python3; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || need+=("$p")
+done
+if [[ ${#need[@]} -gt 0 ]]; then
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq && apt-get install -y -qq --no-install-recommends "${need[@]}"
+fi
+if [[ ! -x $BENCH_EXE || ${REBUILD:-1} == 1 ]]; then
+  cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release -DDEMCAL_BUILD_TESTS=OFF >/dev/null
+  cmake --build "$BUILD" --target bench_settled_bed -j2 >/dev/null
+fi
+mkdir -p "$WORK" "$RESULTS"
+
+DUMP_COLS="id x y z radius vx vy vz omegax omegay omegaz"
+DUMP_FMT='modify format "%d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g"'
+loop_time() { sed -n 's/^Loop time of \([0-9.eE+-]*\) on .*/\1/p' "$1" | tail -1; }
+demcal_loop() { python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["loop_s"])' "$1"; }
+
+run_bed() {  # $1 = random | lattice
+  local bed=$1 dir=$WORK/$1 restart
+  mkdir -p "$dir"
+  cd "$dir"
+  case $bed in
+    random) restart=random.restart
+            [[ -f $restart ]] || { echo "== pouring the random bed in LIGGGHTS (pour_random.in, ~30 min)"; \
+              cp "$REF/pour_random.in" . ; liggghts -in pour_random.in -log pour.log -echo none >pour.out; } ;;
+    lattice) restart=settled.restart
+            [[ -f $restart ]] || { echo "== settling the lattice bed in LIGGGHTS (settle.in, ~5 min)"; \
+              cp "$REF/settle.in" . ; liggghts -in settle.in -log settle.log -echo none >settle.out; } ;;
+  esac
+  # bench.in's model on this bed, without its run line.
+  grep -v '^run ' "$REF/bench.in" | sed "s/^read_restart .*/read_restart $restart/" >model.in
+  if [[ ! -f start.dump || ! -f pair_history.txt || model.in -nt start.dump ]]; then
+    cp model.in export.in
+    cat >>export.in <<EOF
+write_dump all custom start.dump $DUMP_COLS $DUMP_FMT
+compute cpl all pair/gran/local id history
+dump dpl all local 1 pair_history.dump c_cpl[1] c_cpl[2] c_cpl[3] c_cpl[4] c_cpl[5] c_cpl[6]
+dump_modify dpl format "%.0f %.0f %.0f %.17g %.17g %.17g"
+compute czw all wall/gran/local id history
+dump dzw all local 1 zwall_history.dump c_czw[1] c_czw[2] c_czw[3] c_czw[4] c_czw[5] c_czw[6]
+dump_modify dzw format "%.0f %.0f %.0f %.17g %.17g %.17g"
+run 0
+EOF
+    # wall/gran/local is per wall fix in LIGGGHTS; if the primitive walls do
+    # not report, the walls start without history (said in the JSON).
+    sed -i 's/^fix zwall \(.*\)$/fix zwall \1 store_force_contact yes/' export.in
+    if ! liggghts -in export.in -log none -echo none >export.out 2>&1; then
+      echo "   (wall history export not supported; exporting pair history only)"
+      grep -v 'czw\|dzw\|store_force_contact' export.in >export2.in
+      sed -i 's/ store_force_contact yes//' export2.in
+      liggghts -in export2.in -log none -echo none >export.out
+      : >zwall_history.dump
+    fi
+    # pair_history.txt: "id1 id2 flag s1 s2 s3"; wall_history.txt: "id s1 s2 s3 facet"
+    awk 'f && NF == 6 {print} /^ITEM: ENTRIES/ {f = 1}' pair_history.dump >pair_history.txt
+    awk 'f && NF == 6 {print $3, $4, $5, $6, 0} /^ITEM: ENTRIES/ {f = 1}' zwall_history.dump >wall_history.txt || true
+  fi
+  for np in 1 2; do
+    if [[ $np == 2 ]]; then sed 's/^units si$/units si\nprocessors 2 1 1/' model.in >bench_np2.in; else cp model.in bench_np1.in; fi
+    {
+      echo "run $STEPS"
+      echo "write_dump all custom liggghts_final_np$np.dump $DUMP_COLS $DUMP_FMT"
+    } >>bench_np$np.in
+  done
+  local hist_args=(--contacts pair_history.txt)
+  [[ -s wall_history.txt ]] && hist_args+=(--wall-contacts wall_history.txt)
+  UPTIME_BEFORE=$(uptime)
+  echo "== $bed bed, uptime before: $UPTIME_BEFORE"
+  : >times.txt
+  for rep in $(seq 1 "$REPS"); do
+    OMP_NUM_THREADS=1 liggghts -in bench_np1.in -log none -echo none >liggghts_np1.out
+    echo "liggghts 1 $(loop_time liggghts_np1.out)" | tee -a times.txt
+    OMP_NUM_THREADS=1 "$BENCH_EXE" --dump start.dump "${hist_args[@]}" --steps "$STEPS" --out demcal_final_t1.dump >demcal_t1.json
+    echo "demcal 1 $(demcal_loop demcal_t1.json)" | tee -a times.txt
+    OMP_NUM_THREADS=1 "${MPIRUN[@]}" liggghts -in bench_np2.in -log none -echo none >liggghts_np2.out
+    echo "liggghts 2 $(loop_time liggghts_np2.out)" | tee -a times.txt
+    OMP_NUM_THREADS=2 "$BENCH_EXE" --dump start.dump "${hist_args[@]}" --steps "$STEPS" --out demcal_final_t2.dump >demcal_t2.json
+    echo "demcal 2 $(demcal_loop demcal_t2.json)" | tee -a times.txt
+  done
+  UPTIME_AFTER=$(uptime)
+  echo "== uptime after: $UPTIME_AFTER"
+  BED=$bed UPTIME_BEFORE=$UPTIME_BEFORE UPTIME_AFTER=$UPTIME_AFTER STEPS=$STEPS REPS=$REPS RESULTS=$RESULTS \
+    GIT_REV=$(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo "?") python3 "$ROOT/bench/compare_liggghts_analyse.py"
+  cd "$ROOT"
+}
+
+for bed in $BEDS; do run_bed "$bed"; done
+python3 - "$RESULTS" <<'EOF'
+import json, os, sys
+path = os.path.join(sys.argv[1], "compare_liggghts_random.json")
+if os.path.exists(path):
+    r = {row["workers"]: row for row in json.load(open(path))["results"]}
+    print(f"speedup_vs_liggghts 1t={r[1]['speedup_liggghts_over_demcal']:.2f} 2t={r[2]['speedup_liggghts_over_demcal']:.2f}")
+else:
+    print("speedup_vs_liggghts 1t=nan 2t=nan  (random bed not run: BEDS must include random)")
+EOF
