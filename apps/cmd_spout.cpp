@@ -42,7 +42,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
     bool quick = false, resume = false, no_fields = false, no_plots = false;
     int particles = 0, interval = 0;
     double cg = 0, u_low = 0, u_high = 0, rate = 0, hold = -1, start = -1, bin = 0, point_time = 0, avg_time = 0;
-    double cell = 0, dt = 0, jump = 0, channel = 0, log_every = 0, ckpt_every = -1, stop_at = 0;
+    double cell = 0, dt = 0, skin = 0, jump = 0, channel = 0, log_every = 0, ckpt_every = -1, stop_at = 0;
     std::vector<double> velocities;
     std::string reanalyse;
     int closed_bins = 0;
@@ -74,6 +74,8 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--particles", a->particles, "override the particle (parcel) count");
   sub->add_option("--cell-size-m", a->cell, "gas cell size (default 3 d of the original particle)");
   sub->add_option("--time-step-s", a->dt, "DEM time step (default 1e-5 s x coarse-grain ratio)");
+  sub->add_option("--dem-skin-m", a->skin,
+                  "DEM Verlet-list skin (m; cost only, no effect on the physics; default 0.2 particle diameters)");
   sub->add_option("--coupling-interval", a->interval, "fluid step = N DEM steps (default 5, the reference paper's)");
   sub->add_option("--dp-jump", a->jump, "pressure criterion: relative rise above the stable level (default 0.10)");
   sub->add_option("--channel-solid-fraction", a->channel, "solid-fraction criterion threshold (default 0.25)");
@@ -120,6 +122,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
       if (a->particles > 0) o.n_particles = a->particles;
       if (a->cell > 0) o.cell_size_m = a->cell;
       if (a->dt > 0) o.dem_time_step_s = a->dt;
+      if (a->skin > 0) o.dem_skin_m = a->skin;
       if (a->interval > 0) o.coupling_interval = a->interval;
       if (a->jump > 0) o.dp_jump_fraction = a->jump;
       if (a->channel > 0) o.channel_solid_fraction = a->channel;

@@ -72,31 +72,26 @@ run_bed() {  # $1 = random | lattice
   esac
   # bench.in's model on this bed, without its run line.
   grep -v '^run ' "$REF/bench.in" | sed "s/^read_restart .*/read_restart $restart/" >model.in
-  if [[ ! -f start.dump || ! -f pair_history.txt || model.in -nt start.dump ]]; then
+  if [[ ! -f start.dump || ! -f pair_history.txt || ! -f wall_history.txt ]]; then
     cp model.in export.in
+    # Wall springs: the primitive walls keep them in per-atom fixes
+    # history_zwall / history_cwall (compute wall/gran/local covers mesh walls only).
     cat >>export.in <<EOF
 write_dump all custom start.dump $DUMP_COLS $DUMP_FMT
 compute cpl all pair/gran/local id history
 dump dpl all local 1 pair_history.dump c_cpl[1] c_cpl[2] c_cpl[3] c_cpl[4] c_cpl[5] c_cpl[6]
-dump_modify dpl format "%.0f %.0f %.0f %.17g %.17g %.17g"
-compute czw all wall/gran/local id history
-dump dzw all local 1 zwall_history.dump c_czw[1] c_czw[2] c_czw[3] c_czw[4] c_czw[5] c_czw[6]
-dump_modify dzw format "%.0f %.0f %.0f %.17g %.17g %.17g"
+dump_modify dpl format "%.17g %.17g %.17g %.17g %.17g %.17g"
+dump dwh all custom 1 wall_history.dump id f_history_zwall[1] f_history_zwall[2] f_history_zwall[3] f_history_cwall[1] f_history_cwall[2] f_history_cwall[3]
+dump_modify dwh format "%d %.17g %.17g %.17g %.17g %.17g %.17g"
 run 0
 EOF
-    # wall/gran/local is per wall fix in LIGGGHTS; if the primitive walls do
-    # not report, the walls start without history (said in the JSON).
-    sed -i 's/^fix zwall \(.*\)$/fix zwall \1 store_force_contact yes/' export.in
-    if ! liggghts -in export.in -log none -echo none >export.out 2>&1; then
-      echo "   (wall history export not supported; exporting pair history only)"
-      grep -v 'czw\|dzw\|store_force_contact' export.in >export2.in
-      sed -i 's/ store_force_contact yes//' export2.in
-      liggghts -in export2.in -log none -echo none >export.out
-      : >zwall_history.dump
-    fi
+    liggghts -in export.in -log none -echo none >export.out
     # pair_history.txt: "id1 id2 flag s1 s2 s3"; wall_history.txt: "id s1 s2 s3 facet"
+    # (demcal's bench walls: floor = facet slot 0, cylinder = slot 1).
     awk 'f && NF == 6 {print} /^ITEM: ENTRIES/ {f = 1}' pair_history.dump >pair_history.txt
-    awk 'f && NF == 6 {print $3, $4, $5, $6, 0} /^ITEM: ENTRIES/ {f = 1}' zwall_history.dump >wall_history.txt || true
+    awk 'f && NF == 7 { if ($2 != 0 || $3 != 0 || $4 != 0) print $1, $2, $3, $4, 0;
+                        if ($5 != 0 || $6 != 0 || $7 != 0) print $1, $5, $6, $7, 1 } /^ITEM: ATOMS/ {f = 1}' \
+      wall_history.dump >wall_history.txt
   fi
   for np in 1 2; do
     if [[ $np == 2 ]]; then sed 's/^units si$/units si\nprocessors 2 1 1/' model.in >bench_np2.in; else cp model.in bench_np1.in; fi
@@ -105,8 +100,7 @@ EOF
       echo "write_dump all custom liggghts_final_np$np.dump $DUMP_COLS $DUMP_FMT"
     } >>bench_np$np.in
   done
-  local hist_args=(--contacts pair_history.txt)
-  [[ -s wall_history.txt ]] && hist_args+=(--wall-contacts wall_history.txt)
+  local hist_args=(--contacts pair_history.txt --wall-contacts wall_history.txt)
   UPTIME_BEFORE=$(uptime)
   echo "== $bed bed, uptime before: $UPTIME_BEFORE"
   : >times.txt

@@ -50,6 +50,7 @@ DemScene MakeDemScene(const ParameterSet& set, const DemSceneOptions& o) {
   cfg.gravity_m_s2 = o.gravity_m_s2;
   cfg.law = ContactLawFromParameterSet(set);
   cfg.air = o.air;
+  cfg.skin_m = o.skin_m;
   DemScene s;
   s.system = std::make_unique<dem::DemSystem>(cfg);
   const double d = o.particle_diameter_m > 0 ? o.particle_diameter_m : set.particle.diameter_m;

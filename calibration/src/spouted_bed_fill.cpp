@@ -26,6 +26,7 @@ DemScene MakeSpoutedBedScene(const ParameterSet& set, const SpoutedBedGeometry& 
   so.time_step_s = o.time_step_s;
   so.particle_diameter_m = o.particle_diameter_m;
   so.particle_density_kg_m3 = o.particle_density_kg_m3;
+  so.skin_m = o.skin_m;
   DemScene s = MakeDemScene(set, so);
   s.system->AddWall(MakeVesselWall(g, s.wall_material));
   s.system->AddWall(MakeRetentionScreen(g, s.wall_material));

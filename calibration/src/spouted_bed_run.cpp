@@ -175,6 +175,7 @@ void Validate(const SpoutRunOptions& o) {
     throw OptionError("pressure_tolerance", Num(o.pressure_tolerance), "must be in (0, 1e-3)");
   if (o.cell_size_m < 0) throw OptionError("cell_size_m", Num(o.cell_size_m), "must be >= 0 (0: 3 d)");
   if (o.dem_time_step_s < 0) throw OptionError("dem_time_step_s", Num(o.dem_time_step_s), "must be >= 0 (0: default)");
+  if (!(o.dem_skin_m >= 0)) throw OptionError("dem_skin_m", Num(o.dem_skin_m), "must be >= 0 (0: default)");
   if (o.coupling_interval < 1)
     throw OptionError("coupling_interval", std::to_string(o.coupling_interval), "must be an integer >= 1");
   if (!(o.dp_jump_fraction > 0)) throw OptionError("dp_jump_fraction", Num(o.dp_jump_fraction), "must be > 0");
@@ -201,6 +202,10 @@ void Validate(const SpoutRunOptions& o) {
     throw OptionError("pressure_solver", "\"" + o.pressure_solver + "\"", "must be amg_cg or ic_cg");
 }
 
+// Default Verlet skin of the spouted-bed DEM, in simulated particle diameters
+// (SpoutRunOptions::dem_skin_m; measured in docs/performance.md).
+constexpr double kDefaultSkinDiameters = 0.2;
+
 double DemStep(const SpoutRunOptions& o) {
   return o.dem_time_step_s > 0 ? o.dem_time_step_s : 1e-5 * o.coarse_grain_ratio;
 }
@@ -214,6 +219,7 @@ FillOptions FillOptionsFor(const ParameterSet& set, const SpoutRunOptions& o) {
   FillOptions f;
   f.time_step_s = DemStep(o);
   f.particle_diameter_m = set.particle.diameter_m * o.coarse_grain_ratio;
+  f.skin_m = o.dem_skin_m > 0 ? o.dem_skin_m : kDefaultSkinDiameters * f.particle_diameter_m;
   return f;
 }
 
@@ -342,6 +348,8 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
     const double dtf = cpl.fluid_time_step_s();
     double next_log = st.time_s, next_ckpt = st.time_s + ckpt_every;
     long cg_its = 0, cg_n = 0;
+    const dem::DemSystem& dem_sys = *m.scene.system;
+    long builds0 = dem_sys.neighbor_list().builds(), dem_steps0 = dem_sys.step_count();
     const auto w0 = Clock::now();
     const double t0 = st.time_s;
     while (st.time_s < t_end - 1e-12) {
@@ -371,12 +379,16 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
       if (st.time_s >= next_log - 1e-12) {
         const double el = std::chrono::duration<double>(Clock::now() - w0).count();
         const double rate = (st.time_s - t0) > 0 ? el / (st.time_s - t0) : 0;
-        char buf[256];
+        const long builds = dem_sys.neighbor_list().builds() - builds0, dem_steps = dem_sys.step_count() - dem_steps0;
+        char buf[320];
         std::snprintf(buf, sizeof buf,
-                      "t = %.3f s of %.3f  U = %.2f m/s  dp = %.1f Pa  [%s]  CG %.0f it/step  %.0f s wall, ~%.0f s left",
-                      st.time_s, t_end, u, dp, BranchName(branch), cg_n ? double(cg_its) / cg_n : 0.0, el,
-                      rate * (t_end - st.time_s));
+                      "t = %.3f s of %.3f  U = %.2f m/s  dp = %.1f Pa  [%s]  CG %.0f it/step  DEM list rebuilt every "
+                      "%.1f steps  %.0f s wall, ~%.0f s left",
+                      st.time_s, t_end, u, dp, BranchName(branch), cg_n ? double(cg_its) / cg_n : 0.0,
+                      builds > 0 ? double(dem_steps) / builds : 0.0, el, rate * (t_end - st.time_s));
         cg_its = cg_n = 0;
+        builds0 += builds;
+        dem_steps0 += dem_steps;
         log(buf);
         next_log += o.log_every_s;
       }

@@ -78,6 +78,14 @@ struct FlowSolver::Impl {
   AggregationAmg amg;                          // pressure_solver == "amg_cg"
   std::array<std::vector<double>, 3> k_face;  // projection coefficient eps_f / diag [m3 s/kg]
   Eigen::VectorXd rhs_boundary;               // outlet Dirichlet contributions
+  // Sparsity pattern of `a` after its first assembly: for every interior face
+  // in assembly order the value slots of (l, r) and (r, l), and the diagonal
+  // slot of every unknown. The pattern depends only on the grid and the face
+  // types, so later assemblies (eps and beta change every fluid step) write
+  // the values in place instead of sorting triplets.
+  std::vector<int> offdiag_slot;  // 2 per interior face
+  std::vector<int> diag_slot;     // 1 per unknown
+  bool pattern_ready = false;
 };
 
 bool SolverOptions::IsValid(std::string* error) const {
@@ -407,8 +415,14 @@ void FlowSolver::build_pressure_matrix(double dt) {
     });
   }
   // Pressure matrix A p = b: A_PP = sum T, A_PN = -T, T = eps a h^2 K / h.
+  // The same values in the same summation order on both paths (the first
+  // assembly through triplets, later ones in place into its pattern).
+  const bool in_place = m.pattern_ready && m.a.rows() == static_cast<Eigen::Index>(n_unknowns_);
   std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(7 * n_unknowns_);
+  if (!in_place) trip.reserve(7 * n_unknowns_);
+  double* const values = in_place ? m.a.valuePtr() : nullptr;
+  std::size_t face_slot = 0;
+  std::vector<std::array<long long, 2>> faces;  // (l, r) of the interior faces, first assembly only
   m.rhs_boundary = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(n_unknowns_));
   std::vector<double> diag(n_unknowns_, 0.0);
   for (int a = 0; a < 3; ++a) {
@@ -428,8 +442,14 @@ void FlowSolver::build_pressure_matrix(double dt) {
             const double tf = face_eps(ax, f, i, j, k) * ap[f] * h * h * m.k_face[a][f] / h;
             diag[ul] += tf;
             diag[ur] += tf;
-            trip.emplace_back(ul, ur, -tf);
-            trip.emplace_back(ur, ul, -tf);
+            if (in_place) {
+              values[m.offdiag_slot[face_slot++]] = -tf;
+              values[m.offdiag_slot[face_slot++]] = -tf;
+            } else {
+              trip.emplace_back(ul, ur, -tf);
+              trip.emplace_back(ur, ul, -tf);
+              faces.push_back({ul, ur});
+            }
           } else if (t == FaceType::outlet) {
             const long long ul = cell_unknown_[g.cell(i, j, k - 1)];
             const double tf = face_eps(ax, f, i, j, k) * ap[f] * h * h * m.k_face[a][f] / (0.5 * h);
@@ -438,9 +458,30 @@ void FlowSolver::build_pressure_matrix(double dt) {
           }
         }
   }
-  for (std::size_t u = 0; u < n_unknowns_; ++u) trip.emplace_back(u, u, diag[u]);
-  m.a.resize(static_cast<Eigen::Index>(n_unknowns_), static_cast<Eigen::Index>(n_unknowns_));
-  m.a.setFromTriplets(trip.begin(), trip.end());
+  if (in_place) {
+    for (std::size_t u = 0; u < n_unknowns_; ++u) values[m.diag_slot[u]] = diag[u];
+  } else {
+    for (std::size_t u = 0; u < n_unknowns_; ++u) trip.emplace_back(u, u, diag[u]);
+    m.a.resize(static_cast<Eigen::Index>(n_unknowns_), static_cast<Eigen::Index>(n_unknowns_));
+    m.a.setFromTriplets(trip.begin(), trip.end());
+    m.a.makeCompressed();
+    // Value slot of (row, col) in the compressed column-major storage.
+    auto slot = [&](long long row, long long col) {
+      const int* inner = m.a.innerIndexPtr();
+      const int* outer = m.a.outerIndexPtr();
+      const int* hit = std::lower_bound(inner + outer[col], inner + outer[col + 1], static_cast<int>(row));
+      if (hit == inner + outer[col + 1] || *hit != row) throw std::logic_error("pressure matrix: pattern lookup failed");
+      return static_cast<int>(hit - inner);
+    };
+    m.offdiag_slot.clear();
+    for (const auto& [ul, ur] : faces) {
+      m.offdiag_slot.push_back(slot(ul, ur));
+      m.offdiag_slot.push_back(slot(ur, ul));
+    }
+    m.diag_slot.resize(n_unknowns_);
+    for (std::size_t u = 0; u < n_unknowns_; ++u) m.diag_slot[u] = slot(u, u);
+    m.pattern_ready = true;
+  }
   if (opt_.pressure_solver == "amg_cg") {
     if (!m.amg.ready()) {
       std::vector<std::array<int, 3>> ijk(n_unknowns_);

@@ -24,15 +24,20 @@ bool NeighborList::NeedsRebuild(const ParticleArrays& p) const {
 void NeighborList::Build(const ParticleArrays& p, double skin) {
   const std::size_t n = p.size();
   skin_m = skin;
-  std::vector<int> old_offset = std::move(offset);
-  std::vector<int> old_neighbor = std::move(neighbor);
-  std::vector<ContactHistory> old_history = std::move(history);
+  // The previous list is kept (its buffers reused at the next build) to
+  // carry the contact histories over.
+  std::swap(offset, old_offset_);
+  std::swap(neighbor, old_neighbor_);
+  std::swap(history, old_history_);
+  const bool carry = old_offset_.size() == n + 1;
   offset.assign(n + 1, 0);
-  neighbor.clear();
-  history.clear();
   position_at_build_m = p.position_m;
   ++builds_;
-  if (n == 0) return;
+  if (n == 0) {
+    neighbor.clear();
+    history.clear();
+    return;
+  }
 
   // Cells of side >= largest cut-off; grid over the particles' bounding box,
   // coarsened if it would have far more cells than particles.
@@ -55,8 +60,8 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
   }
   const double inv_cell = 1.0 / cell;
   const std::size_t n_cells = static_cast<std::size_t>(nc.x()) * nc.y() * nc.z();
-  std::vector<int> cell_of(n);
-  std::vector<int> cell_start(n_cells + 1, 0);
+  cell_of_.resize(n);
+  cell_start_.assign(n_cells + 1, 0);
   auto cell_coord = [&](const Vec3& x) {
     Eigen::Vector3i c;
     for (int d = 0; d < 3; ++d) c[d] = std::min(nc[d] - 1, std::max(0, static_cast<int>((x[d] - lo[d]) * inv_cell)));
@@ -64,14 +69,14 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
   };
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3i c = cell_coord(p.position_m[i]);
-    cell_of[i] = (c.z() * nc.y() + c.y()) * nc.x() + c.x();
-    ++cell_start[cell_of[i] + 1];
+    cell_of_[i] = (c.z() * nc.y() + c.y()) * nc.x() + c.x();
+    ++cell_start_[cell_of_[i] + 1];
   }
-  for (std::size_t c = 0; c < n_cells; ++c) cell_start[c + 1] += cell_start[c];
-  std::vector<int> cell_particles(n);
+  for (std::size_t c = 0; c < n_cells; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_particles_.resize(n);
   {
-    std::vector<int> fill(cell_start.begin(), cell_start.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) cell_particles[fill[cell_of[i]]++] = static_cast<int>(i);
+    std::vector<int> fill(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) cell_particles_[fill[cell_of_[i]]++] = static_cast<int>(i);
   }
 
   auto for_each_candidate = [&](std::size_t i, auto&& fn) {
@@ -79,53 +84,59 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
     const double ri = p.radius_m[i];
     const int ci = p.clump[i];
     const bool fi = p.frozen[i] != 0;
-    const Eigen::Vector3i c = cell_coord(xi);
-    for (int dz = -1; dz <= 1; ++dz) {
-      const int z = c.z() + dz;
-      if (z < 0 || z >= nc.z()) continue;
-      for (int dy = -1; dy <= 1; ++dy) {
-        const int y = c.y() + dy;
-        if (y < 0 || y >= nc.y()) continue;
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int x = c.x() + dx;
-          if (x < 0 || x >= nc.x()) continue;
-          const int cc = (z * nc.y() + y) * nc.x() + x;
-          for (int k = cell_start[cc]; k < cell_start[cc + 1]; ++k) {
-            const int j = cell_particles[k];
-            if (j <= static_cast<int>(i)) continue;
-            if (ci >= 0 && p.clump[j] == ci) continue;  // members of one rigid body
-            if (fi && p.frozen[j]) continue;
-            const double cut = ri + p.radius_m[j] + skin;
-            if ((p.position_m[j] - xi).squaredNorm() < cut * cut) fn(j);
-          }
+    const int ic = cell_of_[i];
+    const int cx = ic % nc.x(), cy = (ic / nc.x()) % nc.y(), cz = ic / (nc.x() * nc.y());
+    for (int z = std::max(0, cz - 1); z <= std::min(nc.z() - 1, cz + 1); ++z)
+      for (int y = std::max(0, cy - 1); y <= std::min(nc.y() - 1, cy + 1); ++y) {
+        const int row = (z * nc.y() + y) * nc.x();
+        // the three cells x-1, x, x+1 of this row are contiguous in cell_particles_
+        const int k0 = cell_start_[row + std::max(0, cx - 1)];
+        const int k1 = cell_start_[row + std::min(nc.x() - 1, cx + 1) + 1];
+        for (int k = k0; k < k1; ++k) {
+          const int j = cell_particles_[k];
+          if (j <= static_cast<int>(i)) continue;
+          if (ci >= 0 && p.clump[j] == ci) continue;  // members of one rigid body
+          if (fi && p.frozen[j]) continue;
+          const double cut = ri + p.radius_m[j] + skin;
+          if ((p.position_m[j] - xi).squaredNorm() < cut * cut) fn(j);
         }
       }
-    }
   };
 
-  // Pass 1: count; pass 2: fill and sort each row (deterministic order).
+  // One search: each row's candidates go into a fixed-width scratch row
+  // (kScratch entries; a row that overflows is searched again when filled).
+  constexpr int kScratch = 32;
+  scratch_.resize(n * kScratch);
 #pragma omp parallel for schedule(dynamic, 256) if (n > kParallelMin)
   for (std::size_t i = 0; i < n; ++i) {
     int count = 0;
-    for_each_candidate(i, [&](int) { ++count; });
+    int* row = scratch_.data() + i * kScratch;
+    for_each_candidate(i, [&](int j) {
+      if (count < kScratch) row[count] = j;
+      ++count;
+    });
     offset[i + 1] = count;
   }
   for (std::size_t i = 0; i < n; ++i) offset[i + 1] += offset[i];
   neighbor.resize(offset[n]);
-  history.assign(offset[n], ContactHistory{});
+  history.resize(offset[n]);
+  // Fill and sort each row (deterministic order), and carry the history of
+  // pairs that were already listed; new pairs start with none.
 #pragma omp parallel for schedule(dynamic, 256) if (n > kParallelMin)
   for (std::size_t i = 0; i < n; ++i) {
-    int k = offset[i];
-    for_each_candidate(i, [&](int j) { neighbor[k++] = j; });
-    std::sort(neighbor.begin() + offset[i], neighbor.begin() + offset[i + 1]);
-    // Carry history of pairs that were already listed.
-    if (old_offset.size() == n + 1) {
-      int a = old_offset[i];
-      const int a_end = old_offset[i + 1];
-      for (int b = offset[i]; b < offset[i + 1] && a < a_end; ++b) {
-        while (a < a_end && old_neighbor[a] < neighbor[b]) ++a;
-        if (a < a_end && old_neighbor[a] == neighbor[b]) history[b] = old_history[a];
-      }
+    const int b0 = offset[i], count = offset[i + 1] - b0;
+    if (count <= kScratch) {
+      std::copy_n(scratch_.data() + i * kScratch, count, neighbor.begin() + b0);
+    } else {
+      int k = b0;
+      for_each_candidate(i, [&](int j) { neighbor[k++] = j; });
+    }
+    std::sort(neighbor.begin() + b0, neighbor.begin() + offset[i + 1]);
+    int a = carry ? old_offset_[i] : 0;
+    const int a_end = carry ? old_offset_[i + 1] : 0;
+    for (int b = b0; b < offset[i + 1]; ++b) {
+      while (a < a_end && old_neighbor_[a] < neighbor[b]) ++a;
+      history[b] = (a < a_end && old_neighbor_[a] == neighbor[b]) ? old_history_[a] : ContactHistory{};
     }
   }
 }

@@ -31,6 +31,7 @@ struct DemSceneOptions {
   double particle_density_kg_m3 = 0; // 0: the parameter set's particle
   dem::AmbientAir air;               // off by default
   dem::Vec3 gravity_m_s2 = dem::Vec3(0, 0, -9.81);
+  double skin_m = 0;                 // Verlet-list skin; 0: dem_core's default (0.1 x the largest diameter)
   // Carry the set's contact-level mechanisms into every contact (e.g. the
   // spouted bed): load_dependent_friction becomes dem_core's load-dependent
   // Coulomb limit mu_0 (|F_n|/F_ref,c)^(-n), with the per-contact reference

@@ -45,6 +45,7 @@ struct FillOptions {
   double time_step_s = 1e-5;          // 8.5 % of the Rayleigh time of the 2.93 mm ABS sphere (E = 5 MPa)
   double particle_diameter_m = 0;     // 0: the parameter set's (coarse-grained runs pass a larger one)
   double particle_density_kg_m3 = 0;  // 0: the parameter set's
+  double skin_m = 0;                  // Verlet-list skin; 0: dem_core's default (0.1 d)
   double lattice_pitch_factor = 1.10;
   double jitter_fraction = 0.025;
   unsigned seed = 2026;

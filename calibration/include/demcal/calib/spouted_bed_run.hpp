@@ -77,6 +77,13 @@ struct SpoutRunOptions {
   double cell_size_m = 0;           // 0: 3 x the original particle diameter (8.79 mm: the Venturi throat's
                                     // 16 mm stays open on an even grid)
   double dem_time_step_s = 0;       // 0: 1e-5 s x coarse_grain_ratio
+  // Verlet-list skin of the DEM (m): a cost parameter only (the list holds
+  // every pair within r_i + r_j + skin and is rebuilt before any particle
+  // has moved half of it, so no contact is missed and, on one thread, the
+  // forces are the same to the last bit whatever the skin). 0: 0.2 d of the
+  // simulated particle (docs/performance.md: the spout's fast particles
+  // rebuild a 0.1 d list every few steps).
+  double dem_skin_m = 0;
   int coupling_interval = 5;        // fluid step = N x DEM step (reference paper: 5)
   double dp_jump_fraction = 0.10;   // pressure criterion threshold
   double channel_solid_fraction = 0.25;  // solid-fraction criterion threshold

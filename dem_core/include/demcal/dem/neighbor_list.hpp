@@ -27,6 +27,10 @@ class NeighborList {
 
  private:
   int builds_ = 0;
+  // Work buffers kept between builds (no allocation per rebuild).
+  std::vector<int> old_offset_, old_neighbor_;
+  std::vector<ContactHistory> old_history_;
+  std::vector<int> cell_of_, cell_start_, cell_particles_, scratch_;
 };
 
 }  // namespace demcal::dem
