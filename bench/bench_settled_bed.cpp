@@ -20,6 +20,7 @@
 #include <omp.h>
 
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -142,6 +143,7 @@ ImportedHistory ImportHistory(DemSystem& sys, const std::string& pair_path, cons
       ++out.pairs_matched;
     }
   }
+  nl.RefreshActive();
   if (!wall_path.empty()) {
     std::ifstream in(wall_path);
     if (!in) throw std::runtime_error("cannot open " + wall_path);
@@ -255,11 +257,13 @@ int main(int argc, char** argv) {
   const auto t_setup0 = std::chrono::steady_clock::now();
   const TimeStepReport rep = sys.Setup();
   const ImportedHistory imported = ImportHistory(sys, contacts_path, wall_contacts_path);
-  const auto t0 = std::chrono::steady_clock::now();
   const double ke0 = sys.KineticEnergy_j();
+  const std::clock_t c0 = std::clock();
+  const auto t0 = std::chrono::steady_clock::now();
   const int builds0 = sys.neighbor_list().builds();
   sys.Run(steps);
   const auto t1 = std::chrono::steady_clock::now();
+  const double loop_cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;  // all threads
   const double loop_s = std::chrono::duration<double>(t1 - t0).count();
   const double setup_s = std::chrono::duration<double>(t0 - t_setup0).count();
   const double ke1 = sys.KineticEnergy_j();
@@ -270,12 +274,13 @@ int main(int argc, char** argv) {
   const double n = static_cast<double>(p.size());
   std::printf(
       "{\"code\": \"demcal\", \"threads\": %d, \"particles\": %zu, \"steps\": %ld, \"loop_s\": %.6f, "
+      "\"loop_cpu_s\": %.6f, "
       "\"setup_s\": %.6f, \"ms_per_step\": %.6f, \"ns_per_particle_step\": %.3f, \"ke_start_j\": %.6e, "
       "\"ke_end_j\": %.6e, \"neighbor_builds\": %d, \"list_pairs\": %zu, \"k_n_pp_n_m\": %.6f, "
       "\"k_n_pw_n_m\": %.6f, \"percent_of_rayleigh\": %.3f, \"steps_per_collision\": %.3f, "
       "\"history_pairs_read\": %ld, \"history_pairs_matched\": %ld, \"history_walls_read\": %ld, "
       "\"history_walls_matched\": %ld}\n",
-      omp_get_max_threads(), p.size(), steps, loop_s, setup_s, 1e3 * loop_s / steps, 1e9 * loop_s / (steps * n), ke0,
+      omp_get_max_threads(), p.size(), steps, loop_s, loop_cpu_s, setup_s, 1e3 * loop_s / steps, 1e9 * loop_s / (steps * n), ke0,
       ke1, sys.neighbor_list().builds() - builds0, sys.neighbor_list().num_pairs(), pp.k_linear_n_m, pw.k_linear_n_m,
       rep.percent_of_rayleigh, rep.steps_per_collision, imported.pairs_read, imported.pairs_matched,
       imported.walls_read, imported.walls_matched);

@@ -5,6 +5,12 @@
 
 namespace demcal::dem {
 
+void NeighborList::RefreshActive() {
+  active.resize(history.size());
+  for (std::size_t k = 0; k < history.size(); ++k)
+    active[k] = history[k].tangential_spring_m.squaredNorm() != 0.0 || history[k].rolling_torque_n_m.squaredNorm() != 0.0;
+}
+
 bool NeighborList::NeedsRebuild(const ParticleArrays& p) const {
   if (position_at_build_m.size() != p.size()) return true;
   const double limit2 = 0.25 * skin_m * skin_m;
@@ -29,6 +35,7 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
   std::swap(offset, old_offset_);
   std::swap(neighbor, old_neighbor_);
   std::swap(history, old_history_);
+  std::swap(active, old_active_);
   const bool carry = old_offset_.size() == n + 1;
   offset.assign(n + 1, 0);
   position_at_build_m = p.position_m;
@@ -36,6 +43,7 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
   if (n == 0) {
     neighbor.clear();
     history.clear();
+    active.clear();
     return;
   }
 
@@ -120,6 +128,8 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
   for (std::size_t i = 0; i < n; ++i) offset[i + 1] += offset[i];
   neighbor.resize(offset[n]);
   history.resize(offset[n]);
+  active.resize(offset[n]);
+  const bool carry_active = carry && old_active_.size() == old_history_.size();
   // Fill and sort each row (deterministic order), and carry the history of
   // pairs that were already listed; new pairs start with none.
 #pragma omp parallel for schedule(dynamic, 256) if (n > kParallelMin)
@@ -136,7 +146,9 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
     const int a_end = carry ? old_offset_[i + 1] : 0;
     for (int b = b0; b < offset[i + 1]; ++b) {
       while (a < a_end && old_neighbor_[a] < neighbor[b]) ++a;
-      history[b] = (a < a_end && old_neighbor_[a] == neighbor[b]) ? old_history_[a] : ContactHistory{};
+      const bool kept = a < a_end && old_neighbor_[a] == neighbor[b];
+      history[b] = kept ? old_history_[a] : ContactHistory{};
+      active[b] = kept && (carry_active ? old_active_[a] != 0 : true);
     }
   }
 }

@@ -177,6 +177,7 @@ void DemSystem::RebuildFromCheckpoint() {
   for (auto& w : walls_) w->Update(time_s_);
   UpdateClumpMembers();
   UpdateWallCandidates();
+  nl_.RefreshActive();
   UpdatePartition();
   ready_ = true;
 }
@@ -373,6 +374,7 @@ void DemSystem::ForcePass(bool kick) {
   const int* const offset = nl_.offset.data();
   const int* const nbr = nl_.neighbor.data();
   ContactHistory* const hist = nl_.history.data();
+  uint8_t* const active = nl_.active.data();
 
   // Particle-particle contacts of rows [b, e) over the half Verlet list.
   auto pair_rows = [&](int part) {
@@ -396,16 +398,20 @@ void DemSystem::ForcePass(bool kick) {
         const Vec3 d = x[j] - xi;
         const double rsum = ri + rad[j];
         const double r2 = d.squaredNorm();
-        ContactHistory& hk = hist[k];
         if (r2 >= rsum * rsum) {
-          if (hk.tangential_spring_m.x() != 0.0 || hk.tangential_spring_m.y() != 0.0 ||
-              hk.tangential_spring_m.z() != 0.0 || hk.rolling_torque_n_m.squaredNorm() != 0.0)
-            hk = ContactHistory{};
+          // Separated: the history is reset once (the flag spares reading
+          // the 48-byte history of every listed pair that does not touch).
+          if (active[k]) {
+            hist[k] = ContactHistory{};
+            active[k] = 0;
+          }
           continue;
         }
+        ContactHistory& hk = hist[k];
+        active[k] = 1;
         const double dist = std::sqrt(r2);
         ContactKinematics kin;
-        kin.n = d / dist;
+        kin.n = d * (1.0 / dist);
         kin.overlap_m = rsum - dist;
         const double rj = rad[j];
         kin.arm_i_m = ri - 0.5 * kin.overlap_m;

@@ -234,13 +234,14 @@ template <NormalModel kNormal, RollingModel kRolling>
     sliding = true;
     const double f_t_mag = std::sqrt(f_t_mag2);
     f_t *= (f_t_mag > 0.0 ? f_t_max / f_t_mag : 0.0);
-    xi = (k_t > 0.0) ? Vec3(-(f_t + gamma_t * v_t) / k_t) : Vec3::Zero();
+    xi = (k_t > 0.0) ? Vec3(-(1.0 / k_t) * (f_t + gamma_t * v_t)) : Vec3::Zero();
   }
 
   ContactResult r;
   r.force_on_i_n = -f_n * n + f_t;
-  r.torque_on_i_n_m = k.arm_i_m * n.cross(f_t);
-  r.torque_on_j_n_m = k.arm_j_m * n.cross(f_t);
+  const Vec3 n_x_ft = n.cross(f_t);
+  r.torque_on_i_n_m = k.arm_i_m * n_x_ft;
+  r.torque_on_j_n_m = k.arm_j_m * n_x_ft;
   r.normal_force_n = f_n;
   r.sliding = sliding;
 
@@ -249,14 +250,20 @@ template <NormalModel kNormal, RollingModel kRolling>
   const double w_mag = w_r.norm();
   const double lever = k.r_eff_m;
   Vec3 m_roll = Vec3::Zero();
-  // Largest torque that stops the relative rolling within one step without reversing it.
-  [[maybe_unused]] const double m_stop = k.inertia_roll_kg_m2 * w_mag / dt_s;
+  // A torque of magnitude m along -w_r/|w_r|, clipped to the largest one
+  // that stops the relative rolling within one step without reversing it,
+  // m_stop = I_r |w_r| / dt (compared as m dt < I_r |w_r|: no division
+  // unless the clip acts).
+  [[maybe_unused]] auto resist = [&](double m) {
+    const double iw = k.inertia_roll_kg_m2 * w_mag;
+    const double m_a = m * dt_s < iw ? m : iw / dt_s;
+    m_roll -= (m_a / w_mag) * w_r;
+  };
   if constexpr (kRolling == RollingModel::kA || kRolling == RollingModel::kAB) {
-    if (w_mag > 0.0) m_roll -= std::min(p.mu_r * lever * f_pos, m_stop) * (w_r / w_mag);
+    if (w_mag > 0.0) resist(p.mu_r * lever * f_pos);
   }
   if constexpr (kRolling == RollingModel::kB || kRolling == RollingModel::kAB) {
-    const double m_b = p.mu_v_s_m * f_pos * lever * lever * w_mag;
-    if (w_mag > 0.0) m_roll -= std::min(m_b, m_stop) * (w_r / w_mag);
+    if (w_mag > 0.0) resist(p.mu_v_s_m * f_pos * lever * lever * w_mag);
   }
   if constexpr (kRolling == RollingModel::kC) {
     Vec3& m_k = h.rolling_torque_n_m;

@@ -22,6 +22,11 @@ class NeighborList {
   std::vector<int> offset;             // size N + 1
   std::vector<int> neighbor;           // j of each pair
   std::vector<ContactHistory> history; // per pair
+  // Per pair: 1 while the history may be non-zero (the pair touched since it
+  // was last reset). Kept by the force pass and by Build; RefreshActive()
+  // derives it from the histories (after a checkpoint restore or an import).
+  std::vector<uint8_t> active;
+  void RefreshActive();
   std::vector<Vec3> position_at_build_m;
   double skin_m = 0;
 
@@ -30,6 +35,7 @@ class NeighborList {
   // Work buffers kept between builds (no allocation per rebuild).
   std::vector<int> old_offset_, old_neighbor_;
   std::vector<ContactHistory> old_history_;
+  std::vector<uint8_t> old_active_;
   std::vector<int> cell_of_, cell_start_, cell_particles_, scratch_;
 };
 
