@@ -84,6 +84,8 @@ if(DEMCAL_BUILD_TESTS)
   foreach(t ${CLI_TESTS})
     get_filename_component(name ${t} NAME_WE)
     add_test(NAME cli.${name} COMMAND bash ${t} $<TARGET_FILE:demcal> ${CMAKE_SOURCE_DIR})
+    # Exit 77: the test skipped itself (e.g. LIGGGHTS absent) and said why.
+    set_tests_properties(cli.${name} PROPERTIES SKIP_RETURN_CODE 77)
   endforeach()
 endif()
 

@@ -33,5 +33,6 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner);
 void RegisterFill(CLI::App& app, Common& common, Runner& runner);
 void RegisterSpout(CLI::App& app, Common& common, Runner& runner);
 void RegisterSensitivity(CLI::App& app, Common& common, Runner& runner);
+void RegisterExport(CLI::App& app, Common& common, Runner& runner);
 
 }  // namespace demcal::app

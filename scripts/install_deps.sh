@@ -10,8 +10,10 @@ PKGS=(
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
   libopenmpi-dev openmpi-bin
   python3-matplotlib python3-h5py python3-scipy python3-numpy
+  liggghts
 )
-if [ "${DEMCAL_WITH_BENCH:-0}" = "1" ]; then PKGS+=(liggghts); fi
+# liggghts (LIGGGHTS-PUBLIC 3.8.0): the cross-code tests of `demcal export
+# liggghts` (tests/cli/export_liggghts.sh) and the benchmarks run it.
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -1,0 +1,68 @@
+// demcal export liggghts: a calibrated parameter set and a case (free-fall or
+// launch-ramp rows of a dataset, or the spouted-bed fill) as a ready
+// LIGGGHTS-PUBLIC input deck (calibration/export_liggghts.hpp, docs/export.md).
+#include <cstdio>
+
+#include "command.hpp"
+#include "demcal/calib/dataset.hpp"
+#include "demcal/calib/export_liggghts.hpp"
+#include "demcal/calib/input_error.hpp"
+
+namespace demcal::app {
+
+void RegisterExport(CLI::App& app, Common& common, Runner& runner) {
+  struct Args {
+    std::string target, params, which, data, out, geometry;
+    int load_g = 400;
+    int particles = 0;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand(
+      "export", "write a LIGGGHTS input deck (coefficients in LIGGGHTS' conventions, STL meshes, README) for a case");
+  sub->add_option("target", a->target, "target code: liggghts")->required();
+  sub->add_option("--params", a->params, "parameter set (TOML)")->required();
+  sub->add_option("--case", a->which, "free_fall | launch_ramp | spouted_bed_fill")->required();
+  sub->add_option("--data", a->data, "bench cases: the data CSV (or folder) whose rows the deck simulates");
+  sub->add_option("--out", a->out, "output folder (created)")->required();
+  sub->add_option("--geometry", a->geometry, "spouted_bed_fill: vessel geometry TOML (default: the reference case's)");
+  sub->add_option("--load-g", a->load_g, "spouted_bed_fill: 400, 300 or 200 g (the reference particle counts)");
+  sub->add_option("--particles", a->particles, "spouted_bed_fill: override the particle count");
+  sub->callback([&common, &runner, a] {
+    runner = [&common, a]() -> int {
+      using namespace demcal::calib;
+      if (a->target != "liggghts")
+        throw InputError("command line", 0, InputError::FieldKind::key, "target", "\"" + a->target + "\"",
+                         "must be liggghts (the only export target)");
+      LiggghtsExportOptions o;
+      o.which = ParseLiggghtsCase(a->which);
+      o.out_dir = a->out;
+      o.geometry_path = a->geometry;
+      o.load_g = a->load_g;
+      o.n_particles = a->particles;
+      const ParameterSet set = LoadParameterSet(a->params);
+      CheckLiggghtsCompatible(set, o.which);  // refuse before reading data
+      Dataset d;
+      if (o.which != LiggghtsCase::spouted_bed_fill) {
+        if (a->data.empty())
+          throw InputError("command line", 0, InputError::FieldKind::key, "--data", "",
+                           "required for --case " + a->which);
+        d = LoadDataset(o.which == LiggghtsCase::free_fall ? BenchTest::free_fall : BenchTest::launch_ramp, a->data);
+        o.dataset = &d;
+      }
+      const LiggghtsExportResult r = ExportLiggghts(set, o);
+      std::fprintf(stderr, "demcal export liggghts: %s, set '%s' -> %s (%zu files)\n", a->which.c_str(),
+                   set.name.c_str(), a->out.c_str(), r.files.size());
+      for (const auto& n : r.notes) std::fprintf(stderr, "  %s\n", n.c_str());
+      EmitJson(common, {{"target", "liggghts"},
+                        {"case", a->which},
+                        {"params", a->params},
+                        {"out", a->out},
+                        {"deck", std::string("in.") + ToString(o.which)},
+                        {"files", r.files},
+                        {"notes", r.notes}});
+      return 0;
+    };
+  });
+}
+
+}  // namespace demcal::app

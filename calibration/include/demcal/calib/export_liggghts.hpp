@@ -1,0 +1,117 @@
+// Export to LIGGGHTS-PUBLIC 3.8 (issue 17): a calibrated parameter set and a
+// case (the free-fall and launch-ramp bench tests of a dataset, or the
+// spouted-bed fill) written as a ready LIGGGHTS input deck, with the set's
+// coefficients in LIGGGHTS' conventions. docs/export.md has the convention
+// table and the cross-code verification.
+//
+// Contract (design.md section 6a): for the bench cases, DIR/in.<case> run
+// from DIR as `liggghts -in in.<case>` simulates every data row and writes
+// DIR/predicted.csv with columns `row,predicted` (1-based data row; rebound
+// height of the sphere's bottom in m, or rolling distance from the joint in
+// m: the observables of `demcal virtual` without --air).
+//
+// Mapping (each with its source in LIGGGHTS-PUBLIC 3.8):
+//   linear spring-dashpot -> `model hooke/stiffness` with `absolute_damping
+//     on` (normal_model_hooke_stiffness.h): k_n = demcal's K of the pair,
+//     k_t = tangential_stiffness_ratio K, gamman_abs = gammat_abs =
+//     2 beta sqrt(m_c K), beta = -ln e / sqrt(pi^2 + ln^2 e) (reference paper
+//     Eqs. 24-27), m_c the contact mass of the case (sphere on a plate: m;
+//     two equal spheres: m/2). `model hooke` would recompute K from Young's
+//     modulus with the wall geometry (reff = r, meff = m) for every wall,
+//     also for the pp bench plate, where demcal uses the particle-particle K.
+//   Cundall-Strack tangential -> `tangential history`.
+//   rolling model A -> `rolling_friction cdt` (rolling_model_cdt.h), with
+//     the coefficient divided by cos(b) on a V-groove of half angle psi,
+//     b = 90 deg - psi: CDT removes the normal component of the torque
+//     after scaling by mu_r |F_n| R, demcal removes the normal component of
+//     the rolling velocity first, so about the rolling axis CDT gives
+//     mu_r |F_n| R cos^2 b and demcal mu_r |F_n| R cos b.
+//   rolling model C (EPSD, Ai et al. 2011 Eqs. 13-19) -> `rolling_friction
+//     epsd` (rolling_model_epsd.h: k_r = 2.25 k_n mu_r^2 R^2, limit
+//     mu_r R |F_n|, dashpot 2 eta_r sqrt(I_r k_r), eta_r = 0.3 =
+//     coefficientRollingViscousDamping).
+// Refused (ExportUnsupportedError, exit 2 in the app): normal models
+// hertz_tsuji and hertz_kuwabara_kono, rolling model B, a set with contact-
+// level mechanisms (load-dependent friction), and ramp_transition_loss.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "demcal/calib/dataset.hpp"
+#include "demcal/calib/input_error.hpp"
+#include "demcal/calib/parameter_set.hpp"
+#include "demcal/calib/spouted_bed_fill.hpp"
+#include "demcal/calib/spouted_bed_geometry.hpp"
+
+namespace demcal::calib {
+
+enum class LiggghtsCase { free_fall, launch_ramp, spouted_bed_fill };
+// "free_fall" | "launch_ramp" | "spouted_bed_fill"; throws InputError (field
+// --case) for anything else.
+LiggghtsCase ParseLiggghtsCase(const std::string& name);
+const char* ToString(LiggghtsCase c);
+
+// A model of the set that LIGGGHTS cannot express with the same meaning.
+// An InputError (field = the parameter-set key, rule = the reason), so the
+// app exits with code 2 and one line.
+struct ExportUnsupportedError : demcal::InputError {
+  using demcal::InputError::InputError;
+};
+
+// The coefficients of one contact pair as LIGGGHTS takes them.
+struct LiggghtsPairCoefficients {
+  double kn_n_m = 0;          // k_n
+  double kt_n_m = 0;          // k_t
+  double gamman_abs_kg_s = 0; // normal damping (absolute_damping on)
+  double gammat_abs_kg_s = 0; // tangential damping
+  double static_friction = 0; // coefficientFriction
+  double rolling_friction = 0;  // coefficientRollingFriction (after the groove factor)
+  double contact_mass_kg = 0; // m_c used for the damping
+  double restitution = 0;     // the set's e (reproduced exactly by gamman_abs)
+};
+
+struct LiggghtsExportOptions {
+  LiggghtsCase which = LiggghtsCase::free_fall;
+  std::string out_dir;                    // created if absent
+  const Dataset* dataset = nullptr;       // bench cases: the rows to simulate (required)
+  // spouted_bed_fill:
+  std::string geometry_path;              // empty: DefaultSpoutedBedGeometryPath()
+  int load_g = 400;                       // reference particle count of this load
+  int n_particles = 0;                    // > 0 overrides the load's count
+  FillOptions fill;                       // time step, lattice, seed, rest criterion (as `demcal fill`)
+  double gravity_m_s2 = 9.81;
+};
+
+struct LiggghtsExportResult {
+  std::vector<std::string> files;   // written, relative to out_dir
+  std::vector<std::string> notes;   // conventions applied, one line each (also in the deck)
+};
+
+// Checks that the set's models have LIGGGHTS counterparts; throws
+// ExportUnsupportedError naming the key and the reason.
+void CheckLiggghtsCompatible(const ParameterSet& set, LiggghtsCase which);
+
+// The pp and pw coefficients for a sphere of the given diameter and density,
+// contact masses as stated for each case (bench: sphere on a plate, m; bed:
+// pp m/2, pw m). groove_half_angle_deg in (0, 90) applies the CDT groove
+// factor; 90 (or 0) = flat.
+LiggghtsPairCoefficients LiggghtsPair(const ParameterSet& set, Pair pair, double diameter_m, double density_kg_m3,
+                                      double contact_mass_kg, double groove_half_angle_deg);
+
+// Writes the deck, its include files, meshes and README into options.out_dir.
+// Throws InputError (bad options, unwritable folder), ExportUnsupportedError.
+LiggghtsExportResult ExportLiggghts(const ParameterSet& set, const LiggghtsExportOptions& options);
+
+// Binary STL (LIGGGHTS `fix mesh/surface file ... type N`) of the vessel wall
+// above the screen: the profile r(z) for z >= bed_bottom, revolved with
+// `segments` facets per ring. Returns the triangle count.
+int WriteVesselStl(const SpoutedBedGeometry& geometry, int segments, const std::string& path);
+
+// Bed height etc. (MeasureBed, the definition of `demcal fill`) of the
+// particles in a LIGGGHTS dump (`write_dump all custom FILE id x y z radius`)
+// in the geometry's vessel. Throws InputError on a malformed dump.
+BedMeasurement MeasureLiggghtsDumpBed(const std::string& dump_path, const ParameterSet& set,
+                                      const SpoutedBedGeometry& geometry, int* n_particles = nullptr);
+
+}  // namespace demcal::calib
