@@ -217,8 +217,8 @@ std::optional<std::string> SidecarRule(std::string_view table, std::string_view 
   if (table == "particle" && key == "density_kg_m3" && !(v > 0)) return "must be > 0";
   if (table == "air" && !(v >= 0)) return "must be >= 0";
   if (table == "ramp" && key == "length_m" && !(v > 0)) return "must be > 0";
-  if (table == "ramp" && key == "v_groove_half_angle_deg" && !(v > 0 && v < 90))
-    return "must be in (0, 90) deg";
+  if (table == "ramp" && key == "v_groove_half_angle_deg" && !(v > 0 && v <= 90))
+    return "must be in (0, 90] deg (90: flat track, no groove)";
   return std::nullopt;
 }
 

@@ -31,6 +31,8 @@ constexpr double kMaxRollTimeFactor = 4.0;
 constexpr double kEpsdDampingRatio = 0.3;
 // Neighbour skin (m), as in the shared LIGGGHTS benchmark.
 constexpr double kSkin_m = 0.6e-3;
+// Vessel STL: facets per ring (chord error r (1 - cos(pi/N)) = 3e-5 m at the column).
+constexpr int kVesselSegments = 128;
 
 std::string Num(double v) {
   char buf[40];
@@ -311,6 +313,13 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const Dataset& d,
                         " (set: pp " + Short(set.pp.rolling_friction) + ", pw " + Short(set.pw.rolling_friction) +
                         "): CDT removes the normal part of the torque mu_r |F_n| R, demcal the normal part of the "
                         "rolling velocity, so about the rolling axis CDT gives cos^2 b where demcal gives cos b");
+    res.notes.push_back("WARNING: on a V-groove this deck is NOT verified to reproduce demcal's rolling distance "
+                        "within 2 % (measured: LIGGGHTS rolls 1-15 % further, docs/export.md): the tangential "
+                        "history springs of the two flank contacts carry part of the weight (a friction wedge) and "
+                        "the two codes leave different spring states after the impact at the joint (LIGGGHTS tests "
+                        "the Coulomb limit on the spring force alone and drops the damping while sliding, demcal "
+                        "tests spring + damping); no single coefficient removes it. A flat track "
+                        "(v_groove_half_angle_deg = 90) is verified");
   }
   if (set.contact.rolling_model == "A")
     res.notes.push_back("rolling model A -> cdt; CDT uses the elastic force k_n delta (demcal the full normal force) and "
@@ -436,7 +445,7 @@ LiggghtsExportResult ExportSpoutedBedFill(const ParameterSet& set, const Liggght
                       "insert/pack alternative is in the deck, commented");
 
   fs::create_directories(dir / "meshes");
-  const int ntri = WriteVesselStl(geo, 256, (dir / "meshes/vessel.stl").string());
+  const int ntri = WriteVesselStl(geo, kVesselSegments, (dir / "meshes/vessel.stl").string());
   res.files.push_back("meshes/vessel.stl");
 
   // Initial particles: the lattice of demcal fill.
@@ -482,7 +491,7 @@ LiggghtsExportResult ExportSpoutedBedFill(const ParameterSet& set, const Liggght
        << MaterialBlock(set, pp, pw)
        << "timestep " << Num(fo.time_step_s) << "\n"
        << "fix gravi all gravity " << Num(o.gravity_m_s2) << " vector 0.0 0.0 -1.0\n"
-       << "fix vessel all mesh/surface file meshes/vessel.stl type 2\n"
+       << "fix vessel all mesh/surface file meshes/vessel.stl type 2 curvature 1e-5\n"
        << "fix walls all wall/gran " << ModelLine(set) << " mesh n_meshes 1 meshes vessel absolute_damping on\n"
        << "fix screen all wall/gran " << ModelLine(set) << " primitive type 2 zplane " << Num(geo.bed_bottom_z_m)
        << " absolute_damping on\n"
@@ -503,7 +512,8 @@ LiggghtsExportResult ExportSpoutedBedFill(const ParameterSet& set, const Liggght
        << "variable ke_per_particle_j equal (c_ke_all+c_erot_all)/atoms\n"
        << "variable max_speed_m_s equal c_vmax\n"
        << "variable t_s equal time\n"
-       << "thermo_style custom step atoms ke c_vmax cpu\n"
+       << "# the computes appear in thermo, so they are current at the end of each run (read between runs)\n"
+       << "thermo_style custom step atoms c_ke_all c_erot_all c_vmax cpu\n"
        << "thermo " << check_steps * 10 << "\n"
        << "# demcal fill's rest criterion: after " << Num(fo.min_time_s) << " s, every " << Num(fo.check_interval_s)
        << " s: kinetic energy per particle < " << Num(fo.ke_per_particle_factor) << " m g d = "
@@ -521,7 +531,7 @@ LiggghtsExportResult ExportSpoutedBedFill(const ParameterSet& set, const Liggght
        << "write_dump all custom bed_final.dump id x y z radius modify format \"%d %.17g %.17g %.17g %.17g\"\n";
   WriteText(dir / "in.spouted_bed_fill", deck.str());
   res.files.insert(res.files.begin(), "in.spouted_bed_fill");
-  res.notes.push_back("vessel mesh: " + std::to_string(ntri) + " triangles, 256 per ring");
+  res.notes.push_back("vessel mesh: " + std::to_string(ntri) + " triangles, " + std::to_string(kVesselSegments) + " per ring, rings <= 1 cm apart");
   return res;
 }
 
@@ -673,14 +683,28 @@ int WriteVesselStl(const SpoutedBedGeometry& g, int segments, const std::string&
     rs.insert(rs.begin(), g.RadiusAt_m(g.bed_bottom_z_m));
   }
   // Vertices on the true circle (the polygon lies inside by r (1 - cos(pi/N))).
-  std::vector<Tri> tris;
+  // Rings at most kVesselRingStep_m apart, so that no triangle is a sliver
+  // (LIGGGHTS rejects elements whose smallest angle is below its curvature).
+  constexpr double kVesselRingStep_m = 0.01;
+  std::vector<double> zr, rr;
   for (std::size_t k = 0; k + 1 < zs.size(); ++k) {
+    const int n = std::max(1, static_cast<int>(std::ceil((zs[k + 1] - zs[k]) / kVesselRingStep_m)));
+    for (int i = 0; i < n; ++i) {
+      const double f = static_cast<double>(i) / n;
+      zr.push_back(zs[k] + f * (zs[k + 1] - zs[k]));
+      rr.push_back(rs[k] + f * (rs[k + 1] - rs[k]));
+    }
+  }
+  zr.push_back(zs.back());
+  rr.push_back(rs.back());
+  std::vector<Tri> tris;
+  for (std::size_t k = 0; k + 1 < zr.size(); ++k) {
     for (int j = 0; j < segments; ++j) {
       const double a0 = 2.0 * kPi * j / segments, a1 = 2.0 * kPi * (j + 1) / segments;
-      const Vec3 p00(rs[k] * std::cos(a0), rs[k] * std::sin(a0), zs[k]);
-      const Vec3 p01(rs[k] * std::cos(a1), rs[k] * std::sin(a1), zs[k]);
-      const Vec3 p10(rs[k + 1] * std::cos(a0), rs[k + 1] * std::sin(a0), zs[k + 1]);
-      const Vec3 p11(rs[k + 1] * std::cos(a1), rs[k + 1] * std::sin(a1), zs[k + 1]);
+      const Vec3 p00(rr[k] * std::cos(a0), rr[k] * std::sin(a0), zr[k]);
+      const Vec3 p01(rr[k] * std::cos(a1), rr[k] * std::sin(a1), zr[k]);
+      const Vec3 p10(rr[k + 1] * std::cos(a0), rr[k + 1] * std::sin(a0), zr[k + 1]);
+      const Vec3 p11(rr[k + 1] * std::cos(a1), rr[k + 1] * std::sin(a1), zr[k + 1]);
       tris.push_back({p00, p01, p11});
       tris.push_back({p00, p11, p10});
     }
