@@ -98,7 +98,7 @@ for r in rows:
         extra = f" demcal/(e^2 H) = {ratio:.4f}"
         if abs(ratio - 1) > 0.02: ok = False; extra += " (want within 2 %)"
     print(f"{'ok  ' if ok else 'FAIL'} {test} row {i} {v['pair']}: LIGGGHTS {lig:.6g} m, demcal {dem:.6g} m, "
-          f"difference {100*rel:+.3f} % (tolerance {100*tol:.0f} %){extra}")
+          f"difference {100*rel:+.3g} % (tolerance {100*tol:.0f} %){extra}")
     bad += not ok
 sys.exit(1 if bad else 0)
 PYEOF
