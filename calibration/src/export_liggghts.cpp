@@ -11,6 +11,7 @@
 #include "demcal/calib/dem_setup.hpp"
 #include "demcal/calib/input_error.hpp"
 #include "demcal/calib/spouted_bed_run.hpp"
+#include "demcal/calib/virtual_tests.hpp"
 
 namespace demcal::calib {
 namespace {
@@ -288,7 +289,7 @@ LiggghtsExportResult ExportFreeFall(const ParameterSet& set, const Dataset& d, c
     // End: after the fall, two contact times and a quarter of the rebound's rise.
     const double t_end = std::sqrt(2.0 * fr.drop_height_m / g) + 2.0 * tc_s + 0.25 * e * v / g;
     const long n_steps = static_cast<long>(std::ceil(t_end / dt));
-    deck << "\n# row " << (i + 1) << ": " << ToString(fr.pair) << ", drop_height_m = " << Num(fr.drop_height_m) << "\n"
+    deck << "\n# row " << (i + 1) << ": " << ToString(fr.pair) << ", drop_height_m = " << Short(fr.drop_height_m) << "\n"
          << "variable row equal " << (i + 1) << "\n"
          << "variable plate_type equal " << (fr.pair == Pair::pp ? 1 : 2) << "\n"
          << "variable z0_m equal " << Num(r + fr.drop_height_m) << "\n"
@@ -395,8 +396,8 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const Dataset& d,
     WriteText(dir / stl, AsciiStl("launch_ramp_row" + std::to_string(i + 1),
                                   LaunchRampTriangles(lr.ramp_angle_deg, psi, incline_len, plate_len, 4.0 * r)));
     res.files.push_back(stl);
-    deck << "\n# row " << (i + 1) << ": " << ToString(lr.pair) << ", ramp_angle_deg = " << Num(lr.ramp_angle_deg)
-         << ", release_height_m = " << Num(lr.release_height_m) << "\n"
+    deck << "\n# row " << (i + 1) << ": " << ToString(lr.pair) << ", ramp_angle_deg = " << Short(lr.ramp_angle_deg)
+         << ", release_height_m = " << Short(lr.release_height_m) << "\n"
          << "variable row equal " << (i + 1) << "\n"
          << "variable plate_type equal " << (lr.pair == Pair::pp ? 1 : 2) << "\n"
          << "variable ramp_stl string " << stl << "\n"
@@ -604,7 +605,11 @@ void CheckLiggghtsCompatible(const ParameterSet& set, LiggghtsCase which) {
     refuse("contact.normal_model", "\"" + set.contact.normal_model + "\"", "only linear is exported");
   if (set.contact.rolling_model == "C" && (set.pp.rolling_friction <= 0 || set.pw.rolling_friction <= 0))
     refuse("contact.rolling_model", "\"C\"", "EPSD needs rolling_friction > 0 for pp and pw");
-  (void)which;
+  const auto n = set.mechanisms.find(kMechLoadFrictionExponent);
+  if (which == LiggghtsCase::spouted_bed_fill && n != set.mechanisms.end() && n->second != 0.0)
+    refuse("mechanisms." + std::string(kMechLoadFrictionExponent), FormatNumberForMessage(n->second),
+           "LIGGGHTS 3.8 has only a constant Coulomb coefficient; load-dependent friction mu_0 (|F_n|/F_ref)^(-n) "
+           "cannot be written");
 }
 
 LiggghtsPairCoefficients LiggghtsPair(const ParameterSet& set, Pair pair, double diameter_m, double density_kg_m3,

@@ -104,6 +104,15 @@ TEST(ExportLiggghts, ModelsWithoutCounterpartAreRefusedNamingTheKey) {
   EXPECT_NE(RefusalOf(s).find("contact.rolling_model"), std::string::npos);
   s.contact.rolling_model = "C";
   EXPECT_EQ(RefusalOf(s), "");
+  // Load-dependent friction: no constant Coulomb coefficient to write for the bed.
+  s = Measured();
+  s.mechanisms["load_friction_exponent"] = 0.33;
+  try {
+    CheckLiggghtsCompatible(s, LiggghtsCase::spouted_bed_fill);
+    ADD_FAILURE() << "load-dependent friction exported";
+  } catch (const ExportUnsupportedError& e) {
+    EXPECT_NE(std::string(e.what()).find("mechanisms.load_friction_exponent"), std::string::npos);
+  }
 }
 
 TEST(ExportLiggghts, VesselMeshLiesOnTheProfileAboveTheScreen) {

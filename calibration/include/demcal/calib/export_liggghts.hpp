@@ -31,8 +31,10 @@
 //     mu_r R |F_n|, dashpot 2 eta_r sqrt(I_r k_r), eta_r = 0.3 =
 //     coefficientRollingViscousDamping).
 // Refused (ExportUnsupportedError, exit 2 in the app): normal models
-// hertz_tsuji and hertz_kuwabara_kono, rolling model B, a set with contact-
-// level mechanisms (load-dependent friction), and ramp_transition_loss.
+// hertz_tsuji and hertz_kuwabara_kono, rolling model B, load-dependent
+// friction (mechanisms.load_friction_exponent) for the bed, and rolling
+// model C on a V-groove launch ramp. Other [mechanisms] entries are ignored,
+// as `demcal virtual` and `demcal fill` ignore them.
 #pragma once
 
 #include <string>
