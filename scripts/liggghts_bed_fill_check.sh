@@ -9,11 +9,13 @@
 #     OUT_DIR    default BUILD_DIR/liggghts_bed_fill_<LOAD>g
 # Env: NP (MPI processes, default 2), LOAD (400, 300 or 200; default 400),
 #      PARAMS (default experiments_data/parameter_sets/measured.toml, the set
-#      fill_results.json was made with).
+#      fill_results.json was made with), TIMEOUT_S (default 0 = none: stop
+#      LIGGGHTS after this many seconds and measure the bed of its last rest
+#      check, reported as not settled).
 # Last line: liggghts_bed_height_m=X demcal_bed_height_m=Y difference_m=Z within_0p3_cm=yes|no
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-BUILD="${1:-$ROOT/build}"
+BUILD="$(cd "${1:-$ROOT/build}" && pwd)"
 LOAD="${LOAD:-400}"
 OUT="${2:-$BUILD/liggghts_bed_fill_${LOAD}g}"
 NP="${NP:-2}"
@@ -26,10 +28,17 @@ rm -rf "$OUT"
 "$BUILD/demcal" export liggghts --params "$PARAMS" --case spouted_bed_fill --load-g "$LOAD" --out "$OUT"
 cd "$OUT"
 start=$(date +%s)
-mpirun --allow-run-as-root -np "$NP" liggghts -in in.spouted_bed_fill -echo none -log log.liggghts > liggghts.out 2>&1 ||
-  { tail -20 liggghts.out >&2; exit 1; }
+rc=0
+timeout "${TIMEOUT_S:-0}" mpirun --allow-run-as-root -np "$NP" liggghts -in in.spouted_bed_fill -echo none \
+  -log log.liggghts > liggghts.out 2>&1 || rc=$?
 wall=$(( $(date +%s) - start ))
-grep "settled at" liggghts.out || true
+if [ $rc -eq 124 ]; then
+  echo "LIGGGHTS stopped after TIMEOUT_S=$TIMEOUT_S s, not settled; last rest check: $(tail -1 bed_log.txt)"
+elif [ $rc -ne 0 ]; then
+  tail -20 liggghts.out >&2; exit 1
+fi
+grep "settled at" liggghts.out || echo "rest criterion not met (see bed_log.txt)"
+[ -f bed_final.dump ] || { echo "no bed_final.dump" >&2; exit 1; }
 "$BUILD/measure_liggghts_bed" bed_final.dump "$PARAMS" > bed_liggghts.json
 /usr/bin/python3 - "$ROOT/experiments_data/spouted_bed/fill_results.json" bed_liggghts.json "$LOAD" "$wall" "$NP" <<'PYEOF'
 import json, sys

@@ -484,7 +484,7 @@ LiggghtsExportResult ExportSpoutedBedFill(const ParameterSet& set, const Liggght
                      " (demcal fill --load-g " + std::to_string(o.load_g) + ")",
                  res.notes)
        << "# Run from this folder on N cores: mpirun -np N liggghts -in in.spouted_bed_fill\n"
-       << "# Writes bed_final.dump (id x y z radius) and bed_log.txt (time, kinetic energy, largest speed).\n"
+       << "# Writes bed_final.dump (id x y z radius; at every rest check and at the end) and bed_log.txt.\n"
        << CommonPreamble(true)
        << "read_data bed_particles.data\n"
        << "neighbor " << Num(kSkin_m) << " bin\n"
@@ -525,6 +525,8 @@ LiggghtsExportResult ExportSpoutedBedFill(const ParameterSet& set, const Liggght
        << "label settle\n"
        << "run " << check_steps << " post no\n"
        << "print \"${t_s},${ke_per_particle_j},${max_speed_m_s}\" append bed_log.txt screen no\n"
+       << "# the latest state at every check (a run stopped early still leaves a bed to measure)\n"
+       << "write_dump all custom bed_final.dump id x y z radius modify format \"%d %.17g %.17g %.17g %.17g\"\n"
        << "variable check equal ${check}+1\n"
        << "if \"${check} < " << max_checks << " && (${ke_per_particle_j} >= " << Num(fo.ke_per_particle_factor * mgd)
        << " || ${max_speed_m_s} >= " << Num(fo.max_speed_m_s) << ")\" then \"jump SELF settle\"\n"
@@ -550,7 +552,7 @@ std::string Readme(const ParameterSet& set, LiggghtsCase which, const LiggghtsEx
       << "(N = 2 gives `2 1 1` or `1 2 1`). For a taller domain (the column, a fountain) use\n"
       << "`processors 1 1 N` or `processors * * N` instead: edit that one line. As root, Open MPI needs\n"
       << "`mpirun --allow-run-as-root`. Output: bed_final.dump (id x y z radius) and bed_log.txt.\n"
-      << "demcal's bed height of the result: `build/measure_liggghts_bed bed_final.dump` (see docs/export.md).\n\n";
+      << "demcal's bed height of the result: `build/measure_liggghts_bed bed_final.dump SET.toml` (docs/export.md).\n\n";
   } else {
     o << "The bench decks hold one sphere: run them on one process (`processors` is not needed).\n"
       << "Output: predicted.csv, `row,predicted` (the 1-based data row and the rebound height or rolling\n"
