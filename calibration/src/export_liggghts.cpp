@@ -325,6 +325,9 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const Dataset& d,
   if (set.contact.rolling_model == "A")
     res.notes.push_back("rolling model A -> cdt; CDT uses the elastic force k_n delta (demcal the full normal force) and "
                         "does not clip the torque at rest");
+  else
+    res.notes.push_back("WARNING: rolling model C -> epsd (coefficientRollingViscousDamping 0.3) is NOT verified within "
+                        "2 %: measured on a flat track LIGGGHTS rolls 1-3 % shorter (docs/export.md)");
   res.notes.push_back("observable: x of the sphere's centre (= its contact point) when at rest on the plate (speed < " +
                       Short(kRestSpeed_m_s) + " m/s, x > 0), checked every 100 steps");
   const double r = 0.5 * c.particle.diameter_m;
