@@ -62,6 +62,22 @@ grep -q "mesh/surface file" "$TMP/deck_groove/launch_ramp_row.liggghts" || { ech
 grep -q "coefficientRollingFriction = mu_r / cos" "$TMP/deck_groove/in.launch_ramp" &&
   grep -q "NOT verified" "$TMP/deck_groove/in.launch_ramp" || { echo "FAIL groove deck lacks its notes"; fail=1; }
 
+# Spouted-bed fill deck (export only; the 400 g run is scripts/liggghts_bed_fill_check.sh).
+if "$DEMCAL" export liggghts --params "$PARAMS" --case spouted_bed_fill --particles 200 --out "$TMP/deck_bed" \
+    >/dev/null 2>"$TMP/err"; then
+  d="$TMP/deck_bed"; ok=1
+  grep -q "^processors \* \* 1" "$d/in.spouted_bed_fill" || ok=0
+  grep -q "^fix vessel all mesh/surface file meshes/vessel.stl type 2" "$d/in.spouted_bed_fill" || ok=0
+  grep -q "^read_data bed_particles.data" "$d/in.spouted_bed_fill" || ok=0
+  grep -q "^200 atoms" "$d/bed_particles.data" || ok=0
+  grep -q "mpirun -np N liggghts -in in.spouted_bed_fill" "$d/README.md" || ok=0
+  [ -s "$d/meshes/vessel.stl" ] || ok=0
+  [ $ok -eq 1 ] && echo "ok   export spouted_bed_fill (processors, vessel mesh, particles, README)" ||
+    { echo "FAIL spouted_bed_fill deck incomplete"; fail=1; }
+else
+  echo "FAIL export spouted_bed_fill: $(cat "$TMP/err")"; fail=1
+fi
+
 if ! command -v liggghts >/dev/null 2>&1; then
   echo "SKIP cross-code runs: liggghts not found (Debian package liggghts; scripts/install_deps.sh installs it)"
   [ $fail -eq 0 ] && exit 77 || exit 1
