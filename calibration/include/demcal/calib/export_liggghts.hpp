@@ -30,6 +30,10 @@
 //     epsd` (rolling_model_epsd.h: k_r = 2.25 k_n mu_r^2 R^2, limit
 //     mu_r R |F_n|, dashpot 2 eta_r sqrt(I_r k_r), eta_r = 0.3 =
 //     coefficientRollingViscousDamping).
+// Verified in LIGGGHTS 3.8.0 (tests/cli/export_liggghts.sh, docs/export.md):
+// free fall to round-off, flat launch ramp (model A) within 0.3 %, the 400 g
+// fill's bed height within 0.01 cm. Not within 2 %: the V-groove launch ramp
+// (1-15 %, tangential-spring wedge) and model C (1-3 %); those decks say so.
 // Refused (ExportUnsupportedError, exit 2 in the app): normal models
 // hertz_tsuji and hertz_kuwabara_kono, rolling model B, load-dependent
 // friction (mechanisms.load_friction_exponent) for the bed, and rolling
