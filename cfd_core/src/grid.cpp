@@ -226,16 +226,6 @@ std::size_t Grid::face_count(Axis a) const {
   return 0;
 }
 
-std::size_t Grid::face(Axis a, int i, int j, int k) const {
-  const std::size_t nx = spec_.nx, ny = spec_.ny;
-  switch (a) {
-    case Axis::x: return i + (nx + 1) * (j + ny * static_cast<std::size_t>(k));
-    case Axis::y: return i + nx * (j + (ny + 1) * static_cast<std::size_t>(k));
-    case Axis::z: return i + nx * (j + ny * static_cast<std::size_t>(k));
-  }
-  return 0;
-}
-
 Eigen::Vector3d Grid::face_centre(Axis a, int i, int j, int k) const {
   Eigen::Vector3d c = cell_centre(i, j, k);
   c[static_cast<int>(a)] -= 0.5 * dx();

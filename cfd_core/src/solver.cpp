@@ -328,7 +328,7 @@ void FlowSolver::set_particle_drag(std::vector<double> beta, std::vector<Eigen::
   matrix_dirty_ = true;
 }
 
-double FlowSolver::face_eps(Axis ax, std::size_t f, int i, int j, int k) const {
+inline double FlowSolver::face_eps(Axis ax, std::size_t f, int i, int j, int k) const {
   const int a = static_cast<int>(ax);
   int lo[3] = {i, j, k};
   lo[a] -= 1;
@@ -414,6 +414,13 @@ void FlowSolver::build_pressure_matrix(double dt) {
       m.k_face[a][f] = ef / diag;
     });
   }
+  assemble_pressure_matrix(dt);
+}
+
+void FlowSolver::assemble_pressure_matrix(double dt) {
+  const Grid& g = grid_;
+  const double h = g.dx();
+  Impl& m = *impl_;
   // Pressure matrix A p = b: A_PP = sum T, A_PN = -T, T = eps a h^2 K / h.
   // The same values in the same summation order on both paths (the first
   // assembly through triplets, later ones in place into its pattern).
@@ -556,8 +563,13 @@ StepReport FlowSolver::step(double dt) {
     update_eddy_viscosity(&turb);
     matrix_dirty_ = true;
   }
-  if (matrix_dirty_ || dt != matrix_dt_) build_pressure_matrix(dt);
+  // The projection coefficients K_f = eps_f / diag_f come out of the
+  // predictor below (the same diag, the same arithmetic as
+  // build_pressure_matrix), so the matrix is assembled after it.
+  const bool new_matrix = matrix_dirty_ || dt != matrix_dt_;
   Impl& m = *impl_;
+  if (new_matrix)
+    for (int a = 0; a < 3; ++a) m.k_face[a].assign(vel_[a].size(), 0.0);
   const double dt_eps = eps_changed_ ? dt : 0.0;
 
   // Inlet: superficial velocity fixed, so the face (interstitial) value is
@@ -578,6 +590,7 @@ StepReport FlowSolver::step(double dt) {
         // zero-gradient outflow
         const std::size_t fb = g.face(ax, i, j, k - 1);
         star[a][f] = type_[a][fb] == FaceType::interior ? vel_[a][fb] : vel_[a][f];
+        if (new_matrix) m.k_face[a][f] = dt / rho;
         return;
       }
       if (t != FaceType::interior) return;
@@ -628,8 +641,10 @@ StepReport FlowSolver::step(double dt) {
       const double diag = rho * ef / dt + bf + cp;
       const double rhs = rho * ef / dt * up - rho * ef * conv + off + ef * rho * opt_.gravity_m_s2[a] + bf * vpf;
       star[a][f] = rhs / diag;
+      if (new_matrix) m.k_face[a][f] = ef / diag;
     });
   }
+  if (new_matrix) assemble_pressure_matrix(dt);
 
   // ---- pressure equation ----
   std::vector<double> div, abs_sum;

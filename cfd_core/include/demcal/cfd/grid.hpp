@@ -87,7 +87,16 @@ class Grid {
   // Number of faces normal to `a` and the face index of face (i, j, k), the
   // face on the low side of cell (i, j, k) (index along `a` runs to n_a).
   std::size_t face_count(Axis a) const;
-  std::size_t face(Axis a, int i, int j, int k) const;
+  // Inline: the solver's face loops call it several times per face.
+  std::size_t face(Axis a, int i, int j, int k) const {
+    const std::size_t nx = spec_.nx, ny = spec_.ny;
+    switch (a) {
+      case Axis::x: return i + (nx + 1) * (j + ny * static_cast<std::size_t>(k));
+      case Axis::y: return i + nx * (j + (ny + 1) * static_cast<std::size_t>(k));
+      case Axis::z: break;
+    }
+    return i + nx * (j + ny * static_cast<std::size_t>(k));
+  }
   Eigen::Vector3d face_centre(Axis a, int i, int j, int k) const;
 
   const std::vector<double>& cell_open_fraction() const { return kappa_; }

@@ -244,7 +244,8 @@ class FlowSolver {
   };
 
   void classify();
-  void build_pressure_matrix(double dt);
+  void build_pressure_matrix(double dt);     // projection coefficients, then assemble_pressure_matrix
+  void assemble_pressure_matrix(double dt);  // A and the AMG / IC preconditioner from the coefficients
   double face_eps(Axis a, std::size_t f, int i, int j, int k) const;
   void setup_turbulence();
   void update_eddy_viscosity(StepReport* rep);
