@@ -16,8 +16,9 @@ void RegisterSynth(CLI::App& app, Common& common, Runner& runner) {
     long design_seed = -1;
     double noise_rel = 0.03, effect_size = 1.0;
     std::vector<std::string> effect_params;
-    int trials = 50;
+    int trials = 50, bounces = 8;
     bool air = false;
+    std::string form = "drop_height";
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("synth", "write a synthetic bench dataset (DEM virtual tests at the truth values + noise)");
@@ -38,6 +39,10 @@ void RegisterSynth(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--effect-param", a->effect_params,
                   "explicit effect parameter NAME=VALUE (e.g. tilt_reaction_time_s=0.3, air_drag_multiplier=0.5); repeatable");
   sub->add_flag("--air", a->air, "simulate the truth with ambient air drag and buoyancy");
+  sub->add_option("--form", a->form,
+                  "free fall only: drop_height (pair,drop_height_m,rebound_height_m) | bounce_train "
+                  "(pair,bounce,interval_s,trial; first interval 0.35-0.80 s)");
+  sub->add_option("--bounces", a->bounces, "intervals per trial of a bounce train (default 8)");
   sub->callback([&runner, &common, a] {
     runner = [&common, a] {
       using namespace demcal::calib;
@@ -63,6 +68,12 @@ void RegisterSynth(CLI::App& app, Common& common, Runner& runner) {
         o.effect_parameters[kv.substr(0, eq)] = v;
       }
       o.virtual_options.air = a->air;
+      if (a->form == "bounce_train") {
+        o.bounce_train = true;
+        o.bounces = a->bounces;
+      } else if (a->form != "drop_height") {
+        throw InputError::Key("", 0, "form", "\"" + a->form + "\"", "must be drop_height or bounce_train");
+      }
       if (a->pair == "pp") {
         o.pairs = {Pair::pp};
       } else if (a->pair == "pw") {
@@ -80,6 +91,7 @@ void RegisterSynth(CLI::App& app, Common& common, Runner& runner) {
       if (a->design_seed >= 0) cmd << " --design-seed " << a->design_seed;
       cmd << " --noise-rel " << a->noise_rel << " --trials " << a->trials << " --pair " << a->pair
           << " --hidden-effect " << a->hidden << " --effect-size " << a->effect_size << (a->air ? " --air" : "");
+      if (o.bounce_train) cmd << " --form bounce_train --bounces " << a->bounces;
       for (const auto& kv : a->effect_params) cmd << " --effect-param " << kv;
       Dataset d = SynthesizeDataset(truth, o, cond, cmd.str());
       d.comments.push_back(" conditions: reference-case defaults (no sidecar); see experiments_data/reference_case.toml");

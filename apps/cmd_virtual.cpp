@@ -15,7 +15,18 @@ nlohmann::json RowInputs(const calib::Dataset& d, std::size_t i) {
   nlohmann::json j;
   j["pair"] = std::string(ToString(RowPair(d, i)));
   switch (d.test) {
-    case BenchTest::free_fall: j["drop_height_m"] = d.free_fall[i].drop_height_m; break;
+    case BenchTest::free_fall:
+      if (d.bounce_train) {
+        const auto& r = d.free_fall[i];
+        j["bounce"] = r.bounce;
+        j["trial"] = r.trial.value_or(0);
+        j["first_interval_s"] = r.first_interval_s;
+        j["line"] = r.source_line;
+        if (d.has_nominal_height && std::isfinite(r.nominal_drop_height_m)) j["nominal_drop_height_m"] = r.nominal_drop_height_m;
+      } else {
+        j["drop_height_m"] = d.free_fall[i].drop_height_m;
+      }
+      break;
     case BenchTest::inclined_plane:
       j["body_spheres"] = d.inclined_plane[i].body_spheres;
       j["added_mass_kg"] = d.inclined_plane[i].added_mass_kg;
@@ -34,6 +45,7 @@ void RegisterVirtual(CLI::App& app, Common& common, Runner& runner) {
   struct Args {
     std::string test, params, data;
     bool air = false;
+    double slide_threshold_m = 0.5e-3;
     double dt = 0;
   };
   auto a = std::make_shared<Args>();
@@ -41,6 +53,8 @@ void RegisterVirtual(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--test", a->test, "free_fall | inclined_plane | launch_ramp")->required();
   sub->add_option("--params", a->params, "parameter set (TOML)")->required();
   sub->add_option("--data", a->data, "data CSV (or folder); the measured column may be absent")->required();
+  sub->add_option("--slide-threshold-m", a->slide_threshold_m,
+                  "inclined plane: onset when the body has slipped this far on the plate (m, default 0.5e-3); set it to how the lab detects motion");
   sub->add_flag("--air", a->air, "ambient air drag and buoyancy (dataset air properties)");
   sub->add_option("--dt", a->dt, "time step in s (default: undamped contact time / 50 or / 20)");
   sub->callback([&runner, &common, a] {
@@ -51,6 +65,7 @@ void RegisterVirtual(CLI::App& app, Common& common, Runner& runner) {
       const Dataset d = LoadDataset(test, a->data);
       VirtualTestOptions o;
       o.air = a->air;
+      o.slide_threshold_m = a->slide_threshold_m;
       o.time_step_s = a->dt;
       std::vector<std::string> errors;
       const std::vector<double> pred = PredictDataset(d, set, o, &errors);
@@ -76,7 +91,8 @@ void RegisterVirtual(CLI::App& app, Common& common, Runner& runner) {
       }
       EmitJson(common, {{"test", std::string(ToString(test))},
                         {"params", a->params},
-                        {"unit", test == BenchTest::inclined_plane ? "deg" : "m"},
+                        {"unit", std::string(d.Unit())},
+                        {"form", d.bounce_train ? "bounce_train" : "standard"},
                         {"failed", failed},
                         {"rows", rows}});
       return 0;

@@ -29,7 +29,7 @@ std::vector<double> PredictDataset(const Dataset& d, const ParameterSet& set, co
 
 TestComparison CompareDataset(const Dataset& d, const ParameterSet& set, const VirtualTestOptions& o) {
   if (!d.has_measured)
-    throw InputError::File(d.csv_path, 0, "no '" + std::string(MeasuredColumn(d.test)) + "' column: nothing to compare");
+    throw InputError::File(d.csv_path, 0, "no '" + std::string(d.Measured()) + "' column: nothing to compare");
   TestComparison t;
   t.test = d.test;
   t.csv_path = d.csv_path;

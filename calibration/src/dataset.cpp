@@ -172,6 +172,100 @@ void ReadRow(BenchTest test, const RowReader& r, std::size_t line, bool has_meas
   }
 }
 
+// A bounce-train line as read (grouped into trials afterwards).
+struct RawBounce {
+  Pair pair = Pair::pp;
+  int bounce = 0;
+  double interval_s = kNotMeasured;
+  int trial = 0;
+  double nominal_drop_height_m = kNotMeasured;
+  std::size_t line = 0;
+  std::string pair_text, interval_text;
+};
+
+RawBounce ReadBounceRow(const RowReader& r, std::size_t line) {
+  RawBounce b;
+  b.pair = r.PairCell();
+  b.pair_text = r.Cell("pair");
+  b.bounce = r.Integer("bounce");
+  if (b.bounce < 1) r.Fail("bounce", "must be an integer >= 1");
+  b.interval_text = r.Cell(kBounceIntervalColumn);
+  if (!b.interval_text.empty()) b.interval_s = r.Positive(kBounceIntervalColumn);
+  if (r.Cell("trial").empty()) r.Fail("trial", "missing value (a bounce train needs the trial of every row)");
+  b.trial = *r.Trial();
+  if (r.HasColumn("nominal_drop_height_m")) b.nominal_drop_height_m = r.Positive("nominal_drop_height_m");
+  b.line = line;
+  return b;
+}
+
+// Groups the lines into trials, checks them and fills out.free_fall with the
+// later bounces (file order).
+void FinishBounceTrain(const std::vector<RawBounce>& raw, const std::string& path, Dataset& out) {
+  std::map<int, std::vector<std::size_t>> trials;  // trial -> indices into raw
+  for (std::size_t k = 0; k < raw.size(); ++k) trials[raw[k].trial].push_back(k);
+  std::map<int, std::size_t> first_of;  // trial -> raw index of its first interval
+  for (auto& [trial, idx] : trials) {
+    const RawBounce& head = raw[idx.front()];
+    std::map<int, std::size_t> by_bounce;
+    for (std::size_t k : idx) {
+      const RawBounce& b = raw[k];
+      if (b.pair != head.pair)
+        throw InputError::Column(path, b.line, "pair", b.pair_text,
+                                 "trial " + std::to_string(trial) + " has pair " + std::string(ToString(head.pair)) +
+                                     " at line " + std::to_string(head.line) + ": one pair per trial");
+      if (by_bounce.count(b.bounce))
+        throw InputError::Column(path, b.line, "bounce", std::to_string(b.bounce),
+                                 "duplicate bounce in trial " + std::to_string(trial) + " (also at line " +
+                                     std::to_string(raw[by_bounce[b.bounce]].line) + ")");
+      by_bounce[b.bounce] = k;
+    }
+    const RawBounce& first = raw[by_bounce.begin()->second];
+    if (by_bounce.size() < 2)
+      throw InputError::Column(path, first.line, "trial", std::to_string(trial),
+                               "a bounce train needs at least two intervals per trial (the first is the initial state)");
+    if (std::isnan(first.interval_s))
+      throw InputError::Column(path, first.line, kBounceIntervalColumn, "",
+                               "missing value: the first interval of trial " + std::to_string(trial) +
+                                   " is its initial state and must be given");
+    first_of[trial] = by_bounce.begin()->second;
+  }
+  // Later intervals: all measured or all empty.
+  const RawBounce* given = nullptr;
+  const RawBounce* empty = nullptr;
+  for (std::size_t k = 0; k < raw.size(); ++k) {
+    if (first_of.at(raw[k].trial) == k) continue;
+    (std::isnan(raw[k].interval_s) ? empty : given) = &raw[k];
+    if (given && empty) {
+      const RawBounce* late = given->line > empty->line ? given : empty;
+      const RawBounce* early = late == given ? empty : given;
+      throw InputError::Column(path, late->line, kBounceIntervalColumn, late->interval_text,
+                               std::string(std::isnan(late->interval_s) ? "missing value" : "unexpected value") +
+                                   ": later intervals must be all given or all empty (line " +
+                                   std::to_string(early->line) + (std::isnan(early->interval_s) ? " has none)" : " has one)"));
+    }
+  }
+  out.has_measured = given != nullptr;
+  for (std::size_t k = 0; k < raw.size(); ++k) {
+    const RawBounce& b = raw[k];
+    const std::size_t fk = first_of.at(b.trial);
+    if (fk == k) continue;
+    const RawBounce& f = raw[fk];
+    FreeFallRow row;
+    row.pair = b.pair;
+    row.bounce = b.bounce;
+    row.interval_s = b.interval_s;
+    row.trial = b.trial;
+    row.source_line = b.line;
+    row.first_interval_s = f.interval_s;
+    row.first_bounce = f.bounce;
+    row.first_source_line = f.line;
+    row.nominal_drop_height_m = b.nominal_drop_height_m;
+    for (std::size_t j : trials.at(b.trial))
+      if (raw[j].bounce == b.bounce - 1) row.previous_interval_s = raw[j].interval_s;
+    out.free_fall.push_back(row);
+  }
+}
+
 // ---------- sidecar ----------
 
 struct SidecarValue {
@@ -308,6 +402,23 @@ std::string_view MeasuredColumn(BenchTest test) {
   return "rebound_height_m";
 }
 
+std::string AcceptedForms(BenchTest test) {
+  std::string s;
+  for (const auto& c : InputColumns(test)) s += c + ",";
+  s += std::string(MeasuredColumn(test)) + "[,trial]";
+  if (test == BenchTest::free_fall) s += " or pair,bounce,interval_s,trial[,nominal_drop_height_m]";
+  return s;
+}
+
+std::string_view Dataset::Measured() const {
+  return test == BenchTest::free_fall && bounce_train ? std::string_view(kBounceIntervalColumn) : MeasuredColumn(test);
+}
+
+std::string_view Dataset::Unit() const {
+  if (test == BenchTest::inclined_plane) return "deg";
+  return test == BenchTest::free_fall && bounce_train ? "s" : "m";
+}
+
 const std::vector<std::string>& InputColumns(BenchTest test) {
   static const std::vector<std::string> ff = {"pair", "drop_height_m"};
   static const std::vector<std::string> ip = {"pair", "body_spheres", "added_mass_kg",
@@ -341,6 +452,8 @@ Dataset ParseDatasetCsv(BenchTest test, std::string_view text, const std::string
   std::vector<std::string> allowed = InputColumns(test);
   allowed.emplace_back(MeasuredColumn(test));
   allowed.emplace_back("trial");
+  std::vector<std::string> required = InputColumns(test);
+  std::vector<RawBounce> raw_bounces;
 
   std::map<std::string, std::size_t> index;
   std::vector<std::string> header;
@@ -362,6 +475,14 @@ Dataset ParseDatasetCsv(BenchTest test, std::string_view text, const std::string
     if (header_line == 0) {
       header_line = line_no;
       header = SplitFields(line);
+      if (test == BenchTest::free_fall) {
+        for (const auto& h : header) out.bounce_train = out.bounce_train || h == "bounce" || h == kBounceIntervalColumn;
+        if (out.bounce_train) {
+          allowed = {"pair", "bounce", kBounceIntervalColumn, "trial", "nominal_drop_height_m"};
+          required = {"pair", "bounce", kBounceIntervalColumn, "trial"};
+        }
+      }
+      const std::string forms = test == BenchTest::free_fall ? "; accepted forms: " + AcceptedForms(test) : "";
       for (std::size_t i = 0; i < header.size(); ++i) {
         const std::string& name = header[i];
         bool known = false;
@@ -369,7 +490,7 @@ Dataset ParseDatasetCsv(BenchTest test, std::string_view text, const std::string
         if (!known) {
           throw InputError(path, line_no, InputError::FieldKind::column, name, "",
                            "unknown column for " + std::string(ToString(test)) +
-                               " (allowed: " + Join(allowed) + ")");
+                               " (allowed: " + Join(allowed) + forms + ")");
         }
         if (index.count(name)) {
           throw InputError(path, line_no, InputError::FieldKind::column, name, "",
@@ -377,14 +498,15 @@ Dataset ParseDatasetCsv(BenchTest test, std::string_view text, const std::string
         }
         index[name] = i;
       }
-      for (const auto& required : InputColumns(test)) {
-        if (!index.count(required)) {
-          throw InputError(path, line_no, InputError::FieldKind::column, required, "",
-                           "missing required column (header has: " + Join(header) + ")");
+      for (const auto& req : required) {
+        if (!index.count(req)) {
+          throw InputError(path, line_no, InputError::FieldKind::column, req, "",
+                           "missing required column (header has: " + Join(header) + forms + ")");
         }
       }
       out.has_measured = index.count(std::string(MeasuredColumn(test))) > 0;
       out.has_trial = index.count("trial") > 0;
+      out.has_nominal_height = out.bounce_train && index.count("nominal_drop_height_m") > 0;
       continue;
     }
     std::vector<std::string> fields = SplitFields(line);
@@ -394,9 +516,14 @@ Dataset ParseDatasetCsv(BenchTest test, std::string_view text, const std::string
                                  " (" + Join(header) + "), got " + std::to_string(fields.size()));
     }
     RowReader reader(path, line_no, fields, index);
-    ReadRow(test, reader, line_no, out.has_measured, out);
+    if (out.bounce_train) {
+      raw_bounces.push_back(ReadBounceRow(reader, line_no));
+    } else {
+      ReadRow(test, reader, line_no, out.has_measured, out);
+    }
   }
   if (header_line == 0) throw InputError::File(path, 0, "empty file: no header line and no data rows");
+  if (out.bounce_train && !raw_bounces.empty()) FinishBounceTrain(raw_bounces, path, out);
   if (out.RowCount() == 0)
     throw InputError::File(path, header_line, "no data rows after the header");
   return out;
@@ -501,7 +628,33 @@ Dataset LoadDataset(BenchTest test, const std::string& path) {
 
 // ---------- writing ----------
 
+namespace {
+std::string BounceTrainCsv(const Dataset& d) {
+  std::ostringstream out;
+  for (const auto& c : d.comments) out << "#" << c << "\n";
+  out << "pair,bounce,interval_s,trial" << (d.has_nominal_height ? ",nominal_drop_height_m" : "") << "\n";
+  std::map<int, bool> written;
+  auto line = [&](const FreeFallRow& r, int bounce, double interval) {
+    out << ToString(r.pair) << "," << bounce << "," << (std::isnan(interval) ? std::string() : FormatNumber(interval))
+        << "," << (r.trial ? std::to_string(*r.trial) : std::string());
+    if (d.has_nominal_height)
+      out << "," << (std::isnan(r.nominal_drop_height_m) ? std::string() : FormatNumber(r.nominal_drop_height_m));
+    out << "\n";
+  };
+  for (const auto& r : d.free_fall) {
+    const int t = r.trial.value_or(0);
+    if (!written[t]) {
+      line(r, r.first_bounce, r.first_interval_s);
+      written[t] = true;
+    }
+    line(r, r.bounce, d.has_measured ? r.interval_s : kNotMeasured);
+  }
+  return out.str();
+}
+}  // namespace
+
 std::string ToCsv(const Dataset& d) {
+  if (d.test == BenchTest::free_fall && d.bounce_train) return BounceTrainCsv(d);
   std::ostringstream out;
   for (const auto& c : d.comments) out << "#" << c << "\n";
   std::vector<std::string> cols = InputColumns(d.test);

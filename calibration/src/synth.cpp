@@ -74,6 +74,13 @@ bool SynthOptions::IsValid(std::string* error) const {
     return false;
   } else if (!(effect_size >= 0)) {
     os << "effect_size = " << effect_size << ": must be >= 0";
+  } else if (bounce_train && test != BenchTest::free_fall) {
+    os << "bounce_train: only for the free_fall test";
+  } else if (bounce_train && bounces < 2) {
+    os << "bounces = " << bounces << ": must be >= 2";
+  } else if (bounce_train && !(first_interval_min_s > 0 && first_interval_max_s >= first_interval_min_s)) {
+    os << "first_interval_min_s = " << first_interval_min_s << ", first_interval_max_s = " << first_interval_max_s
+       << ": need 0 < min <= max";
   } else if (!virtual_options.IsValid(error)) {
     return false;
   } else {
@@ -99,6 +106,20 @@ Dataset SynthesizeDesign(const SynthOptions& o, const DatasetConditions& cond) {
     for (int k = 0; k < o.trials; ++k, ++trial) {
       switch (o.test) {
         case BenchTest::free_fall: {
+          if (o.bounce_train) {
+            d.bounce_train = true;
+            const double t1 = uni(o.first_interval_min_s, o.first_interval_max_s);
+            for (int b = 2; b <= o.bounces; ++b) {
+              FreeFallRow r;
+              r.pair = pair;
+              r.bounce = b;
+              r.first_bounce = 1;
+              r.first_interval_s = t1;
+              r.trial = trial;
+              d.free_fall.push_back(r);
+            }
+            break;
+          }
           FreeFallRow r;
           r.pair = pair;
           r.drop_height_m = uni(0.05, 1.0);
@@ -154,8 +175,11 @@ Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, cons
     try {
       ParameterSet row_set = sim_set;
       if (drift != 0.0) {
-        // Trial order = row order (trials are numbered in order).
-        const double f = 1.0 + drift * ((n > 1 ? double(i) / double(n - 1) : 0.5) - 0.5);
+        // Trial order (trials are numbered in row order, 1..last).
+        const int last = d.free_fall.empty() ? 1 : d.free_fall.back().trial.value_or(1);
+        const double pos = d.bounce_train ? (last > 1 ? double(d.free_fall[i].trial.value_or(1) - 1) / (last - 1) : 0.5)
+                                          : (n > 1 ? double(i) / double(n - 1) : 0.5);
+        const double f = 1.0 + drift * (pos - 0.5);
         row_set.pp.restitution = std::min(1.0, row_set.pp.restitution * f);
         row_set.pw.restitution = std::min(1.0, row_set.pw.restitution * f);
       }
@@ -169,14 +193,28 @@ Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, cons
   // Noise from its own stream so that a fixed design_seed keeps the covariates.
   std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + 12345);
   std::normal_distribution<double> normal(0.0, 1.0);
+  std::map<int, double> first_noisy;  // bounce train: the measured first interval of each trial
   for (std::size_t i = 0; i < n; ++i) {
+    if (d.bounce_train && !first_noisy.count(d.free_fall[i].trial.value_or(0)))
+      first_noisy[d.free_fall[i].trial.value_or(0)] = d.free_fall[i].first_interval_s * (1.0 + o.noise_rel * normal(rng));
     double v = value[i] * (1.0 + o.noise_rel * normal(rng));
     switch (d.test) {
       case BenchTest::free_fall:
+        if (d.bounce_train) {
+          d.free_fall[i].interval_s = std::max(v, 1e-6);
+          break;
+        }
         d.free_fall[i].rebound_height_m = std::clamp(v, 1e-6, d.free_fall[i].drop_height_m);
         break;
       case BenchTest::inclined_plane: d.inclined_plane[i].slide_angle_deg = std::clamp(v, 1e-3, 89.9); break;
       case BenchTest::launch_ramp: d.launch_ramp[i].rolling_distance_m = std::max(v, 1e-6); break;
+    }
+  }
+  if (d.bounce_train) {
+    for (std::size_t i = 0; i < n; ++i) {
+      FreeFallRow& r = d.free_fall[i];
+      r.first_interval_s = first_noisy.at(r.trial.value_or(0));
+      r.previous_interval_s = (i > 0 && r.bounce > r.first_bounce + 1) ? d.free_fall[i - 1].interval_s : r.first_interval_s;
     }
   }
   d.has_measured = true;
@@ -207,7 +245,10 @@ Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, cons
   }
   d.comments = {" Synthetic " + std::string(ToString(o.test)) + " data made by demcal synth (not measurements).",
                 " command: " + command_line, truth_line.str(), opts.str(),
-                " " + std::to_string(o.trials) + " trials per pair; observable from the DEM virtual test at the truth values."};
+                " " + std::to_string(o.trials) + " trials per pair; observable from the DEM virtual test at the truth values" +
+                    (d.bounce_train ? " (bounce trains of " + std::to_string(o.bounces) +
+                                          " intervals, the chain from the true first interval; noise on every interval)."
+                                    : ".")};
   return d;
 }
 

@@ -215,7 +215,7 @@ bool VirtualTestOptions::IsValid(std::string* error) const {
 }
 
 const std::vector<std::string>& KnownMechanismParameters(BenchTest test) {
-  static const std::vector<std::string> free_fall;  // its mechanisms are options: air, normal model
+  static const std::vector<std::string> free_fall{kMechRestitutionExponent};  // others are options: air, normal model
   static const std::vector<std::string> inclined{kMechLoadFrictionExponent, kMechLoadFrictionReferenceN,
                                                  kMechTiltReactionTime};
   static const std::vector<std::string> ramp{kMechRampTransitionLoss};
@@ -227,15 +227,36 @@ const std::vector<std::string>& KnownMechanismParameters(BenchTest test) {
   }
 }
 
+double PowerLawRestitution(double e_ref, double v, double v_ref, double alpha) {
+  const double e = 1.0 - (1.0 - e_ref) * std::pow(std::max(v, 0.0) / v_ref, alpha);
+  if (!(e > 0 && e <= 1))
+    throw VirtualTestError("restitution power law: e(" + Num(v) + " m/s) = " + Num(e) + " with e_ref " + Num(e_ref) +
+                           ", alpha " + Num(alpha) + ": must be in (0, 1]");
+  return e;
+}
+
+namespace {
+// The set with the pair's restitution at impact speed v when the power law is on.
+ParameterSet AtImpactSpeed(const ParameterSet& set, Pair pair, double v, const VirtualTestOptions& o) {
+  const auto it = o.mechanisms.find(kMechRestitutionExponent);
+  if (it == o.mechanisms.end()) return set;
+  ParameterSet s = set;
+  double& e = pair == Pair::pp ? s.pp.restitution : s.pw.restitution;
+  e = PowerLawRestitution(e, v, s.contact.kk_reference_speed_m_s, it->second);
+  return s;
+}
+}  // namespace
+
 double MechanismValue(const VirtualTestOptions& o, const std::string& name, double fallback) {
   const auto it = o.mechanisms.find(name);
   return it == o.mechanisms.end() ? fallback : it->second;
 }
 
-double SimulateFreeFall(const ParameterSet& set, Pair pair, double drop_height_m, const DatasetConditions& cond,
+double SimulateFreeFall(const ParameterSet& set_in, Pair pair, double drop_height_m, const DatasetConditions& cond,
                         const VirtualTestOptions& o) {
   CheckOptions(o, BenchTest::free_fall);
   if (!(drop_height_m > 0)) throw dem::SetupError("free fall: drop_height_m = " + Num(drop_height_m) + ": must be > 0");
+  const ParameterSet set = AtImpactSpeed(set_in, pair, std::sqrt(2.0 * o.gravity_m_s2 * drop_height_m), o);
   const Particle part = BenchParticle(set, cond);
   const double g = o.gravity_m_s2;
   const double dt = TimeStep(set, pair, part, o, 50.0, std::sqrt(2.0 * g * drop_height_m));
@@ -262,6 +283,128 @@ double SimulateFreeFall(const ParameterSet& set, Pair pair, double drop_height_m
   }
   throw VirtualTestError("free fall: no rebound apex within " + Num(t_max) + " s (drop " + Num(drop_height_m) +
                          " m, restitution " + Num(pair == Pair::pp ? set.pp.restitution : set.pw.restitution) + ")");
+}
+
+Flight SimulateFlight(double z0, double v0, double dia, double rho_p, const DatasetConditions& cond,
+                      const VirtualTestOptions& o) {
+  const double g = o.gravity_m_s2;
+  if (!(v0 > 0) || !(z0 >= 0)) throw VirtualTestError("flight: needs z0 >= 0 and an upward speed > 0 (got " + Num(v0) + ")");
+  if (!o.air) {  // ballistic: z0 + v0 t - g t^2 / 2 = 0
+    const double vi = std::sqrt(v0 * v0 + 2 * g * z0);
+    return {(v0 + vi) / g, vi};
+  }
+  // Same forces as dem_core's AmbientAir (system.cpp): drag
+  // multiplier x 1/2 rho_a C_d(Re) A |v| v on the standard curve, buoyancy rho_a V g.
+  dem::AmbientAir air;
+  if (cond.air_density_kg_m3 > 0) air.density_kg_m3 = cond.air_density_kg_m3;
+  if (cond.air_dynamic_viscosity_pa_s > 0) air.viscosity_pa_s = cond.air_dynamic_viscosity_pa_s;
+  const double area = kPi * dia * dia / 4, volume = kPi * dia * dia * dia / 6, mass = rho_p * volume;
+  const double g_eff = g * (1 - air.density_kg_m3 / rho_p);
+  auto acc = [&](double v) {
+    const double speed = std::abs(v);
+    if (speed == 0) return -g_eff;
+    const double re = air.density_kg_m3 * speed * dia / air.viscosity_pa_s;
+    return -g_eff - o.air_drag_multiplier * 0.5 * air.density_kg_m3 * dem::StandardSphereDragCoefficient(re) * area *
+                        speed * v / mass;
+  };
+  const double t_est = (v0 + std::sqrt(v0 * v0 + 2 * g * z0)) / g;
+  const double h = std::min(1e-4, t_est / 2000);
+  double t = 0, z = z0, v = v0;
+  for (long step = 0; step < 100000000; ++step) {
+    const double k1z = v, k1v = acc(v);
+    const double k2z = v + 0.5 * h * k1v, k2v = acc(v + 0.5 * h * k1v);
+    const double k3z = v + 0.5 * h * k2v, k3v = acc(v + 0.5 * h * k2v);
+    const double k4z = v + h * k3v, k4v = acc(v + h * k3v);
+    const double zn = z + h / 6 * (k1z + 2 * k2z + 2 * k3z + k4z);
+    const double vn = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+    if (zn <= 0 && vn < 0) {  // crossing inside the step: cubic Hermite root by bisection
+      double a = 0, b = h;
+      for (int it = 0; it < 60; ++it) {
+        const double m = 0.5 * (a + b), s = m / h;
+        const double h00 = 2 * s * s * s - 3 * s * s + 1, h10 = s * s * s - 2 * s * s + s, h01 = -2 * s * s * s + 3 * s * s,
+                     h11 = s * s * s - s * s;
+        const double zm = h00 * z + h10 * h * v + h01 * zn + h11 * h * vn;
+        (zm > 0 ? a : b) = m;
+      }
+      const double f = 0.5 * (a + b) / h;
+      return {t + f * h, -(v + f * (vn - v))};
+    }
+    t += h;
+    z = zn;
+    v = vn;
+    if (t > 100 * t_est + 10) break;
+  }
+  throw VirtualTestError("flight: the sphere did not come back to the plate");
+}
+
+std::vector<double> SimulateBounceTrain(const ParameterSet& set, Pair pair, double first_interval_s, int n_intervals,
+                                        const DatasetConditions& cond, const VirtualTestOptions& o) {
+  CheckOptions(o, BenchTest::free_fall);
+  if (!(first_interval_s > 0))
+    throw dem::SetupError("bounce train: first interval = " + Num(first_interval_s) + " s: must be > 0");
+  if (n_intervals < 1) throw dem::SetupError("bounce train: n_intervals must be >= 1");
+  const Particle part = BenchParticle(set, cond);
+  const double g = o.gravity_m_s2;
+  // Launch speed whose flight from the plate lasts `t` (secant; exact without air).
+  auto launch_speed = [&](double t) {
+    double u = 0.5 * g * t;
+    if (!o.air) return u;
+    double u0 = u, f0 = SimulateFlight(0, u0, part.diameter_m, part.density_kg_m3, cond, o).time_s - t;
+    double u1 = u * 1.01, f1 = SimulateFlight(0, u1, part.diameter_m, part.density_kg_m3, cond, o).time_s - t;
+    for (int it = 0; it < 30 && std::abs(f1) > 1e-12 && f1 != f0; ++it) {
+      const double u2 = std::max(u1 - f1 * (u1 - u0) / (f1 - f0), 0.5 * u1);
+      u0 = u1;
+      f0 = f1;
+      u1 = u2;
+      f1 = SimulateFlight(0, u1, part.diameter_m, part.density_kg_m3, cond, o).time_s - t;
+    }
+    return u1;
+  };
+  // One impact at speed w: DEM from a small gap; returns contact duration and
+  // the state after separation (gap, upward speed) at the step after it.
+  struct Impact {
+    double contact_s, gap_m, vz_m_s;
+  };
+  auto impact = [&](double w) {
+    const double dt = TimeStep(set, pair, part, o, 50.0, w);
+    DemScene sc = MakeDemScene(AtImpactSpeed(set, pair, w, o), SceneOptions(part, cond, o, dt));
+    dem::DemSystem& sys = *sc.system;
+    sys.AddWall(std::make_unique<dem::PlaneWall>(sc.PlateMaterial(pair), Vec3::Zero(), Vec3::UnitZ(), "plate"));
+    const double r = sc.particle_radius_m;
+    const double gap0 = 2.0 * w * dt;
+    auto& p = sys.particles();
+    p.AddSphere(Vec3(0, 0, r + gap0), r, sc.particle_density_kg_m3, sc.particle_material);
+    p.velocity_m_s[0] = Vec3(0, 0, -w);
+    sys.Setup();
+    double prev_gap = gap0, t_start = -1;
+    const double t_max = 1000 * dt + 0.1;
+    while (sys.time_s() < t_max) {
+      const double t_prev = sys.time_s();
+      sys.Step();
+      const double gap = p.position_m[0].z() - r, vz = p.velocity_m_s[0].z();
+      if (!std::isfinite(gap)) throw VirtualTestError("bounce train: position became non-finite");
+      if (t_start < 0 && gap < 0) t_start = t_prev + (sys.time_s() - t_prev) * prev_gap / (prev_gap - gap);
+      if (t_start >= 0 && gap > 0 && vz > 0) return Impact{sys.time_s() - t_start, gap, vz};
+      prev_gap = gap;
+    }
+    throw VirtualTestError("bounce train: no separation within " + Num(t_max) + " s after an impact at " + Num(w) +
+                           " m/s (restitution " + Num(pair == Pair::pp ? set.pp.restitution : set.pw.restitution) + ")");
+  };
+  std::vector<double> out{first_interval_s};
+  if (n_intervals == 1) return out;
+  // First flight: T_1 = c_1 + F(u_1); c_1 (unseen) taken as the next impact's contact time.
+  double u = launch_speed(first_interval_s);
+  Flight f = SimulateFlight(0, u, part.diameter_m, part.density_kg_m3, cond, o);
+  Impact im = impact(f.impact_speed_m_s);
+  u = launch_speed(first_interval_s - im.contact_s);
+  f = SimulateFlight(0, u, part.diameter_m, part.density_kg_m3, cond, o);
+  for (int k = 1; k < n_intervals; ++k) {
+    im = impact(f.impact_speed_m_s);
+    const Flight next = SimulateFlight(im.gap_m, im.vz_m_s, part.diameter_m, part.density_kg_m3, cond, o);
+    out.push_back(im.contact_s + next.time_s);
+    f = next;
+  }
+  return out;
 }
 
 double SimulateInclinedPlane(const ParameterSet& set, Pair pair, int body_spheres, double added_mass_kg,
@@ -361,9 +504,21 @@ Pair RowPair(const Dataset& d, std::size_t i) {
   }
 }
 
+std::size_t RowSourceLine(const Dataset& d, std::size_t i) {
+  switch (d.test) {
+    case BenchTest::free_fall: return d.free_fall.at(i).source_line;
+    case BenchTest::inclined_plane: return d.inclined_plane.at(i).source_line;
+    case BenchTest::launch_ramp:
+    default: return d.launch_ramp.at(i).source_line;
+  }
+}
+
 double RowMeasured(const Dataset& d, std::size_t i) {
   switch (d.test) {
-    case BenchTest::free_fall: return d.free_fall.at(i).rebound_height_m;
+    case BenchTest::free_fall: {
+      const auto& r = d.free_fall.at(i);
+      return r.IsBounce() ? r.interval_s : r.rebound_height_m;
+    }
     case BenchTest::inclined_plane: return d.inclined_plane.at(i).slide_angle_deg;
     case BenchTest::launch_ramp:
     default: return d.launch_ramp.at(i).rolling_distance_m;
@@ -374,6 +529,9 @@ double SimulateRow(const Dataset& d, std::size_t i, const ParameterSet& set, con
   switch (d.test) {
     case BenchTest::free_fall: {
       const auto& r = d.free_fall.at(i);
+      if (r.IsBounce())
+        return SimulateBounceTrain(set, r.pair, r.first_interval_s, r.bounce - r.first_bounce + 1, d.conditions, o)
+            .back();
       return SimulateFreeFall(set, r.pair, r.drop_height_m, d.conditions, o);
     }
     case BenchTest::inclined_plane: {
@@ -393,6 +551,7 @@ double ClosedFormRowEstimate(const Dataset& d, std::size_t i) {
   switch (d.test) {
     case BenchTest::free_fall: {
       const auto& r = d.free_fall.at(i);
+      if (r.IsBounce()) return std::pow(r.interval_s / r.first_interval_s, 1.0 / (r.bounce - r.first_bounce));
       return std::sqrt(r.rebound_height_m / r.drop_height_m);
     }
     case BenchTest::inclined_plane: return std::tan(d.inclined_plane.at(i).slide_angle_deg * kDegToRad);
@@ -401,6 +560,19 @@ double ClosedFormRowEstimate(const Dataset& d, std::size_t i) {
       const auto& r = d.launch_ramp.at(i);
       return r.release_height_m / r.rolling_distance_m;
     }
+  }
+}
+
+double ClosedFormRowPrediction(const Dataset& d, std::size_t i, double c) {
+  switch (d.test) {
+    case BenchTest::free_fall: {
+      const auto& r = d.free_fall.at(i);
+      if (r.IsBounce()) return r.first_interval_s * std::pow(c, r.bounce - r.first_bounce);
+      return c * c * r.drop_height_m;
+    }
+    case BenchTest::inclined_plane: return std::atan(c) / kDegToRad;
+    case BenchTest::launch_ramp:
+    default: return d.launch_ramp.at(i).release_height_m / c;
   }
 }
 

@@ -5,12 +5,23 @@
 // CSV: `#` comment lines at the top (kept: the header records e.g. the synth
 // command), then a header line, then data rows, comma separated. Columns:
 //   free_fall       pair,drop_height_m,rebound_height_m          [+ trial]
+//     or (bounce train, design.md 6a) pair,bounce,interval_s,trial [+ nominal_drop_height_m]
 //   inclined_plane  pair,body_spheres,added_mass_kg,tilt_rate_deg_per_s,slide_angle_deg [+ trial]
 //   launch_ramp     pair,ramp_angle_deg,release_height_m,rolling_distance_m [+ trial]
 // Column order is free. The measured column (last of each list) may be
 // absent: the file then only asks for virtual predictions. If present, every
 // row must have a value. Unknown and duplicate columns are errors (typo
 // protection). Blank lines are skipped.
+// The free-fall form is told apart by the header: a header with `bounce` or
+// `interval_s` is a bounce train. Bounce train: interval n (s) is the time
+// from impact n to impact n+1 of one drop (trial). Within a trial the pair is
+// the same and the bounce numbers are distinct integers >= 1 (any row
+// order; a missing bounce, e.g. a row removed as a slip, is predicted
+// through by the chain and simply has no row); the lowest bounce's interval is the trial's initial state and must
+// be given; the trial needs at least one later bounce; the later intervals
+// are all given (measured) or all empty (virtual predictions only). The
+// dataset's free_fall rows are the later bounces only (the predicted rows);
+// each carries its trial's first interval.
 // Rules: pair in {pp, pw}; heights > 0; rebound <= drop height; angles in
 // (0, 90) deg; body_spheres integer >= 1; added_mass_kg >= 0;
 // tilt_rate_deg_per_s > 0; rolling_distance_m > 0; trial integer >= 0.
@@ -48,6 +59,9 @@ std::optional<BenchTest> TryParseBenchTest(std::string_view text);
 BenchTest ParseBenchTest(std::string_view text);
 std::string_view CsvFileName(BenchTest test);            // "free_fall.csv", ...
 std::string_view MeasuredColumn(BenchTest test);         // "rebound_height_m", ...
+// The accepted column lists of a test, for messages ("pair,drop_height_m,... or pair,bounce,...").
+std::string AcceptedForms(BenchTest test);
+inline constexpr const char* kBounceIntervalColumn = "interval_s";
 // Required input columns (without the measured column and trial).
 const std::vector<std::string>& InputColumns(BenchTest test);
 
@@ -59,7 +73,16 @@ struct FreeFallRow {
   double rebound_height_m = kNotMeasured;    // NaN when not measured
   std::optional<int> trial;
   std::size_t source_line = 0;               // line in the CSV (0 if built in code)
-  bool HasMeasurement() const { return !std::isnan(rebound_height_m); }
+  // Bounce-train form (bounce > 0): this row is interval `bounce` of its trial.
+  int bounce = 0;                            // 0: drop-height form
+  double interval_s = kNotMeasured;          // measured interval (impact n to n+1); NaN when not measured
+  double first_interval_s = 0;               // the trial's first interval (its initial state)
+  int first_bounce = 1;                      // the bounce number of that first interval
+  std::size_t first_source_line = 0;         // its line in the CSV
+  double previous_interval_s = kNotMeasured; // measured interval bounce - 1 (NaN when not measured)
+  double nominal_drop_height_m = kNotMeasured;  // optional column; NaN when absent
+  bool IsBounce() const { return bounce > 0; }
+  bool HasMeasurement() const { return IsBounce() ? !std::isnan(interval_s) : !std::isnan(rebound_height_m); }
 };
 
 struct InclinedPlaneRow {
@@ -102,6 +125,8 @@ struct Dataset {
   std::vector<std::string> comments;     // top `#` lines, text after the '#', verbatim
   bool has_measured = false;             // the measured column is present
   bool has_trial = false;
+  bool bounce_train = false;             // free fall in the bounce-train form
+  bool has_nominal_height = false;       // bounce train with nominal_drop_height_m
   std::vector<FreeFallRow> free_fall;            // filled when test == free_fall
   std::vector<InclinedPlaneRow> inclined_plane;  // ... inclined_plane
   std::vector<LaunchRampRow> launch_ramp;        // ... launch_ramp
@@ -111,6 +136,10 @@ struct Dataset {
   std::vector<std::string> defaulted;
 
   std::size_t RowCount() const;
+  // The measured column of this dataset's form (interval_s for a bounce train).
+  std::string_view Measured() const;
+  // Unit of the observable: "m", "deg" or "s".
+  std::string_view Unit() const;
 };
 
 // `path` is a CSV file, or a folder holding CsvFileName(test). The sidecar is

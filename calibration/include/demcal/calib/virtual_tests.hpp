@@ -85,6 +85,19 @@ inline constexpr const char* kMechLoadFrictionExponent = "load_friction_exponent
 inline constexpr const char* kMechLoadFrictionReferenceN = "load_friction_reference_n";
 inline constexpr const char* kMechTiltReactionTime = "tilt_reaction_time_s";
 inline constexpr const char* kMechRampTransitionLoss = "ramp_transition_loss_k";
+//   free_fall:
+//     restitution_exponent      alpha of the free-shape law (restitution_power_law):
+//                               1 - e(v) = (1 - e_ref) (v / v_ref)^alpha, e_ref the
+//                               set's restitution, v_ref = contact.kk_reference_speed_m_s,
+//                               v the impact speed of each impact (drop: sqrt(2 g H));
+//                               each impact is simulated with e(v). e(v) outside (0, 1]
+//                               is a failed point (VirtualTestError).
+inline constexpr const char* kMechRestitutionExponent = "restitution_exponent";
+// The free-shape law: e at impact speed v (m/s). Throws VirtualTestError when
+// e(v) is not in (0, 1]. alpha = 1/5 is the viscoelastic (Kuwabara-Kono)
+// shape at low speed: Kuwabara & Kono, Jpn. J. Appl. Phys. 26 (1987) 1230;
+// Brilliantov et al., Phys. Rev. E 53 (1996) 5382, Eq. 27 (first term).
+double PowerLawRestitution(double e_ref, double v_m_s, double v_ref_m_s, double alpha);
 inline constexpr double kDefaultLoadFrictionReferenceN = 0.1;
 const std::vector<std::string>& KnownMechanismParameters(BenchTest test);
 // Value of a mechanism parameter in the options, or `fallback`.
@@ -95,6 +108,29 @@ double MechanismValue(const VirtualTestOptions& options, const std::string& name
 // bottom above the plate (m).
 double SimulateFreeFall(const ParameterSet& set, Pair pair, double drop_height_m, const DatasetConditions& conditions,
                         const VirtualTestOptions& options = {});
+
+// Bounce train (design.md 6a; docs/calibration.md "Bounce trains"): the
+// sphere leaves the plate upwards with the speed u_1 whose flight lasts the
+// trial's first interval (minus the contact duration of the next impact, the
+// first impact's own contact being unseen), with the same air physics as the
+// run (options.air: drag on the standard curve and buoyancy, integrated by
+// RK4; without air the flight is ballistic, 2 u / g). Each later impact is a
+// DEM simulation of the sphere meeting the plate at the arriving speed (the
+// set's contact law and stiffness, gravity); the next flight starts from the
+// sphere's state after separation. Interval n = (contact start n to
+// separation) + flight n. Returns n_intervals intervals (s): element 0 is
+// first_interval_s, element k the predicted interval k after it.
+std::vector<double> SimulateBounceTrain(const ParameterSet& set, Pair pair, double first_interval_s, int n_intervals,
+                                        const DatasetConditions& conditions, const VirtualTestOptions& options = {});
+
+// Flight of the sphere from height z0_m >= 0 (bottom above the plate) with
+// upward speed v0_m_s > 0 until it meets the plate: time (s) and impact
+// speed (m/s, > 0). Air as in the virtual tests when options.air.
+struct Flight {
+  double time_s = 0, impact_speed_m_s = 0;
+};
+Flight SimulateFlight(double z0_m, double v0_m_s, double particle_diameter_m, double particle_density_kg_m3,
+                      const DatasetConditions& conditions, const VirtualTestOptions& options);
 
 // Inclined plane: a test body of body_spheres spheres glued flat on a square
 // grid (4: a 2x2 square, the assumed "four glued spheres") with
@@ -114,14 +150,20 @@ double SimulateInclinedPlane(const ParameterSet& set, Pair pair, int body_sphere
 double SimulateLaunchRamp(const ParameterSet& set, Pair pair, double ramp_angle_deg, double release_height_m,
                           const DatasetConditions& conditions, const VirtualTestOptions& options = {});
 
-// The row's prediction (rebound height m, slide angle deg, rolling distance m).
+// The row's prediction (rebound height m, slide angle deg, rolling distance m;
+// bounce train: interval s, the chain from its trial's first interval).
 double SimulateRow(const Dataset& dataset, std::size_t row, const ParameterSet& set,
                    const VirtualTestOptions& options = {});
 Pair RowPair(const Dataset& dataset, std::size_t row);
 double RowMeasured(const Dataset& dataset, std::size_t row);  // NaN when absent
+std::size_t RowSourceLine(const Dataset& dataset, std::size_t row);  // line in the CSV (0: built in code)
 
 // Closed-form estimates of one row (no simulation): e = sqrt(h/H),
-// mu_s = tan(theta), mu_r = h/d.
+// mu_s = tan(theta), mu_r = h/d; bounce train e = (T_n / T_1)^(1/(n-1))
+// (ballistic flights, T proportional to the launch speed).
 double ClosedFormRowEstimate(const Dataset& dataset, std::size_t row);
+// The closed-form model's value of a row at coefficient c: e^2 H, atan(mu_s)
+// (deg), h / mu_r, bounce train T_1 e^(n-1). Used as the fixed residual scale.
+double ClosedFormRowPrediction(const Dataset& dataset, std::size_t row, double coefficient);
 
 }  // namespace demcal::calib
