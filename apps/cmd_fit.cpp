@@ -16,10 +16,12 @@ nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlo
 
 void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
   struct Args {
-    std::string test, data, params, optimizer = "ceres", out;
+    std::string test, data, params, optimizer = "ceres", out, loss = "squared";
+    double loss_scale = 0, outlier_threshold = 3.5;
     int bootstrap = 0;
     unsigned seed = 1;
     bool air = false;
+    double slide_threshold_m = 0.5e-3;
     double rel_step = 0;
   };
   auto a = std::make_shared<Args>();
@@ -33,7 +35,15 @@ void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--bootstrap", a->bootstrap, "bootstrap resamples for a percentile interval (0: none)");
   sub->add_option("--seed", a->seed, "bootstrap seed");
   sub->add_option("--rel-step", a->rel_step, "finite-difference step relative to the coefficient (0: test default)");
+  sub->add_option("--slide-threshold-m", a->slide_threshold_m,
+                  "inclined plane: onset when the body has slipped this far on the plate (m, default 0.5e-3); set it to how the lab detects motion");
   sub->add_flag("--air", a->air, "ambient air drag and buoyancy in the virtual tests");
+  sub->add_option("--loss", a->loss,
+                  "squared (least squares) | huber | cauchy (Ceres robust losses on the relative residuals, scale "
+                  "from the residuals' MAD unless --loss-scale)");
+  sub->add_option("--loss-scale", a->loss_scale, "scale a of the robust loss in relative-residual units (0: automatic)");
+  sub->add_option("--outlier-threshold", a->outlier_threshold,
+                  "report rows whose |residual| / (1.4826 MAD) exceeds this (default 3.5)");
   sub->add_option("--out", a->out, "write the fitted parameter set (TOML, with [std]) here");
   sub->callback([&runner, &common, a] {
     runner = [&common, a] {
@@ -50,6 +60,14 @@ void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
       o.solver.bootstrap_seed = a->seed;
       o.solver.relative_step = a->rel_step;
       o.virtual_options.air = a->air;
+      o.virtual_options.slide_threshold_m = a->slide_threshold_m;
+      o.solver.loss = ParseLoss(a->loss);
+      o.solver.loss_scale = a->loss_scale;
+      if (!(a->loss_scale >= 0))
+        throw InputError::Key("", 0, "loss-scale", FormatNumberForMessage(a->loss_scale), "must be >= 0");
+      if (!(a->outlier_threshold > 0))
+        throw InputError::Key("", 0, "outlier-threshold", FormatNumberForMessage(a->outlier_threshold), "must be > 0");
+      o.outlier_threshold = a->outlier_threshold;
       std::string err;
       if (!o.IsValid(&err)) throw InputError::Key("", 0, "fit", "", err);
       for (const auto& s : d.defaulted) std::fprintf(stderr, "demcal fit: defaulted %s\n", s.c_str());
@@ -75,15 +93,32 @@ void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
         std::fprintf(stderr, "\n    closed form %.6g: simulation-based value differs by %+.4g (%+.2f %%)\n", c.closed_form,
                      c.difference, 100.0 * c.relative_difference);
       }
-      std::fprintf(stderr, "  rmse %.4g %s (relative %.2f %%)\n", r.rmse, test == BenchTest::inclined_plane ? "deg" : "m",
-                   100.0 * r.relative_rmse);
-      nlohmann::json rows = nlohmann::json::array();
-      for (std::size_t i = 0; i < r.measured.size(); ++i)
-        rows.push_back({{"row", i + 1},
-                        {"pair", std::string(ToString(RowPair(d, i)))},
-                        {"measured", r.measured[i]},
-                        {"predicted", Num(r.predicted[i])},
-                        {"residual", Num(r.residual[i])}});
+      const std::string unit(d.Unit());
+      std::fprintf(stderr, "  rmse %.4g %s (relative %.2f %%), loss %s\n", r.rmse, unit.c_str(), 100.0 * r.relative_rmse,
+                   std::string(ToString(r.loss)).c_str());
+      auto row_json = [&](std::size_t i) {
+        nlohmann::json j = {{"row", i + 1},
+                            {"line", RowSourceLine(d, i)},
+                            {"pair", std::string(ToString(RowPair(d, i)))},
+                            {"measured", r.measured[i]},
+                            {"predicted", Num(r.predicted[i])},
+                            {"residual", Num(r.residual[i])},
+                            {"standardized_residual", Num(r.standardized_residual[i])}};
+        if (test == BenchTest::free_fall && d.bounce_train) {
+          j["bounce"] = d.free_fall[i].bounce;
+          j["trial"] = d.free_fall[i].trial.value_or(0);
+        }
+        return j;
+      };
+      nlohmann::json rows = nlohmann::json::array(), outliers = nlohmann::json::array();
+      for (std::size_t i = 0; i < r.measured.size(); ++i) rows.push_back(row_json(i));
+      std::fprintf(stderr, "  outliers (|residual| > %.3g x robust scale %.3g): %zu\n", r.outlier_threshold, r.robust_scale,
+                   r.outliers.size());
+      for (const auto& ol : r.outliers) {
+        outliers.push_back(row_json(ol.row));
+        std::fprintf(stderr, "    %s:%zu: measured %.6g, predicted %.6g, standardized residual %+.2f\n", d.csv_path.c_str(),
+                     ol.source_line, ol.measured, ol.predicted, ol.standardized);
+      }
       if (!a->out.empty()) {
         std::ofstream f(a->out);
         if (!f) throw InputError::File(a->out, 0, "cannot write the fitted parameter set");
@@ -100,6 +135,12 @@ void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
                         {"bootstrap_ci95", boot},
                         {"closed_form", closed},
                         {"rmse", Num(r.rmse)},
+                        {"unit", unit},
+                        {"loss", {{"name", std::string(ToString(r.loss))}, {"scale", Num(r.loss_scale)}}},
+                        {"robust_scale", Num(r.robust_scale)},
+                        {"outlier_threshold", r.outlier_threshold},
+                        {"outliers", outliers},
+                        {"defaulted", d.defaulted},
                         {"relative_rmse", Num(r.relative_rmse)},
                         {"n", r.n},
                         {"simulations", r.evaluations},

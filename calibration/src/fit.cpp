@@ -51,6 +51,25 @@ bool RowResidual(const LeastSquaresProblem& p, std::size_t row, const std::vecto
   return true;
 }
 
+// Robust loss rho(s) of a squared residual s (Ceres conventions).
+double Rho(double s, Loss loss, double a) {
+  switch (loss) {
+    case Loss::huber: return s <= a * a ? s : 2 * a * std::sqrt(s) - a * a;
+    case Loss::cauchy: return a * a * std::log1p(s / (a * a));
+    case Loss::squared:
+    default: return s;
+  }
+}
+
+ceres::LossFunction* MakeLoss(Loss loss, double a) {
+  switch (loss) {
+    case Loss::huber: return new ceres::HuberLoss(a);
+    case Loss::cauchy: return new ceres::CauchyLoss(a);
+    case Loss::squared:
+    default: return nullptr;
+  }
+}
+
 double Step(double x, double rel) { return rel * std::max(std::abs(x), 1e-3); }
 
 // d r_row / d x_k by central differences inside the bounds (one-sided at a
@@ -158,7 +177,7 @@ void SolveCeres(const LeastSquaresProblem& p, const LeastSquaresOptions& o, Coun
     }
     std::vector<double*> b;
     for (int k : p.row_parameters[i]) b.push_back(blocks[k]);
-    problem.AddResidualBlock(new RowCost(p, i, x, o.relative_step, c), nullptr, b);
+    problem.AddResidualBlock(new RowCost(p, i, x, o.relative_step, c), MakeLoss(o.loss, o.loss_scale), b);
   }
   for (std::size_t k = 0; k < x.size(); ++k) {
     if (!problem.HasParameterBlock(blocks[k])) continue;
@@ -231,6 +250,8 @@ struct NloptData {
   std::vector<double> x;
   Counters* c;
   int threads;
+  Loss loss = Loss::squared;
+  double loss_scale = 0;
 };
 
 double NloptObjective(unsigned n, const double* xg, double* grad, void* data) {
@@ -242,7 +263,7 @@ double NloptObjective(unsigned n, const double* xg, double* grad, void* data) {
 #pragma omp parallel for schedule(dynamic) reduction(+ : ssr) num_threads(d->threads)
   for (std::size_t j = 0; j < d->rows.size(); ++j) {
     double r;
-    ssr += RowResidual(*d->p, d->rows[j], x, *d->c, &r) ? r * r : kFailedPenalty;
+    ssr += RowResidual(*d->p, d->rows[j], x, *d->c, &r) ? Rho(r * r, d->loss, d->loss_scale) : kFailedPenalty;
   }
   return ssr;
 }
@@ -251,7 +272,7 @@ void SolveNlopt(const LeastSquaresProblem& p, const LeastSquaresOptions& o, Coun
                 std::string* termination) {
   std::ostringstream term;
   for (const auto& group : ParameterGroups(p)) {
-    NloptData d{&p, {}, group, x, &c, Threads(o)};
+    NloptData d{&p, {}, group, x, &c, Threads(o), o.loss, o.loss_scale};
     for (std::size_t i = 0; i < p.measured.size(); ++i)
       for (int k : p.row_parameters[i])
         if (std::find(group.begin(), group.end(), k) != group.end()) {
@@ -370,9 +391,44 @@ Optimizer ParseOptimizer(std::string_view text) {
   throw InputError::Key("", 0, "optimizer", "\"" + std::string(text) + "\"", "must be one of ceres, bobyqa, global");
 }
 
+std::string_view ToString(Loss l) {
+  switch (l) {
+    case Loss::huber: return "huber";
+    case Loss::cauchy: return "cauchy";
+    case Loss::squared:
+    default: return "squared";
+  }
+}
+
+Loss ParseLoss(std::string_view text) {
+  if (text == "squared" || text == "none") return Loss::squared;
+  if (text == "huber") return Loss::huber;
+  if (text == "cauchy") return Loss::cauchy;
+  throw InputError::Key("", 0, "loss", "\"" + std::string(text) + "\"", "must be one of squared, huber, cauchy");
+}
+
+double RobustScale(const std::vector<double>& values) {
+  std::vector<double> v;
+  for (double x : values)
+    if (std::isfinite(x)) v.push_back(x);
+  if (v.empty()) return kNaN;
+  auto median = [](std::vector<double> w) {
+    const std::size_t m = w.size() / 2;
+    std::nth_element(w.begin(), w.begin() + m, w.end());
+    const double hi = w[m];
+    if (w.size() % 2) return hi;
+    return 0.5 * (hi + *std::max_element(w.begin(), w.begin() + m));
+  };
+  const double med = median(v);
+  for (double& x : v) x = std::abs(x - med);
+  return 1.4826 * median(v);
+}
+
 bool LeastSquaresOptions::IsValid(std::string* error) const {
   std::ostringstream os;
-  if (!(relative_step > 0 && relative_step < 0.5)) {
+  if (!(loss_scale >= 0)) {
+    os << "loss_scale = " << loss_scale << ": must be >= 0 (0: from the robust scale)";
+  } else if (!(relative_step > 0 && relative_step < 0.5)) {
     os << "relative_step = " << relative_step << ": must be in (0, 0.5)";
   } else if (!(confidence > 0 && confidence < 1)) {
     os << "confidence = " << confidence << ": must be in (0, 1)";
@@ -390,6 +446,10 @@ bool LeastSquaresOptions::IsValid(std::string* error) const {
 bool FitOptions::IsValid(std::string* error) const {
   LeastSquaresOptions s = solver;
   if (s.relative_step == 0) s.relative_step = 1e-3;  // 0: the test's default
+  if (!(outlier_threshold > 0)) {
+    if (error) *error = "outlier_threshold = " + std::to_string(outlier_threshold) + ": must be > 0";
+    return false;
+  }
   return s.IsValid(error) && virtual_options.IsValid(error);
 }
 
@@ -448,8 +508,27 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSq
     res.x[k] = std::clamp(p.parameters[k].initial, p.parameters[k].lower, p.parameters[k].upper);
   Eigen::MatrixXd cov;
   const bool want_ceres_cov = o.compute_uncertainty && o.optimizer == Optimizer::ceres;
-  Optimize(p, o, c, res.x, &res.termination, want_ceres_cov ? &cov : nullptr);
+  LeastSquaresOptions ro = o;  // the pass that gives the answer
+  if (o.loss != Loss::squared) {
+    // Least-squares pass, robust scale of its residuals, then the robust loss from there.
+    LeastSquaresOptions so = o;
+    so.loss = Loss::squared;
+    std::string term0;
+    Optimize(p, so, c, res.x, &term0, nullptr);
+    const double sigma = RobustScale(AllResiduals(p, res.x, c, Threads(o)));
+    ro.loss_scale = o.loss_scale > 0 ? o.loss_scale : (o.loss == Loss::huber ? 1.345 : 2.385) * sigma;
+    if (!(ro.loss_scale > 0)) ro.loss_scale = 1e-12;  // exact data: any tiny a
+    res.loss_scale = ro.loss_scale;
+    res.termination = "least-squares pass: " + term0 + "; ";
+  }
+  std::string term;
+  Optimize(p, ro, c, res.x, &term, want_ceres_cov ? &cov : nullptr);
+  res.termination += (o.loss != Loss::squared ? std::string(ToString(o.loss)) + " loss (a = " +
+                                                    std::to_string(res.loss_scale) + "): "
+                                              : std::string()) +
+                     term;
   const std::vector<double> r = AllResiduals(p, res.x, c, Threads(o), &res.predicted);
+  res.residual = r;
   res.n = 0;
   for (double ri : r)
     if (!std::isnan(ri)) {
@@ -457,7 +536,12 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSq
       ++res.n;
     }
   res.dof = res.n - static_cast<int>(np);
+  res.robust_scale = RobustScale(r);
+  res.standardized.assign(r.size(), kNaN);
+  for (std::size_t i = 0; i < r.size(); ++i)
+    if (std::isfinite(r[i]) && res.robust_scale > 0) res.standardized[i] = r[i] / res.robust_scale;
   res.residual_variance = res.dof > 0 ? res.ssr / res.dof : kNaN;
+  if (o.loss != Loss::squared) res.residual_variance = res.robust_scale * res.robust_scale;
   res.std_error.assign(np, kNaN);
   res.ci_low.assign(np, kNaN);
   res.ci_high.assign(np, kNaN);
@@ -475,7 +559,7 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSq
     std::mt19937_64 rng(o.bootstrap_seed);
     std::uniform_int_distribution<std::size_t> pick(0, p.measured.size() - 1);
     std::vector<std::vector<double>> samples(np);
-    LeastSquaresOptions bo = o;
+    LeastSquaresOptions bo = ro;
     bo.bootstrap_samples = 0;
     bo.compute_uncertainty = false;
     for (int b = 0; b < o.bootstrap_samples; ++b) {
@@ -577,7 +661,7 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
   if (!o.IsValid(&err)) throw std::invalid_argument("fit options: " + err);
   if (!d.has_measured)
     throw InputError::File(d.csv_path, 0,
-                           "no '" + std::string(MeasuredColumn(d.test)) + "' column: nothing to fit");
+                           "no '" + std::string(d.Measured()) + "' column: nothing to fit");
   if (d.RowCount() == 0) throw InputError::File(d.csv_path, 0, "file has no data rows");
   const std::map<Pair, double> cf = ClosedFormEstimates(d);
   const auto [lo, hi] = CoefficientBounds(d.test);
@@ -606,12 +690,7 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
     p.measured.push_back(RowMeasured(d, i));
     p.row_parameters.push_back({index.at(RowPair(d, i))});
     const double c = cf.at(RowPair(d, i));
-    double scale = 1.0;
-    switch (test) {
-      case BenchTest::free_fall: scale = c * c * d.free_fall[i].drop_height_m; break;
-      case BenchTest::inclined_plane: scale = std::atan(c) * 180.0 / dem::kPi; break;
-      case BenchTest::launch_ramp: scale = d.launch_ramp[i].release_height_m / c; break;
-    }
+    const double scale = ClosedFormRowPrediction(d, i, c);
     p.scale.push_back(scale > 0 ? scale : p.measured.back());
   }
   const VirtualTestOptions vo = o.virtual_options;
@@ -675,6 +754,25 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
     ++n;
   }
   r.n = n;
+  r.loss = o.solver.loss;
+  r.loss_scale = ls.loss_scale;
+  r.robust_scale = ls.robust_scale;
+  r.standardized_residual = ls.standardized;
+  r.outlier_threshold = o.outlier_threshold;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const double z = ls.standardized[i];
+    if (!(std::abs(z) > o.outlier_threshold)) continue;
+    OutlierRow out;
+    out.row = i;
+    out.source_line = RowSourceLine(d, i);
+    out.measured = p.measured[i];
+    out.predicted = ls.predicted[i];
+    out.residual = ls.predicted[i] - p.measured[i];
+    out.standardized = z;
+    r.outliers.push_back(out);
+  }
+  std::sort(r.outliers.begin(), r.outliers.end(),
+            [](const OutlierRow& a, const OutlierRow& b) { return std::abs(a.standardized) > std::abs(b.standardized); });
   r.rmse = n ? std::sqrt(s2 / n) : kNaN;
   r.relative_rmse = n ? std::sqrt(s2rel / n) : kNaN;
   r.evaluations = ls.evaluations;

@@ -42,6 +42,17 @@
 namespace demcal::calib {
 
 enum class Optimizer { ceres, bobyqa, global };
+
+// Loss on the (relative) residuals (--loss). squared: least squares. huber,
+// cauchy: Ceres HuberLoss / CauchyLoss (rho(s) = 2 a sqrt(s) - a^2 beyond a^2,
+// a^2 log(1 + s / a^2)), applied after a least-squares pass whose residuals
+// give the robust scale sigma = 1.4826 MAD; the loss's a = 1.345 sigma
+// (Huber) or 2.385 sigma (Cauchy), the 95 %-efficiency constants of Holland &
+// Welsch (Commun. Stat. A6 (1977) 813), unless loss_scale > 0 gives a.
+enum class Loss { squared, huber, cauchy };
+std::string_view ToString(Loss l);
+// Throws InputError (key 'loss', the value, valid names).
+Loss ParseLoss(std::string_view text);
 std::string_view ToString(Optimizer o);
 // Throws InputError (key 'optimizer', the value, valid names).
 Optimizer ParseOptimizer(std::string_view text);
@@ -78,6 +89,8 @@ struct LeastSquaresOptions {
   int bootstrap_samples = 0;
   unsigned bootstrap_seed = 1;
   bool compute_uncertainty = true;
+  Loss loss = Loss::squared;
+  double loss_scale = 0;        // a of the robust loss; 0: from the robust scale (see Loss)
   bool IsValid(std::string* error) const;
 };
 
@@ -88,10 +101,18 @@ struct LeastSquaresResult {
   std::vector<double> predicted;                      // at x; NaN where the row failed
   double ssr = 0;                                     // sum of squared residuals at x
   int n = 0, dof = 0;
-  double residual_variance = 0;                       // s^2 = ssr / dof
+  double residual_variance = 0;                       // s^2 = ssr / dof (robust loss: sigma_MAD^2)
+  // Robust scale of the residuals at x: 1.4826 x median |r - median r| (NaN
+  // rows left out); standardized[i] = r_i / robust_scale (NaN where failed).
+  double robust_scale = 0;
+  std::vector<double> residual, standardized;
+  double loss_scale = 0;                              // a used by a robust loss (0: squared)
   long evaluations = 0, failed_evaluations = 0;       // row simulations
   std::string termination;
 };
+
+// 1.4826 x the median absolute deviation from the median (finite values only).
+double RobustScale(const std::vector<double>& values);
 
 LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& problem, const LeastSquaresOptions& options);
 
@@ -107,7 +128,19 @@ struct FitOptions {
   LeastSquaresOptions solver{.relative_step = 0};  // 0: DefaultRelativeStep(test)
   std::map<Pair, double> start;                    // starting values; missing: the closed-form estimate
   VirtualTestOptions virtual_options;
+  // Rows whose standardized residual |r_i / sigma_MAD| exceeds this are
+  // reported as outliers (FitResult::outliers). 3.5: a Gaussian row passes
+  // with probability 1 - 4.7e-4 (about 1 false flag in 2000 rows).
+  double outlier_threshold = 3.5;
   bool IsValid(std::string* error) const;
+};
+
+// A row the fit flags: its standardized residual is beyond the threshold.
+struct OutlierRow {
+  std::size_t row = 0;          // 0-based row of the dataset
+  std::size_t source_line = 0;  // line in the CSV
+  double measured = 0, predicted = 0, residual = 0;
+  double standardized = 0;      // relative residual / robust scale
 };
 
 struct FittedCoefficient {
@@ -129,6 +162,12 @@ struct FitResult {
   std::vector<FittedCoefficient> coefficients;
   ParameterSet fitted;                   // the base set with the fitted values and their std
   std::vector<double> measured, predicted, residual;  // per row (residual = predicted - measured)
+  std::vector<double> standardized_residual;          // per row: relative residual / robust scale
+  double robust_scale = 0;                            // of the relative residuals
+  Loss loss = Loss::squared;
+  double loss_scale = 0;                              // a of the robust loss (relative units)
+  double outlier_threshold = 3.5;
+  std::vector<OutlierRow> outliers;                   // |standardized| > threshold, by decreasing size
   double rmse = 0;                       // in the observable's unit
   double relative_rmse = 0;              // RMS of residual / measured
   int n = 0;
