@@ -276,6 +276,97 @@ def spout_section(out, load):
         print(f"No figures: {note}. Data: [{SPOUT}/curve.csv]({SPOUT}/curve.csv).\n")
 
 
+GOLF = "experiments_data/real/bounce_golf"
+
+
+def golf_plot(out, j):
+    """out/golf_residuals.png: standardized residual against bounce, one line per trial. None if no matplotlib."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except Exception as e:  # noqa: BLE001 - any import failure means no plot
+        return None, f"no plot ({e})"
+    rows = j.get("rows", [])
+    trials = sorted({r.get("trial") for r in rows})
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    for t in trials:
+        rr = [r for r in rows if r.get("trial") == t and finite(r.get("residual"))]
+        ax[0].plot([r["bounce"] for r in rr], [1e3 * r["residual"] for r in rr], "o-", ms=3, lw=0.8)
+        ax[1].plot([r["bounce"] for r in rr], [r["standardized_residual"] for r in rr], "o-", ms=3, lw=0.8)
+    for r in j.get("outliers", []):
+        ax[1].annotate(f"line {r['line']}", (r["bounce"], r["standardized_residual"]), fontsize=7)
+    thr = j.get("outlier_threshold", 3.5)
+    for a in ax:
+        a.axhline(0, color="k", lw=0.5)
+        a.set_xlabel("bounce n (interval from impact n to n+1)")
+    ax[1].axhline(thr, color="r", lw=0.5, ls="--")
+    ax[1].axhline(-thr, color="r", lw=0.5, ls="--")
+    ax[0].set_ylabel("predicted - measured interval (ms)")
+    ax[1].set_ylabel("standardized residual (robust scale)")
+    fig.suptitle("golf ball bounce trains: residuals of the fitted restitution, one line per trial")
+    fig.tight_layout()
+    path = os.path.join(out, "golf_residuals.png")
+    fig.savefig(path, dpi=110)
+    return "golf_residuals.png", None
+
+
+def golf_section(out, load):
+    j = load("fit_golf.json")
+    print("## Real data: golf-ball bounce trains (measured, acoustic timing)
+")
+    if not j:
+        print(f"Not run: no `{os.path.join(out, 'fit_golf.json')}`.
+")
+        return
+    print(f"Data: `{GOLF}` (measured; provenance and known defects in its README). "
+          f"{j.get('n')} predicted intervals (bounces 2-8 of 20 drops; the first interval of each drop is "
+          f"its initial state). Base set: `{j.get('base_params')}` (its contact law and stiffness).
+")
+    if j.get("defaulted"):
+        print("Defaulted conditions (not in the sidecar): " + "; ".join(j["defaulted"]) + ".
+")
+    print("| fit | pw restitution | std | 95 % interval | rmse (ms) | outliers flagged |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    def row(label, f):
+        if not f:
+            print(f"| {label} | not run | | | | |")
+            return None
+        e = f["params"]["pw"]["restitution"]
+        sd = f["std"]["pw"]["restitution"]
+        ci = f.get("ci95", {}).get("pw", {}).get("restitution", [None, None])
+        print(f"| {label} | {e:.5f} | {fmt(sd, '.2g')} | [{fmt(ci[0], '.5f')}, {fmt(ci[1], '.5f')}] | "
+              f"{1e3 * f['rmse']:.2f} | {len(f.get('outliers', []))} |")
+        return e, sd
+    a = row("least squares, all rows", j)
+    h = row("Huber loss, all rows", load("fit_golf_huber.json"))
+    w = load("fit_golf_without_slip.json")
+    c = row(f"least squares, without line {w.get('dropped_line') if w else '?'}", w)
+    print()
+    if a and c:
+        print(f"Removing the flagged line moves e by {c[0] - a[0]:+.2g} "
+              f"({abs(c[0] - a[0]) / a[1]:.2f} standard errors of the all-rows fit).
+")
+    ol = j.get("outliers", [])
+    if ol:
+        print(f"Rows flagged (|standardized residual| > {j.get('outlier_threshold')}, robust scale "
+              f"{fmt(j.get('robust_scale'), '.3g')} relative):
+")
+        print("| file line | trial | bounce | measured (s) | predicted (s) | standardized residual |")
+        print("| --- | --- | --- | --- | --- | --- |")
+        for r in ol:
+            print(f"| {r['line']} | {r.get('trial')} | {r.get('bounce')} | {r['measured']:.6f} | "
+                  f"{fmt(r.get('predicted'), '.6f')} | {fmt(r.get('standardized_residual'), '+.2f')} |")
+        print()
+    png, note = golf_plot(out, j)
+    if png:
+        print(f"![golf residuals]({png})
+")
+    else:
+        print(f"{note}; residuals per row in `fit_golf.json`.
+")
+
+
 def report(out):
     def load(name):
         return load_from(out, name)
@@ -311,6 +402,7 @@ def report(out):
         d = load(f"diagnose_{t}.json")
         if d:
             print(f"## Diagnosis, {t}: cause = {d.get('cause')}, discrepancy detected = {d.get('discrepancy_detected')}\n")
+    golf_section(out, load)
     spout_section(out, load)
 
 

@@ -4,6 +4,8 @@
 #   1. the three virtual bench tests for the shipped "measured" parameter set;
 #   2. fits of restitution, static friction and rolling friction (Ceres, with
 #      95 % intervals) to the drop, slide and roll data;
+#   2b. the real measured golf-ball bounce trains (experiments_data/real/bounce_golf):
+#      least squares, Huber loss, and least squares without the most-flagged row;
 #   3. the measured and literature parameter sets compared on the data;
 #   4. the discrepancy diagnosis of each test (residual plots in out/diagnose_*);
 #   5. the conical spouted bed, 400 g, QUICK reduced run (`demcal spout --quick`:
@@ -27,6 +29,22 @@ for t in free_fall inclined_plane launch_ramp; do
   "$DEMCAL" fit --test "$t" --params "$PARAMS" --data "$DATA/$t.csv" --out "out/fitted_$t.toml" --json > "out/fit_$t.json" 2> "out/fit_$t.log"
   grep -E "^\s+(pp|pw)\." "out/fit_$t.log" || true
 done
+# Real measured data: golf-ball bounce trains (experiments_data/real/bounce_golf):
+# least squares, Huber, and least squares without the most-flagged row.
+GOLF=experiments_data/real/bounce_golf
+echo "== fit real golf-ball bounce trains ($GOLF) =="
+"$DEMCAL" fit --test free_fall --params "$PARAMS" --data "$GOLF" --json > out/fit_golf.json 2> out/fit_golf.log
+"$DEMCAL" fit --test free_fall --params "$PARAMS" --data "$GOLF" --loss huber --json > out/fit_golf_huber.json 2> out/fit_golf_huber.log
+grep -E "^\s+(pw)\.|outliers|:[0-9]+: measured" out/fit_golf.log || true
+SLIP_LINE=$(/usr/bin/python3 -c "import json; o = json.load(open('out/fit_golf.json'))['outliers']; print(o[0]['line'] if o else '')")
+if [[ -n "$SLIP_LINE" ]]; then
+  mkdir -p out/golf_without_slip
+  awk -v n="$SLIP_LINE" 'NR != n' "$GOLF/free_fall.csv" > out/golf_without_slip/free_fall.csv
+  cp "$GOLF/dataset.toml" out/golf_without_slip/
+  "$DEMCAL" fit --test free_fall --params "$PARAMS" --data out/golf_without_slip --json 2> out/fit_golf_without_slip.log |
+    /usr/bin/python3 -c "import json, sys; j = json.load(sys.stdin); j['dropped_line'] = $SLIP_LINE; print(json.dumps(j))" \
+    > out/fit_golf_without_slip.json
+fi
 # One set with all six fitted coefficients (each `demcal fit` writes the base
 # set with only its own test's coefficients replaced): the spouted bed uses it.
 echo "== fitted parameter set (all three fits) =="
