@@ -54,7 +54,7 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
   struct Args {
     std::string test, data, params, out_dir = "diagnose_out";
     bool no_plots = false, no_dem_check = false;
-    double alpha = 0.01;
+    double alpha = 0.01, slide_threshold_m = 0.5e-3;
     int folds = 5;
   };
   auto a = std::make_shared<Args>();
@@ -68,6 +68,8 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--out-dir", a->out_dir, "folder for residuals.csv and residuals.png (default ./diagnose_out)");
   sub->add_option("--alpha", a->alpha, "family-wise level of the residual-structure tests (default 0.01)");
   sub->add_option("--folds", a->folds, "cross-validation folds (default 5; fold of row i = i mod folds)");
+  sub->add_option("--slide-threshold-m", a->slide_threshold_m,
+                  "inclined plane: onset when the body has slipped this far on the plate (m, default 0.5e-3); set it to how the lab detects motion");
   sub->add_flag("--no-plots", a->no_plots, "do not call scripts/plot_residuals.py");
   sub->add_flag("--no-dem-check", a->no_dem_check, "skip the full-DEM re-simulation of the fitted models");
   sub->callback([&runner, &common, a] {
@@ -78,7 +80,7 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
       ParameterSet base = LoadParameterSet(base_path);
       const Dataset d = LoadDataset(test, a->data);
       if (!d.has_measured)
-        throw InputError::File(d.csv_path, 0, "no measured column '" + std::string(MeasuredColumn(test)) + "'");
+        throw InputError::File(d.csv_path, 0, "no measured column '" + std::string(d.Measured()) + "'");
       DiagnoseOptions o;
       o.alpha = a->alpha;
       o.folds = a->folds;
@@ -86,6 +88,9 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
       if (!o.IsValid(&err)) throw InputError::Key("", 0, "diagnose", "", err);
       for (const auto& s : d.defaulted) std::fprintf(stderr, "demcal diagnose: defaulted %s\n", s.c_str());
       DiagnosisSurrogateOptions so;
+      so.virtual_options.slide_threshold_m = a->slide_threshold_m;
+      std::string verr;
+      if (!so.virtual_options.IsValid(&verr)) throw InputError::Key("", 0, "slide-threshold-m", FormatNumberForMessage(a->slide_threshold_m), verr);
       for (const auto& [pair, cf] : ClosedFormEstimates(d)) {
         so.centres[pair] = Centre(test, cf);
         CoefficientOf(base, pair, test) = Centre(test, cf);  // fits start at the table centre
@@ -108,7 +113,7 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
                         {"note", "fits and cross-validation on per-row tables of DEM runs (docs/diagnosis.md)"}};
       // Full-DEM check at the fitted values.
       if (!a->no_dem_check) {
-        const ExtendedPredictor dem = DemExtendedPredictor();
+        const ExtendedPredictor dem = DemExtendedPredictor(so.virtual_options);
         auto check = [&](const ModelFit& f) {
           ParameterSet s = base;
           for (const auto& [p, v] : f.coefficient) CoefficientOf(s, p, test) = v;

@@ -40,6 +40,12 @@ dem::PairCoefficients DemPairCoefficients(const ParameterSet& set, Pair pair, bo
       d.load_friction_exponent = n->second;
       d.load_friction_reference_n = f_ref_body / 4.0;  // four contacts of the bench body
     }
+    // restitution_power_law: impact-speed dependent damping per contact.
+    const auto a = set.mechanisms.find(kMechRestitutionExponent);
+    if (a != set.mechanisms.end() && a->second != 0.0) {
+      d.restitution_exponent = a->second;
+      d.restitution_reference_speed_m_s = set.contact.kk_reference_speed_m_s;
+    }
   }
   return d;
 }

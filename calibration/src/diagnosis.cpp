@@ -90,14 +90,14 @@ struct Spline {
 // Reduced observable (smooth and nearly flat in the coefficient) and back.
 double Reduce(const Dataset& d, std::size_t i, double c, double obs) {
   switch (d.test) {
-    case BenchTest::free_fall: return obs / (c * c * d.free_fall[i].drop_height_m);
+    case BenchTest::free_fall: return obs / ClosedFormRowPrediction(d, i, c);
     case BenchTest::inclined_plane: return obs - std::atan(c) / kDeg;
     default: return obs * c / d.launch_ramp[i].release_height_m;
   }
 }
 double Unreduce(const Dataset& d, std::size_t i, double c, double y) {
   switch (d.test) {
-    case BenchTest::free_fall: return y * c * c * d.free_fall[i].drop_height_m;
+    case BenchTest::free_fall: return y * ClosedFormRowPrediction(d, i, c);
     case BenchTest::inclined_plane: return y + std::atan(c) / kDeg;
     default: return y * d.launch_ramp[i].release_height_m / c;
   }
@@ -163,6 +163,26 @@ struct DiagnosisSurrogate::Impl {
       double f_ref = Param(params, kMechLoadFrictionReferenceN, 0.0);
       if (f_ref <= 0) f_ref = kDefaultLoadFrictionReferenceN;
       c *= std::pow(BodyWeight_n(base, design.conditions, design.inclined_plane[i], g) / f_ref, -n);
+    }
+    if (design.test == BenchTest::free_fall && Has(mechs, "restitution_power_law")) {
+      // The free-shape law replaces e at each impact by e(v): a drop has one
+      // impact at sqrt(2 g H); a bounce chain is, to the ballistic order, the
+      // constant-e chain at the geometric mean of its impacts' e(v_k).
+      const double alpha = Param(params, kMechRestitutionExponent, 0.0);
+      const double v_ref = base.contact.kk_reference_speed_m_s;
+      const auto& r = design.free_fall[i];
+      if (!r.IsBounce()) {
+        c = PowerLawRestitution(c, std::sqrt(2 * g * r.drop_height_m), v_ref, alpha);
+      } else {
+        double v = 0.5 * g * r.first_interval_s, log_sum = 0;
+        const int k = r.bounce - r.first_bounce;
+        for (int j = 0; j < k; ++j) {
+          const double e = PowerLawRestitution(c, v, v_ref, alpha);
+          log_sum += std::log(e);
+          v *= e;
+        }
+        c = std::exp(log_sum / k);
+      }
     }
     double obs = Unreduce(design, i, c, it->second[i](c));
     if (design.test == BenchTest::inclined_plane && Has(mechs, "tilt_rate_lag"))
@@ -364,7 +384,9 @@ double StudentTTwoSidedP(double t, double dof) { return IncompleteBeta(dof / 2, 
 std::vector<std::string> Covariates(const Dataset& d) {
   std::vector<std::string> c;
   switch (d.test) {
-    case BenchTest::free_fall: c = {"drop_height_m"}; break;
+    case BenchTest::free_fall:
+      c = d.bounce_train ? std::vector<std::string>{"impact_speed_m_s", "bounce"} : std::vector<std::string>{"drop_height_m"};
+      break;
     case BenchTest::inclined_plane: c = {"added_mass_kg", "tilt_rate_deg_per_s"}; break;
     case BenchTest::launch_ramp: c = {"ramp_angle_deg", "release_height_m"}; break;
   }
@@ -381,6 +403,16 @@ double CovariateValue(const Dataset& d, std::size_t i, const std::string& c) {
     return t ? *t : double(i);
   }
   if (c == "drop_height_m") return d.free_fall[i].drop_height_m;
+  if (c == "bounce") return d.free_fall[i].bounce;
+  if (c == "impact_speed_m_s") {  // ballistic speed of the impact that starts the interval: g T_(n-1) / 2
+    const auto& r = d.free_fall[i];
+    // measured previous interval, else the geometric interpolation from the first
+    const double prev = std::isfinite(r.previous_interval_s)
+                            ? r.previous_interval_s
+                            : r.first_interval_s * std::pow(r.interval_s / r.first_interval_s,
+                                                            double(r.bounce - 1 - r.first_bounce) / (r.bounce - r.first_bounce));
+    return 0.5 * 9.81 * prev;
+  }
   if (c == "added_mass_kg") return d.inclined_plane[i].added_mass_kg;
   if (c == "tilt_rate_deg_per_s") return d.inclined_plane[i].tilt_rate_deg_per_s;
   if (c == "ramp_angle_deg") return d.launch_ramp[i].ramp_angle_deg;
@@ -524,7 +556,7 @@ namespace {
 double RowScale(const Dataset& d, std::size_t i, const std::map<Pair, double>& cf) {
   const double c = cf.at(RowPair(d, i));
   switch (d.test) {
-    case BenchTest::free_fall: return c * c * d.free_fall[i].drop_height_m;
+    case BenchTest::free_fall: return ClosedFormRowPrediction(d, i, c);
     case BenchTest::inclined_plane: return std::atan(c) / kDeg;
     default: return d.launch_ramp[i].release_height_m / c;
   }
@@ -610,6 +642,15 @@ ModelFit FitModel(const Dataset& d, const ParameterSet& base, const std::vector<
     const std::size_t j = lay.pairs.size() + k;
     f.parameters[lay.params[k]] = r.x[j];
     f.parameter_std[lay.params[k]] = r.std_error.size() > j ? r.std_error[j] : kNaN;
+    for (const auto& m : mechs)
+      for (const auto& q : RequireMechanism(m, d.test).parameters) {
+        if (q.name != lay.params[k]) continue;
+        const double tol = 1e-3 * (q.upper - q.lower);
+        std::ostringstream os;
+        if (r.x[j] <= q.lower + tol) os << q.name << "=" << q.lower;
+        else if (r.x[j] >= q.upper - tol) os << q.name << "=" << q.upper;
+        if (!os.str().empty()) f.pinned.push_back(os.str());
+      }
   }
   const std::map<Pair, double> cf = ClosedFormEstimates(d);
   f.predicted = r.predicted;
@@ -677,6 +718,12 @@ std::string NextExperiment(const std::string& a, const std::string& b) {
     return "drop in a vacuum chamber, or drop a denser sphere of the same surface (e.g. a steel-cored ABS sphere of "
            "the same diameter): drag scales with 1/(rho_p d) and vanishes in vacuum, Kuwabara-Kono restitution does not; "
            "or film the impact speed (drag lowers it before the impact, restitution only after)";
+  if (is("velocity_dependent_restitution", "restitution_power_law"))
+    return "drops over a wider range of impact speeds (a factor >= 4, e.g. 0.05 to 1 m drops, or long bounce trains "
+           "down to slow impacts): the free exponent is then pinned down and either contains 1/5 (Kuwabara-Kono) or not";
+  if (is("air_drag", "restitution_power_law"))
+    return "drop in a vacuum chamber, or drop a denser sphere of the same surface: drag vanishes or scales with "
+           "1/(rho_p d), a speed-dependent restitution does not";
   if (is("air_drag", "viscous_rolling_resistance"))
     return "launch-ramp runs in vacuum or with a denser sphere of the same surface and diameter: air drag falls with "
            "the density (and vanishes in vacuum), viscous rolling resistance does not";
@@ -715,21 +762,53 @@ Diagnosis Diagnose(const Dataset& d, const ParameterSet& base, const ExtendedPre
     c.removes_structure = !c.fit.structure.structured;
     out.candidates.push_back(std::move(c));
   }
-  // Best single by BIC; a rival with fewer free parameters within parsimony_bic wins.
+  // Best single by BIC among those fitted inside their physical ranges (a
+  // parameter pinned at a bound is a finding about the baseline, not a
+  // cause); a rival with fewer free parameters within parsimony_bic wins.
   std::vector<std::size_t> order(out.candidates.size());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(),
             [&](auto x, auto y) { return out.candidates[x].fit.bic < out.candidates[y].fit.bic; });
+  auto improves = [&](const ModelFit& ext, const ModelFit& ref) {
+    return ext.ok && ext.pinned.empty() && ext.bic - ref.bic < o.decisive_delta_bic &&
+           ext.heldout_relative_rmse < ref.heldout_relative_rmse;
+  };
+  for (std::size_t k : order) {
+    const Candidate& c = out.candidates[k];
+    if (c.fit.pinned.empty() || !(c.fit.bic - b.bic < o.decisive_delta_bic)) continue;
+    for (const std::string& pin : c.fit.pinned) {
+      Finding f;
+      f.kind = "pinned_at_bound";
+      f.mechanism = c.mechanism;
+      f.size = std::stod(pin.substr(pin.find('=') + 1));
+      f.p_value = kNaN;
+      std::string next = "check the baseline's own assumptions on this covariate";
+      if (c.mechanism == "tilt_rate_lag")
+        next = "the slide angles sit below the baseline's prediction at high tilt rates: the baseline's own onset "
+               "criterion (slide_threshold_m, 0.5 mm of slip) lags more than the lab's; set it to how the lab detects "
+               "motion (demcal fit/diagnose --slide-threshold-m) and refit";
+      if (c.mechanism == "load_dependent_friction")
+        next = "the load trend lies outside contact mechanics' range 0 <= n <= 1/3: check the added masses and the "
+               "body's contact (rocking on three spheres?)";
+      f.text = c.mechanism + ": the best fit puts " + pin.substr(0, pin.find('=')) + " at its physical bound " +
+               pin.substr(pin.find('=') + 1) + " (delta BIC " + std::to_string(c.delta_bic) +
+               "): a best fit past a physical bound is a finding about the baseline, not a cause; " + next;
+      out.finding_details.push_back(f);
+    }
+  }
   std::size_t best = order.front();
-  for (std::size_t k = 1; k < order.size(); ++k) {
-    const Candidate& r = out.candidates[order[k]];
+  for (std::size_t k : order)
+    if (out.candidates[k].fit.pinned.empty()) {
+      best = k;
+      break;
+    }
+  for (std::size_t k : order) {
+    const Candidate& r = out.candidates[k];
+    if (k == best || !r.fit.pinned.empty()) continue;
     if (r.fit.bic - out.candidates[best].fit.bic < o.parsimony_bic &&
         FreeParameters({r.mechanism}, d.test) < FreeParameters({out.candidates[best].mechanism}, d.test))
-      best = order[k];
+      best = k;
   }
-  auto improves = [&](const ModelFit& ext, const ModelFit& ref) {
-    return ext.ok && ext.bic - ref.bic < o.decisive_delta_bic && ext.heldout_relative_rmse < ref.heldout_relative_rmse;
-  };
   const Candidate& bc = out.candidates[best];
   const bool trial_trend = [&] {
     for (const auto& t : b.structure.trends)
@@ -769,22 +848,86 @@ Diagnosis Diagnose(const Dataset& d, const ParameterSet& base, const ExtendedPre
       chosen = add->fit.mechanisms;
       current = add->fit;
     }
-    if (current.structure.StructuredExcept("trial")) {
+    const double ratio = current.heldout_relative_rmse / b.heldout_relative_rmse;
+    const bool structure_left = current.structure.StructuredExcept("trial");
+    if (structure_left && !(ratio <= o.most_heldout_ratio)) {
       out.cause = "unexplained";
       out.reason = "the best extension (" + JoinMechanismList(chosen) +
-                   ") lowers the BIC but leaves structured residuals: no catalog mechanism removes the structure";
+                   ") lowers the BIC but leaves structured residuals and removes only part of the held-out error "
+                   "(held-out RMSE ratio " + std::to_string(ratio) + " > " + std::to_string(o.most_heldout_ratio) +
+                   "): no catalog mechanism explains the data";
+      Finding f;
+      f.kind = "partial_extension";
+      f.mechanism = JoinMechanismList(chosen);
+      f.size = ratio;
+      f.p_value = kNaN;
+      f.text = f.mechanism + " lowers the held-out error to " + std::to_string(ratio) +
+               " of the baseline's but leaves structure: part of the effect may be this mechanism, the rest is "
+               "outside the catalog";
+      out.finding_details.push_back(f);
     } else {
       out.causes = chosen;
       out.cause = JoinMechanismList(chosen);
       out.extended = current;
-      out.reason = "decisive: delta BIC " + std::to_string(current.bic - b.bic) +
-                   ", held-out error lower, no residual structure left";
+      out.reason = "decisive: delta BIC " + std::to_string(current.bic - b.bic) + ", held-out RMSE ratio " +
+                   std::to_string(ratio) +
+                   (structure_left ? " (<= " + std::to_string(o.most_heldout_ratio) +
+                                         ": it removes most of the held-out error; the remaining structure is in findings)"
+                                   : ", no residual structure left");
+      // Remaining structure after the named cause (covariate, size).
+      for (const auto& t : current.structure.trends) {
+        if (!t.significant || t.covariate == "trial") continue;
+        double lo = 1e300, hi = -1e300;
+        for (std::size_t i = 0; i < d.RowCount(); ++i) {
+          const double x = CovariateValue(d, i, t.covariate);
+          lo = std::min(lo, x);
+          hi = std::max(hi, x);
+        }
+        Finding f;
+        f.kind = "remaining_structure";
+        f.covariate = t.covariate;
+        f.size = t.slope;
+        f.size_relative = t.slope * (hi - lo);
+        f.p_value = t.p_value;
+        f.mechanism = out.cause;
+        std::ostringstream os;
+        os.precision(3);
+        os << "after " << out.cause << " the relative residuals still trend with " << t.covariate << ": slope "
+           << t.slope << " per unit (" << 100 * f.size_relative << " % over the data's range), p = " << t.p_value
+           << "; next: the real law differs from the catalog's shape (e.g. a free exponent, a lab's air not the "
+              "default), measure over a wider range of "
+           << t.covariate;
+        f.text = os.str();
+        out.finding_details.push_back(f);
+      }
+      if (current.structure.lack_of_fit.significant) {
+        Finding f;
+        f.kind = "remaining_structure";
+        f.covariate = "lack_of_fit";
+        f.size = current.structure.lack_of_fit.f;
+        f.p_value = current.structure.lack_of_fit.p_value;
+        f.mechanism = out.cause;
+        f.text = "after " + out.cause + " a lack-of-fit test between (near) replicates is still significant (F = " +
+                 std::to_string(f.size) + "): rows at equal settings differ more than the noise";
+        out.finding_details.push_back(f);
+      }
     }
   }
-  if (trial_trend)
-    out.findings.push_back(
+  if (trial_trend) {
+    Finding f;
+    f.kind = "trial_drift";
+    f.covariate = "trial";
+    for (const auto& t : b.structure.trends)
+      if (t.covariate == "trial") {
+        f.size = t.slope;
+        f.p_value = t.p_value;
+      }
+    f.text =
         "the baseline residuals drift with trial order (a trend with the trial number): outside the catalog; look for "
-        "wear, temperature or a change of operator or set-up during the series");
+        "wear, temperature or a change of operator or set-up during the series";
+    out.finding_details.push_back(f);
+  }
+  for (const auto& f : out.finding_details) out.findings.push_back(f.text);
   // Ambiguity between the best single and its closest rival.
   if (out.extended && order.size() > 1) {
     const std::string named = out.causes.front();
@@ -847,7 +990,14 @@ std::string DiagnosisToJson(const Diagnosis& d, const Dataset& ds) {
   j["cause"] = d.cause;
   j["causes"] = d.causes;
   j["reason"] = d.reason;
-  j["findings"] = d.findings;
+  nlohmann::json findings = nlohmann::json::array();
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  for (const auto& f : d.finding_details)
+    findings.push_back({{"kind", f.kind}, {"covariate", f.covariate}, {"size", num(f.size)},
+                        {"size_relative", num(f.size_relative)}, {"p_value", num(f.p_value)},
+                        {"mechanism", f.mechanism}, {"text", f.text}});
+  j["findings"] = findings;
+  j["defaulted"] = ds.defaulted;
   if (d.extended) {
     j["extended"] = FitJson(*d.extended, d.test);
     nlohmann::json change;
@@ -868,8 +1018,26 @@ std::string DiagnosisToJson(const Diagnosis& d, const Dataset& ds) {
   for (const auto& k : d.candidates)
     c.push_back({{"mechanism", k.mechanism}, {"delta_bic", k.delta_bic}, {"heldout_rmse", k.heldout_rmse},
                  {"heldout_relative_rmse", k.fit.heldout_relative_rmse},
-                 {"rmse", k.rmse}, {"removes_structure", k.removes_structure}, {"params", FitJson(k.fit, d.test)["params"]}});
+                 {"rmse", k.rmse}, {"removes_structure", k.removes_structure}, {"pinned_at_bound", k.fit.pinned},
+                 {"params", FitJson(k.fit, d.test)["params"]}});
   j["candidates"] = c;
+  // The free-shape law's exponent with its interval, and whether the
+  // viscoelastic 1/5 lies inside it.
+  for (const auto& k : d.candidates) {
+    const auto it = k.fit.parameters.find(kMechRestitutionExponent);
+    if (it == k.fit.parameters.end() || k.mechanism != "restitution_power_law") continue;
+    const double sd = k.fit.parameter_std.count(kMechRestitutionExponent) ? k.fit.parameter_std.at(kMechRestitutionExponent)
+                                                                          : kNaN;
+    const double t = StudentTQuantile(0.975, std::max(k.fit.n - k.fit.k, 1));
+    const double lo = it->second - t * sd, hi = it->second + t * sd;
+    j["restitution_exponent"] = {{"value", it->second},
+                                 {"std", std::isfinite(sd) ? nlohmann::json(sd) : nlohmann::json()},
+                                 {"ci95", {std::isfinite(lo) ? nlohmann::json(lo) : nlohmann::json(),
+                                           std::isfinite(hi) ? nlohmann::json(hi) : nlohmann::json()}},
+                                 {"kuwabara_kono_0_2_inside", std::isfinite(sd) && lo <= 0.2 && 0.2 <= hi},
+                                 {"pinned_at_bound", !k.fit.pinned.empty()},
+                                 {"delta_bic", k.delta_bic}};
+  }
   if (!d.ambiguous_with.empty()) {
     j["ambiguous_with"] = d.ambiguous_with;
     j["next_experiment"] = d.next_experiment;

@@ -26,6 +26,19 @@ const std::vector<Mechanism>& MechanismCatalog() {
        "Kuwabara & Kono, Jpn. J. Appl. Phys. 26 (1987) 1230; Brilliantov et al., Phys. Rev. E 53 (1996) 5382; "
        "Schwager & Poeschel, Phys. Rev. E 57 (1998) 650.",
        {}},
+      {"restitution_power_law",
+       {BenchTest::free_fall},
+       "Restitution falling with impact speed with a free exponent: 1 - e(v) = (1 - e_ref) (v / v_ref)^alpha, "
+       "e_ref the fitted restitution at v_ref = contact.kk_reference_speed_m_s, v each impact's speed; every impact "
+       "of the virtual test is simulated with e(v) (impact-speed dependent damping; in later DEM runs the pair's "
+       "damping is set per contact from its impact speed). alpha = 1/5 is the viscoelastic Kuwabara-Kono shape; "
+       "elastic-plastic impacts above the yield speed give e ~ v^(-1/4) (a steeper 1 - e); alpha = 0 is constant e. "
+       "Physical range: 0 <= alpha <= 1, and 0 < e(v) <= 1 at every impact of the data (else a failed point).",
+       "Kuwabara & Kono, Jpn. J. Appl. Phys. 26 (1987) 1230; Brilliantov, Spahn, Hertzsch & Poeschel, Phys. Rev. E 53 "
+       "(1996) 5382, Eq. 27; Schwager & Poeschel, Phys. Rev. E 57 (1998) 650 (two-term series); Thornton & Ning, "
+       "Powder Technol. 99 (1998) 154 (elastic-plastic, v^(-1/4)).",
+       {{kMechRestitutionExponent, "1", 0.2, 0.0, 1.0, 0.4,
+         "alpha of 1 - e = (1 - e_ref)(v / v_ref)^alpha; physical range [0, 1]"}}},
       {"load_dependent_friction",
        {BenchTest::inclined_plane},
        "Static friction of polymers falls with normal load: mu_s(F_n) = mu_0 (F_n / F_ref)^(-n), F_n the weight of "
@@ -33,13 +46,16 @@ const std::vector<Mechanism>& MechanismCatalog() {
        "few asperities, rough multi-asperity surfaces smaller n. The fitted static_friction is mu_0 at F_ref.",
        "Bowden & Tabor, The Friction and Lubrication of Solids (1950); Archard, Proc. R. Soc. A 243 (1957) 190; "
        "Myshkin et al., Tribol. Int. 38 (2005) 910 (polymer friction).",
-       {{kMechLoadFrictionExponent, "1", 0.01, -0.3, 0.5, 0.03, "exponent n of mu_s ~ F_n^(-n)"}}},
+       {{kMechLoadFrictionExponent, "1", 0.01, 0.0, 1.0 / 3.0, 0.03,
+         "exponent n of mu_s ~ F_n^(-n); physical range [0, 1/3]: 0 = Amontons (many plastic asperities), "
+         "1/3 = one elastic Hertz asperity (Bowden & Tabor)"}}},
       {"tilt_rate_lag",
        {BenchTest::inclined_plane},
        "The angle is recorded a reaction time tau after the onset of sliding (operator or trigger), while the plate "
        "keeps tilting: recorded = onset + rate x tau. Grows linearly with the tilt rate.",
        "Human simple reaction time 0.2-0.3 s: Welford, Reaction Times (1980); ASTM G115 guidance on slow tilting.",
-       {{kMechTiltReactionTime, "s", 0.05, -0.5, 2.0, 0.25, "reaction time tau"}}},
+       {{kMechTiltReactionTime, "s", 0.05, 0.0, 2.0, 0.25,
+         "reaction time tau; physical range [0, 2] s (a reaction time is never negative)"}}},
       {"viscous_rolling_resistance",
        {BenchTest::launch_ramp},
        "Rolling model B's viscous torque mu_v |F_n| R_r (R_r omega_r) in addition to model A's constant torque "

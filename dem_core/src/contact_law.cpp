@@ -203,6 +203,18 @@ void ContactLaw::Setup(const MaterialTable& materials, const std::vector<double>
         p.load_n = c.load_friction_exponent;
         p.load_scale = c.static_friction * std::pow(c.load_friction_reference_n, p.load_n);
       }
+      if (c.restitution_exponent != 0.0) {
+        if (!(c.restitution_exponent > 0.0 && c.restitution_exponent <= 1.0) ||
+            !(c.restitution_reference_speed_m_s > 0.0) || cfg_.normal != NormalModel::kLinear) {
+          std::ostringstream os;
+          os << "pair " << pair_name << ": restitution_exponent = " << c.restitution_exponent
+             << " needs 0 < alpha <= 1, restitution_reference_speed_m_s > 0 (got " << c.restitution_reference_speed_m_s
+             << ") and the linear normal law (impact-speed dependent damping)";
+          throw SetupError(os.str());
+        }
+        p.restitution_exponent = c.restitution_exponent;
+        p.restitution_reference_speed_m_s = c.restitution_reference_speed_m_s;
+      }
       const double ya = materials[a].young_modulus_pa, yb = materials[b].young_modulus_pa;
       if (ya > 0.0 && yb > 0.0) {
         const double na = materials[a].poisson_ratio, nb = materials[b].poisson_ratio;

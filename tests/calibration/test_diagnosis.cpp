@@ -23,7 +23,8 @@ TEST(MechanismCatalog, HasTheDesignIdsPerTest) {
     for (const Mechanism* m : MechanismsFor(t)) v.push_back(m->id);
     return v;
   };
-  EXPECT_EQ(ids(BenchTest::free_fall), (std::vector<std::string>{"air_drag", "velocity_dependent_restitution"}));
+  EXPECT_EQ(ids(BenchTest::free_fall),
+            (std::vector<std::string>{"air_drag", "velocity_dependent_restitution", "restitution_power_law"}));
   EXPECT_EQ(ids(BenchTest::inclined_plane), (std::vector<std::string>{"load_dependent_friction", "tilt_rate_lag"}));
   EXPECT_EQ(ids(BenchTest::launch_ramp),
             (std::vector<std::string>{"air_drag", "viscous_rolling_resistance", "ramp_transition_loss"}));

@@ -8,6 +8,7 @@
 // for scripts/diagnosis_confusion.sh.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -218,6 +219,74 @@ TEST(DiagnosisSlow, LaunchRampNamesEachHiddenEffectAndNothingWhereThereIsNone) {
   ExpectMechanism(BenchTest::launch_ramp, "air_drag");
   ExpectMechanism(BenchTest::launch_ramp, "viscous_rolling_resistance");
   ExpectMechanism(BenchTest::launch_ramp, "ramp_transition_loss");
+}
+
+// Effect-size sweep for the power table of docs/diagnosis.md. Not part of
+// the suite (DISABLED_: about 10 min on the shared 2-core machine); run with
+//   test_calibration --gtest_also_run_disabled_tests --gtest_filter='*PowerSweep*'
+// For each mechanism with a size, the parameter is scaled so that the
+// effect at the top of the range (against the no-effect truth, as in
+// TruthValues) is k = 1, 2, 3, 5 x the 2 % noise (linear scaling from the
+// default's measured size; the measured k is printed), 10 seeds each;
+// detection = the mechanism is among the named causes. Rows are printed as
+// "POWER,test,mechanism,k_nominal,k_measured,detected,seeds" and appended to
+// DEMCAL_BINARY_DIR/diagnosis_power.csv.
+struct SweepItem {
+  BenchTest test;
+  std::string mechanism, parameter;
+  double default_value;
+};
+
+std::pair<std::vector<double>, double> TruthWith(BenchTest t, const std::string& effect, const std::string& param,
+                                                 double value) {
+  TestBench& b = Bench(t);
+  SynthOptions so;
+  so.test = t;
+  so.trials = Rows(t);
+  so.pairs = {Pair::pw};
+  so.design_seed = 2025;
+  so.noise_rel = 0;
+  so.hidden_effect = effect;
+  so.effect_parameters[param] = value;
+  Dataset d = SynthesizeDataset(b.truth, so, Conditions(), "power sweep");
+  std::vector<double> v;
+  const ExtendedPredictor base = b.surrogate->Predictor();
+  double top = 0;
+  for (std::size_t i = 0; i < d.RowCount(); ++i) {
+    v.push_back(RowMeasured(d, i));
+    top = std::max(top, std::abs(v.back() / base(b.design, i, b.truth, {}, {}) - 1));
+  }
+  return {v, top / kNoise};
+}
+
+TEST(DiagnosisSlow, DISABLED_PowerSweep) {
+  const std::vector<SweepItem> items{
+      {BenchTest::free_fall, "air_drag", "air_drag_multiplier", 1.0},
+      {BenchTest::free_fall, "restitution_power_law", kMechRestitutionExponent, 0.4},
+      {BenchTest::inclined_plane, "load_dependent_friction", kMechLoadFrictionExponent, 0.03},
+      {BenchTest::inclined_plane, "tilt_rate_lag", kMechTiltReactionTime, 0.25},
+      {BenchTest::launch_ramp, "air_drag", "air_drag_multiplier", 1.0},
+      {BenchTest::launch_ramp, "viscous_rolling_resistance", "viscous_rolling_coefficient", 0.003},
+      {BenchTest::launch_ramp, "ramp_transition_loss", kMechRampTransitionLoss, 0.25},
+  };
+  std::ofstream csv(std::string(DEMCAL_BINARY_DIR) + "/diagnosis_power.csv", std::ios::app);
+  for (const SweepItem& it : items) {
+    const double k_default = TruthWith(it.test, it.mechanism, it.parameter, it.default_value).second;
+    for (double k : {1.0, 2.0, 3.0, 5.0}) {
+      const auto [truth, k_measured] = TruthWith(it.test, it.mechanism, it.parameter, it.default_value * k / k_default);
+      TestBench& b = Bench(it.test);
+      int detected = 0;
+      for (int seed = 1; seed <= kSeeds; ++seed) {
+        const Diagnosis dg = Diagnose(Noisy(b.design, truth, seed), b.truth, b.surrogate->Predictor());
+        detected += std::find(dg.causes.begin(), dg.causes.end(), it.mechanism) != dg.causes.end();
+      }
+      std::printf("POWER,%s,%s,%.0f,%.2f,%d,%d\n", std::string(ToString(it.test)).c_str(), it.mechanism.c_str(), k,
+                  k_measured, detected, kSeeds);
+      std::fflush(stdout);
+      csv << ToString(it.test) << "," << it.mechanism << "," << k << "," << k_measured << "," << detected << ","
+          << kSeeds << "\n";
+    }
+  }
 }
 
 }  // namespace

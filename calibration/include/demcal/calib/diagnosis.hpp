@@ -128,6 +128,9 @@ struct ModelFit {
   double heldout_rmse = 0;           // k-fold CV, observable unit
   double heldout_relative_rmse = 0;
   ResidualStructure structure;
+  // Mechanism parameters fitted at a bound of their physical range
+  // (MechanismParameter lower/upper; within 1e-3 of the range): "name=bound".
+  std::vector<std::string> pinned;
   bool ok = false;
   std::string termination;
 };
@@ -139,6 +142,11 @@ struct DiagnoseOptions {
   double parsimony_bic = 2;      // a rival with fewer free parameters within this: preferred
   int folds = 5;                 // CV folds, fold of row i = i mod folds
   int max_mechanisms = 2;
+  // An extension that lowers the BIC decisively and removes most of the
+  // baseline's held-out error, held-out relative RMSE ratio <= this (1/sqrt 2:
+  // more than half of the held-out mean square error), is named as the cause
+  // even when structure remains (design.md 6a); the rest goes to findings.
+  double most_heldout_ratio = 0.70710678118654752;
   LeastSquaresOptions solver{.optimizer = Optimizer::ceres, .relative_step = 1e-3, .max_iterations = 30,
                              .threads = 1, .compute_uncertainty = true};
   bool IsValid(std::string* error) const;
@@ -157,6 +165,17 @@ struct Candidate {
   ModelFit fit;
 };
 
+// One item of Diagnosis::finding_details (JSON "findings").
+struct Finding {
+  std::string kind;       // remaining_structure | pinned_at_bound | trial_drift | partial_extension | defaults
+  std::string covariate;  // the covariate of a trend (empty otherwise)
+  double size = 0;        // trend: linear slope of the relative residual per unit covariate; pinned: the bound
+  double size_relative = 0;  // trend: slope x covariate range (relative residual change over the data); else 0
+  double p_value = 1;
+  std::string mechanism;  // the mechanism concerned (pinned, partial)
+  std::string text;       // one sentence with the next step
+};
+
 struct Diagnosis {
   BenchTest test = BenchTest::free_fall;
   ModelFit baseline;
@@ -167,7 +186,8 @@ struct Diagnosis {
   std::vector<Candidate> candidates;    // singles, then combinations tried
   std::vector<std::string> ambiguous_with;
   std::string next_experiment;
-  std::vector<std::string> findings;    // e.g. the trial-order drift
+  std::vector<std::string> findings;    // e.g. the trial-order drift (the texts of finding_details)
+  std::vector<Finding> finding_details;
   std::string reason;                   // one sentence: why this cause
 };
 

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "demcal/dem/impact_restitution.hpp"
 #include "demcal/dem/materials.hpp"
 #include "demcal/dem/types.hpp"
 
@@ -100,11 +101,13 @@ struct PairConstants {
   double load_scale = 0;    // mu_s F_ref^n, so that the limit is load_scale |F_n|^(1-n)
   double ref_r_eff_m = 0;   // reference geometry of the pair (time-step checks)
   double ref_m_eff_kg = 0;
+  double restitution_exponent = 0, restitution_reference_speed_m_s = 1;  // impact_restitution.hpp (linear law)
 };
 
 struct ContactHistory {
   Vec3 tangential_spring_m = Vec3::Zero();  // Cundall-Strack elastic tangential displacement
   Vec3 rolling_torque_n_m = Vec3::Zero();   // model C spring torque
+  double impact_beta = -1;                  // impact_restitution.hpp: this contact's beta (< 0: not yet set)
 };
 
 struct ContactKinematics {
@@ -189,7 +192,8 @@ inline ContactResult ContactLaw::Compute(const PairConstants& p, const ContactKi
   switch (cfg_.normal) {
     case NormalModel::kLinear: {
       const double k_n = p.k_linear_n_m;
-      gamma_n = 2.0 * p.beta * std::sqrt(k.m_eff_kg * k_n);  // paper Eqs. 24-27
+      const double beta = p.restitution_exponent != 0.0 ? ImpactSpeedBeta(p.restitution, p.restitution_exponent, p.restitution_reference_speed_m_s, std::abs(v_n), &h.impact_beta) : p.beta;
+      gamma_n = 2.0 * beta * std::sqrt(k.m_eff_kg * k_n);  // paper Eqs. 24-27
       f_n = k_n * delta + gamma_n * v_n;                     // paper Eq. 20 (no clipping)
       k_tan = k_n;
       break;

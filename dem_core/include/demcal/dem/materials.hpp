@@ -29,6 +29,10 @@ struct PairCoefficients {
   // 1957): mu(F_n) = mu_s (|F_n| / F_ref)^(-n) per contact. n = 0: constant mu_s.
   double load_friction_exponent = 0;      // n, in [0, 1)
   double load_friction_reference_n = 0;   // F_ref per contact (N), > 0 when n > 0
+  // Impact-speed dependent restitution (linear law only; impact_restitution.hpp):
+  // 1 - e(v) = (1 - e) (v / v_ref)^alpha per contact. alpha = 0: constant e.
+  double restitution_exponent = 0;              // alpha, in [0, 1]
+  double restitution_reference_speed_m_s = 1;   // v_ref > 0
   bool set = false;
 };
 

@@ -1,0 +1,117 @@
+// The amended verdict rule (design.md 6a) and the physical ranges of the
+// mechanism parameters, on analytic models (fast: no DEM). The predictor is a
+// stated closed form, so the expected verdicts follow from the rule in
+// docs/diagnosis.md, not from the code's own outputs:
+//   inclined plane, baseline:  theta = atan(mu_s) + rate x 0.12 s (the lag the
+//     baseline's own 0.5 mm onset criterion adds), tilt_rate_lag adds rate x tau;
+//   free fall, baseline: h = e^2 H; restitution_power_law: e(v) = 1 - (1 - e)(v/1)^alpha.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "bench_fixtures.hpp"
+#include "demcal/calib/diagnosis.hpp"
+
+namespace demcal::calib {
+namespace {
+
+constexpr double kBaselineLag_s = 0.12;
+
+ExtendedPredictor AnalyticPredictor() {
+  return [](const Dataset& d, std::size_t i, const ParameterSet& s, const std::vector<std::string>& mechs,
+            const std::map<std::string, double>& p) {
+    auto has = [&](const char* id) { return std::find(mechs.begin(), mechs.end(), id) != mechs.end(); };
+    if (d.test == BenchTest::inclined_plane) {
+      const auto& r = d.inclined_plane[i];
+      double mu = s.pw.static_friction;
+      if (has("load_dependent_friction")) mu *= std::pow(1.0 + 50 * r.added_mass_kg, -p.at(kMechLoadFrictionExponent));
+      double theta = std::atan(mu) * 180 / M_PI + r.tilt_rate_deg_per_s * kBaselineLag_s;
+      if (has("tilt_rate_lag")) theta += r.tilt_rate_deg_per_s * p.at(kMechTiltReactionTime);
+      return theta;
+    }
+    const auto& r = d.free_fall[i];
+    double e = s.pw.restitution;
+    if (has("restitution_power_law"))
+      e = PowerLawRestitution(e, std::sqrt(2 * 9.81 * r.drop_height_m), 1.0, p.at(kMechRestitutionExponent));
+    if (has("velocity_dependent_restitution")) e = 1 - (1 - e) * std::pow(std::sqrt(2 * 9.81 * r.drop_height_m), 0.2);
+    if (has("air_drag")) e *= 1 - 0.002 * r.drop_height_m;  // a small stand-in; never the truth here
+    return e * e * r.drop_height_m;
+  };
+}
+
+Dataset QuasiStaticSlides(unsigned seed) {
+  Dataset d;
+  d.test = BenchTest::inclined_plane;
+  d.has_measured = true;
+  d.csv_path = "quasi_static";
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0, 1);
+  for (int k = 0; k < 40; ++k) {
+    InclinedPlaneRow r;
+    r.pair = Pair::pw;
+    r.added_mass_kg = 0.020 * ((k * 7) % 40) / 39.0;
+    r.tilt_rate_deg_per_s = 0.5 + 4.5 * (k % 10) / 9.0;
+    // Quasi-static truth: the angle is atan(mu_s) whatever the rate (no lag at all).
+    r.slide_angle_deg = std::atan(0.35) * 180 / M_PI * (1 + 0.01 * noise(rng));
+    r.source_line = k + 2;
+    d.inclined_plane.push_back(r);
+  }
+  return d;
+}
+
+TEST(DiagnosisRule, ReactionTimeBelowZeroIsAFindingAboutTheBaselineNotACause) {
+  const Dataset d = QuasiStaticSlides(3);
+  ParameterSet base = test::Measured();
+  base.pw.static_friction = 0.35;
+  DiagnoseOptions o;
+  const Diagnosis dg = Diagnose(d, base, AnalyticPredictor(), o);
+  // The best fit of tau would be -0.12 s: inside [0, 2] s it is pinned at 0.
+  const Candidate* lag = nullptr;
+  for (const auto& c : dg.candidates)
+    if (c.mechanism == "tilt_rate_lag") lag = &c;
+  ASSERT_NE(lag, nullptr);
+  EXPECT_GE(lag->fit.parameters.at(kMechTiltReactionTime), 0.0);
+  EXPECT_LT(lag->fit.parameters.at(kMechTiltReactionTime), 2e-3);
+  EXPECT_FALSE(lag->fit.pinned.empty());
+  EXPECT_NE(dg.cause, "tilt_rate_lag");
+  bool pinned_finding = false;
+  for (const auto& f : dg.finding_details)
+    pinned_finding = pinned_finding || (f.kind == "pinned_at_bound" && f.mechanism == "tilt_rate_lag");
+  EXPECT_TRUE(pinned_finding);
+  // Load-dependent friction has no load effect to find here: never the cause.
+  EXPECT_NE(dg.cause, "load_dependent_friction");
+  EXPECT_EQ(dg.cause, "unexplained") << dg.reason;
+}
+
+// Free fall whose truth is the free-shape law with alpha = 0.35 (outside
+// Kuwabara-Kono's 1/5): the rule names restitution_power_law, reports alpha
+// with an interval that contains 0.35 and excludes 0.2.
+TEST(DiagnosisRule, FreeExponentRestitutionIsNamedWithItsIntervalAgainstOneFifth) {
+  Dataset d;
+  d.test = BenchTest::free_fall;
+  d.has_measured = true;
+  d.csv_path = "power_law";
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0, 1);
+  for (int k = 0; k < 60; ++k) {
+    FreeFallRow r;
+    r.pair = Pair::pw;
+    r.drop_height_m = 0.05 + 0.95 * ((k * 7) % 60) / 59.0;
+    const double e = 1 - 0.1 * std::pow(std::sqrt(2 * 9.81 * r.drop_height_m), 0.35);
+    r.rebound_height_m = e * e * r.drop_height_m * (1 + 0.005 * noise(rng));
+    d.free_fall.push_back(r);
+  }
+  ParameterSet base = test::Measured();
+  base.pw.restitution = 0.85;
+  const Diagnosis dg = Diagnose(d, base, AnalyticPredictor(), {});
+  ASSERT_EQ(dg.cause, "restitution_power_law") << dg.reason;
+  const double alpha = dg.extended->parameters.at(kMechRestitutionExponent);
+  const double sd = dg.extended->parameter_std.at(kMechRestitutionExponent);
+  EXPECT_NEAR(alpha, 0.35, 3 * sd + 1e-3);
+  EXPECT_GT(alpha - 2.1 * sd, 0.2);  // 1/5 outside the 95 % interval
+  EXPECT_NEAR(dg.extended->coefficient.at(Pair::pw), 0.9, 0.003);
+}
+
+}  // namespace
+}  // namespace demcal::calib
