@@ -775,7 +775,9 @@ Diagnosis Diagnose(const Dataset& d, const ParameterSet& base, const ExtendedPre
   };
   for (std::size_t k : order) {
     const Candidate& c = out.candidates[k];
-    if (c.fit.pinned.empty() || !(c.fit.bic - b.bic < o.decisive_delta_bic)) continue;
+    // Reported when the baseline's residuals are structured (a pinned
+    // parameter on clean data is only noise around the bound).
+    if (c.fit.pinned.empty() || !b.structure.structured) continue;
     for (const std::string& pin : c.fit.pinned) {
       Finding f;
       f.kind = "pinned_at_bound";
@@ -792,7 +794,8 @@ Diagnosis Diagnose(const Dataset& d, const ParameterSet& base, const ExtendedPre
                "body's contact (rocking on three spheres?)";
       f.text = c.mechanism + ": the best fit puts " + pin.substr(0, pin.find('=')) + " at its physical bound " +
                pin.substr(pin.find('=') + 1) + " (delta BIC " + std::to_string(c.delta_bic) +
-               "): a best fit past a physical bound is a finding about the baseline, not a cause; " + next;
+               "; the baseline's residuals are structured): a best fit past a physical bound is a finding about the "
+               "baseline, not a cause; " + next;
       out.finding_details.push_back(f);
     }
   }

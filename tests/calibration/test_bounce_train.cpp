@@ -194,7 +194,7 @@ TEST(BounceTrainFit, FlagsAConstructedSlipWithItsLineAndHuberIsNotPulledByIt) {
   ASSERT_FALSE(ls.outliers.empty());
   EXPECT_EQ(ls.outliers.front().source_line, 17u);  // the slip is the largest
   EXPECT_EQ(ls.outliers.size(), 1u);                 // and the only one (chain from the first interval)
-  EXPECT_GT(ls.outliers.front().standardized, 3.5);
+  EXPECT_LT(ls.outliers.front().standardized, -3.5);  // residual = predicted - measured: the slip is too long
   o.solver.loss = Loss::huber;
   const FitResult hu = FitDataset(d, StiffSet(), o);
   ASSERT_FALSE(hu.outliers.empty());
