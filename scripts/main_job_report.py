@@ -313,19 +313,15 @@ def golf_plot(out, j):
 
 def golf_section(out, load):
     j = load("fit_golf.json")
-    print("## Real data: golf-ball bounce trains (measured, acoustic timing)
-")
+    print("## Real data: golf-ball bounce trains (measured, acoustic timing)\n")
     if not j:
-        print(f"Not run: no `{os.path.join(out, 'fit_golf.json')}`.
-")
+        print(f"Not run: no `{os.path.join(out, 'fit_golf.json')}`.\n")
         return
     print(f"Data: `{GOLF}` (measured; provenance and known defects in its README). "
           f"{j.get('n')} predicted intervals (bounces 2-8 of 20 drops; the first interval of each drop is "
-          f"its initial state). Base set: `{j.get('base_params')}` (its contact law and stiffness).
-")
+          f"its initial state). Base set: `{j.get('base_params')}` (its contact law and stiffness).\n")
     if j.get("defaulted"):
-        print("Defaulted conditions (not in the sidecar): " + "; ".join(j["defaulted"]) + ".
-")
+        print("Defaulted conditions (not in the sidecar): " + "; ".join(j["defaulted"]) + ".\n")
     print("| fit | pw restitution | std | 95 % interval | rmse (ms) | outliers flagged |")
     print("| --- | --- | --- | --- | --- | --- |")
     def row(label, f):
@@ -345,26 +341,33 @@ def golf_section(out, load):
     print()
     if a and c:
         print(f"Removing the flagged line moves e by {c[0] - a[0]:+.2g} "
-              f"({abs(c[0] - a[0]) / a[1]:.2f} standard errors of the all-rows fit).
-")
+              f"({abs(c[0] - a[0]) / a[1]:.2f} standard errors of the all-rows fit).\n")
     ol = j.get("outliers", [])
     if ol:
         print(f"Rows flagged (|standardized residual| > {j.get('outlier_threshold')}, robust scale "
-              f"{fmt(j.get('robust_scale'), '.3g')} relative):
-")
+              f"{fmt(j.get('robust_scale'), '.3g')} relative):\n")
         print("| file line | trial | bounce | measured (s) | predicted (s) | standardized residual |")
         print("| --- | --- | --- | --- | --- | --- |")
         for r in ol:
             print(f"| {r['line']} | {r.get('trial')} | {r.get('bounce')} | {r['measured']:.6f} | "
                   f"{fmt(r.get('predicted'), '.6f')} | {fmt(r.get('standardized_residual'), '+.2f')} |")
         print()
+    dg = load("diagnose_golf.json")
+    if dg:
+        print(f"Diagnosis (`demcal diagnose`): cause = **{dg.get('cause')}** ({dg.get('reason')}).\n")
+        for f in dg.get("findings", []):
+            print(f"- finding ({f.get('kind')}): {f.get('text')}")
+        ex = dg.get("restitution_exponent")
+        if ex:
+            print(f"- free restitution exponent alpha = {fmt(ex.get('value'), '.3f')} +- {fmt(ex.get('std'), '.3f')}, "
+                  f"95 % [{fmt(ex['ci95'][0], '.3f')}, {fmt(ex['ci95'][1], '.3f')}]; Kuwabara-Kono 1/5 inside: "
+                  f"{ex.get('kuwabara_kono_0_2_inside')}")
+        print()
     png, note = golf_plot(out, j)
     if png:
-        print(f"![golf residuals]({png})
-")
+        print(f"![golf residuals]({png})\n")
     else:
-        print(f"{note}; residuals per row in `fit_golf.json`.
-")
+        print(f"{note}; residuals per row in `fit_golf.json`.\n")
 
 
 def report(out):

@@ -45,6 +45,9 @@ if [[ -n "$SLIP_LINE" ]]; then
     /usr/bin/python3 -c "import json, sys; j = json.load(sys.stdin); j['dropped_line'] = $SLIP_LINE; print(json.dumps(j))" \
     > out/fit_golf_without_slip.json
 fi
+echo "== diagnose real golf-ball bounce trains =="
+"$DEMCAL" diagnose --test free_fall --params "$PARAMS" --data "$GOLF" --out-dir out/diagnose_golf --json \
+  > out/diagnose_golf.json 2> out/diagnose_golf.log || true
 # One set with all six fitted coefficients (each `demcal fit` writes the base
 # set with only its own test's coefficients replaced): the spouted bed uses it.
 echo "== fitted parameter set (all three fits) =="
