@@ -113,5 +113,42 @@ TEST(DiagnosisRule, FreeExponentRestitutionIsNamedWithItsIntervalAgainstOneFifth
   EXPECT_NEAR(dg.extended->coefficient.at(Pair::pw), 0.9, 0.003);
 }
 
+// A cause that removes most of the held-out error is named even though
+// structure remains (design.md 6a): truth = Kuwabara-Kono's shape
+// 1 - e = 0.1 v^(1/5) (a 7.6 % fall of e^2 over the drops) times a 1.5 %
+// wiggle in the drop height that no mechanism has (a stand-in for real
+// physics that is not exactly the catalog's shape), 0.3 % noise. KK removes
+// most of the baseline's held-out error (expected ratio about 0.5 <= 0.707)
+// and the wiggle is reported as remaining structure.
+TEST(DiagnosisRule, ACauseThatRemovesMostHeldOutErrorIsNamedAndTheRestIsAFinding) {
+  Dataset d;
+  d.test = BenchTest::free_fall;
+  d.has_measured = true;
+  d.csv_path = "kk_plus_wiggle";
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> noise(0, 1);
+  for (int k = 0; k < 80; ++k) {
+    FreeFallRow r;
+    r.pair = Pair::pw;
+    r.drop_height_m = 0.05 + 0.95 * ((k * 7) % 80) / 79.0;
+    const double v = std::sqrt(2 * 9.81 * r.drop_height_m);
+    const double e = 1 - 0.1 * std::pow(v, 0.2);
+    r.rebound_height_m = e * e * r.drop_height_m * (1 + 0.015 * std::sin(2 * M_PI * r.drop_height_m / 0.3)) *
+                         (1 + 0.003 * noise(rng));
+    d.free_fall.push_back(r);
+  }
+  ParameterSet base = test::Measured();
+  base.pw.restitution = 0.85;
+  const Diagnosis dg = Diagnose(d, base, AnalyticPredictor(), {});
+  ASSERT_TRUE(dg.extended.has_value()) << dg.cause << ": " << dg.reason;
+  EXPECT_EQ(dg.cause, "velocity_dependent_restitution") << dg.reason;
+  EXPECT_LE(dg.extended->heldout_relative_rmse / dg.baseline.heldout_relative_rmse, 0.707);
+  EXPECT_TRUE(dg.extended->structure.structured) << "the wiggle must still show";
+  bool remaining = false;
+  for (const auto& f : dg.finding_details) remaining = remaining || f.kind == "remaining_structure";
+  EXPECT_TRUE(remaining);
+  EXPECT_NEAR(dg.extended->coefficient.at(Pair::pw), 0.9, 0.003);
+}
+
 }  // namespace
 }  // namespace demcal::calib
