@@ -851,6 +851,44 @@ Diagnosis Diagnose(const Dataset& d, const ParameterSet& base, const ExtendedPre
       chosen = add->fit.mechanisms;
       current = add->fit;
     }
+    // Pairs the greedy path cannot reach: a single with a free parameter
+    // (e.g. the free-exponent restitution law) can mimic two fixed-physics
+    // mechanisms (air drag + Kuwabara-Kono) and block them. Every pair not
+    // yet tried whose fit is decisive against the baseline and against each
+    // of its own singles replaces the choice when its BIC is lower.
+    if (o.max_mechanisms >= 2) {
+      const auto singles = MechanismsFor(d.test);
+      auto single_fit = [&](const std::string& id) -> const ModelFit* {
+        for (const auto& c : out.candidates)
+          if (c.mechanism == id) return &c.fit;
+        return nullptr;
+      };
+      for (std::size_t a = 0; a < singles.size(); ++a)
+        for (std::size_t q = a + 1; q < singles.size(); ++q) {
+          const std::vector<std::string> ms{singles[a]->id, singles[q]->id};
+          bool tried = false;
+          for (const auto& c : out.candidates) {
+            const auto m = c.fit.mechanisms;
+            tried = tried || (m.size() == 2 && Has(m, ms[0]) && Has(m, ms[1]));
+          }
+          if (tried) continue;
+          Candidate c;
+          c.mechanism = JoinMechanismList(ms);
+          c.fit = FitModel(d, base, ms, predictor, o, &b);
+          c.delta_bic = c.fit.bic - b.bic;
+          c.heldout_rmse = c.fit.heldout_rmse;
+          c.rmse = c.fit.rmse;
+          c.removes_structure = !c.fit.structure.structured;
+          const ModelFit* fa = single_fit(ms[0]);
+          const ModelFit* fb = single_fit(ms[1]);
+          const bool qualifies = improves(c.fit, b) && fa && fb && improves(c.fit, *fa) && improves(c.fit, *fb);
+          out.candidates.push_back(c);
+          if (qualifies && c.fit.bic < current.bic) {
+            chosen = c.fit.mechanisms;
+            current = c.fit;
+          }
+        }
+    }
     const double ratio = current.heldout_relative_rmse / b.heldout_relative_rmse;
     const bool structure_left = current.structure.StructuredExcept("trial");
     if (structure_left && !(ratio <= o.most_heldout_ratio)) {

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <memory>
 #include <random>
@@ -123,6 +124,16 @@ struct Tally {
   std::map<std::string, int> named;
 };
 
+// The fits start where `demcal diagnose` starts them (apps/cmd_diagnose.cpp):
+// at the closed-form estimate corrected by the baseline's known bias (free
+// fall none, inclined plane / 1.026, launch ramp / 1.35), not at the truth.
+ParameterSet CliStart(BenchTest t, const Dataset& d, const ParameterSet& truth) {
+  ParameterSet s = truth;
+  const double cf = ClosedFormEstimates(d).at(Pair::pw);
+  CoefficientOf(s, Pair::pw, t) = t == BenchTest::free_fall ? cf : t == BenchTest::inclined_plane ? cf / 1.026 : cf / 1.35;
+  return s;
+}
+
 // Runs 10 seeds; `accept(cause, diagnosis)` says whether a seed is correct.
 Tally RunSeeds(BenchTest t, const std::string& effect,
                const std::function<bool(const Diagnosis&)>& accept, bool check_extension) {
@@ -141,7 +152,7 @@ Tally RunSeeds(BenchTest t, const std::string& effect,
   const double c_truth = CoefficientOf(b.truth, Pair::pw, t);
   for (int seed = 1; seed <= kSeeds; ++seed) {
     const Dataset d = Noisy(b.design, truth, seed);
-    const Diagnosis dg = Diagnose(d, b.truth, b.surrogate->Predictor());
+    const Diagnosis dg = Diagnose(d, CliStart(t, d, b.truth), b.surrogate->Predictor());
     tally.named[dg.cause]++;
     const bool ok = accept(dg);
     tally.correct += ok;
@@ -229,7 +240,7 @@ TEST(DiagnosisSlow, LaunchRampNamesEachHiddenEffectAndNothingWhereThereIsNone) {
 // TruthValues) is k = 1, 2, 3, 5 x the 2 % noise (linear scaling from the
 // default's measured size; the measured k is printed), 10 seeds each;
 // detection = the mechanism is among the named causes. Rows are printed as
-// "POWER,test,mechanism,k_nominal,k_measured,detected,seeds" and appended to
+// "POWER,test,mechanism,k_nominal,k_measured,detected,seeds,named causes" and appended to
 // DEMCAL_BINARY_DIR/diagnosis_power.csv.
 struct SweepItem {
   BenchTest test;
@@ -261,27 +272,37 @@ std::pair<std::vector<double>, double> TruthWith(BenchTest t, const std::string&
 
 TEST(DiagnosisSlow, DISABLED_PowerSweep) {
   const std::vector<SweepItem> items{
-      {BenchTest::free_fall, "air_drag", "air_drag_multiplier", 1.0},
+      // air_drag has no free size (the air's own properties): not swept.
       {BenchTest::free_fall, "restitution_power_law", kMechRestitutionExponent, 0.4},
+      // outside the catalog: detection = no catalog cause named (unexplained or a finding only)
+      {BenchTest::free_fall, "restitution_drift", "restitution_drift", kDefaultRestitutionDrift},
       {BenchTest::inclined_plane, "load_dependent_friction", kMechLoadFrictionExponent, 0.03},
       {BenchTest::inclined_plane, "tilt_rate_lag", kMechTiltReactionTime, 0.25},
-      {BenchTest::launch_ramp, "air_drag", "air_drag_multiplier", 1.0},
       {BenchTest::launch_ramp, "viscous_rolling_resistance", "viscous_rolling_coefficient", 0.003},
       {BenchTest::launch_ramp, "ramp_transition_loss", kMechRampTransitionLoss, 0.25},
   };
   std::ofstream csv(std::string(DEMCAL_BINARY_DIR) + "/diagnosis_power.csv", std::ios::app);
+  const char* only = std::getenv("DEMCAL_POWER_TEST");  // e.g. "free_fall": sweep that bench test only
   for (const SweepItem& it : items) {
+    if (only && *only && ToString(it.test) != only) continue;
     const double k_default = TruthWith(it.test, it.mechanism, it.parameter, it.default_value).second;
     for (double k : {1.0, 2.0, 3.0, 5.0}) {
       const auto [truth, k_measured] = TruthWith(it.test, it.mechanism, it.parameter, it.default_value * k / k_default);
       TestBench& b = Bench(it.test);
       int detected = 0;
+      std::map<std::string, int> named;
       for (int seed = 1; seed <= kSeeds; ++seed) {
-        const Diagnosis dg = Diagnose(Noisy(b.design, truth, seed), b.truth, b.surrogate->Predictor());
-        detected += std::find(dg.causes.begin(), dg.causes.end(), it.mechanism) != dg.causes.end();
+        const Dataset d = Noisy(b.design, truth, seed);
+        const Diagnosis dg = Diagnose(d, CliStart(it.test, d, b.truth), b.surrogate->Predictor());
+        detected += it.mechanism == "restitution_drift"
+                        ? dg.causes.empty()
+                        : std::find(dg.causes.begin(), dg.causes.end(), it.mechanism) != dg.causes.end();
+        named[dg.cause]++;
       }
-      std::printf("POWER,%s,%s,%.0f,%.2f,%d,%d\n", std::string(ToString(it.test)).c_str(), it.mechanism.c_str(), k,
-                  k_measured, detected, kSeeds);
+      std::string tally;
+      for (const auto& [c, n] : named) tally += (tally.empty() ? "" : " ") + c + "=" + std::to_string(n);
+      std::printf("POWER,%s,%s,%.0f,%.2f,%d,%d,%s\n", std::string(ToString(it.test)).c_str(), it.mechanism.c_str(), k,
+                  k_measured, detected, kSeeds, tally.c_str());
       std::fflush(stdout);
       csv << ToString(it.test) << "," << it.mechanism << "," << k << "," << k_measured << "," << detected << ","
           << kSeeds << "\n";
