@@ -189,6 +189,10 @@ Tally RunSeeds(BenchTest t, const std::string& effect,
   return tally;
 }
 
+bool Has(const std::vector<std::string>& v, const std::string& id) {
+  return std::find(v.begin(), v.end(), id) != v.end();
+}
+
 auto Names(const std::string& id) {
   return [id](const Diagnosis& d) { return d.cause == id; };
 }
@@ -209,10 +213,13 @@ TEST(DiagnosisSlow, FreeFallNamesEachHiddenEffectAndNothingWhereThereIsNone) {
   EXPECT_GE(RunSeeds(BenchTest::free_fall, "none", NamesNone(), false).correct, 9) << "free fall, no effect";
   ExpectMechanism(BenchTest::free_fall, "air_drag");
   ExpectMechanism(BenchTest::free_fall, "velocity_dependent_restitution");
+  // Two mechanisms at once: both names, and the coefficient within 0.005
+  // (stated rate: >= 8 of 10 each; measured 9 and 9 on 2026-12-15).
   const Tally both = RunSeeds(BenchTest::free_fall, "air_drag+velocity_dependent_restitution", [](const Diagnosis& d) {
-    return d.causes.size() == 2;
+    return d.causes.size() == 2 && Has(d.causes, "air_drag") && Has(d.causes, "velocity_dependent_restitution");
   }, false);
   EXPECT_GE(both.correct, 8) << "free fall, two mechanisms at once";
+  EXPECT_GE(both.within_tolerance, 8) << "free fall, two mechanisms: coefficient within tolerance";
   const Tally drift = RunSeeds(BenchTest::free_fall, "restitution_drift", [](const Diagnosis& d) {
     return d.cause == "unexplained" || (d.causes.empty() && !d.findings.empty());
   }, false);
