@@ -33,7 +33,7 @@ void RegisterSynth(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--hidden-effect", a->hidden,
                   "effect in the truth the baseline lacks: none | a mechanism ID of the test (air_drag, "
                   "velocity_dependent_restitution, load_dependent_friction, tilt_rate_lag, viscous_rolling_resistance, "
-                  "ramp_transition_loss) | restitution_drift (free fall, trial order) | two joined by '+'");
+                  "ramp_transition_loss) | restitution_drift / friction_drift / rolling_friction_drift (the measured coefficient drifts with trial order; outside the catalog) | two joined by '+'");
   sub->add_option("--effect-size", a->effect_size,
                   "scale of the hidden effect's default parameters (1: about 3x a 2 % noise at the top of the range)");
   sub->add_option("--effect-param", a->effect_params,

@@ -5,16 +5,28 @@
 #include <random>
 #include <sstream>
 
+#include "demcal/calib/fit.hpp"
 #include "demcal/calib/mechanisms.hpp"
 #include "demcal/dem/types.hpp"
 
 namespace demcal::calib {
+
+std::string DriftEffect(BenchTest test) {
+  switch (test) {
+    case BenchTest::free_fall: return "restitution_drift";
+    case BenchTest::inclined_plane: return "friction_drift";
+    case BenchTest::launch_ramp:
+    default: return "rolling_friction_drift";
+  }
+}
 
 const std::vector<std::string>& HiddenEffectNames() {
   static const std::vector<std::string> names = [] {
     std::vector<std::string> n{"none"};
     for (const Mechanism& m : MechanismCatalog()) n.push_back(m.id);
     n.push_back("restitution_drift");
+    n.push_back("friction_drift");
+    n.push_back("rolling_friction_drift");
     return n;
   }();
   return names;
@@ -24,11 +36,11 @@ bool ParseHiddenEffect(const std::string& text, BenchTest test, std::vector<std:
   ids->clear();
   for (const std::string& id : SplitMechanismList(text)) {
     const Mechanism* m = FindMechanism(id);
-    const bool ok = (id == "restitution_drift" && test == BenchTest::free_fall) || (m != nullptr && m->Applies(test));
+    const bool ok = (id == DriftEffect(test)) || (m != nullptr && m->Applies(test));
     if (!ok || std::find(ids->begin(), ids->end(), id) != ids->end()) {
       std::string list = "none";
       for (const Mechanism* k : MechanismsFor(test)) list += ", " + k->id;
-      if (test == BenchTest::free_fall) list += ", restitution_drift";
+      list += ", " + DriftEffect(test);
       if (error)
         *error = "hidden_effect = \"" + text + "\": '" + id + "' is not a hidden effect of the " +
                  std::string(ToString(test)) + " test (valid: " + list + ", or two joined by '+')";
@@ -48,8 +60,8 @@ namespace {
 std::map<std::string, double> EffectParameters(const SynthOptions& o, const std::vector<std::string>& ids) {
   std::map<std::string, double> p;
   for (const std::string& id : ids) {
-    if (id == "restitution_drift") {
-      p["restitution_drift"] = kDefaultRestitutionDrift * o.effect_size;
+    if (id == DriftEffect(o.test)) {
+      p[id] = kDefaultRestitutionDrift * o.effect_size;
     } else if (id == "air_drag") {
       p["air_drag_multiplier"] = o.effect_size;
     } else {
@@ -163,11 +175,12 @@ Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, cons
   const std::map<std::string, double> effect = EffectParameters(o, ids);
   std::vector<std::string> mech_ids;
   for (const auto& id : ids)
-    if (id != "restitution_drift") mech_ids.push_back(id);
+    if (id != DriftEffect(o.test)) mech_ids.push_back(id);
   ParameterSet sim_set = truth;
   VirtualTestOptions sim_options = o.virtual_options;
   ApplyMechanisms(o.test, mech_ids, effect, &sim_set, &sim_options);
-  const double drift = effect.count("restitution_drift") ? effect.at("restitution_drift") : 0.0;
+  const std::string drift_id = DriftEffect(o.test);
+  const double drift = effect.count(drift_id) ? effect.at(drift_id) : 0.0;
   std::vector<double> value(n, 0.0);
   std::vector<std::string> errors(n);
 #pragma omp parallel for schedule(dynamic)
@@ -180,8 +193,12 @@ Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, cons
         const double pos = d.bounce_train ? (last > 1 ? double(d.free_fall[i].trial.value_or(1) - 1) / (last - 1) : 0.5)
                                           : (n > 1 ? double(i) / double(n - 1) : 0.5);
         const double f = 1.0 + drift * (pos - 0.5);
-        row_set.pp.restitution = std::min(1.0, row_set.pp.restitution * f);
-        row_set.pw.restitution = std::min(1.0, row_set.pw.restitution * f);
+        // The drifting coefficient is the one the test measures (restitution
+        // capped at 1; static or rolling friction).
+        for (Pair pr : {Pair::pp, Pair::pw}) {
+          double& c = CoefficientOf(row_set, pr, d.test);
+          c = d.test == BenchTest::free_fall ? std::min(1.0, c * f) : c * f;
+        }
       }
       value[i] = SimulateRow(d, i, row_set, sim_options);
     } catch (const std::exception& e) {
@@ -239,7 +256,9 @@ Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, cons
       opts << (first ? "" : ", ") << k << " = " << v;
       first = false;
     }
-    opts << (drift != 0.0 ? "; restitution e x (1 + drift (i/(n-1) - 1/2)) over the trial order" : "") << ")";
+    opts << (drift != 0.0 ? "; " + std::string(FittedCoefficientName(o.test)) +
+                                " x (1 + drift (i/(n-1) - 1/2)) over the trial order"
+                          : std::string()) << ")";
     if (std::find(ids.begin(), ids.end(), "velocity_dependent_restitution") != ids.end())
       opts << "; normal model hertz_kuwabara_kono, restitution at " << truth.contact.kk_reference_speed_m_s << " m/s";
   }

@@ -285,13 +285,17 @@ TEST(DiagnosisSlow, DISABLED_PowerSweep) {
       {BenchTest::free_fall, "restitution_drift", "restitution_drift", kDefaultRestitutionDrift},
       {BenchTest::inclined_plane, "load_dependent_friction", kMechLoadFrictionExponent, 0.03},
       {BenchTest::inclined_plane, "tilt_rate_lag", kMechTiltReactionTime, 0.25},
+      {BenchTest::inclined_plane, "friction_drift", "friction_drift", kDefaultRestitutionDrift},
       {BenchTest::launch_ramp, "viscous_rolling_resistance", "viscous_rolling_coefficient", 0.003},
       {BenchTest::launch_ramp, "ramp_transition_loss", kMechRampTransitionLoss, 0.25},
+      {BenchTest::launch_ramp, "rolling_friction_drift", "rolling_friction_drift", kDefaultRestitutionDrift},
   };
   std::ofstream csv(std::string(DEMCAL_BINARY_DIR) + "/diagnosis_power.csv", std::ios::app);
-  const char* only = std::getenv("DEMCAL_POWER_TEST");  // e.g. "free_fall": sweep that bench test only
+  const char* only = std::getenv("DEMCAL_POWER_TEST");  // e.g. "free_fall,launch_ramp": sweep those tests only
   for (const SweepItem& it : items) {
-    if (only && *only && ToString(it.test) != only) continue;
+    if (only && *only && std::string(only).find(ToString(it.test)) == std::string::npos) continue;
+    const char* mech = std::getenv("DEMCAL_POWER_MECH");  // substring of the mechanism IDs to sweep
+    if (mech && *mech && it.mechanism.find(mech) == std::string::npos) continue;
     const double k_default = TruthWith(it.test, it.mechanism, it.parameter, it.default_value).second;
     for (double k : {1.0, 2.0, 3.0, 5.0}) {
       const auto [truth, k_measured] = TruthWith(it.test, it.mechanism, it.parameter, it.default_value * k / k_default);
@@ -301,7 +305,7 @@ TEST(DiagnosisSlow, DISABLED_PowerSweep) {
       for (int seed = 1; seed <= kSeeds; ++seed) {
         const Dataset d = Noisy(b.design, truth, seed);
         const Diagnosis dg = Diagnose(d, CliStart(it.test, d, b.truth), b.surrogate->Predictor());
-        detected += it.mechanism == "restitution_drift"
+        detected += it.mechanism == DriftEffect(it.test)
                         ? dg.causes.empty()
                         : std::find(dg.causes.begin(), dg.causes.end(), it.mechanism) != dg.causes.end();
         named[dg.cause]++;

@@ -26,6 +26,11 @@ namespace demcal::calib {
 // effect_size), and two joined by '+' (e.g.
 // "air_drag+velocity_dependent_restitution").
 const std::vector<std::string>& HiddenEffectNames();
+// The out-of-catalog drift of each test (the measured coefficient drifts
+// linearly with trial order, like restitution_drift): restitution_drift,
+// friction_drift (inclined plane, static friction), rolling_friction_drift
+// (launch ramp, rolling friction).
+std::string DriftEffect(BenchTest test);
 // Parses and checks hidden_effect for a test; false with a message naming the
 // value and the valid names.
 bool ParseHiddenEffect(const std::string& text, BenchTest test, std::vector<std::string>* ids, std::string* error);
