@@ -230,6 +230,13 @@ TEST(DiagnosisSlow, InclinedPlaneNamesEachHiddenEffectAndNothingWhereThereIsNone
   EXPECT_GE(RunSeeds(BenchTest::inclined_plane, "none", NamesNone(), false).correct, 9) << "inclined plane, no effect";
   ExpectMechanism(BenchTest::inclined_plane, "load_dependent_friction");
   ExpectMechanism(BenchTest::inclined_plane, "tilt_rate_lag");
+  // Outside the catalog: static friction drifting with trial order must come
+  // out without a catalog cause (stated rate >= 9 of 10; the power sweep
+  // measured 10/10 `unexplained` at 1, 2, 3 and 5 x noise).
+  const Tally drift = RunSeeds(BenchTest::inclined_plane, "friction_drift", [](const Diagnosis& d) {
+    return d.causes.empty();
+  }, false);
+  EXPECT_GE(drift.correct, 9) << "inclined plane, friction drifting with trial order (outside the catalog)";
 }
 
 TEST(DiagnosisSlow, LaunchRampNamesEachHiddenEffectAndNothingWhereThereIsNone) {
