@@ -968,6 +968,21 @@ Diagnosis Diagnose(const Dataset& d, const ParameterSet& base, const ExtendedPre
         "wear, temperature or a change of operator or set-up during the series";
     out.finding_details.push_back(f);
   }
+  // Air drag named with air properties the sidecar did not give.
+  if (Has(out.causes, "air_drag")) {
+    std::string air;
+    for (const auto& v : d.defaulted)
+      if (v.rfind("air.", 0) == 0) air += (air.empty() ? "" : "; ") + v;
+    if (!air.empty()) {
+      Finding f;
+      f.kind = "defaults";
+      f.mechanism = "air_drag";
+      f.p_value = kNaN;
+      f.text = "air_drag is named with air properties the dataset's sidecar does not give (" + air +
+               "): put the lab's air density and viscosity in dataset.toml [air] and rerun";
+      out.finding_details.push_back(f);
+    }
+  }
   for (const auto& f : out.finding_details) out.findings.push_back(f.text);
   // Ambiguity between the best single and its closest rival.
   if (out.extended && order.size() > 1) {

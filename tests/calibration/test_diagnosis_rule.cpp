@@ -150,5 +150,33 @@ TEST(DiagnosisRule, ACauseThatRemovesMostHeldOutErrorIsNamedAndTheRestIsAFinding
   EXPECT_NEAR(dg.extended->coefficient.at(Pair::pw), 0.9, 0.003);
 }
 
+// Air drag named on data whose sidecar lacked the air: the diagnosis says
+// the defaults were used. Truth = the analytic air stand-in of
+// AnalyticPredictor (e x (1 - 0.002 H)), 0.01 % noise.
+TEST(DiagnosisRule, AirDragWithDefaultedAirSaysSo) {
+  Dataset d;
+  d.test = BenchTest::free_fall;
+  d.has_measured = true;
+  d.csv_path = "air_defaulted";
+  d.defaulted = {"air.density_kg_m3 = 1.159 (reference case 'air.density', assumed)"};
+  std::mt19937_64 rng(2);
+  std::normal_distribution<double> noise(0, 1);
+  for (int k = 0; k < 60; ++k) {
+    FreeFallRow r;
+    r.pair = Pair::pw;
+    r.drop_height_m = 0.05 + 0.95 * ((k * 7) % 60) / 59.0;
+    const double e = 0.9 * (1 - 0.002 * r.drop_height_m);
+    r.rebound_height_m = e * e * r.drop_height_m * (1 + 1e-4 * noise(rng));
+    d.free_fall.push_back(r);
+  }
+  ParameterSet base = test::Measured();
+  base.pw.restitution = 0.88;
+  const Diagnosis dg = Diagnose(d, base, AnalyticPredictor(), {});
+  ASSERT_EQ(dg.cause, "air_drag") << dg.reason;
+  bool said = false;
+  for (const auto& f : dg.finding_details) said = said || (f.kind == "defaults" && f.text.find("air.density") != std::string::npos);
+  EXPECT_TRUE(said);
+}
+
 }  // namespace
 }  // namespace demcal::calib
