@@ -8,9 +8,11 @@
 // for scripts/diagnosis_confusion.sh.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <memory>
 #include <random>
@@ -122,6 +124,16 @@ struct Tally {
   std::map<std::string, int> named;
 };
 
+// The fits start where `demcal diagnose` starts them (apps/cmd_diagnose.cpp):
+// at the closed-form estimate corrected by the baseline's known bias (free
+// fall none, inclined plane / 1.026, launch ramp / 1.35), not at the truth.
+ParameterSet CliStart(BenchTest t, const Dataset& d, const ParameterSet& truth) {
+  ParameterSet s = truth;
+  const double cf = ClosedFormEstimates(d).at(Pair::pw);
+  CoefficientOf(s, Pair::pw, t) = t == BenchTest::free_fall ? cf : t == BenchTest::inclined_plane ? cf / 1.026 : cf / 1.35;
+  return s;
+}
+
 // Runs 10 seeds; `accept(cause, diagnosis)` says whether a seed is correct.
 Tally RunSeeds(BenchTest t, const std::string& effect,
                const std::function<bool(const Diagnosis&)>& accept, bool check_extension) {
@@ -140,7 +152,7 @@ Tally RunSeeds(BenchTest t, const std::string& effect,
   const double c_truth = CoefficientOf(b.truth, Pair::pw, t);
   for (int seed = 1; seed <= kSeeds; ++seed) {
     const Dataset d = Noisy(b.design, truth, seed);
-    const Diagnosis dg = Diagnose(d, b.truth, b.surrogate->Predictor());
+    const Diagnosis dg = Diagnose(d, CliStart(t, d, b.truth), b.surrogate->Predictor());
     tally.named[dg.cause]++;
     const bool ok = accept(dg);
     tally.correct += ok;
@@ -177,6 +189,10 @@ Tally RunSeeds(BenchTest t, const std::string& effect,
   return tally;
 }
 
+bool Has(const std::vector<std::string>& v, const std::string& id) {
+  return std::find(v.begin(), v.end(), id) != v.end();
+}
+
 auto Names(const std::string& id) {
   return [id](const Diagnosis& d) { return d.cause == id; };
 }
@@ -197,10 +213,13 @@ TEST(DiagnosisSlow, FreeFallNamesEachHiddenEffectAndNothingWhereThereIsNone) {
   EXPECT_GE(RunSeeds(BenchTest::free_fall, "none", NamesNone(), false).correct, 9) << "free fall, no effect";
   ExpectMechanism(BenchTest::free_fall, "air_drag");
   ExpectMechanism(BenchTest::free_fall, "velocity_dependent_restitution");
+  // Two mechanisms at once: both names, and the coefficient within 0.005
+  // (stated rate: >= 8 of 10 each; measured 9 and 9 on 2026-12-15).
   const Tally both = RunSeeds(BenchTest::free_fall, "air_drag+velocity_dependent_restitution", [](const Diagnosis& d) {
-    return d.causes.size() == 2;
+    return d.causes.size() == 2 && Has(d.causes, "air_drag") && Has(d.causes, "velocity_dependent_restitution");
   }, false);
   EXPECT_GE(both.correct, 8) << "free fall, two mechanisms at once";
+  EXPECT_GE(both.within_tolerance, 8) << "free fall, two mechanisms: coefficient within tolerance";
   const Tally drift = RunSeeds(BenchTest::free_fall, "restitution_drift", [](const Diagnosis& d) {
     return d.cause == "unexplained" || (d.causes.empty() && !d.findings.empty());
   }, false);
@@ -211,6 +230,13 @@ TEST(DiagnosisSlow, InclinedPlaneNamesEachHiddenEffectAndNothingWhereThereIsNone
   EXPECT_GE(RunSeeds(BenchTest::inclined_plane, "none", NamesNone(), false).correct, 9) << "inclined plane, no effect";
   ExpectMechanism(BenchTest::inclined_plane, "load_dependent_friction");
   ExpectMechanism(BenchTest::inclined_plane, "tilt_rate_lag");
+  // Outside the catalog: static friction drifting with trial order must come
+  // out without a catalog cause (stated rate >= 9 of 10; the power sweep
+  // measured 10/10 `unexplained` at 1, 2, 3 and 5 x noise).
+  const Tally drift = RunSeeds(BenchTest::inclined_plane, "friction_drift", [](const Diagnosis& d) {
+    return d.causes.empty();
+  }, false);
+  EXPECT_GE(drift.correct, 9) << "inclined plane, friction drifting with trial order (outside the catalog)";
 }
 
 TEST(DiagnosisSlow, LaunchRampNamesEachHiddenEffectAndNothingWhereThereIsNone) {
@@ -218,6 +244,88 @@ TEST(DiagnosisSlow, LaunchRampNamesEachHiddenEffectAndNothingWhereThereIsNone) {
   ExpectMechanism(BenchTest::launch_ramp, "air_drag");
   ExpectMechanism(BenchTest::launch_ramp, "viscous_rolling_resistance");
   ExpectMechanism(BenchTest::launch_ramp, "ramp_transition_loss");
+}
+
+// Effect-size sweep for the power table of docs/diagnosis.md. Not part of
+// the suite (DISABLED_: about 10 min on the shared 2-core machine); run with
+//   test_calibration --gtest_also_run_disabled_tests --gtest_filter='*PowerSweep*'
+// For each mechanism with a size, the parameter is scaled so that the
+// effect at the top of the range (against the no-effect truth, as in
+// TruthValues) is k = 1, 2, 3, 5 x the 2 % noise (linear scaling from the
+// default's measured size; the measured k is printed), 10 seeds each;
+// detection = the mechanism is among the named causes. Rows are printed as
+// "POWER,test,mechanism,k_nominal,k_measured,detected,seeds,named causes" and appended to
+// DEMCAL_BINARY_DIR/diagnosis_power.csv.
+struct SweepItem {
+  BenchTest test;
+  std::string mechanism, parameter;
+  double default_value;
+};
+
+std::pair<std::vector<double>, double> TruthWith(BenchTest t, const std::string& effect, const std::string& param,
+                                                 double value) {
+  TestBench& b = Bench(t);
+  SynthOptions so;
+  so.test = t;
+  so.trials = Rows(t);
+  so.pairs = {Pair::pw};
+  so.design_seed = 2025;
+  so.noise_rel = 0;
+  so.hidden_effect = effect;
+  so.effect_parameters[param] = value;
+  Dataset d = SynthesizeDataset(b.truth, so, Conditions(), "power sweep");
+  std::vector<double> v;
+  const ExtendedPredictor base = b.surrogate->Predictor();
+  double top = 0;
+  for (std::size_t i = 0; i < d.RowCount(); ++i) {
+    v.push_back(RowMeasured(d, i));
+    top = std::max(top, std::abs(v.back() / base(b.design, i, b.truth, {}, {}) - 1));
+  }
+  return {v, top / kNoise};
+}
+
+TEST(DiagnosisSlow, DISABLED_PowerSweep) {
+  const std::vector<SweepItem> items{
+      // air_drag has no free size (the air's own properties): not swept.
+      {BenchTest::free_fall, "restitution_power_law", kMechRestitutionExponent, 0.4},
+      // outside the catalog: detection = no catalog cause named (unexplained or a finding only)
+      {BenchTest::free_fall, "restitution_drift", "restitution_drift", kDefaultRestitutionDrift},
+      {BenchTest::inclined_plane, "load_dependent_friction", kMechLoadFrictionExponent, 0.03},
+      {BenchTest::inclined_plane, "tilt_rate_lag", kMechTiltReactionTime, 0.25},
+      {BenchTest::inclined_plane, "friction_drift", "friction_drift", kDefaultRestitutionDrift},
+      {BenchTest::launch_ramp, "viscous_rolling_resistance", "viscous_rolling_coefficient", 0.003},
+      {BenchTest::launch_ramp, "ramp_transition_loss", kMechRampTransitionLoss, 0.25},
+      {BenchTest::launch_ramp, "rolling_friction_drift", "rolling_friction_drift", kDefaultRestitutionDrift},
+  };
+  std::ofstream csv(std::string(DEMCAL_BINARY_DIR) + "/diagnosis_power.csv", std::ios::app);
+  const char* only = std::getenv("DEMCAL_POWER_TEST");  // e.g. "free_fall,launch_ramp": sweep those tests only
+  for (const SweepItem& it : items) {
+    if (only && *only && std::string(only).find(ToString(it.test)) == std::string::npos) continue;
+    const char* mech = std::getenv("DEMCAL_POWER_MECH");  // substring of the mechanism IDs to sweep
+    if (mech && *mech && it.mechanism.find(mech) == std::string::npos) continue;
+    const double k_default = TruthWith(it.test, it.mechanism, it.parameter, it.default_value).second;
+    for (double k : {1.0, 2.0, 3.0, 5.0}) {
+      const auto [truth, k_measured] = TruthWith(it.test, it.mechanism, it.parameter, it.default_value * k / k_default);
+      TestBench& b = Bench(it.test);
+      int detected = 0;
+      std::map<std::string, int> named;
+      for (int seed = 1; seed <= kSeeds; ++seed) {
+        const Dataset d = Noisy(b.design, truth, seed);
+        const Diagnosis dg = Diagnose(d, CliStart(it.test, d, b.truth), b.surrogate->Predictor());
+        detected += it.mechanism == DriftEffect(it.test)
+                        ? dg.causes.empty()
+                        : std::find(dg.causes.begin(), dg.causes.end(), it.mechanism) != dg.causes.end();
+        named[dg.cause]++;
+      }
+      std::string tally;
+      for (const auto& [c, n] : named) tally += (tally.empty() ? "" : " ") + c + "=" + std::to_string(n);
+      std::printf("POWER,%s,%s,%.0f,%.2f,%d,%d,%s\n", std::string(ToString(it.test)).c_str(), it.mechanism.c_str(), k,
+                  k_measured, detected, kSeeds, tally.c_str());
+      std::fflush(stdout);
+      csv << ToString(it.test) << "," << it.mechanism << "," << k << "," << k_measured << "," << detected << ","
+          << kSeeds << "\n";
+    }
+  }
 }
 
 }  // namespace

@@ -26,6 +26,11 @@ namespace demcal::calib {
 // effect_size), and two joined by '+' (e.g.
 // "air_drag+velocity_dependent_restitution").
 const std::vector<std::string>& HiddenEffectNames();
+// The out-of-catalog drift of each test (the measured coefficient drifts
+// linearly with trial order, like restitution_drift): restitution_drift,
+// friction_drift (inclined plane, static friction), rolling_friction_drift
+// (launch ramp, rolling friction).
+std::string DriftEffect(BenchTest test);
 // Parses and checks hidden_effect for a test; false with a message naming the
 // value and the valid names.
 bool ParseHiddenEffect(const std::string& text, BenchTest test, std::vector<std::string>* ids, std::string* error);
@@ -49,6 +54,13 @@ struct SynthOptions {
   // "air_drag_multiplier", "restitution_drift") override the defaults.
   std::map<std::string, double> effect_parameters;
   VirtualTestOptions virtual_options;
+  // Free fall in the bounce-train form (design.md 6a): per trial a first
+  // interval drawn uniformly in [first_interval_min_s, first_interval_max_s]
+  // (the initial state), then bounces 2..bounces predicted by the chain; the
+  // noise (noise_rel x interval) is on every interval, the first included.
+  bool bounce_train = false;
+  int bounces = 8;
+  double first_interval_min_s = 0.35, first_interval_max_s = 0.80;
   bool IsValid(std::string* error) const;   // names the field, value and rule
 };
 
