@@ -36,6 +36,10 @@ std::string ReadText(const std::string& path) {
   return ss.str();
 }
 
+// The paper text lives beside the source tree (../shared/reference), as in a
+// fresh clone with ../shared next to it; it is not part of the repository.
+std::string PaperPath() { return SourcePath("../shared/reference/paper_abs_spouted_bed.txt"); }
+
 // Published loads, heights, counts (reference_case.toml) and the particle.
 struct Published {
   std::vector<double> mass_kg, height_m, count;
@@ -68,12 +72,6 @@ TEST(SpoutedBedGeometry, ShippedFileLoadsWithProvenanceAndConsistentProfile) {
   }
   EXPECT_EQ(g.Dimension("cone_half_angle").status, "reconstructed");
   EXPECT_EQ(g.Dimension("venturi_throat_diameter").status, "assumed");
-  // Every published `source` sentence occurs literally in the paper text.
-  const std::string paper = ReadText("/work/shared/reference/paper_abs_spouted_bed.txt");
-  if (!paper.empty())
-    for (const auto& [k, d] : g.dimensions) {
-      for (const std::string& s : d.sources) EXPECT_NE(paper.find(s), std::string::npos) << k;
-    }
   // The DEM wall and cfd_core's profile take the same vectors.
   auto wall = MakeVesselWall(g, 1);
   EXPECT_NEAR(wall->RadiusAt_m(g.bed_bottom_z_m), g.cone_bottom_radius_m, 1e-12);
@@ -86,6 +84,27 @@ TEST(SpoutedBedGeometry, ShippedFileLoadsWithProvenanceAndConsistentProfile) {
   const double t = std::tan(g.cone_half_angle_deg * kPi / 180.0);
   EXPECT_NEAR(g.VolumeAboveScreen_m3(0.08), FrustumVolume_m3(g.cone_bottom_radius_m, t, 0.08), 1e-12);
   EXPECT_NEAR(g.HeightForVolume_m(g.VolumeAboveScreen_m3(0.2)), 0.2, 1e-9);
+}
+
+// Every published `source` sentence of the geometry file occurs literally in
+// the paper text. The text sits in ../shared beside the source tree; without
+// it the test is reported as skipped (visible in ctest), never passed.
+TEST(SpoutedBedGeometry, PublishedSourceSentencesOccurInThePaperText) {
+  const std::string path = PaperPath();
+  if (!std::filesystem::exists(path))
+    GTEST_SKIP() << "paper text not found at " << path
+                 << " (it lives in ../shared/reference beside the source tree)";
+  const std::string paper = ReadText(path);
+  ASSERT_FALSE(paper.empty()) << path << " exists but could not be read or is empty";
+  const SpoutedBedGeometry g = LoadSpoutedBedGeometry(GeometryPath());
+  int n_sources = 0;
+  for (const auto& [k, d] : g.dimensions) {
+    for (const std::string& s : d.sources) {
+      ++n_sources;
+      EXPECT_NE(paper.find(s), std::string::npos) << k << ": \"" << s << "\" not in " << path;
+    }
+  }
+  EXPECT_GT(n_sources, 0) << "no published source sentences in " << GeometryPath();
 }
 
 // The geometry in the file reproduces the three published heights within

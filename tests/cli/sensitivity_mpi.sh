@@ -4,7 +4,8 @@
 # part-way (--stop-after under mpirun, kill -9 of a serial run) resumes, computes
 # only the missing points (log, per-rank counts, unchanged inode and mtime of
 # the finished point files) and ends with results equal to the uninterrupted
-# run's. The MPI parts are skipped (with a message) when mpirun is absent.
+# run's. MPI is a declared dependency: the test fails (with a message) when
+# mpirun is absent or demcal was built without MPI.
 set -u
 DEMCAL="$1"; ROOT="$2"
 PY=/usr/bin/python3
@@ -67,14 +68,14 @@ cmp -s "$TMP/serial/sensitivity.json" "$TMP/kill/sensitivity.json" && ok "resume
 
 # ---- MPI ----
 if ! command -v mpirun > /dev/null 2>&1; then
-  echo "SKIP MPI parts: mpirun not found"
-  exit $fail
+  echo "FAIL mpirun not found: MPI is a declared dependency (scripts/install_deps.sh installs it)"
+  exit 1
 fi
 MPIRUN=(mpirun --allow-run-as-root --oversubscribe -np 2)
 "${MPIRUN[@]}" "$DEMCAL" "${ARGS[@]}" --out "$TMP/mpi" --json > "$TMP/mpi.json" 2> "$TMP/mpi.err" || { bad "mpirun -np 2"; tail -5 "$TMP/mpi.err"; }
 if grep -q '"mpi": false' "$TMP/mpi.json"; then
-  echo "SKIP MPI parts: demcal built without MPI (ran serially under mpirun)"
-  exit $fail
+  echo "FAIL demcal built without MPI (ran serially under mpirun): MPI is a declared dependency; configure with MPI found"
+  exit 1
 fi
 cmp -s "$TMP/serial/sensitivity.json" "$TMP/mpi/sensitivity.json" && ok "mpirun -np 2 results = serial" || bad "MPI results differ from serial"
 c0=$(sed -n 's/.*rank 0 computed \([0-9]*\) point.*/\1/p' "$TMP/mpi.err"); c1=$(sed -n 's/.*rank 1 computed \([0-9]*\) point.*/\1/p' "$TMP/mpi.err")
