@@ -67,6 +67,18 @@ if(DEMCAL_BUILD_TESTS)
   set(TEST_LIB_dem demcal_dem)
   set(TEST_LIB_cfd demcal_cfd)
   set(TEST_LIB_calibration demcal_calib)
+  # ctest labels: every test is `fast` (TIMEOUT 120 s) or `slow` (more than
+  # about 20 s; TIMEOUT 900 s). `ctest -L fast` runs the quick ones only.
+  # Slow GoogleTest cases per module, as a gtest filter (':'-separated
+  # patterns); the rest of each module is fast. Each binary is discovered
+  # twice, once with the filter and once with its negation, so the two label
+  # sets are disjoint and together cover every test.
+  set(SLOW_TESTS_dem "PourIntoCone.*")
+  set(SLOW_TESTS_cfd "MinimumFluidization.*:KEpsilon.*TurbulentPipe*:KEpsilon.CoupledCheckpoint*:CoupledRestart.*:SettlingSphere.*:PipeFlow.*")
+  set(SLOW_TESTS_calibration "SpoutOnset.*:SpoutedBedFill.*:DiagnosisSlow.*:FitCoverageSlow.*:FitRecovery.*")
+  # Slow command-line tests (names after cli.).
+  set(SLOW_CLI_TESTS spout_contract sensitivity_mpi diagnose_contract export_liggghts)
+  set(TEST_ENV "OMP_NUM_THREADS=2;OMP_WAIT_POLICY=passive")
   foreach(mod dem cfd calibration)
     file(GLOB TEST_SOURCES CONFIGURE_DEPENDS tests/${mod}/*.cpp)
     if(TEST_SOURCES)
@@ -76,7 +88,27 @@ if(DEMCAL_BUILD_TESTS)
       target_compile_definitions(test_${mod} PRIVATE
         DEMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" DEMCAL_BINARY_DIR="${CMAKE_BINARY_DIR}")
       gtest_discover_tests(test_${mod} DISCOVERY_TIMEOUT 60
-        PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2;OMP_WAIT_POLICY=passive")
+        TEST_FILTER "${SLOW_TESTS_${mod}}" TEST_LIST test_${mod}_slow)
+      gtest_discover_tests(test_${mod} DISCOVERY_TIMEOUT 60
+        TEST_FILTER "-${SLOW_TESTS_${mod}}" TEST_LIST test_${mod}_fast)
+      # Properties are set by a ctest include read after the discovered lists:
+      # gtest_discover_tests(PROPERTIES) splits a ';' list such as ENVIRONMENT
+      # into separate property names (the later properties then shift).
+      set(labels_file "${CMAKE_CURRENT_BINARY_DIR}/test_${mod}_labels.cmake")
+      file(WRITE "${labels_file}"
+"foreach(speed slow fast)
+  if(speed STREQUAL \"slow\")
+    set(timeout 900)
+  else()
+    set(timeout 120)
+  endif()
+  if(test_${mod}_\${speed})
+    set_tests_properties(\${test_${mod}_\${speed}} PROPERTIES LABELS \${speed} TIMEOUT \${timeout}
+      ENVIRONMENT \"${TEST_ENV}\")
+  endif()
+endforeach()
+")
+      set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${labels_file}")
     endif()
   endforeach()
   # Command-line contract tests (exit codes, JSON) run the real executable.
@@ -84,6 +116,11 @@ if(DEMCAL_BUILD_TESTS)
   foreach(t ${CLI_TESTS})
     get_filename_component(name ${t} NAME_WE)
     add_test(NAME cli.${name} COMMAND bash ${t} $<TARGET_FILE:demcal> ${CMAKE_SOURCE_DIR})
+    if(name IN_LIST SLOW_CLI_TESTS)
+      set_tests_properties(cli.${name} PROPERTIES LABELS slow TIMEOUT 900)
+    else()
+      set_tests_properties(cli.${name} PROPERTIES LABELS fast TIMEOUT 120)
+    endif()
   endforeach()
 endif()
 
