@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <string>
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
@@ -14,6 +15,17 @@
 
 namespace demcal::app {
 namespace {
+// Human summary values: velocities to 0.01 m/s, pressures to 1 Pa, and
+// "not found" for a missing value (the JSON keeps the full numbers and null).
+std::string Fixed(double v, int digits, const char* unit) {
+  if (!std::isfinite(v)) return "not found";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f %s", digits, v, unit);
+  return buf;
+}
+std::string Speed(double v) { return Fixed(v, 2, "m/s"); }
+std::string Pressure(double v) { return Fixed(v, 0, "Pa"); }
+double Value(const nlohmann::json& v) { return v.is_number() ? v.get<double>() : std::nan(""); }
 std::string SpoutPlotScript() {
   if (const char* s = std::getenv("DEMCAL_SPOUT_PLOT_SCRIPT"); s && *s) return s;
   const std::filesystem::path geo(calib::DefaultSpoutedBedGeometryPath());
@@ -22,13 +34,14 @@ std::string SpoutPlotScript() {
 // --reanalyse DIR: calib::ReanalyseSpoutRun, then the same summary line as a run.
 int Reanalyse(const Common& common, const std::string& dir, double jump, int closed_bins) {
   const nlohmann::json j = nlohmann::json::parse(calib::ReanalyseSpoutRun(dir, jump, closed_bins));
-  auto show = [&](const nlohmann::json& v) { return v.is_number() ? v.get<double>() : -1.0; };
   std::fprintf(stderr,
-               "demcal spout --reanalyse %s: U_ms = %.2f m/s (pressure), %.2f m/s (solid-fraction channel, %d closed "
-               "bins), %.2f m/s (first closed bin) [-1: not found]; dp_peak %.0f Pa, dp_stable %.0f Pa\n%s\n",
-               dir.c_str(), show(j["u_ms_m_s"]["pressure_falling_branch"]), show(j["u_ms_m_s"]["solid_fraction_channel"]),
-               j["criteria"]["channel_closed_bins"].get<int>(), show(j["u_ms_solid_fraction_first_closed_bin_m_s"]),
-               show(j["dp_peak_pa"]), show(j["dp_stable_pa"]), j.value("notes", "").c_str());
+               "demcal spout --reanalyse %s: U_ms = %s (pressure), %s (solid-fraction channel, %d closed bins), %s "
+               "(first closed bin); dp_peak %s, dp_stable %s\n%s\n",
+               dir.c_str(), Speed(Value(j["u_ms_m_s"]["pressure_falling_branch"])).c_str(),
+               Speed(Value(j["u_ms_m_s"]["solid_fraction_channel"])).c_str(),
+               j["criteria"]["channel_closed_bins"].get<int>(),
+               Speed(Value(j["u_ms_solid_fraction_first_closed_bin_m_s"])).c_str(), Pressure(Value(j["dp_peak_pa"])).c_str(),
+               Pressure(Value(j["dp_stable_pa"])).c_str(), j.value("notes", "").c_str());
   EmitJson(common, j);
   return 0;
 }
@@ -170,13 +183,13 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
                            "/plot.log); the data are in curve.csv and plane_solid_fraction.csv";
         }
       }
-      auto show = [](double v) { return std::isfinite(v) ? v : -1.0; };
       std::fprintf(stderr,
-                   "demcal spout: %d g, %s: U_ms = %.2f m/s (pressure, falling branch), %.2f m/s (solid-fraction "
-                   "channel) [-1: not found]; dp_peak %.0f Pa, dp_stable %.0f Pa; measured U_ms %.2f m/s; %.0f s wall\n",
-                   o.load_g, a->quick ? "QUICK (reduced)" : j.value("reduced_run", false) ? "REDUCED (coarse-grained)" : "full", show(r.u_ms_pressure_m_s),
-                   show(r.u_ms_solid_fraction_m_s), show(r.dp_peak_pa), show(r.dp_stable_pa),
-                   j["reference_measured_u_ms_m_s"].get<double>(), r.wall_time_s);
+                   "demcal spout: %d g, %s: U_ms = %s (pressure, falling branch), %s (solid-fraction channel); "
+                   "dp_peak %s, dp_stable %s; measured U_ms %s; %.0f s wall\n",
+                   o.load_g, a->quick ? "QUICK (reduced)" : j.value("reduced_run", false) ? "REDUCED (coarse-grained)" : "full",
+                   Speed(r.u_ms_pressure_m_s).c_str(), Speed(r.u_ms_solid_fraction_m_s).c_str(),
+                   Pressure(r.dp_peak_pa).c_str(), Pressure(r.dp_stable_pa).c_str(),
+                   Speed(j["reference_measured_u_ms_m_s"].get<double>()).c_str(), r.wall_time_s);
       if (!r.notes.empty()) std::fprintf(stderr, "%s\n", r.notes.c_str());
       EmitJson(common, j);
       return 0;

@@ -31,6 +31,20 @@ InputError OptionError(const std::string& field, const std::string& value, const
 }
 
 std::string Num(double v) { return FormatNumberForMessage(v); }
+// Human text of the criteria notes: velocities to 0.01 m/s, pressures to
+// 1 Pa (the full values are in the JSON numbers).
+std::string Fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+std::string Speed(double v) { return Fixed(v, 2); }
+std::string Pressure(double v) { return Fixed(v, 0); }
+std::string Percent(double v) {  // 100 * 0.3 = 30.000000000000004
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
 
 const char* BranchName(int b) { return b == 0 ? "rising" : b == 1 ? "falling" : b == 2 ? "point" : "hold"; }
 
@@ -584,10 +598,10 @@ SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, doub
       const double thr2 = out.dp_stable_pa * (1 + dp_jump_fraction);
       const double t = std::clamp((thr2 - a.dp_pa) / std::max(b.dp_pa - a.dp_pa, 1e-12), 0.0, 1.0);
       out.u_ms_pressure_m_s = a.u_m_s + t * (b.u_m_s - a.u_m_s);
-      notes += "pressure criterion: dp leaves the stable level " + Num(out.dp_stable_pa) + " Pa by more than " +
-               Num(100 * dp_jump_fraction) + " % between " + Num(a.u_m_s) + " and " + Num(b.u_m_s) + " m/s. ";
+      notes += "pressure criterion: dp leaves the stable level " + Pressure(out.dp_stable_pa) + " Pa by more than " +
+               Percent(100 * dp_jump_fraction) + " % between " + Speed(a.u_m_s) + " and " + Speed(b.u_m_s) + " m/s. ";
     } else {
-      notes += "pressure criterion: no rise of dp on the falling branch down to " + Num(falling.back().u_m_s) +
+      notes += "pressure criterion: no rise of dp on the falling branch down to " + Speed(falling.back().u_m_s) +
                " m/s (U_ms below the range, or the bed does not collapse). ";
     }
     // Solid-fraction criterion. Going down the falling branch, the spout has
@@ -621,18 +635,18 @@ SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, doub
     if (collapse(1, &lo1)) out.u_ms_solid_fraction_first_closed_m_s = 0.5 * (falling[lo1].u_m_s + falling[lo1 + 1].u_m_s);
     const bool found = collapse(std::max(1, channel_closed_bins), &lo);
     if (lo == falling.size()) {
-      notes += "solid-fraction criterion: no open channel even at " + Num(falling.front().u_m_s) + " m/s. ";
+      notes += "solid-fraction criterion: no open channel even at " + Speed(falling.front().u_m_s) + " m/s. ";
     } else if (!found) {
-      notes += "solid-fraction criterion: channel open down to the lowest bin " + Num(falling.back().u_m_s) +
+      notes += "solid-fraction criterion: channel open down to the lowest bin " + Speed(falling.back().u_m_s) +
                " m/s (closed runs shorter than " + std::to_string(channel_closed_bins) + " bins ignored). ";
     } else {
       out.u_ms_solid_fraction_m_s = 0.5 * (falling[lo].u_m_s + falling[lo + 1].u_m_s);
-      notes += "solid-fraction criterion: channel open at " + Num(falling[lo].u_m_s) + " m/s, closed from " +
-               Num(falling[lo + 1].u_m_s) + " m/s (" + std::to_string(channel_closed_bins) +
+      notes += "solid-fraction criterion: channel open at " + Speed(falling[lo].u_m_s) + " m/s, closed from " +
+               Speed(falling[lo + 1].u_m_s) + " m/s (" + std::to_string(channel_closed_bins) +
                " closed bins in a row, or to the end of the branch). ";
       if (std::isfinite(out.u_ms_solid_fraction_first_closed_m_s) &&
           out.u_ms_solid_fraction_first_closed_m_s != out.u_ms_solid_fraction_m_s)
-        notes += "First closed bin (single-bin rule): U_ms " + Num(out.u_ms_solid_fraction_first_closed_m_s) + " m/s. ";
+        notes += "First closed bin (single-bin rule): U_ms " + Speed(out.u_ms_solid_fraction_first_closed_m_s) + " m/s. ";
     }
   } else if (!falling.empty()) {
     notes += "fewer than 3 falling-branch bins: no criteria. ";

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <regex>
+#include <string>
 
 #include "demcal/calib/input_error.hpp"
 
@@ -162,3 +164,36 @@ TEST(SpoutCriteria, QuickOptionsAreAReducedRunAndBadOptionsAreRefused) {
 }
 
 }  // namespace
+
+// The notes are human text: velocities to 0.01 m/s, pressures to 1 Pa, no
+// long floats such as "8.499600000007788" (the bin centres of a ramp carry
+// round-off; the full values stay in the JSON numbers).
+TEST(SpoutCriteria, NotesRoundVelocitiesAndPressures) {
+  const std::regex long_float(R"([0-9]+\.[0-9]{3,})");
+  // Spouts down to the lowest bin: no rise of dp, channel open to the end.
+  std::vector<SpoutCurvePoint> c;
+  for (int i = 0; i < 11; ++i) c.push_back(Bin("falling", 18.4996 - i + 1e-12 * i, 287.123456789, true));
+  c.back().u_m_s = 8.499600000007788;
+  const SpoutCriteria r = ApplySpoutCriteria(c, 0.10);
+  EXPECT_TRUE(std::isnan(r.u_ms_pressure_m_s));
+  EXPECT_NE(r.notes.find("down to 8.50 m/s"), std::string::npos) << r.notes;
+  EXPECT_NE(r.notes.find("lowest bin 8.50 m/s"), std::string::npos) << r.notes;
+  EXPECT_FALSE(std::regex_search(r.notes, long_float)) << r.notes;
+  // A collapse at the fifth bin: stable level, crossing interval and channel.
+  for (std::size_t i = 5; i < c.size(); ++i) {
+    c[i].dp_pa = 412.987654321;
+    c[i].channel = false;
+  }
+  const SpoutCriteria r2 = ApplySpoutCriteria(c, 0.10);
+  EXPECT_TRUE(std::isfinite(r2.u_ms_pressure_m_s));
+  EXPECT_NE(r2.notes.find("stable level 287 Pa"), std::string::npos) << r2.notes;
+  EXPECT_NE(r2.notes.find("between 14.50 and 13.50 m/s"), std::string::npos) << r2.notes;
+  EXPECT_NE(r2.notes.find("channel open at 14.50 m/s, closed from 13.50 m/s"), std::string::npos) << r2.notes;
+  EXPECT_FALSE(std::regex_search(r2.notes, long_float)) << r2.notes;
+  // Full precision stays in the numbers.
+  EXPECT_NEAR(r2.dp_stable_pa, 287.123456789, 1e-9);
+  // A threshold of 0.3 (100 * 0.3 = 30.000000000000004) reads "30 %".
+  const SpoutCriteria r3 = ApplySpoutCriteria(c, 0.3);
+  EXPECT_NE(r3.notes.find("more than 30 % between"), std::string::npos) << r3.notes;
+  EXPECT_FALSE(std::regex_search(r3.notes, long_float)) << r3.notes;
+}
