@@ -72,10 +72,12 @@ if(DEMCAL_BUILD_TESTS)
   # Slow GoogleTest cases per module, as a gtest filter (':'-separated
   # patterns); the rest of each module is fast. Each binary is discovered
   # twice, once with the filter and once with its negation, so the two label
-  # sets are disjoint and together cover every test.
+  # sets are disjoint and together cover every test. Measured 2026-12-15 on
+  # the shared 2-core machine: every fast GoogleTest case under 11 s (most
+  # under 1 s); PipeFlow 22 s, FitRecovery rolling 17 and 35 s.
   set(SLOW_TESTS_dem "PourIntoCone.*")
-  set(SLOW_TESTS_cfd "MinimumFluidization.*:KEpsilon.*TurbulentPipe*:KEpsilon.CoupledCheckpoint*:CoupledRestart.*:SettlingSphere.*:PipeFlow.*")
-  set(SLOW_TESTS_calibration "SpoutOnset.*:SpoutedBedFill.*:DiagnosisSlow.*:FitCoverageSlow.*:FitRecovery.*")
+  set(SLOW_TESTS_cfd "MinimumFluidization.*:KEpsilon.*TurbulentPipe*:PipeFlow.*")
+  set(SLOW_TESTS_calibration "SpoutOnset.*:SpoutedBedFill.*:DiagnosisSlow.*:FitCoverageSlow.*:FitRecovery.RecoversRollingFriction*")
   # Slow command-line tests (names after cli.).
   set(SLOW_CLI_TESTS spout_contract diagnose_contract export_liggghts)
   set(TEST_ENV "OMP_NUM_THREADS=2;OMP_WAIT_POLICY=passive")
