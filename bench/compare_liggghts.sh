@@ -23,6 +23,7 @@
 #      run; table; bench/results/compare_liggghts_<bed>.json.
 # Prints as its last line (contract, ../shared/design.md 6a):
 #   speedup_vs_liggghts 1t=X 2t=Y     (LIGGGHTS time / demcal time, random bed)
+# BASE_EXE=path: also time an earlier bench_settled_bed build (before/after).
 # Needs an otherwise idle machine: a figure taken while anything else runs is
 # not a figure (the script prints `uptime` before and after).
 set -euo pipefail
@@ -113,6 +114,12 @@ EOF
     echo "liggghts 2 $(loop_time liggghts_np2.out)" | tee -a times.txt
     OMP_NUM_THREADS=2 "$BENCH_EXE" --dump start.dump "${hist_args[@]}" --steps "$STEPS" --out demcal_final_t2.dump >demcal_t2.json
     echo "demcal 2 $(demcal_loop demcal_t2.json)" | tee -a times.txt
+    if [[ -n ${BASE_EXE:-} ]]; then  # an earlier demcal build, for a before/after figure in the same run
+      for t in 1 2; do
+        OMP_NUM_THREADS=$t "$BASE_EXE" --dump start.dump "${hist_args[@]}" --steps "$STEPS" >base_t$t.json
+        echo "base $t $(demcal_loop base_t$t.json)" | tee -a times.txt
+      done
+    fi
   done
   UPTIME_AFTER=$(uptime)
   echo "== uptime after: $UPTIME_AFTER"

@@ -67,6 +67,10 @@ def main():
                      "demcal_ns_per_particle_step": 1e9 * dt / (steps * n),
                      "speedup_liggghts_over_demcal": lt / dt,
                      "liggghts_all_s": times[("liggghts", w)], "demcal_all_s": times[("demcal", w)]})
+        if ("base", w) in times:
+            bt = min(times[("base", w)])
+            rows[-1].update({"base_demcal_loop_s": bt, "base_demcal_ms_per_step": 1e3 * bt / steps,
+                             "speedup_liggghts_over_base_demcal": lt / bt, "base_all_s": times[("base", w)]})
     phys = {"start": physics(start)}
     finals = {}
     for name, path in (("liggghts_np1", "liggghts_final_np1.dump"), ("liggghts_np2", "liggghts_final_np2.dump"),
@@ -103,9 +107,11 @@ def main():
     print(f"{'workers':>7} | {'LIGGGHTS ms/step':>16} {'ns/p-step':>9} | {'demcal ms/step':>14} {'ns/p-step':>9} | "
           f"{'LIGGGHTS/demcal':>15}")
     for r in rows:
+        base = (f"   (earlier demcal build: {r['base_demcal_ms_per_step']:.3f} ms/step, "
+                f"LIGGGHTS/it {r['speedup_liggghts_over_base_demcal']:.2f})") if "base_demcal_ms_per_step" in r else ""
         print(f"{r['workers']:>7} | {r['liggghts_ms_per_step']:>16.3f} {r['liggghts_ns_per_particle_step']:>9.1f} | "
               f"{r['demcal_ms_per_step']:>14.3f} {r['demcal_ns_per_particle_step']:>9.1f} | "
-              f"{r['speedup_liggghts_over_demcal']:>15.2f}")
+              f"{r['speedup_liggghts_over_demcal']:>15.2f}{base}")
     print()
     print(f"{'state':>13} | {'KE trans (J)':>12} {'KE rot (J)':>11} | {'top p99 (m)':>11} {'top max (m)':>11}")
     for k in ("start", "liggghts_np1", "liggghts_np2", "demcal_t1", "demcal_t2"):
