@@ -354,6 +354,10 @@ void DemSystem::ComputeForces(bool kick) {
   }
 }
 
+// Longer than the project's 80-line guide on purpose: the two stages (pair
+// rows; spills, walls, body forces and kick) are lambdas over the same
+// hoisted array pointers and the same compile-time contact model, run inside
+// one parallel region with one barrier between them.
 template <NormalModel kNormal, RollingModel kRolling>
 void DemSystem::ForcePass(bool kick) {
   const double dt = cfg_.time_step_s;
