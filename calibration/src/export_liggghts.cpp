@@ -140,6 +140,21 @@ std::string CommonPreamble(bool processors_line) {
   return o.str();
 }
 
+// The lines every bench-row deck shares after its domain region: the box
+// with the particle and wall types, the neighbour list, the model, the step
+// (set per row as ${dt_s}) and gravity.
+std::string BenchRowModel(const ParameterSet& set, const LiggghtsPairCoefficients& pp,
+                          const LiggghtsPairCoefficients& pw, double g) {
+  std::ostringstream o;
+  o << "create_box 2 domain\n"
+    << "neighbor " << Num(kSkin_m) << " bin\n"
+    << "neigh_modify delay 0\n"
+    << MaterialBlock(set, pp, pw)
+    << "timestep ${dt_s}\n"
+    << "fix gravi all gravity " << Num(g) << " vector 0.0 0.0 -1.0\n";
+  return o.str();
+}
+
 // ---- STL ----
 
 struct Tri {
@@ -252,12 +267,7 @@ LiggghtsExportResult ExportFreeFall(const ParameterSet& set, const Dataset& d, c
       << "clear\n"
       << CommonPreamble(false)
       << "region domain block -0.01 0.01 -0.01 0.01 -0.005 ${z_top_m} units box\n"
-      << "create_box 2 domain\n"
-      << "neighbor " << Num(kSkin_m) << " bin\n"
-      << "neigh_modify delay 0\n"
-      << MaterialBlock(set, c.pp, c.pw)
-      << "timestep ${dt_s}\n"
-      << "fix gravi all gravity " << Num(g) << " vector 0.0 0.0 -1.0\n"
+      << BenchRowModel(set, c.pp, c.pw, g)
       << "fix plate all wall/gran " << ModelLine(set) << " primitive type ${plate_type} zplane 0.0 absolute_damping on\n"
       << "create_atoms 1 single 0.0 0.0 ${z0_m} units box\n"
       << "set atom 1 diameter " << Num(c.particle.diameter_m) << " density " << Num(c.particle.density_kg_m3) << "\n"
@@ -338,12 +348,7 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const Dataset& d,
       << "clear\n"
       << CommonPreamble(false)
       << "region domain block ${xlo_m} ${xhi_m} -0.02 0.02 ${zlo_m} ${zhi_m} units box\n"
-      << "create_box 2 domain\n"
-      << "neighbor " << Num(kSkin_m) << " bin\n"
-      << "neigh_modify delay 0\n"
-      << MaterialBlock(set, c.pp, c.pw)
-      << "timestep ${dt_s}\n"
-      << "fix gravi all gravity " << Num(g) << " vector 0.0 0.0 -1.0\n"
+      << BenchRowModel(set, c.pp, c.pw, g)
       << "fix ramp all mesh/surface file ${ramp_stl} type ${plate_type}\n"
       << "fix walls all wall/gran " << ModelLine(set) << " mesh n_meshes 1 meshes ramp absolute_damping on\n"
       << "create_atoms 1 single ${x0_m} 0.0 ${z0_m} units box\n"
