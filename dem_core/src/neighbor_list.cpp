@@ -11,22 +11,6 @@ void NeighborList::RefreshActive() {
     active[k] = history[k].tangential_spring_m.squaredNorm() != 0.0 || history[k].rolling_torque_n_m.squaredNorm() != 0.0;
 }
 
-bool NeighborList::NeedsRebuild(const ParticleArrays& p) const {
-  if (position_at_build_m.size() != p.size()) return true;
-  const double limit2 = 0.25 * skin_m * skin_m;
-  const std::size_t n = p.size();
-  int need = 0;
-  if (n > kParallelMin) {
-#pragma omp parallel for reduction(| : need) schedule(static)
-    for (std::size_t i = 0; i < n; ++i)
-      if ((p.position_m[i] - position_at_build_m[i]).squaredNorm() > limit2) need |= 1;
-  } else {
-    for (std::size_t i = 0; i < n; ++i)
-      if ((p.position_m[i] - position_at_build_m[i]).squaredNorm() > limit2) return true;
-  }
-  return need != 0;
-}
-
 void NeighborList::Build(const ParticleArrays& p, double skin) {
   const std::size_t n = p.size();
   skin_m = skin;

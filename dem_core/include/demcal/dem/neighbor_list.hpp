@@ -1,6 +1,7 @@
 // Neighbour search: linked cells build a Verlet list (pairs i < j closer
 // than r_i + r_j + skin), rebuilt when any particle has moved more than half
-// the skin. The list is CSR (offsets per i, sorted j), and each entry carries
+// the skin (DemSystem::Step tests that in its drift pass against
+// position_at_build_m). The list is CSR (offsets per i, sorted j), and each entry carries
 // the pair's contact history, which is transferred across rebuilds by
 // matching (i, j). Built from positions only, deterministically: the same
 // positions give the same list in the same order.
@@ -15,7 +16,6 @@ namespace demcal::dem {
 class NeighborList {
  public:
   void Build(const ParticleArrays& p, double skin_m);
-  bool NeedsRebuild(const ParticleArrays& p) const;
   std::size_t num_pairs() const { return neighbor.size(); }
   int builds() const { return builds_; }
 
