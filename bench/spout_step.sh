@@ -72,7 +72,9 @@ share = {k: 100.0 * v / loop for k, v in parts.items()}
 print(f"cfd_dem_wall_s_per_simulated_s={loop / seg:.1f} dem={share['dem_s']:.1f}% gas={share['gas_solve_s']:.1f}% "
       f"drag={share['drag_s']:.1f}% mapping={share['mapping_s']:.1f}% "
       f"ms_per_fluid_step={1e3 * loop / t['fluid_steps']:.2f} fluid_steps={t['fluid_steps']} "
-      f"command_wall_s={cmd:.1f} mode={sys.argv[5]} threads={sys.argv[6]}")
+      f"command_wall_s={cmd:.1f} mode={sys.argv[5]} threads={sys.argv[6]}" +
+      "".join(f" gas_{k}_ms={1e3 * t['gas_' + k + '_s'] / t['fluid_steps']:.2f}"
+              for k in ("predictor", "matrix", "pressure_solve", "projection") if 'gas_' + k + '_s' in t))
 EOF
 )
   echo "   rep $rep: $line" >&2

@@ -424,6 +424,10 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
     timings_total.mapping_s += t.mapping_s;
     timings_total.drag_s += t.drag_s;
     timings_total.gas_solve_s += t.gas_solve_s;
+    timings_total.gas_predictor_s += t.gas_predictor_s;
+    timings_total.gas_matrix_s += t.gas_matrix_s;
+    timings_total.gas_pressure_solve_s += t.gas_pressure_solve_s;
+    timings_total.gas_projection_s += t.gas_projection_s;
     timings_total.dem_s += t.dem_s;
     timings_total.fluid_steps += t.fluid_steps;
   };
@@ -472,6 +476,10 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
                           {"mapping_s", timings_total.mapping_s},
                           {"drag_s", timings_total.drag_s},
                           {"gas_solve_s", timings_total.gas_solve_s},
+                          {"gas_predictor_s", timings_total.gas_predictor_s},
+                          {"gas_matrix_s", timings_total.gas_matrix_s},
+                          {"gas_pressure_solve_s", timings_total.gas_pressure_solve_s},
+                          {"gas_projection_s", timings_total.gas_projection_s},
                           {"dem_s", timings_total.dem_s}};
   };
   if (stopped) {

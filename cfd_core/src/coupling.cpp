@@ -416,6 +416,10 @@ StepReport CfdDemCoupling::Step() {
   auto t0 = Clock::now();
   const StepReport rep = solver_.step(dt);
   timings_.gas_solve_s += seconds_since(t0);
+  timings_.gas_predictor_s += rep.predictor_s;
+  timings_.gas_matrix_s += rep.matrix_s;
+  timings_.gas_pressure_solve_s += rep.pressure_solve_s;
+  timings_.gas_projection_s += rep.projection_s;
   ++timings_.fluid_steps;
   ComputeParticleForces();
   t0 = Clock::now();

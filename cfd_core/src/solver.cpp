@@ -8,6 +8,7 @@
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCore>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -23,6 +24,11 @@ using internal::fmt;
 // more than the work, and on a loaded machine spinning threads make a small
 // grid tens of times slower.
 constexpr std::size_t kParallelCells = 20000;
+
+using StageClock = std::chrono::steady_clock;
+double seconds_since(StageClock::time_point t0) {
+  return std::chrono::duration<double>(StageClock::now() - t0).count();
+}
 
 // Smallest wall distance as a fraction of dx kept in the viscous stencil
 // (Shortley-Weller coefficients grow as 1/theta; the term is implicit).
@@ -292,6 +298,20 @@ void FlowSolver::classify() {
           }
         }
   }
+  // The laminar links: the same distances as the stencil loops use.
+  for (int a = 0; a < 3; ++a) {
+    link_[a].assign(nb_[a].size(), {});
+    for (std::size_t f = 0; f < nb_[a].size(); ++f)
+      for (int d = 0; d < 3; ++d) {
+        const Neighbour& nm = nb_[a][f][2 * d];
+        const Neighbour& np = nb_[a][f][2 * d + 1];
+        const double hm = nm.face == -2 ? h : nm.h, hp = np.face == -2 ? h : np.h;
+        for (int s = 0; s < 2; ++s) {
+          const Neighbour& n = s ? np : nm;
+          link_[a][f][2 * d + s] = {(hm + hp) * n.h, static_cast<int>(n.face)};
+        }
+      }
+  }
   matrix_dirty_ = true;
 }
 
@@ -341,6 +361,23 @@ inline double FlowSolver::face_eps(Axis ax, std::size_t f, int i, int j, int k) 
   return eps_[grid_.cell(lo[0], lo[1], lo[2])];
 }
 
+void FlowSolver::refresh_face_eps() {
+  const Grid& g = grid_;
+  for (int a = 0; a < 3; ++a) {
+    const Axis ax = static_cast<Axis>(a);
+    face_eps_[a].resize(g.face_count(ax));
+    const int ni = g.nx() + (a == 0), nj = g.ny() + (a == 1), nk = g.nz() + (a == 2);
+    double* out = face_eps_[a].data();
+#pragma omp parallel for schedule(static) if (g.cell_count() > kParallelCells)
+    for (int k = 0; k < nk; ++k)
+      for (int j = 0; j < nj; ++j)
+        for (int i = 0; i < ni; ++i) {
+          const std::size_t f = g.face(ax, i, j, k);
+          out[f] = face_eps(ax, f, i, j, k);
+        }
+  }
+}
+
 double FlowSolver::stable_time_step() const {
   double umax[3] = {0, 0, 0};
   for (int a = 0; a < 3; ++a)
@@ -367,55 +404,6 @@ void for_faces(const Grid& g, int a, Fn&& fn) {
 }
 
 }  // namespace
-
-void FlowSolver::build_pressure_matrix(double dt) {
-  const Grid& g = grid_;
-  const double h = g.dx(), rho = opt_.density_kg_m3, mu = opt_.viscosity_pa_s;
-  Impl& m = *impl_;
-  // Projection coefficients K_f = eps_f / diag_f (see step()).
-  for (int a = 0; a < 3; ++a) {
-    m.k_face[a].assign(vel_[a].size(), 0.0);
-    for_faces(g, a, [&](int i, int j, int k, std::size_t f) {
-      const FaceType t = type_[a][f];
-      if (t == FaceType::outlet) {
-        m.k_face[a][f] = dt / rho;
-        return;
-      }
-      if (t != FaceType::interior) return;
-      int lo[3] = {i, j, k};
-      lo[a] -= 1;
-      const std::size_t cl = g.cell(lo[0], lo[1], lo[2]), cr = g.cell(i, j, k);
-      const double ef = 0.5 * (eps_[cl] + eps_[cr]);
-      const double bf = 0.5 * (beta_[cl] + beta_[cr]);
-      double cp = 0.0;
-      const auto& nb = nb_[a][f];
-      for (int d = 0; d < 3; ++d) {
-        const Neighbour& nm = nb[2 * d];
-        const Neighbour& np = nb[2 * d + 1];
-        const double hm = nm.face == -2 ? h : nm.h, hp = np.face == -2 ? h : np.h;
-        for (const Neighbour* n : {&nm, &np}) {
-          if (n->face == -2) continue;
-          double en = ef;
-          if (n->face >= 0) {
-            // eps at the neighbour node: same rule as for f.
-            const long long fn = n->face;
-            int q[3];
-            // recover (i,j,k) of the neighbour from the offset direction
-            q[0] = i;
-            q[1] = j;
-            q[2] = k;
-            q[d] += (n == &np) ? 1 : -1;
-            en = face_eps(static_cast<Axis>(a), static_cast<std::size_t>(fn), q[0], q[1], q[2]);
-          }
-          cp += (keps_ ? link_viscosity(a, f, d, *n) : mu) * 0.5 * (ef + en) * 2.0 / ((hm + hp) * n->h);
-        }
-      }
-      const double diag = rho * ef / dt + bf + cp;
-      m.k_face[a][f] = ef / diag;
-    });
-  }
-  assemble_pressure_matrix(dt);
-}
 
 void FlowSolver::assemble_pressure_matrix(double dt) {
   const Grid& g = grid_;
@@ -446,7 +434,7 @@ void FlowSolver::assemble_pressure_matrix(double dt) {
             lo[a] -= 1;
             const long long ul = cell_unknown_[g.cell(lo[0], lo[1], lo[2])];
             const long long ur = cell_unknown_[g.cell(i, j, k)];
-            const double tf = face_eps(ax, f, i, j, k) * ap[f] * h * h * m.k_face[a][f] / h;
+            const double tf = face_eps_[a][f] * ap[f] * h * h * m.k_face[a][f] / h;
             diag[ul] += tf;
             diag[ur] += tf;
             if (in_place) {
@@ -459,7 +447,7 @@ void FlowSolver::assemble_pressure_matrix(double dt) {
             }
           } else if (t == FaceType::outlet) {
             const long long ul = cell_unknown_[g.cell(i, j, k - 1)];
-            const double tf = face_eps(ax, f, i, j, k) * ap[f] * h * h * m.k_face[a][f] / (0.5 * h);
+            const double tf = face_eps_[a][f] * ap[f] * h * h * m.k_face[a][f] / (0.5 * h);
             diag[ul] += tf;
             m.rhs_boundary[ul] += tf * opt_.outlet_pressure_pa;
           }
@@ -514,7 +502,7 @@ void FlowSolver::assemble_pressure_matrix(double dt) {
 }
 
 void FlowSolver::divergence_of(const std::array<std::vector<double>, 3>& vel, double dt, std::vector<double>& div,
-                               std::vector<double>& abs_sum) const {
+                               std::vector<double>& abs_sum, const std::array<std::vector<double>, 3>* feps) const {
   const Grid& g = grid_;
   const double h = g.dx();
   div.assign(n_unknowns_, 0.0);
@@ -534,8 +522,10 @@ void FlowSolver::divergence_of(const std::array<std::vector<double>, 3>& vel, do
           hi[a] += 1;
           const std::size_t flo = g.face(ax, i, j, k), fhi = g.face(ax, hi[0], hi[1], hi[2]);
           const auto& ap = g.face_open_fraction(ax);
-          const double qlo = face_eps(ax, flo, i, j, k) * ap[flo] * h * h * vel[a][flo];
-          const double qhi = face_eps(ax, fhi, hi[0], hi[1], hi[2]) * ap[fhi] * h * h * vel[a][fhi];
+          const double elo = feps ? (*feps)[a][flo] : face_eps(ax, flo, i, j, k);
+          const double ehi = feps ? (*feps)[a][fhi] : face_eps(ax, fhi, hi[0], hi[1], hi[2]);
+          const double qlo = elo * ap[flo] * h * h * vel[a][flo];
+          const double qhi = ehi * ap[fhi] * h * h * vel[a][fhi];
           if (type_[a][flo] != FaceType::blocked) {
             sum -= qlo;
             abs += std::abs(qlo);
@@ -556,6 +546,7 @@ StepReport FlowSolver::step(double dt) {
     throw std::invalid_argument("flow solver: time step = " + fmt(dt) + " s; must be finite and > 0");
   const Grid& g = grid_;
   const double h = g.dx(), rho = opt_.density_kg_m3, mu = opt_.viscosity_pa_s;
+  auto stage_start = StageClock::now();
   StepReport turb;
   if (keps_) {
     // mu_t from k^n, e^n: the momentum coefficients (and so the projection
@@ -564,8 +555,7 @@ StepReport FlowSolver::step(double dt) {
     matrix_dirty_ = true;
   }
   // The projection coefficients K_f = eps_f / diag_f come out of the
-  // predictor below (the same diag, the same arithmetic as
-  // build_pressure_matrix), so the matrix is assembled after it.
+  // predictor below (its own diagonal), so the matrix is assembled after it.
   const bool new_matrix = matrix_dirty_ || dt != matrix_dt_;
   Impl& m = *impl_;
   if (new_matrix)
@@ -579,6 +569,8 @@ StepReport FlowSolver::step(double dt) {
       const std::size_t fb = g.face(Axis::z, i, j, 0);
       if (type_[2][fb] == FaceType::inlet) vel_[2][fb] = inlet_face_velocity_ / eps_[g.cell(i, j, 0)];
     }
+
+  refresh_face_eps();
 
   // ---- predictor ----
   std::array<std::vector<double>, 3> star = vel_;
@@ -597,30 +589,23 @@ StepReport FlowSolver::step(double dt) {
       int lo[3] = {i, j, k};
       lo[a] -= 1;
       const std::size_t cl = g.cell(lo[0], lo[1], lo[2]), cr = g.cell(i, j, k);
-      const double ef = 0.5 * (eps_[cl] + eps_[cr]);
+      const double ef = face_eps_[a][f];  // interior: 0.5 (eps_l + eps_r)
       const double bf = 0.5 * (beta_[cl] + beta_[cr]);
       const double vpf = 0.5 * (vp_[cl][a] + vp_[cr][a]);
       const double up = vel_[a][f];
-      const auto& nb = nb_[a][f];
-      auto value = [&](const Neighbour& n) {
-        return n.face >= 0 ? vel_[a][static_cast<std::size_t>(n.face)] : (n.face == -2 ? up : 0.0);
-      };
+      const auto& lk = link_[a][f];
+      const double* const va = vel_[a].data();
+      const double* const fe = face_eps_[a].data();
+      auto value = [&](int nf) { return nf >= 0 ? va[nf] : (nf == -2 ? up : 0.0); };
       double cp = 0.0, off = 0.0, conv = 0.0;
       for (int d = 0; d < 3; ++d) {
-        const Neighbour& nm = nb[2 * d];
-        const Neighbour& np = nb[2 * d + 1];
-        const double hm = nm.face == -2 ? h : nm.h, hp = np.face == -2 ? h : np.h;
-        const double um = value(nm), upl = value(np);
+        const double um = value(lk[2 * d].face), upl = value(lk[2 * d + 1].face);
         for (int s = 0; s < 2; ++s) {
-          const Neighbour& n = s ? np : nm;
+          const Link& n = lk[2 * d + s];
           if (n.face == -2) continue;
-          double en = ef;
-          if (n.face >= 0) {
-            int q[3] = {i, j, k};
-            q[d] += s ? 1 : -1;
-            en = face_eps(ax, static_cast<std::size_t>(n.face), q[0], q[1], q[2]);
-          }
-          const double c = (keps_ ? link_viscosity(a, f, d, n) : mu) * 0.5 * (ef + en) * 2.0 / ((hm + hp) * n.h);
+          const double en = n.face >= 0 ? fe[n.face] : ef;
+          const double c = (keps_ ? link_viscosity(a, f, d, nb_[a][f][2 * d + s]) : mu) * 0.5 * (ef + en) * 2.0 /
+                           n.distance_product_m2;
           cp += c;
           off += c * (s ? upl : um);
         }
@@ -644,11 +629,15 @@ StepReport FlowSolver::step(double dt) {
       if (new_matrix) m.k_face[a][f] = ef / diag;
     });
   }
+  const double predictor_s = seconds_since(stage_start);
+  stage_start = StageClock::now();
   if (new_matrix) assemble_pressure_matrix(dt);
+  const double matrix_s = seconds_since(stage_start);
+  stage_start = StageClock::now();
 
   // ---- pressure equation ----
   std::vector<double> div, abs_sum;
-  divergence_of(star, dt_eps, div, abs_sum);
+  divergence_of(star, dt_eps, div, abs_sum, &face_eps_);
   Eigen::VectorXd b = m.rhs_boundary;
   for (std::size_t u = 0; u < n_unknowns_; ++u) b[static_cast<Eigen::Index>(u)] -= div[u];
   Eigen::VectorXd x0(static_cast<Eigen::Index>(n_unknowns_));
@@ -685,6 +674,10 @@ StepReport FlowSolver::step(double dt) {
                              fmt(opt_.pressure_tolerance) + ")");
   for (std::size_t c = 0; c < p_.size(); ++c)
     if (cell_unknown_[c] >= 0) p_[c] = x[cell_unknown_[c]];
+  rep.predictor_s = predictor_s;
+  rep.matrix_s = matrix_s;
+  rep.pressure_solve_s = seconds_since(stage_start);
+  stage_start = StageClock::now();
 
   // ---- projection ----
   double change = 0.0, speed = 0.0;
@@ -717,7 +710,7 @@ StepReport FlowSolver::step(double dt) {
     change = std::max(change, ch);
     speed = std::max(speed, sp);
   }
-  divergence_of(vel_, dt_eps, div, abs_sum);
+  divergence_of(vel_, dt_eps, div, abs_sum, &face_eps_);
   {
     double worst = 0.0, scale = 0.0;
     for (std::size_t u = 0; u < n_unknowns_; ++u) {
@@ -737,6 +730,7 @@ StepReport FlowSolver::step(double dt) {
   eps_old_ = eps_;
   eps_changed_ = false;
   time_ += dt;
+  rep.projection_s = seconds_since(stage_start);
   return rep;
 }
 

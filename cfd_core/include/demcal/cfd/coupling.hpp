@@ -165,7 +165,11 @@ struct ProbeSample {
 struct CouplingTimings {
   double mapping_s = 0.0;     // stencils, solid volume, eps
   double drag_s = 0.0;        // beta_p per particle, cell drag fields, particle forces
-  double gas_solve_s = 0.0;   // FlowSolver::step
+  double gas_solve_s = 0.0;   // FlowSolver::step, split below
+  double gas_predictor_s = 0.0;       // of which: momentum predictor
+  double gas_matrix_s = 0.0;          //   pressure matrix and multigrid refresh
+  double gas_pressure_solve_s = 0.0;  //   pressure PCG
+  double gas_projection_s = 0.0;      //   correction, divergence check, turbulence
   double dem_s = 0.0;         // N DEM steps
   long fluid_steps = 0;
   double total_s() const { return mapping_s + drag_s + gas_solve_s + dem_s; }

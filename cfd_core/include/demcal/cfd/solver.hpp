@@ -130,6 +130,14 @@ struct StepReport {
   // x mu in this step's momentum equation, and the largest mu_t / mu.
   int clipped_eddy_viscosity_cells = 0;
   double max_eddy_viscosity_ratio = 0.0;
+  // Wall time of the step's stages [s] (for the benchmarks' split):
+  // predictor (momentum), matrix (pressure-matrix assembly and multigrid
+  // refresh), pressure solve (right-hand side, PCG, copies), projection
+  // (velocity correction, divergence check, turbulence).
+  double predictor_s = 0.0;
+  double matrix_s = 0.0;
+  double pressure_solve_s = 0.0;
+  double projection_s = 0.0;
 };
 
 // Complete dynamic state of a FlowSolver (checkpoint / restart). Arrays use
@@ -243,9 +251,21 @@ class FlowSolver {
     double wall_cos = 1.0;  // |wall normal . grid line| at the wall point
   };
 
+  // Laminar viscous link of the momentum stencil: the neighbour face (or
+  // -1 wall / -2 zero gradient) and the link's distance product
+  // (h_minus + h_plus) * h_link, precomputed from nb_ in classify().
+  struct Link {
+    double distance_product_m2 = 0.0;
+    int face = -1;
+  };
+
   void classify();
-  void build_pressure_matrix(double dt);     // projection coefficients, then assemble_pressure_matrix
-  void assemble_pressure_matrix(double dt);  // A and the AMG / IC preconditioner from the coefficients
+  // face_eps of every face into face_eps_ (once per step, before the loops
+  // that read it: the predictor, the matrix and the divergence).
+  void refresh_face_eps();
+  // A and the AMG / IC preconditioner from the projection coefficients
+  // K_f = eps_f / diag_f that the predictor leaves in Impl::k_face.
+  void assemble_pressure_matrix(double dt);
   double face_eps(Axis a, std::size_t f, int i, int j, int k) const;
   void setup_turbulence();
   void update_eddy_viscosity(StepReport* rep);
@@ -253,14 +273,18 @@ class FlowSolver {
   // Viscosity on the stencil link from face f (axis a) to neighbour n along
   // axis d (k-epsilon only).
   double link_viscosity(int a, std::size_t f, int d, const Neighbour& n) const;
+  // With feps (face_eps of every face, as refresh_face_eps) the face
+  // values are read, not recomputed.
   void divergence_of(const std::array<std::vector<double>, 3>& vel, double dt, std::vector<double>& div,
-                     std::vector<double>& abs_sum) const;
+                     std::vector<double>& abs_sum, const std::array<std::vector<double>, 3>* feps = nullptr) const;
 
   Grid grid_;
   SolverOptions opt_;
   std::array<std::vector<double>, 3> vel_;
   std::array<std::vector<FaceType>, 3> type_;
   std::array<std::vector<std::array<Neighbour, 6>>, 3> nb_;
+  std::array<std::vector<std::array<Link, 6>>, 3> link_;
+  std::array<std::vector<double>, 3> face_eps_;  // see refresh_face_eps
   std::vector<double> p_;
   std::vector<double> eps_, eps_old_;
   std::vector<double> beta_;
