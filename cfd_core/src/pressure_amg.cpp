@@ -2,6 +2,7 @@
 #include "demcal/cfd/pressure_amg.hpp"
 
 #include <Eigen/SparseCholesky>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -11,16 +12,52 @@ namespace demcal::cfd {
 
 using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
 
+namespace {
+
+// Levels with at least this many unknowns run their sweeps and products on
+// all threads; below it an OpenMP region costs more than the rows.
+constexpr int kParallelRows = 8000;
+
+// y = A x over compressed rows (outer/inner/values of a row-major matrix,
+// or of a column-major one when A is symmetric); each row's sum in storage
+// order, as Eigen's serial product.
+void RowProduct(int n, const int* outer, const int* inner, const double* values, const double* x, double* y) {
+#pragma omp parallel for schedule(static) if (n >= kParallelRows)
+  for (int i = 0; i < n; ++i) {
+    double s = 0.0;
+    for (int k = outer[i]; k < outer[i + 1]; ++k) s += values[k] * x[inner[k]];
+    y[i] = s;
+  }
+}
+
+}  // namespace
+
 struct AggregationAmg::Impl {
   struct Level {
     RowMatrix a;
     Eigen::VectorXd inv_diag;
     std::vector<int> agg;  // unknown -> coarse unknown (empty on the coarsest level)
     int n_coarse = 0;
+    // Value slot of the next level's matrix that each stored entry of this
+    // level's matrix adds to (the Galerkin sum as a scatter; same entries,
+    // same order as Galerkin()'s triplets, so the same sums bit for bit).
+    std::vector<int> galerkin_slot;
+    // Red-black order of the unknowns: colour (i + j + k) mod 2 of the
+    // level's grid coordinates, colour 0 first. A 7-point matrix couples
+    // only unknowns of different colours, and the Galerkin operator of
+    // 2 x 2 x 2 aggregates of a 7-point matrix is 7-point on the aggregate
+    // grid, so the unknowns of one colour are independent on every level.
+    std::vector<int> order;
+    int colour0_count = 0;
   };
   std::vector<Level> levels;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> direct;
   AmgOptions opt;
+  // The column-major pattern Setup was given, and for each of its value
+  // slots the slot of the same entry in level 0's row-major storage: Refresh
+  // with the same pattern copies values instead of converting and sorting.
+  std::vector<int> setup_outer, setup_inner;
+  std::vector<int> row_slot;
 
   static Eigen::VectorXd InverseDiagonal(const RowMatrix& a) {
     Eigen::VectorXd d = Eigen::VectorXd::Zero(a.rows());
@@ -45,9 +82,45 @@ struct AggregationAmg::Impl {
     return c;
   }
 
-  void FactorCoarsest() {
+  // Slot of entry (row, col) in a compressed row-major matrix.
+  static int RowSlot(const RowMatrix& a, int row, int col) {
+    const int* inner = a.innerIndexPtr();
+    const int* outer = a.outerIndexPtr();
+    const int* hit = std::lower_bound(inner + outer[row], inner + outer[row + 1], col);
+    if (hit == inner + outer[row + 1] || *hit != col) throw std::logic_error("AMG: pattern lookup failed");
+    return static_cast<int>(hit - inner);
+  }
+
+  // The scatter maps of Refresh (after the levels are built).
+  void BuildRefreshMaps(const Eigen::SparseMatrix<double>& a) {
+    setup_outer.assign(a.outerIndexPtr(), a.outerIndexPtr() + a.outerSize() + 1);
+    setup_inner.assign(a.innerIndexPtr(), a.innerIndexPtr() + a.nonZeros());
+    row_slot.resize(static_cast<std::size_t>(a.nonZeros()));
+    for (int col = 0; col < a.outerSize(); ++col)
+      for (int k = setup_outer[col]; k < setup_outer[col + 1]; ++k)
+        row_slot[static_cast<std::size_t>(k)] = RowSlot(levels.front().a, setup_inner[k], col);
+    for (std::size_t l = 0; l + 1 < levels.size(); ++l) {
+      Level& L = levels[l];
+      const RowMatrix& c = levels[l + 1].a;
+      L.galerkin_slot.resize(static_cast<std::size_t>(L.a.nonZeros()));
+      for (int i = 0; i < L.a.outerSize(); ++i)
+        for (RowMatrix::InnerIterator it(L.a, i); it; ++it)
+          L.galerkin_slot[static_cast<std::size_t>(&it.value() - L.a.valuePtr())] =
+              RowSlot(c, L.agg[i], L.agg[it.col()]);
+    }
+  }
+
+  bool SamePattern(const Eigen::SparseMatrix<double>& a) const {
+    return a.isCompressed() && a.outerSize() + 1 == static_cast<Eigen::Index>(setup_outer.size()) &&
+           a.nonZeros() == static_cast<Eigen::Index>(setup_inner.size()) &&
+           std::equal(setup_outer.begin(), setup_outer.end(), a.outerIndexPtr()) &&
+           std::equal(setup_inner.begin(), setup_inner.end(), a.innerIndexPtr());
+  }
+
+  void FactorCoarsest(bool analyse) {
     const Eigen::SparseMatrix<double> c = levels.back().a;
-    direct.compute(c);
+    if (analyse) direct.analyzePattern(c);
+    direct.factorize(c);
     if (direct.info() != Eigen::Success) throw std::runtime_error("AMG: coarsest-level factorisation failed");
   }
 
@@ -59,27 +132,44 @@ struct AggregationAmg::Impl {
     }
     const RowMatrix& a = L.a;
     const int n = static_cast<int>(a.rows());
+    const int* outer = a.outerIndexPtr();
+    const int* inner = a.innerIndexPtr();
+    const double* values = a.valuePtr();
     x.setZero(n);
-    auto sweep = [&](bool forward) {
-      for (int q = 0; q < n; ++q) {
-        const int i = forward ? q : n - 1 - q;
+    double* const xv = x.data();
+    // Gauss-Seidel over the unknowns of one colour (independent of each other).
+    auto colour_sweep = [&](int begin, int end) {
+#pragma omp parallel for schedule(static) if (n >= kParallelRows)
+      for (int q = begin; q < end; ++q) {
+        const int i = L.order[q];
         double s = r[i];
         double d = 0.0;
-        for (RowMatrix::InnerIterator it(a, i); it; ++it) {
-          if (it.col() == i) d = it.value();
-          else s -= it.value() * x[it.col()];
+        for (int k = outer[i]; k < outer[i + 1]; ++k) {
+          if (inner[k] == i) d = values[k];
+          else s -= values[k] * xv[inner[k]];
         }
-        x[i] = s / d;
+        xv[i] = s / d;
       }
     };
-    for (int s = 0; s < opt.sweeps; ++s) sweep(true);
-    Eigen::VectorXd res = r - a * x;
+    // Red then black before the coarse correction, black then red after:
+    // the V-cycle stays a symmetric preconditioner.
+    for (int s = 0; s < opt.sweeps; ++s) {
+      colour_sweep(0, L.colour0_count);
+      colour_sweep(L.colour0_count, n);
+    }
+    Eigen::VectorXd res(n);
+    RowProduct(n, outer, inner, values, xv, res.data());
+    res = r - res;
     Eigen::VectorXd rc = Eigen::VectorXd::Zero(L.n_coarse);
     for (int i = 0; i < n; ++i) rc[L.agg[i]] += res[i];
     Eigen::VectorXd xc;
     VCycle(l + 1, rc, xc);
-    for (int i = 0; i < n; ++i) x[i] += opt.coarse_scale * xc[L.agg[i]];
-    for (int s = 0; s < opt.sweeps; ++s) sweep(false);
+#pragma omp parallel for schedule(static) if (n >= kParallelRows)
+    for (int i = 0; i < n; ++i) xv[i] += opt.coarse_scale * xc[L.agg[i]];
+    for (int s = 0; s < opt.sweeps; ++s) {
+      colour_sweep(L.colour0_count, n);
+      colour_sweep(0, L.colour0_count);
+    }
   }
 };
 
@@ -106,6 +196,12 @@ void AggregationAmg::Setup(const Eigen::SparseMatrix<double>& a, const std::vect
     L.inv_diag = Impl::InverseDiagonal(L.a);
     const int n = static_cast<int>(L.a.rows());
     if (n <= options.coarsest_size) break;
+    L.order.clear();
+    for (int colour = 0; colour < 2; ++colour) {
+      for (int u = 0; u < n; ++u)
+        if (((coords[u][0] + coords[u][1] + coords[u][2]) & 1) == colour) L.order.push_back(u);
+      if (colour == 0) L.colour0_count = static_cast<int>(L.order.size());
+    }
     std::unordered_map<long long, int> index;
     index.reserve(static_cast<std::size_t>(n));
     L.agg.resize(static_cast<std::size_t>(n));
@@ -127,20 +223,41 @@ void AggregationAmg::Setup(const Eigen::SparseMatrix<double>& a, const std::vect
     m.levels.back().a = std::move(c);
     coords = std::move(next);
   }
-  m.FactorCoarsest();
+  m.FactorCoarsest(true);
+  m.BuildRefreshMaps(a);
 }
 
 void AggregationAmg::Refresh(const Eigen::SparseMatrix<double>& a) {
   Impl& m = *impl_;
   if (m.levels.empty()) throw std::logic_error("AMG: Refresh before Setup");
   if (a.rows() != m.levels.front().a.rows()) throw std::invalid_argument("AMG: Refresh with a different size");
-  m.levels.front().a = a;
+  if (!m.SamePattern(a)) {  // a new pattern: convert, sum by triplets, analyse again
+    m.levels.front().a = a;
+    for (std::size_t l = 0; l < m.levels.size(); ++l) {
+      Impl::Level& L = m.levels[l];
+      L.inv_diag = Impl::InverseDiagonal(L.a);
+      if (l + 1 < m.levels.size()) m.levels[l + 1].a = Impl::Galerkin(L.a, L.agg, L.n_coarse);
+    }
+    m.FactorCoarsest(true);
+    m.BuildRefreshMaps(a);
+    return;
+  }
+  {
+    double* v0 = m.levels.front().a.valuePtr();
+    const double* va = a.valuePtr();
+    for (std::size_t k = 0; k < m.row_slot.size(); ++k) v0[m.row_slot[k]] = va[k];
+  }
   for (std::size_t l = 0; l < m.levels.size(); ++l) {
     Impl::Level& L = m.levels[l];
     L.inv_diag = Impl::InverseDiagonal(L.a);
-    if (l + 1 < m.levels.size()) m.levels[l + 1].a = Impl::Galerkin(L.a, L.agg, L.n_coarse);
+    if (l + 1 == m.levels.size()) break;
+    RowMatrix& c = m.levels[l + 1].a;
+    double* vc = c.valuePtr();
+    std::fill(vc, vc + c.nonZeros(), 0.0);
+    const double* vf = L.a.valuePtr();
+    for (std::size_t k = 0; k < L.galerkin_slot.size(); ++k) vc[L.galerkin_slot[k]] += vf[k];
   }
-  m.FactorCoarsest();
+  m.FactorCoarsest(false);
 }
 
 bool AggregationAmg::ready() const { return !impl_->levels.empty(); }
@@ -159,7 +276,16 @@ PcgReport AggregationAmg::Solve(const Eigen::SparseMatrix<double>& a, const Eige
     rep.converged = true;
     return rep;
   }
-  Eigen::VectorXd r = b - a * x;
+  // Products over the column-major storage read as rows: A is symmetric.
+  const int n = static_cast<int>(a.rows());
+  auto product = [&](const Eigen::VectorXd& v, Eigen::VectorXd& out) {
+    out.resize(n);
+    RowProduct(n, a.outerIndexPtr(), a.innerIndexPtr(), a.valuePtr(), v.data(), out.data());
+  };
+  if (!a.isCompressed()) throw std::invalid_argument("AMG: Solve needs a compressed matrix");
+  Eigen::VectorXd r;
+  product(x, r);
+  r = b - r;
   double rnorm = r.norm();
   if (rnorm <= tolerance * bnorm) {
     rep.relative_residual = rnorm / bnorm;
@@ -171,7 +297,7 @@ PcgReport AggregationAmg::Solve(const Eigen::SparseMatrix<double>& a, const Eige
   p = z;
   double rz = r.dot(z);
   for (int it = 1; it <= max_iterations; ++it) {
-    ap = a * p;
+    product(p, ap);
     const double pap = p.dot(ap);
     if (!(pap > 0.0)) break;  // breakdown: not positive definite
     const double alpha = rz / pap;
