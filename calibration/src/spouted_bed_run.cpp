@@ -396,9 +396,10 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
         const long builds = dem_sys.neighbor_list().builds() - builds0, dem_steps = dem_sys.step_count() - dem_steps0;
         char buf[320];
         std::snprintf(buf, sizeof buf,
-                      "t = %.3f s of %.3f  U = %.2f m/s  dp = %.1f Pa  [%s]  CG %.0f it/step  DEM list rebuilt every "
-                      "%.1f steps  %.0f s wall, ~%.0f s left",
+                      "t = %.3f s of %.3f  U = %.2f m/s  dp = %.1f Pa  [%s]  CG %.0f it/step  Courant %.2f  DEM list "
+                      "rebuilt every %.1f steps  %.0f s wall, ~%.0f s left",
                       st.time_s, t_end, u, dp, BranchName(branch), cg_n ? double(cg_its) / cg_n : 0.0,
+                      cpl.solver().courant_number(dtf),
                       builds > 0 ? double(dem_steps) / builds : 0.0, el, rate * (t_end - st.time_s));
         cg_its = cg_n = 0;
         builds0 += builds;

@@ -378,12 +378,23 @@ void FlowSolver::refresh_face_eps() {
   }
 }
 
-double FlowSolver::stable_time_step() const {
+double FlowSolver::courant_speed_m_s() const {
   double umax[3] = {0, 0, 0};
-  for (int a = 0; a < 3; ++a)
-    for (double u : vel_[a]) umax[a] = std::max(umax[a], std::abs(u));
-  double speed = umax[0] + umax[1] + umax[2];
-  speed = std::max(speed, std::abs(inlet_face_velocity_));
+  for (int a = 0; a < 3; ++a) {
+    const double* v = vel_[a].data();
+    const long n = static_cast<long>(vel_[a].size());
+    double m = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : m) if (grid_.cell_count() > kParallelCells)
+    for (long f = 0; f < n; ++f) m = std::max(m, std::abs(v[f]));
+    umax[a] = m;
+  }
+  return std::max(umax[0] + umax[1] + umax[2], std::abs(inlet_face_velocity_));
+}
+
+double FlowSolver::courant_number(double dt) const { return dt * courant_speed_m_s() / grid_.dx(); }
+
+double FlowSolver::stable_time_step() const {
+  const double speed = courant_speed_m_s();
   const double h = grid_.dx();
   double dt = opt_.max_time_step_s;
   if (speed > 0.0) dt = std::min(dt, opt_.cfl * h / speed);

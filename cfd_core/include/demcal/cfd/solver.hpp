@@ -190,6 +190,9 @@ class FlowSolver {
   double inlet_velocity() const { return opt_.inlet_velocity_m_s; }
 
   // Largest time step allowed by the CFL and viscous limits (and max_time_step_s).
+  // Courant number dt (max|u| + max|v| + max|w|) / dx of the current
+  // velocity (the speed stable_time_step limits).
+  double courant_number(double dt_s) const;
   double stable_time_step() const;
   // One projection step of size dt_s.
   StepReport step(double dt_s);
@@ -260,6 +263,7 @@ class FlowSolver {
   };
 
   void classify();
+  double courant_speed_m_s() const;  // max|u| + max|v| + max|w| (at least the inlet's)
   // face_eps of every face into face_eps_ (once per step, before the loops
   // that read it: the predictor, the matrix and the divergence).
   void refresh_face_eps();
