@@ -23,6 +23,7 @@ void RegisterFill(CLI::App& app, Common& common, Runner& runner) {
     std::string out_prefix = "out/fill";
     double diameter_m = 0;
     double time_step_s = 0;
+    long long seed = 2026;
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -34,8 +35,11 @@ void RegisterFill(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--out", args->out_prefix, "output prefix: PREFIX_checkpoint.h5, PREFIX_bed.h5/.xmf, PREFIX.json");
   sub->add_option("--diameter-m", args->diameter_m, "particle diameter (coarse-grained runs); default: the set's");
   sub->add_option("--time-step-s", args->time_step_s, "DEM time step (default 1e-5 s)");
-  sub->callback([&common, &runner, args, sub] {
-    runner = [&common, args, sub]() -> int {
+  CLI::Option* seed_opt = sub->add_option("--seed", args->seed,
+                  "seed of the lattice jitter and the top layer's site order (default 2026): another seed is another "
+                  "bed realisation");
+  sub->callback([&common, &runner, args, sub, seed_opt] {
+    runner = [&common, args, sub, seed_opt]() -> int {
       int n = args->particles;
       if (n <= 0) n = calib::ReferenceParticleCount(args->load_g);  // throws InputError for other loads
       const calib::ParameterSet set = calib::LoadParameterSet(args->params);
@@ -44,6 +48,12 @@ void RegisterFill(CLI::App& app, Common& common, Runner& runner) {
       calib::FillOptions o;
       if (args->diameter_m > 0) o.particle_diameter_m = args->diameter_m;
       if (args->time_step_s > 0) o.time_step_s = args->time_step_s;
+      if (seed_opt->count() > 0) {
+        if (args->seed < 0 || args->seed > 4294967295LL)
+          throw InputError("command line", 0, InputError::FieldKind::key, "--seed",
+                                  std::to_string(args->seed), "must be an integer in [0, 4294967295]");
+        o.seed = static_cast<unsigned>(args->seed);
+      }
       o.checkpoint_path = args->out_prefix + "_checkpoint.h5";
       o.snapshot_prefix = args->out_prefix + "_bed";
       o.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
