@@ -45,6 +45,10 @@ target_link_libraries(demcal_cfd PUBLIC demcal_dem)
 file(GLOB CALIB_SOURCES CONFIGURE_DEPENDS calibration/src/*.cpp)
 add_library(demcal_calib STATIC ${CALIB_SOURCES})
 target_include_directories(demcal_calib PUBLIC calibration/include)
+# Where the shipped data lie (the default geometry and reference case):
+# the source tree as CMake saw it, absolute whatever the compiler was given
+# (__FILE__ is relative when a compiler launcher such as ccache rewrites paths).
+target_compile_definitions(demcal_calib PRIVATE DEMCAL_SOURCE_TREE="${CMAKE_SOURCE_DIR}")
 target_link_libraries(demcal_calib PUBLIC demcal_cfd Ceres::ceres NLopt::nlopt
   tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 if(MPI_CXX_FOUND)

@@ -228,11 +228,7 @@ std::string DefaultReferenceCasePath() {
   if (const char* file = std::getenv("DEMCAL_REFERENCE_CASE"); file && *file) return file;
   if (const char* dir = std::getenv("DEMCAL_DATA_DIR"); dir && *dir)
     return (std::filesystem::path(dir) / "reference_case.toml").string();
-  // This file is calibration/src/reference_case.cpp in the source tree.
-  const std::filesystem::path here(__FILE__);
-  return (here.parent_path().parent_path().parent_path() / "experiments_data" /
-          "reference_case.toml")
-      .string();
+  return (std::filesystem::path(DEMCAL_SOURCE_TREE) / "experiments_data" / "reference_case.toml").string();
 }
 
 const ReferenceCase& DefaultReferenceCase() {

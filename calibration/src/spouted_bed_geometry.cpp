@@ -288,9 +288,7 @@ SpoutedBedGeometry LoadSpoutedBedGeometry(const std::string& path) {
 
 std::string DefaultSpoutedBedGeometryPath() {
   if (const char* f = std::getenv("DEMCAL_SPOUTED_BED_GEOMETRY"); f && *f) return f;
-  const std::filesystem::path here(__FILE__);  // calibration/src/spouted_bed_geometry.cpp
-  return (here.parent_path().parent_path().parent_path() / "experiments_data" / "spouted_bed" / "geometry.toml")
-      .string();
+  return (std::filesystem::path(DEMCAL_SOURCE_TREE) / "experiments_data" / "spouted_bed" / "geometry.toml").string();
 }
 
 std::unique_ptr<dem::RevolutionWall> MakeVesselWall(const SpoutedBedGeometry& g, int material) {
