@@ -1,17 +1,27 @@
 // demcal spout: CFD-DEM characteristic curve and minimum spouting velocity of
 // the conical spouted bed for one load and one parameter set (issue 6).
+#include <omp.h>
+
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <string>
+#include <thread>
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
 #include "demcal/calib/input_error.hpp"
 #include "demcal/calib/parameter_set.hpp"
 #include "demcal/calib/spouted_bed_geometry.hpp"
+#include "demcal/calib/spout_holds.hpp"
 #include "demcal/calib/spouted_bed_run.hpp"
+
+#ifdef DEMCAL_HAVE_MPI
+#include <mpi.h>
+#endif
 
 namespace demcal::app {
 namespace {
@@ -31,6 +41,80 @@ std::string SpoutPlotScript() {
   const std::filesystem::path geo(calib::DefaultSpoutedBedGeometryPath());
   return (geo.parent_path().parent_path().parent_path() / "scripts" / "plot_spout.py").string();
 }
+
+// ---- --protocol holds (issue 12)
+
+// MPI as in cmd_sensitivity.cpp (the same small class: MPI_Init/Finalize in
+// the app, the library sees rank, size and a barrier). Without an MPI
+// launcher the study runs serially and MPI is not touched.
+bool LaunchedByMpirun() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "PMI_RANK"})
+    if (std::getenv(v)) return true;
+  return false;
+}
+class HoldsProcessGroup {
+ public:
+  HoldsProcessGroup() {
+#ifdef DEMCAL_HAVE_MPI
+    if (LaunchedByMpirun()) {
+      int initialised = 0;
+      MPI_Initialized(&initialised);
+      if (!initialised) {
+        MPI_Init(nullptr, nullptr);
+        owns_ = true;
+      }
+      MPI_Comm_rank(MPI_COMM_WORLD, &comm_.rank);
+      MPI_Comm_size(MPI_COMM_WORLD, &comm_.size);
+      comm_.barrier = [] { MPI_Barrier(MPI_COMM_WORLD); };
+      mpi_ = true;
+    }
+#endif
+  }
+  ~HoldsProcessGroup() {
+#ifdef DEMCAL_HAVE_MPI
+    if (owns_) MPI_Finalize();
+#endif
+  }
+  HoldsProcessGroup(const HoldsProcessGroup&) = delete;
+  HoldsProcessGroup& operator=(const HoldsProcessGroup&) = delete;
+  const calib::StudyComm& comm() const { return comm_; }
+  bool mpi() const { return mpi_; }
+  [[noreturn]] void Abort(int code) {
+#ifdef DEMCAL_HAVE_MPI
+    if (mpi_) MPI_Abort(MPI_COMM_WORLD, code);
+#endif
+    std::exit(code);
+  }
+  void Barrier() const {
+    if (comm_.size > 1 && comm_.barrier) comm_.barrier();
+  }
+
+ private:
+  calib::StudyComm comm_;
+  bool owns_ = false;
+  bool mpi_ = false;
+};
+
+std::string HoldsPlotScript() {
+  if (const char* s = std::getenv("DEMCAL_SPOUT_HOLDS_PLOT_SCRIPT"); s && *s) return s;
+  const std::filesystem::path geo(calib::DefaultSpoutedBedGeometryPath());
+  return (geo.parent_path().parent_path().parent_path() / "scripts" / "plot_spout_holds.py").string();
+}
+
+InputError HoldsOption(const std::string& option, const std::string& value, const std::string& rule) {
+  return InputError("command line", 0, InputError::FieldKind::key, option, value, rule);
+}
+
+struct HoldsArgs {
+  int max_holds = 12;
+  double period = 0.1, settle = 0.3, develop_u = 0, develop_time = 0.5, start_spacing = 0.05, resolution = 0.5;
+  double fountain_height = 0.01, stationarity_z = 2.0;
+  int window_blocks = 10, extension_blocks = 5, start_states = 3, stop_after_rounds = 0, batch = 0;
+  std::string model = "spout";
+  double synthetic_u50 = 12.0, synthetic_s = 0.3, synthetic_delay = 0;
+  unsigned long long synthetic_seed = 1;
+};
+
 // --reanalyse DIR: calib::ReanalyseSpoutRun, then the same summary line as a run.
 int Reanalyse(const Common& common, const std::string& dir, double jump, int closed_bins) {
   const nlohmann::json j = nlohmann::json::parse(calib::ReanalyseSpoutRun(dir, jump, closed_bins));
@@ -44,6 +128,186 @@ int Reanalyse(const Common& common, const std::string& dir, double jump, int clo
                Pressure(Value(j["dp_stable_pa"])).c_str(), j.value("notes", "").c_str());
   EmitJson(common, j);
   return 0;
+}
+
+// The holds study: developed-spouting start (rank 0), holds over the ranks,
+// then (rank 0) the fits, result.json, holds.csv and the plot.
+int RunHolds(const Common& common, const calib::ParameterSet& set, const calib::SpoutedBedGeometry& g,
+             calib::SpoutRunOptions o, const HoldsArgs& h, const std::string& params_path, bool quick, bool no_plots) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  if (h.max_holds < 2) throw HoldsOption("--max-holds", std::to_string(h.max_holds), "must be >= 2");
+  if (!(h.period > 0)) throw HoldsOption("--hold-period", FormatNumberForMessage(h.period), "must be > 0");
+  if (!(h.settle >= 0)) throw HoldsOption("--hold-settle", FormatNumberForMessage(h.settle), "must be >= 0");
+  if (h.window_blocks < 4) throw HoldsOption("--hold-blocks", std::to_string(h.window_blocks), "must be >= 4");
+  if (h.extension_blocks < 0)
+    throw HoldsOption("--hold-extension-blocks", std::to_string(h.extension_blocks), "must be >= 0");
+  if (h.batch < 0) throw HoldsOption("--hold-batch", std::to_string(h.batch), "must be >= 0 (0: the number of ranks)");
+  if (h.start_states < 1) throw HoldsOption("--start-states", std::to_string(h.start_states), "must be >= 1");
+  if (!(h.resolution > 0)) throw HoldsOption("--resolution", FormatNumberForMessage(h.resolution), "must be > 0");
+  if (!(h.fountain_height > 0))
+    throw HoldsOption("--fountain-height-m", FormatNumberForMessage(h.fountain_height), "must be > 0");
+  if (h.model != "spout" && h.model != "synthetic")
+    throw HoldsOption("--model", "\"" + h.model + "\"", "must be spout or synthetic");
+  calib::HoldDesign d;
+  d.u_low_m_s = o.u_low_m_s;
+  d.u_high_m_s = o.u_high_m_s;
+  if (!(d.u_low_m_s > 0 && d.u_high_m_s > d.u_low_m_s))
+    throw HoldsOption("--u-high", FormatNumberForMessage(d.u_high_m_s),
+                      "must be above --u-low = " + FormatNumberForMessage(d.u_low_m_s) + " (> 0)");
+  d.u_min_m_s = std::min(3.0, d.u_low_m_s);
+  d.u_max_m_s = std::max(25.0, d.u_high_m_s);
+  d.resolution_m_s = h.resolution;
+  d.max_holds = h.max_holds;
+  d.n_start_states = h.start_states;
+
+  HoldsProcessGroup group;
+  const calib::StudyComm& comm = group.comm();
+  if (comm.size > 1 && common.threads <= 0) omp_set_num_threads(std::max(1, omp_get_num_procs() / comm.size));
+  const int rank = comm.rank;
+  std::filesystem::create_directories(o.out_dir);
+  o.resume = true;  // a rerun of the same command continues the study
+  o.write_fields = false;
+  o.log = [rank](const std::string& s) { std::fprintf(stderr, "  [rank %d] %s\n", rank, s.c_str()); };
+
+  calib::SpoutStart start;
+  calib::SpoutHoldOptions ho;
+  ho.period_s = h.period;
+  ho.settle_s = h.settle;
+  ho.window_blocks = h.window_blocks;
+  ho.max_extension_blocks = h.extension_blocks;
+  ho.thresholds.fountain_height_m = h.fountain_height;
+  ho.thresholds.channel_solid_fraction = o.channel_solid_fraction;
+  ho.thresholds.dp_jump_fraction = o.dp_jump_fraction;
+  ho.thresholds.stationarity_z = h.stationarity_z;
+  calib::HoldEvaluator evaluate;
+  try {
+    if (h.model == "spout") {
+      calib::SpoutStartOptions so;
+      so.u_develop_m_s = h.develop_u > 0 ? h.develop_u : o.u_high_m_s;
+      so.develop_time_s = h.develop_time;
+      so.reference_average_s = std::min(0.6 * h.develop_time, 3 * h.period);
+      so.n_start_states = h.start_states;
+      so.start_spacing_s = h.start_spacing;
+      if (rank == 0) start = calib::PrepareSpoutStart(set, g, o, so);
+      group.Barrier();
+      if (rank != 0) start = calib::LoadSpoutStart(o.out_dir);
+      if (rank == 0)
+        std::fprintf(stderr,
+                     "demcal spout --protocol holds: start at %.2f m/s, stable dp %.1f Pa (sd %.1f), static surface "
+                     "%.4f m, %zu start states\n",
+                     start.u_develop_m_s, start.dp_reference_pa, start.dp_reference_sd_pa, start.static_surface_z_m,
+                     start.checkpoints.size());
+      evaluate = [&set, &g, o, start, ho](const calib::HoldPlanItem& it) {
+        return calib::RunSpoutHold(set, g, o, start, ho, it);
+      };
+    } else {
+      const calib::HoldEvaluator f = calib::SyntheticHoldEvaluator(h.synthetic_u50, h.synthetic_s, h.synthetic_seed);
+      const double delay = h.synthetic_delay;
+      evaluate = [f, delay](const calib::HoldPlanItem& it) {
+        if (delay > 0) std::this_thread::sleep_for(std::chrono::duration<double>(delay));
+        return f(it);
+      };
+    }
+    calib::HoldStudyOptions so;
+    so.out_dir = o.out_dir;
+    so.stop_after_rounds = h.stop_after_rounds;
+    so.batch = h.batch;
+    so.log = [](const std::string& s) { std::fprintf(stderr, "demcal spout --protocol holds: %s\n", s.c_str()); };
+    const calib::HoldStudyReport rep = calib::RunHoldStudy(d, evaluate, comm, so);
+    std::fprintf(stderr, "demcal spout --protocol holds: rank %d computed %d hold%s (%d found finished)\n", rank,
+                 rep.n_computed, rep.n_computed == 1 ? "" : "s", rep.n_done_before);
+    if (rank != 0) return 0;
+    const auto& recs = rep.records;
+    calib::WriteHoldsCsv(recs, o.out_dir + "/holds.csv");
+    double sim = h.model == "spout" ? start.simulated_time_s : 0.0, hold_wall = 0;
+    for (const auto& r : recs) sim += r.duration_s, hold_wall += r.wall_s;
+    const double measured = o.load_g == 400 ? 14.83 : o.load_g == 300 ? 13.21 : 11.83;
+    const double paper_cfd = o.load_g == 400 ? 14.7 : o.load_g == 300 ? 12.3 : 9.4;
+    nlohmann::json j;
+    j["protocol"] = "holds";
+    j["complete"] = rep.complete;
+    j["model"] = h.model;
+    j["load_g"] = o.load_g;
+    j["parameter_set"] = params_path;
+    j["reduced_run"] = o.coarse_grain_ratio > 1.0;
+    j["coarse_grain_ratio"] = o.coarse_grain_ratio;
+    j["drag_law"] = o.drag_law;
+    j["turbulence_model"] = o.turbulence_model;
+    j["u_ms_estimates"] = nlohmann::json::parse(calib::UmsEstimatesJson(recs, d.fit));
+    j["n_holds"] = recs.size();
+    j["n_holds_computed_this_run_rank0"] = rep.n_computed;
+    j["n_holds_found_finished"] = rep.n_done_before;
+    j["ranks"] = comm.size;
+    j["holds_per_round"] = h.batch > 0 ? h.batch : comm.size;
+    j["mpi"] = group.mpi();
+    j["simulated_time_s"] = sim;
+    j["hold_wall_time_s_sum"] = hold_wall;
+    j["wall_time_s_this_run"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    j["reference_measured_u_ms_m_s"] = measured;
+    j["reference_paper_cfd_dem_u_ms_m_s"] = paper_cfd;
+    j["design"] = {{"u_low_m_s", d.u_low_m_s}, {"u_high_m_s", d.u_high_m_s}, {"u_min_m_s", d.u_min_m_s},
+                   {"u_max_m_s", d.u_max_m_s}, {"resolution_m_s", d.resolution_m_s}, {"max_holds", d.max_holds},
+                   {"n_start_states", d.n_start_states}, {"primary_criterion", calib::kHoldCriteria[d.primary]}};
+    j["hold"] = {{"pulsation_period_s", h.period},
+                 {"pulsation_period_status",
+                  "assumed: about 0.1 s seen in the pressure signal of our own full-scale and quick runs "
+                  "(docs/validation.md); not a published value"},
+                 {"settle_s", h.settle},
+                 {"window_blocks", h.window_blocks},
+                 {"max_extension_blocks", h.extension_blocks},
+                 {"stationarity_z", h.stationarity_z}};
+    j["criteria"] = {{"fountain_height_m", h.fountain_height},
+                     {"fountain_mass_fraction", ho.fountain_mass_fraction},
+                     {"channel_solid_fraction", o.channel_solid_fraction},
+                     {"dp_jump_fraction", o.dp_jump_fraction}};
+    if (h.model == "spout")
+      j["start"] = {{"u_develop_m_s", start.u_develop_m_s},       {"dp_reference_pa", start.dp_reference_pa},
+                    {"dp_reference_sd_pa", start.dp_reference_sd_pa}, {"static_surface_z_m", start.static_surface_z_m},
+                    {"bed_mass_kg", start.bed_mass_kg},             {"simulated_time_s", start.simulated_time_s},
+                    {"wall_time_s", start.wall_time_s},             {"times_s", start.times_s}};
+    j["out_dir"] = o.out_dir;
+    j["holds_csv"] = o.out_dir + "/holds.csv";
+    {
+      std::ofstream f(o.out_dir + "/result.json.tmp");
+      f << j.dump(2) << "\n";
+    }
+    std::filesystem::rename(o.out_dir + "/result.json.tmp", o.out_dir + "/result.json");
+    if (!no_plots) {
+      const std::string cmd = "/usr/bin/python3 '" + HoldsPlotScript() + "' '" + o.out_dir + "' > '" + o.out_dir +
+                              "/plot.log' 2>&1";
+      if (std::system(cmd.c_str()) == 0) {
+        j["plot_png"] = o.out_dir + "/p_spouting.png";
+      } else {
+        j["plot_png"] = nullptr;
+        j["plot_note"] = "no PNG: /usr/bin/python3 with matplotlib not available or the plot failed (" + o.out_dir +
+                         "/plot.log); the data are in holds.csv and result.json";
+      }
+      std::ofstream f(o.out_dir + "/result.json.tmp");
+      f << j.dump(2) << "\n";
+      f.close();
+      std::filesystem::rename(o.out_dir + "/result.json.tmp", o.out_dir + "/result.json");
+    }
+    for (const auto& e : j["u_ms_estimates"]) {
+      if (e["u_ms_m_s"].is_number())
+        std::fprintf(stderr, "  U_ms %-8s %.2f m/s, 95 %% [%.2f, %.2f], width %.2f m/s, %d holds\n",
+                     e["criterion"].get<std::string>().c_str(), e["u_ms_m_s"].get<double>(),
+                     e["ci95_m_s"][0].get<double>(), e["ci95_m_s"][1].get<double>(),
+                     e["transition_width_m_s"].get<double>(), e["n_holds"].get<int>());
+      else
+        std::fprintf(stderr, "  U_ms %-8s null: %s\n", e["criterion"].get<std::string>().c_str(),
+                     e.value("reason", "").c_str());
+    }
+    std::fprintf(stderr, "demcal spout --protocol holds: %d g%s, %zu holds, %.2f s simulated; measured U_ms %.2f m/s\n",
+                 o.load_g, quick ? " QUICK (reduced)" : "", recs.size(), sim, measured);
+    EmitJson(common, j);
+    return rep.complete ? 0 : 3;
+  } catch (const std::exception& e) {
+    if (comm.size > 1) {
+      std::fprintf(stderr, "demcal: rank %d: %s\n", rank, e.what());
+      group.Abort(1);
+    }
+    throw;
+  }
 }
 }  // namespace
 
@@ -59,6 +323,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
     std::vector<double> velocities;
     std::string reanalyse;
     int closed_bins = 0;
+    HoldsArgs holds;
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -69,7 +334,32 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   sub->add_flag("--quick", a->quick,
                 "REDUCED run: coarse-grained parcels (1.5 d, 1/3.4 of the particles), ramp 8-19-8 m/s at 15 m/s2 "
                 "(docs/spouted_bed.md gives its measured run time)");
-  sub->add_option("--protocol", a->protocol, "ramp (rising then falling, default), falling, or points");
+  sub->add_option("--protocol", a->protocol,
+                  "ramp (rising then falling, default), falling, points, or holds (U_ms with a 95 % interval from "
+                  "holds of the inlet velocity; docs/spouted_bed.md section 9)");
+  sub->add_option("--max-holds", a->holds.max_holds, "holds: number of holds of the study (default 12)");
+  sub->add_option("--hold-period", a->holds.period,
+                  "holds: ASSUMED pulsation period = block length (s; default 0.1)");
+  sub->add_option("--hold-settle", a->holds.settle, "holds: discarded after the step to U (s; default 0.3)");
+  sub->add_option("--hold-blocks", a->holds.window_blocks, "holds: averaging window in periods (default 10)");
+  sub->add_option("--hold-extension-blocks", a->holds.extension_blocks,
+                  "holds: periods a non-stationary window may be extended by (default 5)");
+  sub->add_option("--develop-u", a->holds.develop_u, "holds: inlet velocity of the developed spout (default --u-high)");
+  sub->add_option("--develop-time", a->holds.develop_time, "holds: developed spouting from the static bed (s; default 0.5)");
+  sub->add_option("--start-states", a->holds.start_states, "holds: perturbed start states (default 3)");
+  sub->add_option("--start-spacing", a->holds.start_spacing, "holds: time between start states (s; default 0.05)");
+  sub->add_option("--resolution", a->holds.resolution, "holds: bisection stops at this gap (m/s; default 0.5)");
+  sub->add_option("--fountain-height-m", a->holds.fountain_height,
+                  "holds: fountain criterion threshold (m above the static surface; default 0.01)");
+  sub->add_option("--stationarity-z", a->holds.stationarity_z,
+                  "holds: halves agree within z combined standard errors (default 2)");
+  sub->add_option("--model", a->holds.model, "holds: spout (CFD-DEM, default) or synthetic (test classifier)")->group("");
+  sub->add_option("--synthetic-u50", a->holds.synthetic_u50, "test only")->group("");
+  sub->add_option("--synthetic-width", a->holds.synthetic_s, "test only: logistic scale s")->group("");
+  sub->add_option("--synthetic-seed", a->holds.synthetic_seed, "test only")->group("");
+  sub->add_option("--synthetic-delay-s", a->holds.synthetic_delay, "test only: sleep per hold")->group("");
+  sub->add_option("--hold-batch", a->holds.batch, "holds: holds per round of the design (default: the number of MPI ranks)");
+  sub->add_option("--stop-after-rounds", a->holds.stop_after_rounds, "holds: stop after N rounds (exit 3; rerun resumes)");
   sub->add_option("--velocities", a->velocities, "points protocol: inlet velocities (m/s)")->delimiter(',');
   sub->add_option("--u-low", a->u_low, "ramp: lowest inlet velocity (m/s)");
   sub->add_option("--u-high", a->u_high, "ramp: highest inlet velocity (m/s)");
@@ -110,13 +400,17 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
       if (!a->reanalyse.empty()) return Reanalyse(common, a->reanalyse, a->jump, a->closed_bins);
       calib::SpoutRunOptions o = a->quick ? calib::QuickSpoutOptions(a->load_g) : calib::SpoutRunOptions{};
       o.load_g = a->load_g;
-      if (!a->protocol.empty()) {
+      const bool holds = a->protocol == "holds";
+      if (holds) {
+        o.u_low_m_s = 8.0;    // the ramp's range: the first bracket
+        o.u_high_m_s = 19.0;
+      } else if (!a->protocol.empty()) {
         if (a->protocol == "ramp") o.protocol = calib::SpoutProtocol::ramp;
         else if (a->protocol == "falling") o.protocol = calib::SpoutProtocol::falling;
         else if (a->protocol == "points") o.protocol = calib::SpoutProtocol::points;
         else
           throw InputError("command line", 0, InputError::FieldKind::key, "--protocol", a->protocol,
-                           "must be ramp, falling or points");
+                           "must be ramp, falling, points or holds");
       } else if (!a->quick) {
         o.protocol = calib::SpoutProtocol::ramp;
       }
@@ -148,13 +442,21 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
       o.turbulence_model = a->turbulence;
       o.pressure_solver = a->pressure_solver;
       o.bed_checkpoint = a->bed;
-      o.out_dir = !a->out.empty() ? a->out : "out/spout_" + std::to_string(a->load_g) + "g" + (a->quick ? "_quick" : "");
+      o.out_dir = !a->out.empty() ? a->out
+                                  : "out/spout_" + std::to_string(a->load_g) + "g" + (holds ? "_holds" : "") +
+                                        (a->quick ? "_quick" : "");
       o.resume = a->resume;
       o.write_fields = !a->no_fields;
       o.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
       const calib::ParameterSet set = calib::LoadParameterSet(a->params);
       const calib::SpoutedBedGeometry g =
           calib::LoadSpoutedBedGeometry(a->geometry.empty() ? calib::DefaultSpoutedBedGeometryPath() : a->geometry);
+      if (holds) {
+        if (a->quick)
+          std::fprintf(stderr, "demcal spout --quick --protocol holds: REDUCED RUN (coarse-grain ratio %.2f)\n",
+                       o.coarse_grain_ratio);
+        return RunHolds(common, set, g, o, a->holds, a->params, a->quick, a->no_plots);
+      }
       if (a->quick)
         std::fprintf(stderr,
                      "demcal spout --quick: REDUCED RUN (coarse-grain ratio %.2f, fast ramps); not the full-scale "

@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <array>
 #include <fstream>
+#include <functional>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -815,6 +817,344 @@ std::string ReanalyseSpoutRun(const std::string& dir, double dp_jump_fraction, i
   const std::string text = j.dump(2);
   WriteFileAtomically(rpath, text + "\n");
   return text;
+}
+
+}  // namespace demcal::calib
+
+// ---------------------------------------------------------------------------
+// Holds (issue 12): developed-spouting start states and one hold.
+namespace demcal::calib {
+
+double ChannelBottleneck(const std::vector<double>& phi, int nx, int nz, int k_bed0, const std::vector<char>& inside) {
+  if (phi.size() != static_cast<std::size_t>(nx) * nz || inside.size() != phi.size())
+    throw std::invalid_argument("ChannelBottleneck: plane sizes do not match nx * nz");
+  // Widest-path (minimax) Dijkstra from the top row.
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> best(phi.size(), inf);
+  using Item = std::pair<double, int>;
+  std::vector<Item> heap;
+  auto push = [&](double v, int id) {
+    heap.emplace_back(v, id);
+    std::push_heap(heap.begin(), heap.end(), std::greater<>());
+  };
+  for (int i = 0; i < nx; ++i) {
+    const int id = (nz - 1) * nx + i;
+    if (inside[id]) best[id] = phi[id], push(phi[id], id);
+  }
+  while (!heap.empty()) {
+    std::pop_heap(heap.begin(), heap.end(), std::greater<>());
+    const auto [v, id] = heap.back();
+    heap.pop_back();
+    if (v > best[id]) continue;
+    const int i = id % nx, k = id / nx;
+    if (k == k_bed0) return v;
+    const int di[4] = {1, -1, 0, 0}, dk[4] = {0, 0, 1, -1};
+    for (int q = 0; q < 4; ++q) {
+      const int a = i + di[q], b = k + dk[q];
+      if (a < 0 || a >= nx || b < k_bed0 || b >= nz) continue;
+      const int n = b * nx + a;
+      if (!inside[n]) continue;
+      const double w = std::max(v, phi[n]);
+      if (w < best[n]) best[n] = w, push(w, n);
+    }
+  }
+  return inf;
+}
+
+namespace {
+
+std::vector<char> PlaneInside(const cfd::Grid& g, const SpoutedBedGeometry& geo) {
+  const int nx = g.nx(), nz = g.nz();
+  std::vector<char> inside(static_cast<std::size_t>(nx) * nz, 0);
+  for (int k = 0; k < nz; ++k)
+    for (int i = 0; i < nx; ++i) {
+      const Eigen::Vector3d c = g.cell_centre(i, g.ny() / 2, k);
+      inside[static_cast<std::size_t>(k) * nx + i] = std::abs(c.x()) < geo.RadiusAt_m(c.z()) && c.z() > geo.bed_bottom_z_m;
+    }
+  return inside;
+}
+
+nlohmann::json StartToJson(const SpoutStart& s) {
+  return {{"checkpoints", s.checkpoints},
+          {"times_s", s.times_s},
+          {"dp_reference_pa", s.dp_reference_pa},
+          {"dp_reference_sd_pa", s.dp_reference_sd_pa},
+          {"static_surface_z_m", s.static_surface_z_m},
+          {"bed_mass_kg", s.bed_mass_kg},
+          {"simulated_time_s", s.simulated_time_s},
+          {"wall_time_s", s.wall_time_s},
+          {"u_develop_m_s", s.u_develop_m_s}};
+}
+
+// Fountain statistics of one sample: mass of the spout-region particles
+// (r < radius) with centres above surface + margin, and the fountain height:
+// the level above the static surface with `top_mass` of spout-region
+// particle mass above it (0 when less than that lies above the surface).
+void FountainSample(const dem::ParticleArrays& p, double surface_z, double radius, double margin, double top_mass,
+                    double* height, double* mass_above) {
+  std::vector<std::pair<double, double>> zm;  // (z, m) above the surface in the spout region
+  double m_above = 0;
+  const double r2 = radius * radius;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const auto& x = p.position_m[i];
+    if (x.z() <= surface_z || x.x() * x.x() + x.y() * x.y() >= r2) continue;
+    zm.emplace_back(x.z(), p.mass_kg[i]);
+    if (x.z() > surface_z + margin) m_above += p.mass_kg[i];
+  }
+  std::sort(zm.begin(), zm.end(), [](auto& a, auto& b) { return a.first > b.first; });
+  double cum = 0, h = 0;
+  for (const auto& [z, m] : zm) {
+    cum += m;
+    if (cum >= top_mass) {
+      h = z - surface_z;
+      break;
+    }
+  }
+  *height = h;
+  *mass_above = m_above;
+}
+
+}  // namespace
+
+SpoutStart LoadSpoutStart(const std::string& out_dir) {
+  const std::string path = out_dir + "/start/start.json";
+  std::ifstream f(path);
+  if (!f) throw InputError::File(path, 0, "not found: the developed-spouting start has not been made");
+  try {
+    const nlohmann::json j = nlohmann::json::parse(f);
+    SpoutStart s;
+    s.checkpoints = j.at("checkpoints").get<std::vector<std::string>>();
+    s.times_s = j.at("times_s").get<std::vector<double>>();
+    s.dp_reference_pa = j.at("dp_reference_pa");
+    s.dp_reference_sd_pa = j.at("dp_reference_sd_pa");
+    s.static_surface_z_m = j.at("static_surface_z_m");
+    s.bed_mass_kg = j.at("bed_mass_kg");
+    s.simulated_time_s = j.at("simulated_time_s");
+    s.wall_time_s = j.at("wall_time_s");
+    s.u_develop_m_s = j.at("u_develop_m_s");
+    return s;
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError::File(path, 0, std::string("not a start record: ") + e.what());
+  }
+}
+
+SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o0,
+                             const SpoutStartOptions& so) {
+  namespace fs = std::filesystem;
+  SpoutRunOptions o = o0;
+  o.protocol = SpoutProtocol::falling;
+  o.u_high_m_s = so.u_develop_m_s;
+  o.u_low_m_s = std::min(o.u_low_m_s, 0.5 * so.u_develop_m_s);
+  Validate(o);
+  if (!(so.develop_time_s > 0)) throw OptionError("develop_time_s", Num(so.develop_time_s), "must be > 0");
+  if (!(so.reference_average_s > 0 && so.reference_average_s <= so.develop_time_s))
+    throw OptionError("reference_average_s", Num(so.reference_average_s), "must be in (0, develop_time_s]");
+  if (so.n_start_states < 1) throw OptionError("n_start_states", std::to_string(so.n_start_states), "must be >= 1");
+  if (!(so.start_spacing_s > 0)) throw OptionError("start_spacing_s", Num(so.start_spacing_s), "must be > 0");
+  if (o.out_dir.empty()) throw OptionError("out_dir", "\"\"", "the holds need an output folder");
+  const std::string dir = o.out_dir + "/start";
+  fs::create_directories(dir);
+  if (o.resume && fs::exists(dir + "/start.json")) {
+    SpoutStart s = LoadSpoutStart(o.out_dir);
+    bool ok = static_cast<int>(s.checkpoints.size()) == so.n_start_states;
+    for (const auto& c : s.checkpoints) ok = ok && fs::exists(c + ".dem.h5");
+    if (ok) {
+      if (o.log) o.log("developed-spouting start read from " + dir + "/start.json");
+      return s;
+    }
+  }
+  const auto wall0 = Clock::now();
+  std::string bed = o.bed_checkpoint;
+  if (bed.empty()) {
+    bed = o.out_dir + "/bed_checkpoint.h5";
+    if (!(o.resume && fs::exists(bed))) {
+      FillOptions f = FillOptionsFor(set, o);
+      f.checkpoint_path = bed;
+      f.log = o.log;
+      const FillResult fr = FillSpoutedBed(set, geo, ParticleCount(o), f);
+      if (o.log)
+        o.log("bed filled: height " + Num(fr.bed_height_m * 100) + " cm" + (fr.settled ? "" : " (NOT settled)"));
+      WriteFileAtomically(o.out_dir + "/bed_fill.json", FillResultJson(fr) + "\n");
+    }
+  } else if (!fs::exists(bed)) {
+    throw OptionError("bed_checkpoint", "\"" + bed + "\"", "file not found (make one with `demcal fill`)");
+  }
+  Model m = BuildModel(set, geo, o);
+  dem::ReadCheckpoint(*m.scene.system, bed);
+  SpoutStart s;
+  s.u_develop_m_s = so.u_develop_m_s;
+  s.static_surface_z_m = geo.bed_bottom_z_m + MeasureBed(*m.scene.system, geo).height_m;
+  for (double mk : m.scene.system->particles().mass_kg) s.bed_mass_kg += mk;
+  cfd::CfdDemCoupling& cpl = *m.coupling;
+  const cfd::Grid& g = cpl.solver().grid();
+  const double z_high = g.origin().z() + (g.nz() - 0.5) * g.dx();
+  const double dtf = cpl.fluid_time_step_s();
+  const long n_dev = std::lround(so.develop_time_s / dtf), n_ref = std::lround(so.reference_average_s / dtf);
+  const long n_space = std::max(1L, std::lround(so.start_spacing_s / dtf));
+  double sum = 0, sq = 0;
+  long n = 0;
+  long step = 0;
+  auto save = [&](int k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "/state_%d", k);
+    cpl.WriteCheckpoint(dir + name);
+    s.checkpoints.push_back(dir + name);
+    s.times_s.push_back(step * dtf);
+  };
+  const long n_total = n_dev + (so.n_start_states - 1) * n_space;
+  cpl.solver().set_inlet_velocity(so.u_develop_m_s);
+  for (step = 1; step <= n_total; ++step) {
+    cpl.Step();
+    const double dp = cpl.FrictionalPressureDrop(geo.pressure_section_z_m, z_high);
+    if (!std::isfinite(dp)) throw std::runtime_error("spout start: pressure drop not finite at step " + std::to_string(step));
+    if (step > n_dev - n_ref && step <= n_dev) sum += dp, sq += dp * dp, ++n;
+    if (step >= n_dev && (step - n_dev) % n_space == 0) save(static_cast<int>((step - n_dev) / n_space));
+    if (o.log && step % std::max(1L, std::lround(o.log_every_s / dtf)) == 0) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "start: t = %.3f of %.3f s at %.2f m/s, dp = %.1f Pa", step * dtf, n_total * dtf,
+                    so.u_develop_m_s, dp);
+      o.log(buf);
+    }
+  }
+  s.dp_reference_pa = sum / std::max(1L, n);
+  s.dp_reference_sd_pa = std::sqrt(std::max(0.0, sq / std::max(1L, n) - s.dp_reference_pa * s.dp_reference_pa));
+  s.simulated_time_s = n_total * dtf;
+  s.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+  WriteFileAtomically(dir + "/start.json", StartToJson(s).dump(1) + "\n");
+  return s;
+}
+
+HoldRecord RunSpoutHold(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o0,
+                        const SpoutStart& start, const SpoutHoldOptions& ho, const HoldPlanItem& it) {
+  namespace fs = std::filesystem;
+  if (!(ho.period_s > 0)) throw OptionError("period_s", Num(ho.period_s), "must be > 0");
+  if (!(ho.settle_s >= 0)) throw OptionError("settle_s", Num(ho.settle_s), "must be >= 0");
+  if (ho.window_blocks < 4) throw OptionError("window_blocks", std::to_string(ho.window_blocks), "must be >= 4");
+  if (ho.max_extension_blocks < 0)
+    throw OptionError("max_extension_blocks", std::to_string(ho.max_extension_blocks), "must be >= 0");
+  if (it.start_state < 0 || it.start_state >= static_cast<int>(start.checkpoints.size()))
+    throw OptionError("start_state", std::to_string(it.start_state),
+                      "must be below the number of start states (" + std::to_string(start.checkpoints.size()) + ")");
+  if (!(it.u_m_s > 0)) throw OptionError("u_m_s", Num(it.u_m_s), "must be > 0");
+  const auto wall0 = Clock::now();
+  SpoutRunOptions o = o0;
+  o.protocol = SpoutProtocol::falling;
+  o.u_high_m_s = start.u_develop_m_s;
+  o.u_low_m_s = std::min(o.u_low_m_s, 0.5 * start.u_develop_m_s);
+  Model m = BuildModel(set, geo, o);
+  m.coupling->ReadCheckpoint(start.checkpoints[static_cast<std::size_t>(it.start_state)]);
+  cfd::CfdDemCoupling& cpl = *m.coupling;
+  const cfd::Grid& g = cpl.solver().grid();
+  const int nx = g.nx(), nz = g.nz();
+  const std::vector<char> inside = PlaneInside(g, geo);
+  const double z_high = g.origin().z() + (g.nz() - 0.5) * g.dx();
+  const double dtf = cpl.fluid_time_step_s();
+  const long settle_steps = std::lround(ho.settle_s / dtf);
+  const long block_steps = std::max(1L, std::lround(ho.period_s / dtf));
+  const long sample_every = ho.sample_every_s > 0 ? std::max(1L, std::lround(ho.sample_every_s / dtf)) : 4;
+  const double radius = ho.spout_region_radius_m > 0 ? ho.spout_region_radius_m : geo.cone_bottom_radius_m;
+  const double top_mass = ho.fountain_mass_fraction * start.bed_mass_kg;
+  HoldThresholds th = ho.thresholds;
+  th.dp_reference_pa = start.dp_reference_pa;
+
+  HoldRecord r;
+  r.index = it.index;
+  r.u_m_s = it.u_m_s;
+  r.start_state = it.start_state;
+  r.settle_s = settle_steps * dtf;
+  r.block_s = block_steps * dtf;
+  r.window_blocks = ho.window_blocks;
+
+  struct Acc {
+    double dp = 0, h = 0, mf = 0;
+    long n_dp = 0, n_f = 0;
+    std::vector<double> phi;
+    int n_phi = 0;
+  } acc;
+  std::vector<std::vector<double>> block_planes;
+  std::ostringstream series;
+  series << "time_s,u_m_s,dp_pa,fountain_height_m,fountain_mass_kg,channel_solid_fraction\n";
+  series.precision(8);
+  int target = ho.window_blocks;
+  std::array<HoldCriterionResult, 3> cls;
+  std::vector<double> window_phi;
+  for (long step = 1;; ++step) {
+    cpl.solver().set_inlet_velocity(it.u_m_s);
+    cpl.Step();
+    const double t = step * dtf;
+    const double dp = cpl.FrictionalPressureDrop(geo.pressure_section_z_m, z_high);
+    if (!std::isfinite(dp)) throw std::runtime_error("spout hold: pressure drop not finite at t = " + Num(t));
+    const bool recording = step > settle_steps;
+    if (recording) acc.dp += dp, ++acc.n_dp;
+    if (step % sample_every == 0) {
+      double h = 0, mf = 0;
+      FountainSample(m.scene.system->particles(), start.static_surface_z_m, radius, th.fountain_height_m, top_mass, &h,
+                     &mf);
+      std::vector<double> plane;
+      AddPlane(m, plane);
+      const double bottleneck = ChannelBottleneck(plane, nx, nz, m.k_bed0, inside);
+      series << t << ',' << it.u_m_s << ',' << dp << ',' << h << ',' << mf << ','
+             << (std::isfinite(bottleneck) ? bottleneck : 1.0) << '\n';
+      if (recording) {
+        acc.h += h, acc.mf += mf, ++acc.n_f;
+        if (acc.phi.empty()) acc.phi.assign(plane.size(), 0.0);
+        for (std::size_t c = 0; c < plane.size(); ++c) acc.phi[c] += plane[c];
+        ++acc.n_phi;
+      }
+    }
+    if (recording && (step - settle_steps) % block_steps == 0) {
+      HoldBlock b;
+      b.t_end_s = t;
+      b.dp_pa = acc.dp / std::max(1L, acc.n_dp);
+      b.fountain_height_m = acc.h / std::max(1L, acc.n_f);
+      b.fountain_mass_kg = acc.mf / std::max(1L, acc.n_f);
+      std::vector<double> phi = acc.phi;
+      for (double& v : phi) v /= std::max(1, acc.n_phi);
+      b.channel_solid_fraction = phi.empty() ? kHoldNaN : std::min(1.0, ChannelBottleneck(phi, nx, nz, m.k_bed0, inside));
+      r.blocks.push_back(b);
+      block_planes.push_back(std::move(phi));
+      acc = Acc{};
+      if (static_cast<int>(r.blocks.size()) >= target) {
+        window_phi.assign(block_planes.back().size(), 0.0);
+        for (std::size_t k = block_planes.size() - ho.window_blocks; k < block_planes.size(); ++k)
+          for (std::size_t c = 0; c < window_phi.size(); ++c) window_phi[c] += block_planes[k][c] / ho.window_blocks;
+        const double wb = window_phi.empty() ? kHoldNaN : std::min(1.0, ChannelBottleneck(window_phi, nx, nz, m.k_bed0, inside));
+        cls = ClassifyHold(r.blocks, ho.window_blocks, wb, th);
+        r.channel_solid_fraction = wb;
+        const bool all_stationary =
+            cls[0].stationarity.stationary && cls[1].stationarity.stationary && cls[2].stationarity.stationary;
+        if (all_stationary || r.extension_blocks >= ho.max_extension_blocks) {
+          r.duration_s = t;
+          break;
+        }
+        ++target;
+        ++r.extension_blocks;
+      }
+    }
+    if (o.log && step % std::max(1L, std::lround(o.log_every_s / dtf)) == 0) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "hold %d: t = %.3f s at %.2f m/s, dp = %.1f Pa, %zu of %d blocks", it.index, t,
+                    it.u_m_s, dp, r.blocks.size(), target);
+      o.log(buf);
+    }
+  }
+  r.criteria = cls;
+  r.fountain_height_m = cls[0].value;
+  r.dp_mean_pa = cls[2].value;
+  {
+    double mf = 0;
+    for (std::size_t k = r.blocks.size() - ho.window_blocks; k < r.blocks.size(); ++k) mf += r.blocks[k].fountain_mass_kg;
+    r.fountain_mass_kg = mf / ho.window_blocks;
+  }
+  if (!o.out_dir.empty()) {
+    char name[48];
+    std::snprintf(name, sizeof name, "holds/hold_%04d_series.csv", it.index);
+    fs::create_directories(o.out_dir + "/holds");
+    WriteFileAtomically(o.out_dir + "/" + name, series.str());
+    r.series_csv = name;
+  }
+  r.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+  return r;
 }
 
 }  // namespace demcal::calib

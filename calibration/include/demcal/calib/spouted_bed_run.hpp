@@ -42,6 +42,7 @@
 
 #include "demcal/calib/parameter_set.hpp"
 #include "demcal/calib/spouted_bed_geometry.hpp"
+#include "demcal/calib/spout_holds.hpp"
 
 namespace demcal::calib {
 
@@ -183,5 +184,56 @@ std::string ReanalyseSpoutRun(const std::string& dir, double dp_jump_fraction, i
 // screen)? phi and inside: nx * nz, index k * nx + i.
 bool OpenSpoutChannel(const std::vector<double>& phi, int nx, int nz, int k_bed0, const std::vector<char>& inside,
                       double threshold);
+
+// Channel bottleneck of a central plane: over the 4-connected paths of
+// `inside` cells from the top row down to row k_bed0, the smallest value of
+// the largest phi met on the path (+inf when no path). OpenSpoutChannel(phi,
+// ..., threshold) is true exactly when this is below threshold; the holds
+// report it as the channel's solid fraction.
+double ChannelBottleneck(const std::vector<double>& phi, int nx, int nz, int k_bed0, const std::vector<char>& inside);
+
+// ---- Holds (issue 12; spout_holds.hpp has the design and the estimator)
+
+// Developed spouting from the static bed, the start of every hold.
+struct SpoutStartOptions {
+  double u_develop_m_s = 19.0;       // inlet velocity of the developed spout (the ramp's top)
+  double develop_time_s = 0.5;       // from the static bed (5 assumed pulsation periods)
+  double reference_average_s = 0.3;  // last part of it averaged: dp_reference (stable spouting drop)
+  int n_start_states = 3;            // checkpoints at develop_time + k spacing (replicates' perturbed starts)
+  double start_spacing_s = 0.05;     // half an assumed period: the pulsation's phase differs
+};
+struct SpoutStart {
+  std::vector<std::string> checkpoints;  // coupled checkpoint prefixes, one per start state
+  std::vector<double> times_s;
+  double dp_reference_pa = 0, dp_reference_sd_pa = 0;
+  double static_surface_z_m = 0;   // the static bed's surface (MeasureBed height above the screen + screen z)
+  double bed_mass_kg = 0;
+  double simulated_time_s = 0, wall_time_s = 0;
+  double u_develop_m_s = 0;
+};
+// Fills the bed (or reads o.bed_checkpoint), runs the developed spout and
+// writes o.out_dir/start/ (checkpoints and start.json). With o.resume and a
+// complete start.json, reads it back instead. Throws InputError / runtime_error.
+SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& geometry, const SpoutRunOptions& o,
+                             const SpoutStartOptions& so);
+SpoutStart LoadSpoutStart(const std::string& out_dir);  // throws InputError when missing
+
+struct SpoutHoldOptions {
+  double period_s = 0.1;          // ASSUMED pulsation period = block length (docs/spouted_bed.md section 9)
+  double settle_s = 0.3;          // discarded after the step to U (3 periods)
+  int window_blocks = 10;         // averaging window: 10 periods
+  int max_extension_blocks = 5;   // a non-stationary window is extended block by block up to this
+  double fountain_mass_fraction = 1e-3;  // fountain height: the level with this fraction of the bed mass above it
+  double spout_region_radius_m = 0;      // 0: the cone bottom radius
+  HoldThresholds thresholds;             // dp_reference_pa is taken from the start
+  double sample_every_s = 0;             // series sampling (0: 4 fluid steps)
+};
+// One hold: from start state it.start_state, inlet set to it.u_m_s, run and
+// classified (spout_holds.hpp, ClassifyHold). Writes
+// o.out_dir/holds/hold_NNNN_series.csv (t, U, dp, fountain height and mass,
+// channel bottleneck of each sample's plane) and returns the record (the
+// caller writes the record file).
+HoldRecord RunSpoutHold(const ParameterSet& set, const SpoutedBedGeometry& geometry, const SpoutRunOptions& o,
+                        const SpoutStart& start, const SpoutHoldOptions& ho, const HoldPlanItem& it);
 
 }  // namespace demcal::calib
