@@ -77,7 +77,7 @@ if(DEMCAL_BUILD_TESTS)
   # under 1 s); PipeFlow 22 s, FitRecovery rolling 17 and 35 s.
   set(SLOW_TESTS_dem "PourIntoCone.*")
   set(SLOW_TESTS_cfd "MinimumFluidization.*:KEpsilon.*TurbulentPipe*:PipeFlow.*")
-  set(SLOW_TESTS_calibration "SpoutOnset.*:SpoutedBedFill.*:DiagnosisSlow.*:FitCoverageSlow.*:FitRecovery.RecoversRollingFriction*")
+  set(SLOW_TESTS_calibration "SpoutOnset.*:SpoutHoldsBed.*:SpoutedBedFill.*:DiagnosisSlow.*:FitCoverageSlow.*:FitRecovery.RecoversRollingFriction*")
   # Slow command-line tests (names after cli.).
   set(SLOW_CLI_TESTS spout_contract diagnose_contract export_liggghts)
   set(TEST_ENV "OMP_NUM_THREADS=2;OMP_WAIT_POLICY=passive")

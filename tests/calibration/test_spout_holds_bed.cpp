@@ -1,0 +1,118 @@
+// Issue 12: one tiny coupled bed held well above and well below its
+// transition must be classified spouting and not spouting by the fountain and
+// the channel criteria (the whole chain of RunSpoutHold: developed-spouting
+// start state, step of the inlet velocity, settle, blocks, stationarity,
+// classification, series file).
+//
+// The reduced bed of test_spout_onset.cpp (200 g as 4,106 parcels of 1.5 d,
+// the reference vessel cut at a 9 cm cone with a 7 cm column), whose quick
+// U_ms is about 12 m/s (docs/validation.md): developed spouting at 18 m/s
+// for 0.15 s, then holds at 18 m/s (1.5 x) and 6 m/s (0.5 x). To keep the
+// test to a few minutes the hold is SHORTENED: blocks of 0.02 s (not the
+// 0.1 s pulsation period the study assumes), 10 of them, after 0.15 s of
+// settling (the fountain's particles fall back from a few cm in about
+// 0.1 s). The pressure criterion is printed, not asserted: its reference is
+// the spouting drop at 18 m/s, and a collapsed loose bed need not exceed it
+// by 10 % (docs/validation.md: it finds no collapse in the quick runs).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "demcal/calib/parameter_set.hpp"
+#include "demcal/calib/spout_holds.hpp"
+#include "demcal/calib/spouted_bed_fill.hpp"
+#include "demcal/calib/spouted_bed_geometry.hpp"
+#include "demcal/calib/spouted_bed_run.hpp"
+
+namespace {
+using namespace demcal::calib;
+
+SpoutedBedGeometry Truncated(SpoutedBedGeometry g, double cone_top_z_m, double top_z_m) {  // as test_spout_onset.cpp
+  const double r_top = g.RadiusAt_m(cone_top_z_m);
+  std::vector<double> z, r;
+  for (std::size_t i = 0; i < g.z_m.size() && g.z_m[i] < cone_top_z_m - 1e-9; ++i) {
+    z.push_back(g.z_m[i]);
+    r.push_back(g.r_m[i]);
+  }
+  z.insert(z.end(), {cone_top_z_m, top_z_m});
+  r.insert(r.end(), {r_top, r_top});
+  g.z_m = z;
+  g.r_m = r;
+  g.cone_top_z_m = cone_top_z_m;
+  g.top_z_m = top_z_m;
+  g.column_radius_m = r_top;
+  g.name += "_truncated_for_test";
+  return g;
+}
+
+TEST(SpoutHoldsBed, TinyBedSpoutsWellAboveAndNotWellBelowItsTransition) {
+  const std::string root = DEMCAL_SOURCE_DIR;
+  const ParameterSet set = LoadParameterSet(root + "/experiments_data/parameter_sets/measured.toml");
+  const SpoutedBedGeometry geo =
+      Truncated(LoadSpoutedBedGeometry(root + "/experiments_data/spouted_bed/geometry.toml"), 0.09, 0.16);
+  const std::string dir = std::string(DEMCAL_BINARY_DIR) + "/test_spout_holds_bed";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+
+  SpoutRunOptions o;
+  o.load_g = 200;
+  o.coarse_grain_ratio = 1.5;
+  o.cell_size_m = 3.0 * set.particle.diameter_m;
+  o.coupling_interval = 8;
+  o.write_fields = false;
+  o.out_dir = dir;
+  o.log_every_s = 1.0;
+
+  FillOptions f;
+  f.time_step_s = 1e-5 * o.coarse_grain_ratio;
+  f.particle_diameter_m = set.particle.diameter_m * o.coarse_grain_ratio;
+  f.checkpoint_path = dir + "/bed.h5";
+  const int n = static_cast<int>(std::lround(ReferenceParticleCount(200) / std::pow(o.coarse_grain_ratio, 3)));
+  const FillResult bed = FillSpoutedBed(set, geo, n, f);
+  ASSERT_TRUE(bed.settled);
+  o.bed_checkpoint = f.checkpoint_path;
+
+  SpoutStartOptions so;
+  so.u_develop_m_s = 18.0;
+  so.develop_time_s = 0.15;
+  so.reference_average_s = 0.06;
+  so.n_start_states = 1;
+  const SpoutStart start = PrepareSpoutStart(set, geo, o, so);
+  ASSERT_EQ(start.checkpoints.size(), 1u);
+  // The static surface is the fill's (same bed, same definition).
+  EXPECT_NEAR(start.static_surface_z_m - geo.bed_bottom_z_m, bed.bed_height_m, 1e-9);
+  EXPECT_GT(start.dp_reference_pa, 0.0);
+
+  SpoutHoldOptions ho;
+  ho.period_s = 0.02;
+  ho.settle_s = 0.15;
+  ho.window_blocks = 10;
+  ho.max_extension_blocks = 3;
+  for (const double u : {18.0, 6.0}) {
+    HoldPlanItem it;
+    it.index = u > 10 ? 0 : 1;
+    it.u_m_s = u;
+    const HoldRecord r = RunSpoutHold(set, geo, o, start, ho, it);
+    std::printf("U = %.1f m/s: fountain %s (%.4f m, %.2e kg above), channel %s (%.3f), pressure %s (%.1f Pa, "
+                "reference %.1f Pa), %d extension blocks, %.0f s wall\n",
+                u, HoldClassName(r.criteria[0].cls), r.fountain_height_m, r.fountain_mass_kg,
+                HoldClassName(r.criteria[1].cls), r.channel_solid_fraction, HoldClassName(r.criteria[2].cls),
+                r.dp_mean_pa, start.dp_reference_pa, r.extension_blocks, r.wall_s);
+    const HoldClass want = u > 10 ? HoldClass::spouting : HoldClass::not_spouting;
+    EXPECT_EQ(r.criteria[0].cls, want) << "fountain at " << u << " m/s";
+    EXPECT_EQ(r.criteria[1].cls, want) << "channel at " << u << " m/s";
+    EXPECT_GE(r.blocks.size(), 10u);
+    EXPECT_NEAR(r.duration_s, ho.settle_s + r.blocks.size() * ho.period_s, 1e-6);
+    // The evidence: a series file with one row per 4 fluid steps.
+    std::ifstream s(dir + "/" + r.series_csv);
+    int rows = -1;
+    for (std::string line; std::getline(s, line);) ++rows;
+    EXPECT_GT(rows, static_cast<int>(0.9 * r.duration_s / (8 * 1.5e-5) / 4)) << r.series_csv;
+  }
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
