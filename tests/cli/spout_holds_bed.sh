@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# demcal spout --protocol holds on a tiny real coupled bed (400 parcels of
+# 1.5 d, shortened holds of 0.005 s blocks): the files of the contract come
+# from the CFD-DEM path (start states, per-hold records and series, holds.csv,
+# result.json with u_ms_estimates, the plot); a study stopped after its first
+# round (exit 3) resumes from the saved start states and computes only the
+# missing holds. Slow label (a few CFD-DEM holds).
+set -u
+DEMCAL="$1"; ROOT="$2"
+PY=/usr/bin/python3
+TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
+export OMP_NUM_THREADS=1 OMP_WAIT_POLICY=passive
+ARGS=(spout --protocol holds --params "$ROOT/experiments_data/parameter_sets/measured.toml"
+      --geometry "$ROOT/experiments_data/spouted_bed/geometry.toml" --load-g 400 --particles 400 --coarse-grain 1.5
+      --cell-size-m 0.00879 --coupling-interval 8 --develop-time 0.02 --hold-period 0.005 --hold-settle 0.005
+      --hold-blocks 4 --hold-extension-blocks 1 --start-states 2 --start-spacing 0.005 --max-holds 3 --out "$TMP/h")
+fail=0
+ok() { echo "ok   $*"; }
+bad() { echo "FAIL $*"; fail=1; }
+"$DEMCAL" "${ARGS[@]}" --stop-after-rounds 1 --no-plots --json > "$TMP/1.json" 2> "$TMP/1.err"; rc=$?
+[ $rc -eq 3 ] && grep -q '"complete": false' "$TMP/1.json" && ok "first round: exit 3, complete false" || { bad "first round rc $rc"; tail -5 "$TMP/1.err"; }
+for f in start/start.json start/state_0.dem.h5 start/state_1.gas.h5 holds/hold_0000.json holds/hold_0000_series.csv holds.csv result.json; do
+  [ -s "$TMP/h/$f" ] && ok "file $f" || bad "missing $f"
+done
+"$DEMCAL" "${ARGS[@]}" --json > "$TMP/2.json" 2> "$TMP/2.err"; rc=$?
+[ $rc -eq 0 ] && ok "resumed study exits 0" || { bad "resume rc $rc"; tail -5 "$TMP/2.err"; }
+grep -q "developed-spouting start read from" "$TMP/2.err" && ok "start states reused" || bad "start not reused"
+grep -q "1 finished hold found" "$TMP/2.err" && ok "1 finished hold found" || bad "resume log"
+c=$(sed -n 's/.*rank 0 computed \([0-9]*\) hold.*/\1/p' "$TMP/2.err")
+[ "$c" = "2" ] && ok "resume computed the 2 missing holds" || bad "resume computed '$c'"
+$PY - "$TMP/2.json" "$TMP/h" <<'PY' && ok "contract on the CFD-DEM path" || bad "contract"
+import json, sys, csv, os
+j = json.load(open(sys.argv[1])); d = sys.argv[2]
+assert j == json.load(open(d + "/result.json")) or j["u_ms_estimates"] == json.load(open(d + "/result.json"))["u_ms_estimates"]
+assert [e["criterion"] for e in j["u_ms_estimates"]] == ["fountain", "channel", "pressure"]
+assert j["complete"] and j["n_holds"] == 3 and j["reduced_run"] is True and j["start"]["dp_reference_pa"] != 0
+rows = list(csv.DictReader(open(d + "/holds.csv")))
+assert len(rows) == 3 and all(float(r["duration_s"]) > 0 for r in rows), rows
+for r in rows:
+    s = list(csv.reader(open(d + "/holds/hold_%04d_series.csv" % int(r["index"]))))
+    assert s[0] == ["time_s", "u_m_s", "dp_pa", "fountain_height_m", "fountain_mass_kg", "channel_solid_fraction"] and len(s) > 10
+    assert all(float(x[1]) == float(r["u_m_s"]) for x in s[1:])
+if "plot_png" in j and j["plot_png"]:
+    assert os.path.getsize(j["plot_png"]) > 0
+PY
+exit $fail
