@@ -197,6 +197,10 @@ int RunHolds(const Common& common, const calib::ParameterSet& set, const calib::
                      "%.4f m, %zu start states\n",
                      start.u_develop_m_s, start.dp_reference_pa, start.dp_reference_sd_pa, start.static_surface_z_m,
                      start.checkpoints.size());
+      if (rank == 0 && !start.dp_reference_stationary)
+        std::fprintf(stderr,
+                     "demcal spout --protocol holds: WARNING: the stable-spouting drop of the start is not stationary "
+                     "over its averaging window (lengthen --develop-time); the pressure criterion rests on it\n");
       evaluate = [&set, &g, o, start, ho](const calib::HoldPlanItem& it) {
         return calib::RunSpoutHold(set, g, o, start, ho, it);
       };
@@ -264,7 +268,8 @@ int RunHolds(const Common& common, const calib::ParameterSet& set, const calib::
       j["start"] = {{"u_develop_m_s", start.u_develop_m_s},       {"dp_reference_pa", start.dp_reference_pa},
                     {"dp_reference_sd_pa", start.dp_reference_sd_pa}, {"static_surface_z_m", start.static_surface_z_m},
                     {"bed_mass_kg", start.bed_mass_kg},             {"simulated_time_s", start.simulated_time_s},
-                    {"wall_time_s", start.wall_time_s},             {"times_s", start.times_s}};
+                    {"wall_time_s", start.wall_time_s},             {"times_s", start.times_s},
+                    {"dp_reference_stationary", start.dp_reference_stationary}};
     j["out_dir"] = o.out_dir;
     j["holds_csv"] = o.out_dir + "/holds.csv";
     {

@@ -883,7 +883,8 @@ nlohmann::json StartToJson(const SpoutStart& s) {
           {"bed_mass_kg", s.bed_mass_kg},
           {"simulated_time_s", s.simulated_time_s},
           {"wall_time_s", s.wall_time_s},
-          {"u_develop_m_s", s.u_develop_m_s}};
+          {"u_develop_m_s", s.u_develop_m_s},
+          {"dp_reference_stationary", s.dp_reference_stationary}};
 }
 
 // Fountain statistics of one sample: mass of the spout-region particles
@@ -932,6 +933,7 @@ SpoutStart LoadSpoutStart(const std::string& out_dir) {
     s.simulated_time_s = j.at("simulated_time_s");
     s.wall_time_s = j.at("wall_time_s");
     s.u_develop_m_s = j.at("u_develop_m_s");
+    s.dp_reference_stationary = j.value("dp_reference_stationary", false);
     return s;
   } catch (const nlohmann::json::exception& e) {
     throw InputError::File(path, 0, std::string("not a start record: ") + e.what());
@@ -994,6 +996,7 @@ SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& 
   double sum = 0, sq = 0;
   long n = 0;
   long step = 0;
+  std::vector<double> ref_samples;
   auto save = [&](int k) {
     char name[32];
     std::snprintf(name, sizeof name, "/state_%d", k);
@@ -1007,7 +1010,7 @@ SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& 
     cpl.Step();
     const double dp = cpl.FrictionalPressureDrop(geo.pressure_section_z_m, z_high);
     if (!std::isfinite(dp)) throw std::runtime_error("spout start: pressure drop not finite at step " + std::to_string(step));
-    if (step > n_dev - n_ref && step <= n_dev) sum += dp, sq += dp * dp, ++n;
+    if (step > n_dev - n_ref && step <= n_dev) sum += dp, sq += dp * dp, ++n, ref_samples.push_back(dp);
     if (step >= n_dev && (step - n_dev) % n_space == 0) save(static_cast<int>((step - n_dev) / n_space));
     if (o.log && step % std::max(1L, std::lround(o.log_every_s / dtf)) == 0) {
       char buf[160];
@@ -1018,6 +1021,18 @@ SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& 
   }
   s.dp_reference_pa = sum / std::max(1L, n);
   s.dp_reference_sd_pa = std::sqrt(std::max(0.0, sq / std::max(1L, n) - s.dp_reference_pa * s.dp_reference_pa));
+  {
+    // Is the reference level stationary? 6 block means of the averaging
+    // window, first against second half (StationarityCheck).
+    std::vector<double> blocks;
+    const std::size_t nb = 6, per = ref_samples.size() / nb;
+    for (std::size_t k = 0; per > 0 && k < nb; ++k) {
+      double b = 0;
+      for (std::size_t i = k * per; i < (k + 1) * per; ++i) b += ref_samples[i];
+      blocks.push_back(b / per);
+    }
+    s.dp_reference_stationary = StationarityCheck(blocks).stationary;
+  }
   s.simulated_time_s = n_total * dtf;
   s.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
   WriteFileAtomically(dir + "/start.json", StartToJson(s).dump(1) + "\n");

@@ -105,7 +105,11 @@ TEST(SpoutHoldsBed, TinyBedSpoutsWellAboveAndNotWellBelowItsTransition) {
     EXPECT_EQ(r.criteria[0].cls, want) << "fountain at " << u << " m/s";
     EXPECT_EQ(r.criteria[1].cls, want) << "channel at " << u << " m/s";
     EXPECT_GE(r.blocks.size(), 10u);
-    EXPECT_NEAR(r.duration_s, ho.settle_s + r.blocks.size() * ho.period_s, 1e-6);
+    // Settle and blocks are whole fluid steps (1.2e-4 s): 0.15 s and 0.02004 s here.
+    EXPECT_NEAR(r.settle_s, ho.settle_s, 0.5 * 8 * 1.5e-5);
+    EXPECT_NEAR(r.block_s, ho.period_s, 0.5 * 8 * 1.5e-5);
+    EXPECT_NEAR(r.duration_s, r.settle_s + r.blocks.size() * r.block_s, 1e-9);
+    EXPECT_EQ(static_cast<int>(r.blocks.size()), ho.window_blocks + r.extension_blocks);
     // The evidence: a series file with one row per 4 fluid steps.
     std::ifstream s(dir + "/" + r.series_csv);
     int rows = -1;

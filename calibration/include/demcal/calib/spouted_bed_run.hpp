@@ -206,6 +206,7 @@ struct SpoutStart {
   std::vector<std::string> checkpoints;  // coupled checkpoint prefixes, one per start state
   std::vector<double> times_s;
   double dp_reference_pa = 0, dp_reference_sd_pa = 0;
+  bool dp_reference_stationary = false;  // its window's halves agree (6 blocks, StationarityCheck)
   double static_surface_z_m = 0;   // the static bed's surface (MeasureBed height above the screen + screen z)
   double bed_mass_kg = 0;
   double simulated_time_s = 0, wall_time_s = 0;
