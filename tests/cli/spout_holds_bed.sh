@@ -4,16 +4,18 @@
 # from the CFD-DEM path (start states, per-hold records and series, holds.csv,
 # result.json with u_ms_estimates, the plot); a study stopped after its first
 # round (exit 3) resumes from the saved start states and computes only the
-# missing holds. Slow label (a few CFD-DEM holds).
+# missing holds; under mpirun -np 2 rank 0 makes the start states and both
+# ranks run a CFD-DEM hold. Slow label (a few CFD-DEM holds).
 set -u
 DEMCAL="$1"; ROOT="$2"
 PY=/usr/bin/python3
 TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OMP_WAIT_POLICY=passive
-ARGS=(spout --protocol holds --params "$ROOT/experiments_data/parameter_sets/measured.toml"
+COMMON=(spout --protocol holds --params "$ROOT/experiments_data/parameter_sets/measured.toml"
       --geometry "$ROOT/experiments_data/spouted_bed/geometry.toml" --load-g 400 --particles 400 --coarse-grain 1.5
       --cell-size-m 0.00879 --coupling-interval 8 --develop-time 0.02 --hold-period 0.005 --hold-settle 0.005
-      --hold-blocks 4 --hold-extension-blocks 1 --start-states 2 --start-spacing 0.005 --max-holds 3 --out "$TMP/h")
+      --hold-blocks 4 --hold-extension-blocks 1 --start-states 2 --start-spacing 0.005)
+ARGS=("${COMMON[@]}" --max-holds 3 --out "$TMP/h")
 fail=0
 ok() { echo "ok   $*"; }
 bad() { echo "FAIL $*"; fail=1; }
@@ -43,4 +45,13 @@ for r in rows:
 if "plot_png" in j and j["plot_png"]:
     assert os.path.getsize(j["plot_png"]) > 0
 PY
+# ---- MPI: rank 0 prepares the start, rank 1 reads it after the barrier ----
+if command -v mpirun > /dev/null 2>&1; then
+  mpirun --allow-run-as-root --oversubscribe -np 2 "$DEMCAL" "${COMMON[@]}" --out "$TMP/m" --max-holds 2 --no-plots --json > "$TMP/m.json" 2> "$TMP/m.err"; rc=$?
+  c0=$(sed -n 's/.*rank 0 computed \([0-9]*\) hold.*/\1/p' "$TMP/m.err"); c1=$(sed -n 's/.*rank 1 computed \([0-9]*\) hold.*/\1/p' "$TMP/m.err")
+  [ $rc -eq 0 ] && [ "$c0" = "1" ] && [ "$c1" = "1" ] && grep -q '"mpi": true' "$TMP/m.json" && [ -s "$TMP/m/holds/hold_0001_series.csv" ] \
+    && ok "mpirun -np 2: one CFD-DEM hold per rank from the shared start" || { bad "mpirun: rc $rc, '$c0' '$c1'"; tail -5 "$TMP/m.err"; }
+else
+  bad "mpirun not found: MPI is a declared dependency"
+fi
 exit $fail
