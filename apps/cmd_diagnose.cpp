@@ -15,6 +15,7 @@
 #include <iostream>
 
 #include "command.hpp"
+#include "demcal/dem/durable_file.hpp"
 #include "demcal/calib/diagnosis.hpp"
 #include "demcal/calib/input_error.hpp"
 #include "demcal/calib/reference_case.hpp"
@@ -138,7 +139,7 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
       // Residual table and plots.
       std::filesystem::create_directories(a->out_dir);
       const std::string csv = (std::filesystem::path(a->out_dir) / "residuals.csv").string();
-      std::ofstream(csv) << ResidualCsv(dg, d);
+      dem::WriteFileAtomically(csv, ResidualCsv(dg, d));
       j["residuals_csv"] = csv;
       j["plot_png"] = nullptr;
       if (!a->no_plots) {

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
+#include "demcal/dem/durable_file.hpp"
 #include "demcal/calib/input_error.hpp"
 #include "demcal/calib/parameter_set.hpp"
 #include "demcal/calib/spouted_bed_fill.hpp"
@@ -49,7 +50,7 @@ void RegisterFill(CLI::App& app, Common& common, Runner& runner) {
       o.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
       const calib::FillResult r = calib::FillSpoutedBed(set, g, n, o);
       const std::string js = calib::FillResultJson(r);
-      std::ofstream(args->out_prefix + ".json") << js << "\n";
+      dem::WriteFileAtomically(args->out_prefix + ".json", js + "\n");
       std::fprintf(stderr, "demcal fill: %d particles, bed height %.4f m, voidage %.4f, %s\n", r.n_particles,
                    r.bed_height_m, r.bed_voidage, r.settled ? "settled" : "NOT settled");
       EmitJson(common, nlohmann::json::parse(js));

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "command.hpp"
+#include "demcal/dem/durable_file.hpp"
 #include "demcal/calib/fit.hpp"
 #include "demcal/calib/input_error.hpp"
 
@@ -120,9 +121,11 @@ void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
                      ol.source_line, ol.measured, ol.predicted, ol.standardized);
       }
       if (!a->out.empty()) {
-        std::ofstream f(a->out);
-        if (!f) throw InputError::File(a->out, 0, "cannot write the fitted parameter set");
-        f << ToToml(r.fitted);
+        try {
+          dem::WriteFileAtomically(a->out, ToToml(r.fitted));
+        } catch (const std::runtime_error& e) {
+          throw InputError::File(a->out, 0, std::string("cannot write the fitted parameter set: ") + e.what());
+        }
         std::fprintf(stderr, "  wrote the fitted set to %s\n", a->out.c_str());
       }
       EmitJson(common, {{"test", std::string(ToString(test))},

@@ -1,4 +1,5 @@
 #include "demcal/calib/dataset.hpp"
+#include "demcal/dem/durable_file.hpp"
 
 #include <toml++/toml.h>
 
@@ -344,10 +345,11 @@ std::string ReadTextFile(const std::string& path, const char* what) {
 }
 
 void WriteTextFile(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw InputError::File(path, 0, "cannot write file");
-  out << text;
-  if (!out) throw InputError::File(path, 0, "write failed");
+  try {
+    dem::WriteFileAtomically(path, text);  // temporary name, fsync, rename
+  } catch (const std::runtime_error& e) {
+    throw InputError::File(path, 0, std::string("cannot write file: ") + e.what());
+  }
 }
 
 }  // namespace

@@ -1,4 +1,5 @@
 #include "demcal/calib/export_liggghts.hpp"
+#include "demcal/dem/durable_file.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -47,10 +48,11 @@ std::string Short(double v) {
 }
 
 void WriteText(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw InputError::File(path.string(), 0, "cannot write this file");
-  out << text;
-  if (!out) throw InputError::File(path.string(), 0, "write failed");
+  try {
+    dem::WriteFileAtomically(path.string(), text);  // temporary name, fsync, rename
+  } catch (const std::runtime_error& e) {
+    throw InputError::File(path.string(), 0, std::string("cannot write this file: ") + e.what());
+  }
 }
 
 double SphereMass_kg(double d, double rho) { return rho * kPi / 6.0 * d * d * d; }

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "demcal/dem/durable_file.hpp"
 #include "demcal/dem/io.hpp"
 #include "h5_util.hpp"
 
@@ -500,29 +501,34 @@ std::string signature(const CouplingOptions& o) {
 
 void CfdDemCoupling::WriteCheckpoint(const std::string& prefix) const {
   dem::WriteCheckpoint(*dem_, prefix + ".dem.h5");
+  // Temporary name, closed, then fsync + rename (dem::CommitFile): never torn.
   const std::string path = prefix + ".gas.h5";
-  h5::Handle file(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-  h5::Check(file, "create " + path);
-  const FlowState s = solver_.state();
-  const hsize_t nc = s.pressure_pa.size();
-  for (int a = 0; a < 3; ++a)
-    h5::WriteDoubles(file, std::string("velocity_") + "xyz"[a], s.velocity_m_s[a].data(), {s.velocity_m_s[a].size()});
-  h5::WriteDoubles(file, "pressure_pa", s.pressure_pa.data(), {nc});
-  h5::WriteDoubles(file, "fluid_fraction", s.fluid_fraction.data(), {nc});
-  h5::WriteDoubles(file, "fluid_fraction_old", s.fluid_fraction_old.data(), {nc});
-  h5::WriteDoubles(file, "beta_n_s_m4", s.beta_n_s_m4.data(), {nc});
-  h5::WriteDoubles(file, "particle_velocity_m_s", s.particle_velocity_m_s.empty() ? nullptr : s.particle_velocity_m_s[0].data(),
-                   {nc, 3});
-  const double scalars[4] = {s.time_s, s.inlet_velocity_m_s, s.fluid_fraction_changed ? 1.0 : 0.0,
-                             static_cast<double>(steps_)};
-  h5::WriteDoubles(file, "scalars", scalars, {4});
-  h5::WriteDoubles(file, "particle_beta_n_s_m", beta_p_.data(), {beta_p_.size()});
-  h5::WriteString(file, "signature", signature(opt_));
-  h5::WriteString(file, "turbulence_model", std::string(turbulence_model()));
-  if (!s.turbulent_kinetic_energy_m2_s2.empty()) {
-    h5::WriteDoubles(file, "turbulent_kinetic_energy_m2_s2", s.turbulent_kinetic_energy_m2_s2.data(), {nc});
-    h5::WriteDoubles(file, "dissipation_rate_m2_s3", s.dissipation_rate_m2_s3.data(), {nc});
+  const std::string tmp = dem::TemporaryPathFor(path);
+  {
+    h5::Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+    h5::Check(file, "create " + tmp);
+    const FlowState s = solver_.state();
+    const hsize_t nc = s.pressure_pa.size();
+    for (int a = 0; a < 3; ++a)
+      h5::WriteDoubles(file, std::string("velocity_") + "xyz"[a], s.velocity_m_s[a].data(), {s.velocity_m_s[a].size()});
+    h5::WriteDoubles(file, "pressure_pa", s.pressure_pa.data(), {nc});
+    h5::WriteDoubles(file, "fluid_fraction", s.fluid_fraction.data(), {nc});
+    h5::WriteDoubles(file, "fluid_fraction_old", s.fluid_fraction_old.data(), {nc});
+    h5::WriteDoubles(file, "beta_n_s_m4", s.beta_n_s_m4.data(), {nc});
+    h5::WriteDoubles(file, "particle_velocity_m_s", s.particle_velocity_m_s.empty() ? nullptr : s.particle_velocity_m_s[0].data(),
+                     {nc, 3});
+    const double scalars[4] = {s.time_s, s.inlet_velocity_m_s, s.fluid_fraction_changed ? 1.0 : 0.0,
+                               static_cast<double>(steps_)};
+    h5::WriteDoubles(file, "scalars", scalars, {4});
+    h5::WriteDoubles(file, "particle_beta_n_s_m", beta_p_.data(), {beta_p_.size()});
+    h5::WriteString(file, "signature", signature(opt_));
+    h5::WriteString(file, "turbulence_model", std::string(turbulence_model()));
+    if (!s.turbulent_kinetic_energy_m2_s2.empty()) {
+      h5::WriteDoubles(file, "turbulent_kinetic_energy_m2_s2", s.turbulent_kinetic_energy_m2_s2.data(), {nc});
+      h5::WriteDoubles(file, "dissipation_rate_m2_s3", s.dissipation_rate_m2_s3.data(), {nc});
+    }
   }
+  dem::CommitFile(tmp, path);
 }
 
 void CfdDemCoupling::ReadCheckpoint(const std::string& prefix) {

@@ -2,9 +2,10 @@
 #include "demcal/cfd/field_io.hpp"
 
 #include <cstdio>
-#include <fstream>
+#include <sstream>
 #include <stdexcept>
 
+#include "demcal/dem/durable_file.hpp"
 #include "h5_util.hpp"
 
 namespace demcal::cfd {
@@ -50,8 +51,7 @@ void FieldWriter::Write(const FlowSolver& s) {
 }
 
 void FieldWriter::WriteXdmf(const Grid& g) const {
-  std::ofstream f(xdmf_path());
-  if (!f) throw std::runtime_error(xdmf_path() + ": cannot open for writing");
+  std::ostringstream f;
   f.precision(12);
   std::string h5name = h5_path();
   const auto slash = h5name.find_last_of('/');
@@ -81,6 +81,7 @@ void FieldWriter::WriteXdmf(const Grid& g) const {
       << "/velocity_m_s</DataItem>\n    </Attribute>\n   </Grid>\n";
   }
   f << "  </Grid>\n </Domain>\n</Xdmf>\n";
+  dem::WriteFileAtomically(xdmf_path(), f.str());  // temporary name, fsync, rename
 }
 
 }  // namespace demcal::cfd

@@ -1,4 +1,5 @@
 #include "demcal/dem/io.hpp"
+#include "demcal/dem/durable_file.hpp"
 
 #include <hdf5.h>
 
@@ -177,8 +178,7 @@ void SnapshotWriter::Write(const DemSystem& s) {
 }
 
 void SnapshotWriter::WriteXdmf() const {
-  std::ofstream x(xdmf_path());
-  if (!x) throw SimulationError("cannot write " + xdmf_path());
+  std::ostringstream x;
   std::string h5 = h5_path();
   const auto slash = h5.find_last_of('/');
   if (slash != std::string::npos) h5 = h5.substr(slash + 1);
@@ -203,11 +203,17 @@ void SnapshotWriter::WriteXdmf() const {
       << "/radius_m</DataItem></Attribute>\n   </Grid>\n";
   }
   x << "  </Grid>\n </Domain>\n</Xdmf>\n";
+  try {
+    WriteFileAtomically(xdmf_path(), x.str());
+  } catch (const std::runtime_error& e) {
+    throw SimulationError(e.what());
+  }
 }
 
 void WriteCheckpoint(const DemSystem& s, const std::string& path) {
-  // Write to a temporary name and rename, so a crash never leaves a torn checkpoint.
-  const std::string tmp = path + ".tmp";
+  // Write to a temporary name, fsync, rename (durable_file.hpp), so a crash
+  // never leaves a torn checkpoint.
+  const std::string tmp = TemporaryPathFor(path);
   {
     H5Handle f(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
     if (f < 0) throw SimulationError("cannot create checkpoint " + tmp);
@@ -244,7 +250,11 @@ void WriteCheckpoint(const DemSystem& s, const std::string& path) {
     WriteDoubleAttr(f, "nl_skin_m", nl.skin_m);
     WriteHistory(f, "wall_history", const_cast<DemSystem&>(s).wall_history());
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw SimulationError("cannot move checkpoint to " + path);
+  try {
+    CommitFile(tmp, path);
+  } catch (const std::runtime_error& e) {
+    throw SimulationError(std::string("checkpoint: ") + e.what());
+  }
 }
 
 void ReadCheckpoint(DemSystem& s, const std::string& path) {
