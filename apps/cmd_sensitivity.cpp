@@ -24,6 +24,7 @@
 #include "demcal/calib/spouted_bed_geometry.hpp"
 #include "demcal/calib/spouted_bed_run.hpp"
 #include "demcal/cfd/drag.hpp"
+#include "demcal/dem/durable_file.hpp"
 
 #ifdef DEMCAL_HAVE_MPI
 #include <mpi.h>
@@ -156,7 +157,8 @@ calib::Evaluator MakeSpoutEvaluator(const calib::ParameterSet& set, const calib:
     o.write_fields = false;
     o.log = [rank](const std::string& line) { std::fprintf(stderr, "  [rank %d] %s\n", rank, line.c_str()); };
     const calib::SpoutResult r = calib::RunSpout(s, geometry, o);
-    std::ofstream(o.out_dir + "/spout.json") << calib::SpoutResultJson(r, o) << "\n";
+    if (r.stopped) throw std::runtime_error("spout run stopped at t = " + std::to_string(r.simulated_time_s) + " s");
+    dem::WriteFileAtomically(o.out_dir + "/spout.json", calib::SpoutResultJson(r, o) + "\n");
     return calib::Outputs{{"u_ms_pressure_m_s", r.u_ms_pressure_m_s},
                           {"u_ms_solid_fraction_m_s", r.u_ms_solid_fraction_m_s},
                           {"dp_peak_pa", r.dp_peak_pa},
@@ -338,6 +340,7 @@ void RegisterSensitivity(CLI::App& app, Common& common, Runner& runner) {
       eo.stop_after = a.stop_after;
       eo.retry_failed = a.retry_failed;
       eo.log = [](const std::string& s) { std::fprintf(stderr, "demcal sensitivity: %s\n", s.c_str()); };
+      InstallStopHandlers();
       calib::StudyRun run;
       try {
         run = calib::RunSensitivityStudy(d, evaluator, comm, eo);
@@ -350,6 +353,18 @@ void RegisterSensitivity(CLI::App& app, Common& common, Runner& runner) {
       }
       std::fprintf(stderr, "demcal sensitivity: rank %d computed %d point%s (%d failed)\n", comm.rank,
                    run.report.n_computed, run.report.n_computed == 1 ? "" : "s", run.report.n_failed);
+      if (run.report.stop_signal != 0) {
+        std::fprintf(stderr,
+                     "demcal sensitivity: rank %d interrupted by signal %d; %d finished points kept in %s/points; "
+                     "resume: the same command again (exit %d)\n",
+                     comm.rank, run.report.stop_signal, run.report.n_done_before + run.report.n_computed, a.out.c_str(),
+                     InterruptedExitCode());
+        if (comm.rank == 0)
+          EmitJson(common, {{"complete", false},
+                            {"interrupted_by_signal", run.report.stop_signal},
+                            {"run", {{"n_points", run.report.n_points}, {"out", a.out}}}});
+        return InterruptedExitCode();
+      }
       if (comm.rank != 0) return 0;
 
       nlohmann::json run_j = {{"n_points", run.report.n_points},

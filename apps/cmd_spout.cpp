@@ -55,6 +55,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
     bool quick = false, resume = false, no_fields = false, no_plots = false;
     int particles = 0, interval = 0;
     double cg = 0, u_low = 0, u_high = 0, rate = 0, hold = -1, start = -1, bin = 0, point_time = 0, avg_time = 0;
+    double max_speed = 0;
     double cell = 0, dt = 0, skin = 0, jump = 0, channel = 0, log_every = 0, ckpt_every = -1, stop_at = 0;
     std::vector<double> velocities;
     std::string reanalyse;
@@ -89,6 +90,9 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--time-step-s", a->dt, "DEM time step (default 1e-5 s x coarse-grain ratio)");
   sub->add_option("--dem-skin-m", a->skin,
                   "DEM Verlet-list skin (m; cost only, no effect on the physics; default 0.2 particle diameters)");
+  sub->add_option("--max-particle-speed-m-s", a->max_speed,
+                  "divergence guard: stop (exit 4, DIR/diverged.json) when a particle is faster than this or not "
+                  "finite (default r_min / dt, the contact-resolution bound; docs/dem.md)");
   sub->add_option("--coupling-interval", a->interval, "fluid step = N DEM steps (default 5, the reference paper's)");
   sub->add_option("--dp-jump", a->jump, "pressure criterion: relative rise above the stable level (default 0.10)");
   sub->add_option("--channel-solid-fraction", a->channel, "solid-fraction criterion threshold (default 0.25)");
@@ -137,6 +141,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
       if (a->dt > 0) o.dem_time_step_s = a->dt;
       if (a->skin > 0) o.dem_skin_m = a->skin;
       if (a->interval > 0) o.coupling_interval = a->interval;
+      if (a->max_speed > 0) o.max_particle_speed_m_s = a->max_speed;
       if (a->jump > 0) o.dp_jump_fraction = a->jump;
       if (a->channel > 0) o.channel_solid_fraction = a->channel;
       if (a->closed_bins != 0) o.channel_closed_bins = a->closed_bins;
@@ -160,7 +165,20 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
                      "demcal spout --quick: REDUCED RUN (coarse-grain ratio %.2f, fast ramps); not the full-scale "
                      "prediction\n",
                      o.coarse_grain_ratio);
+      InstallStopHandlers();
       const calib::SpoutResult r = calib::RunSpout(set, g, o);
+      if (r.stopped && r.stop_signal != 0) {
+        std::fprintf(stderr,
+                     "demcal spout: interrupted by signal %d at t = %.4f s; checkpoint %s/spout_checkpoint.state.json "
+                     "and the series so far (series.partial.csv) written. Resume: the same command with --resume "
+                     "(exit %d)\n",
+                     r.stop_signal, r.simulated_time_s, o.out_dir.c_str(), InterruptedExitCode());
+        EmitJson(common, {{"stopped", true},
+                          {"interrupted_by_signal", r.stop_signal},
+                          {"simulated_time_s", r.simulated_time_s},
+                          {"out_dir", o.out_dir}});
+        return InterruptedExitCode();
+      }
       if (r.stopped) {
         std::fprintf(stderr, "demcal spout: stopped at t = %.4f s as asked (--stop-at); rerun with --resume\n",
                      r.simulated_time_s);

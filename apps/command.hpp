@@ -3,7 +3,10 @@
 // runner calls library functions, prints human text to stderr and, with
 // --json, one JSON object to stdout. Errors: libraries throw; main() maps
 // demcal::InputError, CLI11 parse errors and dem::SetupError to exit code 2
-// with a one-line reason, anything else to exit code 1.
+// with a one-line reason, dem::DivergenceError (NaN or a particle speed
+// beyond the bound: the run blew up) to exit code 4, anything else to exit
+// code 1. A long run stopped by SIGINT/SIGTERM exits 128 + the signal
+// (130, 143) after writing its checkpoint; `demcal spout --stop-at` exits 3.
 #pragma once
 #include <CLI/CLI.hpp>
 #include <functional>
@@ -18,6 +21,14 @@ struct Common {
 };
 
 using Runner = std::function<int()>;
+
+// Long runs (spout, sensitivity) call this before they start: the first
+// SIGINT or SIGTERM sets dem::RequestStop (the run finishes its step, writes
+// a checkpoint and returns); the handler then resets itself, so a second
+// signal kills at once.
+void InstallStopHandlers();
+// Exit status of a run ended by a stop request: 128 + signal number.
+int InterruptedExitCode();
 
 // Prints the JSON object (if --json) to stdout.
 void EmitJson(const Common& common, const nlohmann::json& j);

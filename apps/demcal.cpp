@@ -1,11 +1,13 @@
 // demcal: calibrate and test DEM / CFD-DEM contact coefficients.
 #include <omp.h>
 
+#include <csignal>
 #include <cstdio>
 #include <iostream>
 
 #include "command.hpp"
 #include "demcal/calib/input_error.hpp"
+#include "demcal/dem/durable_file.hpp"
 #include "demcal/dem/types.hpp"
 
 namespace demcal::app {
@@ -14,6 +16,20 @@ void EmitJson(const Common& common, const nlohmann::json& j) {
   if (common.json) std::cout << j.dump(2) << std::endl;
 }
 
+namespace {
+void OnStopSignal(int sig) { demcal::dem::RequestStop(sig); }  // async-signal-safe (lock-free atomic)
+}  // namespace
+
+void InstallStopHandlers() {
+  struct sigaction sa {};
+  sa.sa_handler = OnStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESETHAND;  // a second signal takes the default action (terminate)
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+int InterruptedExitCode() { return 128 + demcal::dem::StopSignal(); }
 
 }  // namespace demcal::app
 
@@ -56,6 +72,9 @@ int main(int argc, char** argv) {
   } catch (const demcal::dem::SetupError& e) {
     std::fprintf(stderr, "demcal: %s\n", e.what());
     return 2;
+  } catch (const demcal::dem::DivergenceError& e) {
+    std::fprintf(stderr, "demcal: the simulation diverged: %s\n", e.what());
+    return 4;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "demcal: error: %s\n", e.what());
     return 1;

@@ -21,6 +21,7 @@
 #include <system_error>
 
 #include "demcal/calib/input_error.hpp"
+#include "demcal/dem/durable_file.hpp"
 
 namespace demcal::calib {
 namespace {
@@ -78,26 +79,9 @@ double Get(const Outputs& o, const std::string& name) {
   return it == o.end() ? kNaN : it->second;
 }
 
-// Atomic file write: temporary name in the same folder, fsync, rename.
-void WriteAtomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.parent_path() /
-                       ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()));
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw std::runtime_error("cannot write " + tmp.string());
-    f << text;
-    f.flush();
-    if (!f) throw std::runtime_error("write failed: " + tmp.string());
-  }
-  const int fd = ::open(tmp.c_str(), O_RDONLY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error("cannot rename " + tmp.string() + " to " + path.string() + ": " + ec.message());
-}
+// Atomic file write: temporary name in the same folder, fsync, rename, fsync
+// the folder (dem/durable_file.hpp).
+void WriteAtomically(const fs::path& path, const std::string& text) { dem::WriteFileAtomically(path.string(), text); }
 
 std::string ReadFile(const fs::path& p) {
   std::ifstream f(p, std::ios::binary);
@@ -352,6 +336,12 @@ EvaluateReport EvaluateStudyPoints(const StudyPlan& plan, const Evaluator& evalu
                  " points (--stop-after); rerun to resume");
       break;
     }
+    if (dem::StopRequested()) {
+      rep.stop_signal = dem::StopSignal();
+      Log(o, "rank " + std::to_string(comm.rank) + ": interrupted (signal " + std::to_string(rep.stop_signal) +
+                 ") after " + std::to_string(rep.n_computed) + " points; rerun the same command to resume");
+      break;
+    }
     const StudyPoint& p = plan.points[mine[m]];
     Log(o, "rank " + std::to_string(comm.rank) + "/" + std::to_string(comm.size) + ": point " +
                std::to_string(m + 1) + " of " + std::to_string(mine.size()) + " (" +
@@ -365,6 +355,12 @@ EvaluateReport EvaluateStudyPoints(const StudyPlan& plan, const Evaluator& evalu
     try {
       r.outputs = evaluator(p.x);
     } catch (const std::exception& e) {
+      if (dem::StopRequested()) {  // interrupted part-way: no file, a rerun resumes it
+        rep.stop_signal = dem::StopSignal();
+        Log(o, "rank " + std::to_string(comm.rank) + ": point " + p.id + " interrupted (signal " +
+                   std::to_string(rep.stop_signal) + "): " + e.what() + "; rerun the same command to resume");
+        break;
+      }
       r.ok = false;
       r.error = e.what();
       r.outputs.clear();

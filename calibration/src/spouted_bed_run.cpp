@@ -19,6 +19,7 @@
 #include "demcal/calib/spouted_bed_fill.hpp"
 #include "demcal/cfd/coupling.hpp"
 #include "demcal/cfd/field_io.hpp"
+#include "demcal/dem/durable_file.hpp"
 #include "demcal/dem/io.hpp"
 
 namespace demcal::calib {
@@ -114,14 +115,42 @@ RunState StateFromJson(const nlohmann::json& j) {
   return s;
 }
 
-void WriteFileAtomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) throw std::runtime_error("cannot write " + tmp);
-    f << text;
+using dem::WriteFileAtomically;  // temporary name, fsync, rename (dem/durable_file.hpp)
+
+// The coupled checkpoint of a run is three files: <ckpt>.g<steps>.dem.h5 and
+// .gas.h5 (each written atomically), then <ckpt>.state.json naming that
+// generation. The state file's rename commits the set, so a kill at any
+// moment (SIGKILL included) leaves a complete set, older or newer; the files
+// of the generation it replaced are removed after the commit.
+void WriteRunCheckpoint(const cfd::CfdDemCoupling& cpl, const std::string& ckpt, const nlohmann::json& state) {
+  namespace fs = std::filesystem;
+  const std::string state_path = ckpt + ".state.json";
+  std::string previous;
+  if (fs::exists(state_path)) {
+    try {
+      std::ifstream f(state_path);
+      previous = nlohmann::json::parse(f).value("checkpoint_files", std::string());
+    } catch (const std::exception&) {
+    }
   }
-  std::filesystem::rename(tmp, path);
+  const std::string gen = fs::path(ckpt).filename().string() + ".g" + std::to_string(state.at("steps").get<long>());
+  const fs::path dir = fs::path(ckpt).parent_path();
+  cpl.WriteCheckpoint((dir / gen).string());
+  nlohmann::json j = state;
+  j["checkpoint_files"] = gen;  // beside the state file
+  WriteFileAtomically(state_path, j.dump());
+  if (!previous.empty() && previous != gen) {
+    std::error_code ec;
+    for (const char* ext : {".dem.h5", ".gas.h5"}) fs::remove(dir / (previous + ext), ec);
+  }
+}
+
+// The prefix to read a run checkpoint from: the generation its state names,
+// or <ckpt> itself (state files written before generations existed).
+std::string RunCheckpointPrefix(const std::string& ckpt, const nlohmann::json& state) {
+  const std::string gen = state.value("checkpoint_files", std::string());
+  if (gen.empty()) return ckpt;
+  return (std::filesystem::path(ckpt).parent_path() / gen).string();
 }
 
 // The coupled model of one run: DEM scene + gas solver + coupling.
@@ -264,6 +293,7 @@ Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const Spo
   co.coarse_grain_ratio = o.coarse_grain_ratio;
   co.mapping.ignore_above_top = true;  // the column continues above the gas outlet (docs/spouted_bed.md)
   m.coupling = std::make_unique<cfd::CfdDemCoupling>(std::move(solver), *m.scene.system, co);
+  if (o.max_particle_speed_m_s > 0) m.scene.system->set_max_speed_m_s(o.max_particle_speed_m_s);
   return m;
 }
 
@@ -305,6 +335,31 @@ bool OpenChannelOnGrid(const cfd::Grid& g, const SpoutedBedGeometry& geo, const 
   return OpenSpoutChannel(phi, nx, nz, k_bed0, inside, threshold);
 }
 
+}  // namespace
+
+namespace {
+// The first gas cell with a non-finite pressure, fluid fraction or velocity.
+std::string NonFiniteGasReport(const cfd::CfdDemCoupling& cpl, long fluid_step, double time_s) {
+  const cfd::FlowSolver& sol = cpl.solver();
+  const cfd::Grid& g = sol.grid();
+  const std::vector<double>& p = sol.pressure();
+  const std::vector<double>& eps = sol.fluid_fraction();
+  const std::vector<Eigen::Vector3d> u = sol.cell_velocity();
+  std::string where = "no non-finite cell found (the pressure-drop sections)";
+  for (std::size_t c = 0; c < p.size(); ++c)
+    if (!std::isfinite(p[c]) || !std::isfinite(eps[c]) || (c < u.size() && !u[c].allFinite())) {
+      const int i = static_cast<int>(c % g.nx()), j = static_cast<int>((c / g.nx()) % g.ny()),
+                k = static_cast<int>(c / (static_cast<std::size_t>(g.nx()) * g.ny()));
+      const Eigen::Vector3d x = g.cell_centre(i, j, k);
+      where = "gas cell (" + std::to_string(i) + ", " + std::to_string(j) + ", " + std::to_string(k) + ") at (" +
+              Num(x.x()) + ", " + Num(x.y()) + ", " + Num(x.z()) + ") m: pressure " + Num(p[c]) + " Pa, fluid fraction " +
+              Num(eps[c]);
+      break;
+    }
+  return "gas field not finite at fluid step " + std::to_string(fluid_step) + ", t = " + Num(time_s) + " s: " + where +
+         ". Likely cause: the fluid step against the CFL and drag-relaxation limits (docs/cfd.md), or a particle "
+         "state that blew up first";
+}
 }  // namespace
 
 SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o) {
@@ -353,6 +408,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   const double ckpt_every = o.checkpoint_every_s;
   RunState st;
   bool stopped = false;
+  int stop_signal = 0;
   cfd::CouplingTimings timings_total;
 
   auto run_segment = [&](Model& m, double t_end, auto&& velocity_branch_at, double t_record_from) {
@@ -369,13 +425,37 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
     while (st.time_s < t_end - 1e-12) {
       auto [u, branch] = velocity_branch_at(st.time_s);
       cpl.solver().set_inlet_velocity(u);
-      const cfd::StepReport rep = cpl.Step();
+      cfd::StepReport rep;
+      double dp = 0;
+      try {
+        rep = cpl.Step();
+        dp = cpl.FrictionalPressureDrop(z_low, z_high);
+        if (!std::isfinite(dp)) throw dem::DivergenceError(NonFiniteGasReport(cpl, st.steps + 1, st.time_s + dtf));
+      } catch (const dem::DivergenceError& e) {
+        // Write what it has; the last good checkpoint stays as it is.
+        if (!o.out_dir.empty()) {
+          std::ostringstream f;
+          f << "time_s,u_m_s,dp_pa\n";
+          for (const auto& s : st.series) f << s[0] << ',' << s[1] << ',' << s[2] << '\n';
+          WriteFileAtomically(o.out_dir + "/series.partial.csv", f.str());
+          WriteFileAtomically(o.out_dir + "/diverged.json",
+                              nlohmann::json{{"diverged", true},
+                                             {"reason", e.what()},
+                                             {"fluid_step", st.steps + 1},
+                                             {"time_s", st.time_s + dtf},
+                                             {"inlet_velocity_m_s", u},
+                                             {"last_good_checkpoint",
+                                              !ckpt.empty() && fs::exists(ckpt + ".state.json")
+                                                  ? nlohmann::json(ckpt + ".state.json")
+                                                  : nlohmann::json(nullptr)}}
+                                      .dump(2) + "\n");
+        }
+        throw;
+      }
       cg_its += rep.pressure_iterations;
       ++cg_n;
       st.time_s += dtf;
       ++st.steps;
-      const double dp = cpl.FrictionalPressureDrop(z_low, z_high);
-      if (!std::isfinite(dp)) throw std::runtime_error("spout: pressure drop not finite at t = " + Num(st.time_s));
       if (st.steps % 4 == 0) st.series.push_back({st.time_s, u, dp});
       if (branch >= 0 && st.time_s >= t_record_from) {
         const int idx = branch == 2 ? static_cast<int>(std::lround(u * 1000))
@@ -408,15 +488,22 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
       }
       if (o.stop_at_s > 0 && st.time_s >= o.stop_at_s - 1e-12 && st.time_s < t_end - 1e-12) {
         if (ckpt.empty()) throw OptionError("stop_at_s", Num(o.stop_at_s), "needs a checkpoint path or out_dir");
-        cpl.WriteCheckpoint(ckpt);
-        WriteFileAtomically(ckpt + ".state.json", StateToJson(st).dump());
+        WriteRunCheckpoint(cpl, ckpt, StateToJson(st));
         stopped = true;
         log("stopped at t = " + Num(st.time_s) + " s (stop_at_s); continue with resume");
         break;
       }
+      if (dem::StopRequested() && st.time_s < t_end - 1e-12) {
+        // SIGINT/SIGTERM (the app's handler): this step is finished; checkpoint and return.
+        if (!ckpt.empty()) WriteRunCheckpoint(cpl, ckpt, StateToJson(st));
+        stopped = true;
+        stop_signal = dem::StopSignal();
+        log("interrupted (signal " + std::to_string(stop_signal) + ") at t = " + Num(st.time_s) + " s" +
+            (ckpt.empty() ? std::string(": no checkpoint path, nothing kept") : "; checkpoint written, continue with resume"));
+        break;
+      }
       if (!ckpt.empty() && ckpt_every > 0 && st.time_s >= next_ckpt - 1e-12) {
-        cpl.WriteCheckpoint(ckpt);
-        WriteFileAtomically(ckpt + ".state.json", StateToJson(st).dump());
+        WriteRunCheckpoint(cpl, ckpt, StateToJson(st));
         next_ckpt += ckpt_every;
       }
     }
@@ -434,9 +521,10 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
     model = BuildModel(set, geo, o);
     const bool resumed = o.resume && !ckpt.empty() && fs::exists(ckpt + ".state.json");
     if (resumed) {
-      model.coupling->ReadCheckpoint(ckpt);
       std::ifstream f(ckpt + ".state.json");
-      st = StateFromJson(nlohmann::json::parse(f));
+      const nlohmann::json state = nlohmann::json::parse(f);
+      model.coupling->ReadCheckpoint(RunCheckpointPrefix(ckpt, state));
+      st = StateFromJson(state);
       log("resumed from " + ckpt + " at t = " + Num(st.time_s) + " s");
     } else {
       dem::ReadCheckpoint(*model.scene.system, bed);
@@ -447,8 +535,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
         std::string(model.coupling->turbulence_model()) + ", simulated " + Num(sched.end()) + " s");
     run_segment(model, sched.end(), [&](double t) { return sched.at(t); }, 0.0);
     if (!ckpt.empty() && !stopped) {  // final state: a resume after the end only re-analyses
-      model.coupling->WriteCheckpoint(ckpt);
-      WriteFileAtomically(ckpt + ".state.json", StateToJson(st).dump());
+      WriteRunCheckpoint(*model.coupling, ckpt, StateToJson(st));
     }
   } else {
     for (std::size_t p = 0; p < o.velocities_m_s.size(); ++p) {
@@ -476,6 +563,14 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   };
   if (stopped) {
     res.stopped = true;
+    res.stop_signal = stop_signal;
+    // What it has so far: the time series (the curve needs the whole run).
+    if (!o.out_dir.empty()) {
+      std::ostringstream f;
+      f << "time_s,u_m_s,dp_pa\n";
+      for (const auto& s : st.series) f << s[0] << ',' << s[1] << ',' << s[2] << '\n';
+      WriteFileAtomically(o.out_dir + "/series.partial.csv", f.str());
+    }
     res.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
     // The segment's own cost (this command only), for bench/spout_step.sh.
     if (!o.out_dir.empty()) WriteFileAtomically(o.out_dir + "/timings.json", timings_json().dump(2) + "\n");
@@ -515,7 +610,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   // ---- files
   if (!o.out_dir.empty()) {
     {
-      std::ofstream f(o.out_dir + "/curve.csv");
+      std::ostringstream f;
       f << "# demcal spout: " << res.n_particles << " particles (coarse-grain ratio " << o.coarse_grain_ratio
         << "), drag " << o.drag_law << ", mapping " << o.mapping << ", turbulence " << res.turbulence_model
         << "; dp = frictional pressure drop from the bed inlet section (z = " << z_low << " m) to the outlet\n";
@@ -524,15 +619,19 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
       for (const auto& c : res.curve)
         f << c.branch << ',' << c.u_m_s << ',' << c.dp_pa << ',' << c.dp_sd_pa << ',' << c.samples << ','
           << (c.channel ? 1 : 0) << ',' << c.axis_solid_fraction_max << '\n';
+      WriteFileAtomically(o.out_dir + "/curve.csv", f.str());
     }
     {
-      std::ofstream f(o.out_dir + "/series.csv");
+      std::ostringstream f;
       f << "time_s,u_m_s,dp_pa\n";
       for (const auto& s : st.series) f << s[0] << ',' << s[1] << ',' << s[2] << '\n';
+      WriteFileAtomically(o.out_dir + "/series.csv", f.str());
+      std::error_code ec;
+      fs::remove(o.out_dir + "/series.partial.csv", ec);
     }
     {
       // Central-plane time-averaged solid fraction per bin (long format).
-      std::ofstream f(o.out_dir + "/plane_solid_fraction.csv");
+      std::ostringstream f;
       f << "branch,u_m_s,x_m,z_m,solid_fraction\n";
       for (const auto& [key, b] : st.bins) {
         if (b.phi_n == 0 || b.n == 0) continue;
@@ -544,6 +643,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
               << b.phi_sum[static_cast<std::size_t>(k) * g.nx() + i] / b.phi_n << '\n';
           }
       }
+      WriteFileAtomically(o.out_dir + "/plane_solid_fraction.csv", f.str());
     }
     if (o.write_fields) {
       cfd::FieldWriter fw(o.out_dir + "/gas_final");

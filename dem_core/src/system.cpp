@@ -167,6 +167,7 @@ TimeStepReport DemSystem::Setup() {
   UpdatePartition();
   ComputeForces(/*kick=*/false);
   ready_ = true;
+  time_step_report_ = rep;
   return rep;
 }
 
@@ -336,6 +337,7 @@ void DemSystem::Step() {
   if (!fused_kick) KickHalf();
   else KickHalfClumps();
   UpdateClumpMembers();
+  if (cfg_.guard_every_steps > 0 && step_ % cfg_.guard_every_steps == 0) CheckDivergence();
 }
 
 void DemSystem::ComputeForces(bool kick) {
@@ -612,6 +614,63 @@ Vec3 DemSystem::AngularMomentum() const {
            p_.inertia_kg_m2[i] * p_.angular_velocity_rad_s[i];
   for (const Clump& c : clumps_) l += c.mass_kg * c.position_m.cross(c.velocity_m_s) + c.angular_momentum;
   return l;
+}
+
+double DemSystem::SpeedBound_m_s() const {
+  if (cfg_.max_speed_m_s > 0) return cfg_.max_speed_m_s;
+  double r_min = 1e300;
+  for (double r : p_.radius_m) r_min = std::min(r_min, r);
+  return p_.size() ? r_min / cfg_.time_step_s : 1e300;
+}
+
+void DemSystem::CheckDivergence() const {
+  const std::size_t n = p_.size();
+  const double bound = SpeedBound_m_s(), bound2 = bound * bound;
+  std::size_t bad = n;
+  for (std::size_t i = 0; i < n && bad == n; ++i) {
+    const double v2 = p_.velocity_m_s[i].squaredNorm();
+    if (!(v2 <= bound2) || !p_.position_m[i].allFinite() || !p_.angular_velocity_rad_s[i].allFinite()) bad = i;
+  }
+  if (bad == n) return;
+  const std::size_t i = bad;
+  std::ostringstream m;
+  m.precision(4);
+  const Vec3& x = p_.position_m[i];
+  const Vec3& v = p_.velocity_m_s[i];
+  m << "particle " << i << " (id " << p_.id[i] << ") at step " << step_ << ", t = " << time_s_ << " s: ";
+  if (!v.allFinite() || !x.allFinite() || !p_.angular_velocity_rad_s[i].allFinite())
+    m << "NaN or infinite state (position " << x.transpose() << " m, velocity " << v.transpose() << " m/s)";
+  else
+    m << "speed " << v.norm() << " m/s at (" << x.transpose() << ") m exceeds the bound " << bound << " m/s"
+      << (cfg_.max_speed_m_s > 0 ? " (max_speed_m_s)" : " (r_min / dt: beyond it a particle moves its own radius in one step)");
+  m << " (guard every " << cfg_.guard_every_steps << " steps: the last check passed at step "
+    << step_ - cfg_.guard_every_steps << "). Likely cause: ";
+  // The time step against the Rayleigh and collision times, and the largest
+  // overlap of this particle (an overlap at insertion releases its elastic
+  // energy in a few steps).
+  const TimeStepReport& r = time_step_report_;
+  m << "time step " << cfg_.time_step_s << " s";
+  if (r.percent_of_rayleigh > 0) m << " = " << r.percent_of_rayleigh << " % of the Rayleigh time " << r.rayleigh_time_s << " s";
+  if (r.steps_per_collision > 0) m << ", " << r.steps_per_collision << " steps per collision";
+  m << " (rules: <= " << 100 * cfg_.max_fraction_of_rayleigh << " %, >= " << cfg_.min_steps_per_collision << " steps)";
+  double worst = 0;
+  std::size_t worst_j = n;
+  if (x.allFinite())
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i || !p_.position_m[j].allFinite()) continue;
+      const double ov = p_.radius_m[i] + p_.radius_m[j] - (p_.position_m[j] - x).norm();
+      if (ov > worst) {
+        worst = ov;
+        worst_j = j;
+      }
+    }
+  if (worst_j < n)
+    m << "; largest overlap with particle " << worst_j << ": " << 100 * worst / std::min(p_.radius_m[i], p_.radius_m[worst_j])
+      << " % of the smaller radius (overlaps above a few % at insertion blow particles apart)";
+  else
+    m << "; no overlapping particle now";
+  m << ". Reduce the time step, check the insertion for overlaps, or the forces a hook adds (drag).";
+  throw DivergenceError(m.str());
 }
 
 double DemSystem::MaxSpeed_m_s() const {

@@ -161,6 +161,11 @@ struct EvaluateReport {
   int n_computed = 0;        // computed by this rank in this run
   int n_failed = 0;          // of those, evaluator threw
   bool stopped_early = false;  // stop_after reached on this rank
+  // A stop request (dem::RequestStop: the app's SIGINT/SIGTERM handler) seen
+  // on this rank: no new point started; a point whose evaluator threw while
+  // the request stood was interrupted and gets no file (a rerun resumes it,
+  // the spout evaluator from its own checkpoint).
+  int stop_signal = 0;
 };
 
 // Evaluates this rank's share of the pending points. Collective: every rank

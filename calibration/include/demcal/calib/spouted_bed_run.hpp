@@ -97,6 +97,14 @@ struct SpoutRunOptions {
   // is reached: 0 = run to the end. For tests of resume and for splitting a
   // long run into sessions.
   double stop_at_s = 0;
+  // A stop request (dem::RequestStop, from the app's SIGINT/SIGTERM handler)
+  // is honoured the same way after the current fluid step; stop_signal says so.
+  // Divergence guard: a particle faster than this (m/s) or not finite, or a
+  // non-finite gas field, stops the run with dem::DivergenceError naming the
+  // particle or cell, step and time; DIR/diverged.json and
+  // series.partial.csv are written, the last good checkpoint is kept.
+  // 0: dem_core's contact-resolution bound r_min / dt (docs/dem.md).
+  double max_particle_speed_m_s = 0;
   bool write_fields = true;         // HDF5/XDMF snapshots per velocity bin
   double log_every_s = 0.05;        // simulated seconds between progress lines
   std::function<void(const std::string&)> log;  // progress lines; may be empty
@@ -127,7 +135,8 @@ struct SpoutResult {
   double wall_time_s = 0;
   std::string turbulence_model;
   std::string notes;                   // what the criteria found (human-readable)
-  bool stopped = false;                // stop_at_s reached: checkpoint written, no curve yet
+  bool stopped = false;                // stop_at_s reached or a stop requested: checkpoint written, no curve yet
+  int stop_signal = 0;                 // the signal whose stop request ended the run (dem::StopRequested); 0: none
 };
 
 // Runs the protocol. Throws InputError for bad options, std::runtime_error

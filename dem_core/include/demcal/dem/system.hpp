@@ -38,6 +38,14 @@ struct DemConfig {
   double max_fraction_of_rayleigh = 0.3;
   double min_steps_per_collision = 10;
   double check_impact_speed_m_s = 2.0;  // for Hertz collision times
+  // Divergence guard (docs/dem.md "Divergence guard"): every guard_every_steps
+  // steps (0: never) Step() throws DivergenceError when a particle's position
+  // or velocity is not finite or its speed exceeds max_speed_m_s. 0 = the
+  // contact-resolution bound r_min / dt: a particle that moves its own radius
+  // in one step can pass into or through a neighbour or a wall before any
+  // contact force acts, so nothing after it is a resolved DEM solution.
+  double max_speed_m_s = 0;
+  int guard_every_steps = 50;
 };
 
 struct TimeStepReport {
@@ -79,6 +87,8 @@ class DemSystem {
   const std::vector<Clump>& clumps() const { return clumps_; }
   std::vector<Clump>& clumps() { return clumps_; }
   const DemConfig& config() const { return cfg_; }
+  // The divergence guard's bound (no effect on the physics); 0: r_min / dt.
+  void set_max_speed_m_s(double v) { cfg_.max_speed_m_s = v; }
   const ContactLaw& law() const { return law_; }
   const NeighborList& neighbor_list() const { return nl_; }
 
@@ -111,6 +121,12 @@ class DemSystem {
   Vec3 LinearMomentum() const;
   Vec3 AngularMomentum() const;     // about the origin
   double MaxSpeed_m_s() const;
+  // The divergence guard's speed bound (m/s): max_speed_m_s or r_min / dt.
+  double SpeedBound_m_s() const;
+  // Throws DivergenceError (particle, step, time, likely cause) when a
+  // particle is not finite or faster than SpeedBound_m_s(). Step() calls it
+  // every guard_every_steps steps.
+  void CheckDivergence() const;
 
   // Checkpoint access (io.cpp).
   NeighborList& mutable_neighbor_list() { return nl_; }
@@ -155,6 +171,7 @@ class DemSystem {
   double time_s_ = 0;
   long step_ = 0;
   bool ready_ = false;
+  TimeStepReport time_step_report_;  // from Setup(), for the divergence guard's message
 };
 
 }  // namespace demcal::dem

@@ -25,6 +25,12 @@ struct TimeStepError : SetupError {
 struct SimulationError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+// The run blew up: a NaN or a particle speed beyond the stated bound
+// (DemConfig::max_speed_m_s; docs/dem.md "Divergence guard"). The message
+// names the particle or cell, the step and the time, and the likely cause.
+struct DivergenceError : SimulationError {
+  using SimulationError::SimulationError;
+};
 
 inline double SphereVolume_m3(double radius_m) { return 4.0 / 3.0 * kPi * radius_m * radius_m * radius_m; }
 inline double SphereInertia_kg_m2(double mass_kg, double radius_m) { return 0.4 * mass_kg * radius_m * radius_m; }
