@@ -29,6 +29,20 @@ endif()
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wno-unused-parameter)
 
+# Sanitizers (scripts/sanitize.sh): -DDEMCAL_SANITIZE=address,undefined builds
+# everything with -fsanitize=<list>; UBSan errors abort (no recovery), so a
+# finding fails the test that hit it.
+set(DEMCAL_SANITIZE "" CACHE STRING "comma list of sanitizers (address, undefined, thread, ...); empty: none")
+if(DEMCAL_SANITIZE)
+  add_compile_options(-fsanitize=${DEMCAL_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all -g)
+  add_link_options(-fsanitize=${DEMCAL_SANITIZE})
+endif()
+# libFuzzer targets for the input readers (scripts/fuzz.sh; clang only).
+option(DEMCAL_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
+if(DEMCAL_BUILD_FUZZERS)
+  add_compile_options(-fsanitize=fuzzer-no-link)  # coverage feedback from the libraries too
+endif()
+
 # ---- dem_core: soft-sphere DEM engine (knows nothing of gas) ----
 file(GLOB DEM_SOURCES CONFIGURE_DEPENDS dem_core/src/*.cpp)
 add_library(demcal_dem STATIC ${DEM_SOURCES})
@@ -79,7 +93,7 @@ if(DEMCAL_BUILD_TESTS)
   set(SLOW_TESTS_cfd "MinimumFluidization.*:KEpsilon.*TurbulentPipe*:PipeFlow.*")
   set(SLOW_TESTS_calibration "SpoutOnset.*:SpoutedBedFill.*:DiagnosisSlow.*:FitCoverageSlow.*:FitRecovery.RecoversRollingFriction*")
   # Slow command-line tests (names after cli.).
-  set(SLOW_CLI_TESTS spout_contract diagnose_contract export_liggghts)
+  set(SLOW_CLI_TESTS spout_contract diagnose_contract export_liggghts spout_interrupt)
   set(TEST_ENV "OMP_NUM_THREADS=2;OMP_WAIT_POLICY=passive")
   foreach(mod dem cfd calibration)
     file(GLOB TEST_SOURCES CONFIGURE_DEPENDS tests/${mod}/*.cpp)
@@ -125,6 +139,26 @@ endforeach()
     else()
       set_tests_properties(cli.${name} PROPERTIES LABELS fast TIMEOUT 120)
     endif()
+  endforeach()
+endif()
+
+if(DEMCAL_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "DEMCAL_BUILD_FUZZERS needs clang (CMAKE_CXX_COMPILER=clang++)")
+  endif()
+  # The readers only (not the whole calibration library): quicker to build
+  # with the sanitizers and coverage instrumentation.
+  add_library(demcal_fuzz_inputs STATIC calibration/src/dataset.cpp calibration/src/parameter_set.cpp
+    calibration/src/reference_case.cpp calibration/src/spouted_bed_geometry.cpp calibration/src/input_error.cpp)
+  target_include_directories(demcal_fuzz_inputs PUBLIC calibration/include)
+  target_link_libraries(demcal_fuzz_inputs PUBLIC demcal_dem tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+  file(GLOB FUZZ_SOURCES CONFIGURE_DEPENDS fuzz/fuzz_*.cpp)
+  foreach(f ${FUZZ_SOURCES})
+    get_filename_component(name ${f} NAME_WE)
+    add_executable(${name} ${f})
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(${name} PRIVATE demcal_fuzz_inputs)
   endforeach()
 endif()
 

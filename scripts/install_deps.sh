@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package demcal needs (build, tests, plots, benchmarks).
 # Run as root on a fresh Debian 12 machine. Idempotent.
+#   --fuzz     also clang (libFuzzer, for scripts/fuzz.sh)
+#   --viewers  also paraview (pvpython, for tests/cli/paraview_fields.sh; skipped without it)
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 PKGS=(
@@ -12,6 +14,13 @@ PKGS=(
   python3-matplotlib python3-h5py python3-scipy python3-numpy
   liggghts
 )
+for arg in "$@"; do
+  case "$arg" in
+    --fuzz) PKGS+=(clang) ;;
+    --viewers) PKGS+=(paraview) ;;
+    *) echo "install_deps: unknown option $arg (--fuzz, --viewers)" >&2; exit 2 ;;
+  esac
+done
 # liggghts (LIGGGHTS-PUBLIC 3.8.0): the cross-code tests of `demcal export
 # liggghts` (tests/cli/export_liggghts.sh) and the benchmarks run it.
 missing=()
