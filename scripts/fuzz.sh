@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# libFuzzer runs of demcal's input readers (issue 15): builds the targets in
+# fuzz/ with clang, AddressSanitizer and UndefinedBehaviorSanitizer into
+# build-fuzz/, then runs each for FUZZ_SECONDS (default 60) from the seed
+# corpus in fuzz/corpus/<target>/ (new inputs go to build-fuzz/corpus/<target>,
+# not the repository). A crash, a sanitizer report, or a reader throwing
+# anything but demcal::InputError stops the target and leaves the input as
+# build-fuzz/crash-*; the script then exits 1.
+#   bash scripts/fuzz.sh                    # all targets, 60 s each
+#   FUZZ_SECONDS=600 bash scripts/fuzz.sh fuzz_parameter_set
+# Needs clang (Debian `clang`: bash scripts/install_deps.sh --fuzz).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+command -v clang++ > /dev/null || { echo "fuzz.sh: clang++ not found (bash scripts/install_deps.sh --fuzz)" >&2; exit 2; }
+SECONDS_EACH=${FUZZ_SECONDS:-60}
+TARGETS=("$@")
+[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(fuzz_dataset_csv fuzz_parameter_set fuzz_sidecar fuzz_geometry fuzz_reference_case)
+cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
+  -DDEMCAL_SANITIZE=address,undefined -DDEMCAL_BUILD_FUZZERS=ON -DDEMCAL_BUILD_TESTS=OFF -DDEMCAL_BUILD_BENCH=OFF \
+  -DDEMCAL_WITH_MPI=OFF ${CMAKE_CXX_COMPILER_LAUNCHER:+-DCMAKE_CXX_COMPILER_LAUNCHER=$CMAKE_CXX_COMPILER_LAUNCHER}
+cmake --build build-fuzz -j "${DEMCAL_BUILD_JOBS:-2}" --target "${TARGETS[@]}"
+export DEMCAL_FUZZ_REFERENCE_CASE=$PWD/experiments_data/reference_case.toml
+export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1
+rc=0
+for t in "${TARGETS[@]}"; do
+  mkdir -p "build-fuzz/corpus/$t"
+  echo "== $t: ${SECONDS_EACH} s =="
+  if ! (cd build-fuzz && "./$t" -max_total_time="$SECONDS_EACH" -max_len=4096 -timeout=10 -print_final_stats=1 \
+          -artifact_prefix="$PWD/crash-$t-" "corpus/$t" "../fuzz/corpus/$t" 2>&1 | tail -n 25); then
+    echo "== $t: FINDING (input in build-fuzz/crash-$t-*)"; rc=1
+  fi
+done
+exit $rc
