@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # demcal sensitivity with the analytic test model (seconds): bad input exits 2;
 # a 2-rank mpirun gives the same results as a serial run; a study stopped
-# part-way (--stop-after under mpirun, kill -9 of a serial run) resumes, computes
+# part-way (--stop-after under mpirun, kill -9 and SIGTERM of a serial run) resumes, computes
 # only the missing points (log, per-rank counts, unchanged inode and mtime of
 # the finished point files) and ends with results equal to the uninterrupted
 # run's. MPI is a declared dependency: the test fails (with a message) when
@@ -65,6 +65,20 @@ grep -q "resuming: $K of $M points already done" "$TMP/kill2.err" && ok "resume 
 grep -q "rank 0 computed $((M - K)) points" "$TMP/kill2.err" && ok "resume computed only the $((M - K)) missing" || { bad "resume count"; tail -3 "$TMP/kill2.err"; }
 snapshot "$TMP/kill" | grep -F -x -f "$TMP/kill.before" | cmp -s - "$TMP/kill.before" && ok "finished point files untouched (inode, mtime)" || bad "point files rewritten"
 cmp -s "$TMP/serial/sensitivity.json" "$TMP/kill/sensitivity.json" && ok "resumed results = uninterrupted" || bad "resumed results differ"
+
+# ---- SIGTERM a serial run part-way: a clean stop (exit 143, no partial
+# point file, no results), then the same command resumes to the same results
+"$DEMCAL" "${ARGS[@]}" --analytic-delay-s 0.1 --out "$TMP/term" 2> "$TMP/term1.err" &
+pid=$!
+for _ in $(seq 1 200); do [ "$(npoints "$TMP/term")" -ge 5 ] && break; sleep 0.05; done
+kill -TERM $pid; wait $pid; rc=$?
+KT=$(npoints "$TMP/term")
+[ $rc -eq 143 ] && grep -q "interrupted by signal 15" "$TMP/term1.err" && [ ! -e "$TMP/term/sensitivity.json" ] \
+  && ok "SIGTERM after $KT of $M points: exit 143, no results, says how to resume" || { bad "SIGTERM: rc $rc"; tail -3 "$TMP/term1.err"; }
+ls -a "$TMP/term/points" | grep -q '\.tmp\.' && bad "SIGTERM left a temporary point file" || ok "SIGTERM: no partial point file"
+"$DEMCAL" "${ARGS[@]}" --out "$TMP/term" 2> "$TMP/term2.err" || bad "resume after SIGTERM"
+grep -q "resuming: $KT of $M points already done" "$TMP/term2.err" && ok "SIGTERM resume: $KT of $M done" || bad "SIGTERM resume log"
+cmp -s "$TMP/serial/sensitivity.json" "$TMP/term/sensitivity.json" && ok "SIGTERM + resume results = uninterrupted" || bad "SIGTERM resumed results differ"
 
 # ---- MPI ----
 if ! command -v mpirun > /dev/null 2>&1; then
