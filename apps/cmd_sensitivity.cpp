@@ -26,9 +26,7 @@
 #include "demcal/cfd/drag.hpp"
 #include "demcal/dem/durable_file.hpp"
 
-#ifdef DEMCAL_HAVE_MPI
-#include <mpi.h>
-#endif
+#include "process_group.hpp"
 
 namespace demcal::app {
 namespace {
@@ -58,57 +56,6 @@ double ParseNumber(const std::string& option, const std::string& text) {
   }
   throw BadOption(option, "\"" + text + "\"", "not a number");
 }
-
-// True when this process was started by an MPI launcher (Open MPI, MPICH /
-// PMI, PMIx). Without one, the study runs serially and MPI is not touched.
-bool LaunchedByMpirun() {
-  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "PMI_RANK"})
-    if (std::getenv(v)) return true;
-  return false;
-}
-
-// MPI_Init / MPI_Finalize live here, in the app (the library only sees rank,
-// size and a barrier).
-class ProcessGroup {
- public:
-  ProcessGroup() {
-#ifdef DEMCAL_HAVE_MPI
-    if (LaunchedByMpirun()) {
-      int initialised = 0;
-      MPI_Initialized(&initialised);
-      if (!initialised) {
-        MPI_Init(nullptr, nullptr);
-        owns_ = true;
-      }
-      MPI_Comm_rank(MPI_COMM_WORLD, &comm_.rank);
-      MPI_Comm_size(MPI_COMM_WORLD, &comm_.size);
-      comm_.barrier = [] { MPI_Barrier(MPI_COMM_WORLD); };
-      mpi_ = true;
-    }
-#endif
-  }
-  ~ProcessGroup() {
-#ifdef DEMCAL_HAVE_MPI
-    if (owns_) MPI_Finalize();
-#endif
-  }
-  ProcessGroup(const ProcessGroup&) = delete;
-  ProcessGroup& operator=(const ProcessGroup&) = delete;
-  const calib::StudyComm& comm() const { return comm_; }
-  bool mpi() const { return mpi_; }
-  // A failure on one rank of several: the others would wait at a barrier.
-  [[noreturn]] void Abort(int code) {
-#ifdef DEMCAL_HAVE_MPI
-    if (mpi_) MPI_Abort(MPI_COMM_WORLD, code);
-#endif
-    std::exit(code);
-  }
-
- private:
-  calib::StudyComm comm_;
-  bool owns_ = false;
-  bool mpi_ = false;
-};
 
 // Bar chart of mu* (one panel per output) with /usr/bin/python3 matplotlib.
 void PlotMuStar(const std::string& out_dir) {

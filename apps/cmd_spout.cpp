@@ -19,9 +19,7 @@
 #include "demcal/calib/spout_holds.hpp"
 #include "demcal/calib/spouted_bed_run.hpp"
 
-#ifdef DEMCAL_HAVE_MPI
-#include <mpi.h>
-#endif
+#include "process_group.hpp"
 
 namespace demcal::app {
 namespace {
@@ -43,57 +41,6 @@ std::string SpoutPlotScript() {
 }
 
 // ---- --protocol holds (issue 12)
-
-// MPI as in cmd_sensitivity.cpp (the same small class: MPI_Init/Finalize in
-// the app, the library sees rank, size and a barrier). Without an MPI
-// launcher the study runs serially and MPI is not touched.
-bool LaunchedByMpirun() {
-  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "PMI_RANK"})
-    if (std::getenv(v)) return true;
-  return false;
-}
-class HoldsProcessGroup {
- public:
-  HoldsProcessGroup() {
-#ifdef DEMCAL_HAVE_MPI
-    if (LaunchedByMpirun()) {
-      int initialised = 0;
-      MPI_Initialized(&initialised);
-      if (!initialised) {
-        MPI_Init(nullptr, nullptr);
-        owns_ = true;
-      }
-      MPI_Comm_rank(MPI_COMM_WORLD, &comm_.rank);
-      MPI_Comm_size(MPI_COMM_WORLD, &comm_.size);
-      comm_.barrier = [] { MPI_Barrier(MPI_COMM_WORLD); };
-      mpi_ = true;
-    }
-#endif
-  }
-  ~HoldsProcessGroup() {
-#ifdef DEMCAL_HAVE_MPI
-    if (owns_) MPI_Finalize();
-#endif
-  }
-  HoldsProcessGroup(const HoldsProcessGroup&) = delete;
-  HoldsProcessGroup& operator=(const HoldsProcessGroup&) = delete;
-  const calib::StudyComm& comm() const { return comm_; }
-  bool mpi() const { return mpi_; }
-  [[noreturn]] void Abort(int code) {
-#ifdef DEMCAL_HAVE_MPI
-    if (mpi_) MPI_Abort(MPI_COMM_WORLD, code);
-#endif
-    std::exit(code);
-  }
-  void Barrier() const {
-    if (comm_.size > 1 && comm_.barrier) comm_.barrier();
-  }
-
- private:
-  calib::StudyComm comm_;
-  bool owns_ = false;
-  bool mpi_ = false;
-};
 
 std::string HoldsPlotScript() {
   if (const char* s = std::getenv("DEMCAL_SPOUT_HOLDS_PLOT_SCRIPT"); s && *s) return s;
@@ -160,7 +107,7 @@ int RunHolds(const Common& common, const calib::ParameterSet& set, const calib::
   d.max_holds = h.max_holds;
   d.n_start_states = h.start_states;
 
-  HoldsProcessGroup group;
+  ProcessGroup group;
   const calib::StudyComm& comm = group.comm();
   if (comm.size > 1 && common.threads <= 0) omp_set_num_threads(std::max(1, omp_get_num_procs() / comm.size));
   const int rank = comm.rank;
