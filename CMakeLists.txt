@@ -79,7 +79,7 @@ if(DEMCAL_BUILD_TESTS)
   set(SLOW_TESTS_cfd "MinimumFluidization.*:KEpsilon.*TurbulentPipe*:PipeFlow.*")
   set(SLOW_TESTS_calibration "SpoutOnset.*:SpoutedBedFill.*:DiagnosisSlow.*:FitCoverageSlow.*:FitRecovery.RecoversRollingFriction*")
   # Slow command-line tests (names after cli.).
-  set(SLOW_CLI_TESTS spout_contract diagnose_contract export_liggghts)
+  set(SLOW_CLI_TESTS spout_contract diagnose_contract export_liggghts gci_contract)
   set(TEST_ENV "OMP_NUM_THREADS=2;OMP_WAIT_POLICY=passive")
   foreach(mod dem cfd calibration)
     file(GLOB TEST_SOURCES CONFIGURE_DEPENDS tests/${mod}/*.cpp)

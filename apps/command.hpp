@@ -34,5 +34,6 @@ void RegisterFill(CLI::App& app, Common& common, Runner& runner);
 void RegisterSpout(CLI::App& app, Common& common, Runner& runner);
 void RegisterSensitivity(CLI::App& app, Common& common, Runner& runner);
 void RegisterExport(CLI::App& app, Common& common, Runner& runner);
+void RegisterGci(CLI::App& app, Common& common, Runner& runner);
 
 }  // namespace demcal::app

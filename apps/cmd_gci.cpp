@@ -1,0 +1,79 @@
+// demcal gci: grid convergence (Celik et al. 2008) of the spouted-bed
+// vessel's single-phase gas flow: three grids, inlet pressure as the
+// response; prints the table, writes JSON (--json to stdout, --out FILE).
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include "command.hpp"
+#include "demcal/calib/grid_convergence_run.hpp"
+#include "demcal/calib/input_error.hpp"
+#include "demcal/calib/spouted_bed_geometry.hpp"
+
+namespace demcal::app {
+
+void RegisterGci(CLI::App& app, Common& common, Runner& runner) {
+  struct Args {
+    std::string geometry, out;
+    calib::VesselGciOptions o;
+    bool quiet = false;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand(
+      "gci", "grid convergence index (Celik et al. 2008) of the spouted-bed vessel, single-phase gas, inlet pressure");
+  sub->add_option("--geometry", a->geometry, "vessel geometry (default experiments_data/spouted_bed/geometry.toml)");
+  sub->add_option("--cell-sizes-m", a->o.cell_sizes_m, "three cell sizes (m; default 8.79e-3, /1.3, /1.69)")
+      ->expected(3);
+  sub->add_option("--inlet-velocity-m-s", a->o.inlet_velocity_m_s, "superficial inlet velocity (default 18)");
+  sub->add_option("--simulated-time-s", a->o.simulated_time_s, "simulated time per grid from rest (default 0.1)");
+  sub->add_option("--average-time-s", a->o.average_time_s, "averaging window at the end (default 0.05)");
+  sub->add_option("--probe-height-m", a->o.probe_height_above_inlet_m,
+                  "inlet pressure section, height above the Venturi entrance (default 0.01)");
+  sub->add_option("--pressure-solver", a->o.pressure_solver, "amg_cg (default) | ic_cg");
+  sub->add_option("--turbulence", a->o.turbulence_model, "laminar (default) | k_epsilon");
+  sub->add_option("--pick-tolerance", a->o.pick_tolerance,
+                  "pick the coarsest grid within this fraction of the extrapolated value (default 0.05)");
+  sub->add_option("--out", a->out, "write the JSON result to this file (also after each grid, partial)");
+  sub->add_flag("--quiet", a->quiet, "no progress lines");
+  sub->callback([&runner, &common, a] {
+    runner = [&common, a] {
+      const calib::SpoutedBedGeometry geo =
+          calib::LoadSpoutedBedGeometry(a->geometry.empty() ? calib::DefaultSpoutedBedGeometryPath() : a->geometry);
+      calib::VesselGciOptions o = a->o;
+      if (!a->quiet) o.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
+      auto write = [&a](const nlohmann::json& j) {
+        if (a->out.empty()) return;
+        std::ofstream f(a->out + ".tmp");
+        if (!f) throw InputError::File(a->out, 0, "cannot write the output file");
+        f << j.dump(2) << "\n";
+        f.close();
+        std::rename((a->out + ".tmp").c_str(), a->out.c_str());
+      };
+      o.on_grid_done = [&write](const nlohmann::json& partial) { write(partial); };
+      const calib::VesselGciResult r = calib::RunVesselGci(geo, o);
+      const auto& g = r.gci;
+      std::fprintf(stderr, "demcal gci: %s, single-phase gas at %.4g m/s, %s, response: inlet pressure %.3g m above the"
+                           " Venturi entrance (time mean of the last %.3g s of %.3g s)\n",
+                   geo.name.c_str(), o.inlet_velocity_m_s, o.turbulence_model.c_str(), o.probe_height_above_inlet_m,
+                   o.average_time_s, o.simulated_time_s);
+      std::fprintf(stderr, "  %-10s %-14s %-10s %-14s %-10s %-10s\n", "dx (mm)", "cells", "steps", "p_in (Pa)", "s.e. (Pa)",
+                   "drift (Pa)");
+      for (const auto& run : r.runs)
+        std::fprintf(stderr, "  %-10.3f %4dx%3dx%-5d %-10ld %-14.2f %-10.2f %-10.2f\n", run.cell_size_m * 1e3, run.nx,
+                     run.ny, run.nz, run.steps, run.inlet_pressure_pa, run.standard_error_pa, run.drift_pa);
+      std::fprintf(stderr,
+                   "  r21 %.3f, r32 %.3f, convergence %s (R = eps21/eps32 = %.3g), observed order p = %.3g,\n"
+                   "  extrapolated %.2f Pa, e_a21 %.2f %%, e_ext21 %.2f %%, GCI_fine21 %.2f %%, GCI32 %.2f %%,"
+                   " asymptotic ratio %.3f\n  grid picked: %.3f mm (%s)\n",
+                   g.r21, g.r32, g.convergence.c_str(), g.convergence_ratio, g.observed_order, g.extrapolated,
+                   100 * g.approximate_relative_error, 100 * g.extrapolated_relative_error, 100 * g.gci_fine,
+                   100 * g.gci_coarse, g.asymptotic_ratio, r.picked_cell_size_m * 1e3, r.pick_reason.c_str());
+      const nlohmann::json j = calib::ToJson(r);
+      write(j);
+      EmitJson(common, j);
+      return 0;
+    };
+  });
+}
+
+}  // namespace demcal::app

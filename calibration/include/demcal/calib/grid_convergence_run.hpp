@@ -1,0 +1,80 @@
+// `demcal gci`: grid convergence of the spouted-bed vessel's gas flow on
+// three grids (Celik et al. 2008, J. Fluids Eng. 130, 078001; the arithmetic
+// is cfd::CelikGci). The reference paper chose its mesh the same way: three
+// meshes, single-phase air at 18 m/s, the inlet pressure as the response.
+//
+// Each grid: the vessel profile of the geometry file on cubic cells of
+// cell_size_m (cfd::Grid::covering, one margin cell), single-phase gas at
+// the given superficial inlet velocity from rest, stepped at the solver's
+// stable time step (held fixed unless the limit moves by more than 1.5x) for
+// simulated_time_s; the response is the time mean over the last
+// average_time_s of the inlet pressure: the section-average pressure at
+// probe_height_above_inlet_m above the Venturi entrance, relative to the
+// outlet, less the gas's own hydrostatic head (Pa). Its standard error is
+// from 10 block means of the window; `drift_pa` is the mean of the window's
+// second half minus its first half (a response still developing shows it).
+// The representative cell size h of Celik's Eq. 1 is taken as the cell edge
+// (cubic cells; cut cells ignored).
+//
+// Grid pick: the coarsest grid whose response lies within pick_tolerance of
+// the extrapolated value (|phi_i - phi_ext| / |phi_ext|), provided the
+// convergence is monotonic; otherwise the finest grid, with the reason.
+#pragma once
+
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "demcal/calib/spouted_bed_geometry.hpp"
+#include "demcal/cfd/grid_convergence.hpp"
+
+namespace demcal::calib {
+
+struct VesselGciOptions {
+  // Three cell sizes (any order) [m]; default 3 d = 8.79 mm (the spouted-bed
+  // grid) and two refinements by 1.3 (Celik's minimum ratio).
+  std::vector<double> cell_sizes_m = {8.79e-3, 8.79e-3 / 1.3, 8.79e-3 / 1.69};
+  double inlet_velocity_m_s = 18.0;
+  double simulated_time_s = 0.1;
+  double average_time_s = 0.05;
+  double probe_height_above_inlet_m = 0.01;
+  double gas_density_kg_m3 = 1.205;      // air, 20 C (the reference case's)
+  double gas_viscosity_pa_s = 1.81e-5;
+  std::string pressure_solver = "amg_cg";
+  std::string turbulence_model = "laminar";
+  double pressure_tolerance = 1e-6;
+  double pick_tolerance = 0.05;
+  std::function<void(const std::string&)> log;  // progress lines (optional)
+  // Called after each grid with the runs so far (partial JSON output).
+  std::function<void(const nlohmann::json&)> on_grid_done;
+};
+
+struct VesselGridRun {
+  double cell_size_m = 0;
+  int nx = 0, ny = 0, nz = 0;
+  long open_cells = 0;
+  long steps = 0;
+  double time_step_s = 0;      // last
+  double inlet_pressure_pa = 0;  // time mean over the window
+  double standard_error_pa = 0;  // from 10 block means
+  double drift_pa = 0;           // second half mean - first half mean
+  double wall_time_s = 0;
+};
+
+struct VesselGciResult {
+  VesselGciOptions options;
+  std::vector<VesselGridRun> runs;  // fine (index 0) to coarse
+  cfd::GciResult gci;
+  double picked_cell_size_m = 0;
+  std::string pick_reason;
+};
+
+// Throws InputError on bad options (three distinct positive cell sizes,
+// times with 0 < average < simulated, velocity > 0, known solver names).
+VesselGciResult RunVesselGci(const SpoutedBedGeometry& geometry, const VesselGciOptions& options);
+
+nlohmann::json ToJson(const cfd::GciResult& g);
+nlohmann::json ToJson(const VesselGciResult& r);
+
+}  // namespace demcal::calib
