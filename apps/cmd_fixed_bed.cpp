@@ -44,15 +44,23 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
       std::fprintf(stderr,
                    "demcal fixed-bed: %d spheres (d = %.4g m, rho = %.5g kg/m3) in D = %.4g m, bed height %.4f m,"
                    " voidage %.4f\n  gas: %s drag, %s mapping, turbulence model %s, cell %.3g m (%d across), %d steps%s\n"
-                   "  U = %.4g m/s: pressure drop %.4g Pa, Ergun %.4g Pa (%+.1f %%)\n",
+                   "  U = %.4g m/s (Re_p %.3g): pressure drop %.4g Pa, Ergun %.4g Pa (%+.1f %%); wall-corrected Ergun"
+                   " (Eisfeld & Schnitzlein 2001 factor %.3f at D/d %.3g) %.4g Pa (%+.1f %%)\n",
                    r.particle_count, o->particle_diameter_m, o->particle_density_kg_m3, o->column_diameter_m,
                    r.bed_height_m, r.bed_voidage, r.drag_law.c_str(), mapping->c_str(), r.turbulence_model.c_str(),
                    r.cell_size_m, r.cells_across, r.gas_steps, r.converged ? "" : " (NOT converged)",
-                   o->superficial_velocity_m_s, r.pressure_drop_pa, r.ergun_pa,
-                   100.0 * (r.pressure_drop_pa / r.ergun_pa - 1.0));
+                   o->superficial_velocity_m_s, r.particle_reynolds_number, r.pressure_drop_pa, r.ergun_pa,
+                   100.0 * (r.pressure_drop_pa / r.ergun_pa - 1.0), r.wall_factor,
+                   o->column_diameter_m / o->particle_diameter_m, r.ergun_wall_corrected_pa,
+                   100.0 * (r.pressure_drop_pa / r.ergun_wall_corrected_pa - 1.0));
       EmitJson(common, {{"pressure_drop_pa", r.pressure_drop_pa},
                         {"bed_voidage", r.bed_voidage},
                         {"ergun_pa", r.ergun_pa},
+                        {"wall_factor", r.wall_factor},
+                        {"ergun_wall_corrected_pa", r.ergun_wall_corrected_pa},
+                        {"eisfeld_schnitzlein_pa", r.eisfeld_schnitzlein_pa},
+                        {"particle_reynolds_number", r.particle_reynolds_number},
+                        {"column_to_particle_diameter_ratio", o->column_diameter_m / o->particle_diameter_m},
                         {"bed_height_m", r.bed_height_m},
                         {"particle_count", r.particle_count},
                         {"superficial_velocity_m_s", o->superficial_velocity_m_s},

@@ -140,6 +140,28 @@ double ErgunPressureGradient_pa_m(double eps, double d, double rho, double mu, d
          1.75 * rho * (1 - eps) * u * u / (eps * eps * eps * d);
 }
 
+namespace {
+// Eisfeld & Schnitzlein (2001) Psi-form with explicit wall terms (see packed_bed.hpp).
+double EisfeldSchnitzleinGradient(double eps, double d, double rho, double mu, double u, double a_w, double b_w) {
+  constexpr double kK1 = 154.0;  // spheres
+  const double re = rho * u * d / mu;
+  const double psi = kK1 * a_w * a_w * (1 - eps) / re + a_w / b_w;
+  return psi * rho * u * u * (1 - eps) / (eps * eps * eps * d);
+}
+constexpr double kEsK1Small = 1.15, kEsK2 = 0.87;  // spheres: B_w = [k1 (d/D)^2 + k2]^2
+}  // namespace
+
+double EisfeldSchnitzleinPressureGradient_pa_m(double eps, double d, double column_d, double rho, double mu, double u) {
+  const double a_w = 1.0 + 2.0 / (3.0 * (column_d / d) * (1.0 - eps));
+  const double b_w = std::pow(kEsK1Small * (d / column_d) * (d / column_d) + kEsK2, 2);
+  return EisfeldSchnitzleinGradient(eps, d, rho, mu, u, a_w, b_w);
+}
+
+double EisfeldSchnitzleinWallFactor(double eps, double d, double column_d, double rho, double mu, double u) {
+  return EisfeldSchnitzleinPressureGradient_pa_m(eps, d, column_d, rho, mu, u) /
+         EisfeldSchnitzleinGradient(eps, d, rho, mu, u, 1.0, kEsK2 * kEsK2);
+}
+
 Grid CylinderBedGrid(double diameter, double floor, double top, double dx) {
   if (!(dx > 0.0) || !(top > floor) || !(diameter > 0.0))
     throw std::invalid_argument("bed grid: cell size " + fmt(dx) + " m, floor " + fmt(floor) + " m, top " + fmt(top) +
@@ -270,6 +292,13 @@ std::vector<FixedBedResult> RunFixedBed(const FixedBedOptions& options, const st
     r.pressure_drop_pa = coupling.FrictionalPressureDrop(r.section_low_m, r.section_high_m);
     r.ergun_pa = ErgunPressureGradient_pa_m(bv.voidage, d, o.gas_density_kg_m3, o.gas_viscosity_pa_s, u) *
                  bv.bed_height_m;
+    r.wall_factor = EisfeldSchnitzleinWallFactor(bv.voidage, d, o.column_diameter_m, o.gas_density_kg_m3,
+                                                 o.gas_viscosity_pa_s, u);
+    r.ergun_wall_corrected_pa = r.ergun_pa * r.wall_factor;
+    r.eisfeld_schnitzlein_pa = EisfeldSchnitzleinPressureGradient_pa_m(bv.voidage, d, o.column_diameter_m,
+                                                                       o.gas_density_kg_m3, o.gas_viscosity_pa_s, u) *
+                               bv.bed_height_m;
+    r.particle_reynolds_number = o.gas_density_kg_m3 * u * d / o.gas_viscosity_pa_s;
     if (writer) writer->Write(coupling.solver());
     out.push_back(r);
   }

@@ -85,6 +85,27 @@ BedVoidage MeasureBedVoidage(const dem::ParticleArrays& particles, double column
 double ErgunPressureGradient_pa_m(double voidage, double diameter_m, double density_kg_m3, double viscosity_pa_s,
                                   double superficial_velocity_m_s);
 
+// Eisfeld & Schnitzlein (2001), Chem. Eng. Sci. 56, 4321-4329: wall-corrected
+// packed-bed pressure drop, fitted to about 2,300 measurements (D/d 1.6-250):
+//   Psi = dp/L d eps^3 / (rho U^2 (1-eps)) = K1 A_w^2 (1-eps)/Re + A_w/B_w
+//   A_w = 1 + 2 / (3 (D/d) (1-eps)),  B_w = [k1 (d/D)^2 + k2]^2,  Re = rho U d / mu
+// with the sphere constants K1 = 154, k1 = 1.15, k2 = 0.87 [Pa/m]. Provenance:
+// formula and constants as quoted by two independent secondary sources (an
+// Ergun/Eisfeld comparison page that tabulates the paper's Tables 2-3, and a
+// packed-bed calculator); the original paper was not read here, so the
+// equation numbers are not given. Checked in tests against that page's
+// figures (+46.0 % over Ergun at D/d = 5, eps = 0.40, Re/(1-eps) = 10).
+double EisfeldSchnitzleinPressureGradient_pa_m(double voidage, double diameter_m, double column_diameter_m,
+                                               double density_kg_m3, double viscosity_pa_s,
+                                               double superficial_velocity_m_s);
+// The wall's effect on the drop as Eisfeld & Schnitzlein correlated it: their
+// gradient at D/d over their own infinite-bed gradient (A_w = 1, B_w = k2^2)
+// at the same voidage and Re; multiplies Ergun's drop to give a
+// wall-corrected Ergun reference (-> 1 as D/d -> infinity; 1.11 viscous and
+// 1.05 inertial at D/d = 20, eps = 0.40).
+double EisfeldSchnitzleinWallFactor(double voidage, double diameter_m, double column_diameter_m,
+                                    double density_kg_m3, double viscosity_pa_s, double superficial_velocity_m_s);
+
 // Gas grid for a bed in a cylinder: cubic cells of cell_size_m, nx = ny =
 // ceil(D / dx) + 2, the floor on a cell face with 2 layers of plenum below it
 // (the inlet is the grid bottom), and whole layers up to at least top_m.
@@ -114,6 +135,10 @@ struct FixedBedResult {
   double pressure_drop_pa = 0.0;   // frictional drop across the bed (sections 1.5 cells outside it)
   double bed_voidage = 0.0;        // MeasureBedVoidage
   double ergun_pa = 0.0;           // Ergun gradient at bed_voidage x bed_height_m
+  double wall_factor = 1.0;        // EisfeldSchnitzleinWallFactor at bed_voidage, D/d, U
+  double ergun_wall_corrected_pa = 0.0;      // ergun_pa x wall_factor
+  double eisfeld_schnitzlein_pa = 0.0;       // their correlation itself x bed_height_m
+  double particle_reynolds_number = 0.0;     // rho U d / mu (superficial)
   double bed_height_m = 0.0;
   double section_low_m = 0.0, section_high_m = 0.0;
   double cell_size_m = 0.0;
