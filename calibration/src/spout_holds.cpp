@@ -213,6 +213,20 @@ Stationarity StationarityCheck(const std::vector<double>& v, double z, double ab
   return s;
 }
 
+// A criterion is decided when its window is stationary, or when it drifts
+// but both halves, with their z-standard-error bands, lie on the same side
+// of the threshold: the drift cannot change the answer. (A settled bed
+// creeps: its channel solid fraction moves by 1e-3 between halves with a
+// standard error of 1e-4, a failed stationarity check on a value far from
+// any threshold.)
+bool Decided(const Stationarity& s, double threshold, double z) {
+  if (s.stationary) return true;
+  if (!std::isfinite(threshold) || s.blocks_per_half < 2) return false;
+  const double lo = std::min(s.mean_first - z * s.se_first, s.mean_second - z * s.se_second);
+  const double hi = std::max(s.mean_first + z * s.se_first, s.mean_second + z * s.se_second);
+  return lo > threshold || hi < threshold;
+}
+
 std::array<HoldCriterionResult, 3> ClassifyHold(const std::vector<HoldBlock>& blocks, int window_blocks,
                                                 double window_channel_solid_fraction, const HoldThresholds& t) {
   if (window_blocks < 1 || window_blocks > static_cast<int>(blocks.size()))
@@ -230,21 +244,24 @@ std::array<HoldCriterionResult, 3> ClassifyHold(const std::vector<HoldBlock>& bl
   r[0].value = MeanOf(h, 0, h.size());
   r[0].threshold = t.fountain_height_m;
   r[0].stationarity = StationarityCheck(h, t.stationarity_z);
-  r[0].cls = !r[0].stationarity.stationary ? HoldClass::undecided
+  r[0].cls = !Decided(r[0].stationarity, t.fountain_height_m, t.stationarity_z) ? HoldClass::undecided
              : r[0].value >= t.fountain_height_m ? HoldClass::spouting
                                                  : HoldClass::not_spouting;
   // channel
   r[1].value = window_channel_solid_fraction;
   r[1].threshold = t.channel_solid_fraction;
   r[1].stationarity = StationarityCheck(c, t.stationarity_z);
-  r[1].cls = !r[1].stationarity.stationary || !std::isfinite(window_channel_solid_fraction) ? HoldClass::undecided
+  r[1].cls = !Decided(r[1].stationarity, t.channel_solid_fraction, t.stationarity_z) ||
+                     !std::isfinite(window_channel_solid_fraction)
+                 ? HoldClass::undecided
              : window_channel_solid_fraction < t.channel_solid_fraction                    ? HoldClass::spouting
                                                                                            : HoldClass::not_spouting;
   // pressure
   r[2].value = MeanOf(dp, 0, dp.size());
   r[2].threshold = t.dp_reference_pa * (1 + t.dp_jump_fraction);
   r[2].stationarity = StationarityCheck(dp, t.stationarity_z);
-  r[2].cls = !r[2].stationarity.stationary || !std::isfinite(r[2].threshold) ? HoldClass::undecided
+  r[2].cls = !Decided(r[2].stationarity, r[2].threshold, t.stationarity_z) || !std::isfinite(r[2].threshold)
+                 ? HoldClass::undecided
              : r[2].value > r[2].threshold                                  ? HoldClass::not_spouting
                                                                             : HoldClass::spouting;
   return r;

@@ -79,6 +79,11 @@ TEST(SpoutHoldsClassify, SpoutingFixedBedAndDriftingHolds) {
   EXPECT_EQ(r[2].cls, HoldClass::undecided);
   EXPECT_FALSE(r[2].stationarity.stationary);
   EXPECT_EQ(r[0].cls, HoldClass::spouting);
+  // Drifting but far from its threshold (a fixed bed still creeping: dp
+  // 400 -> 436 Pa against 330 Pa): not stationary, and decided.
+  r = ClassifyHold(Blocks(10, 400, 0.0, 0.55, 4.0, 0.001), 10, 0.555, t);
+  EXPECT_FALSE(r[2].stationarity.stationary);
+  EXPECT_EQ(r[2].cls, HoldClass::not_spouting);
   // The window is the last blocks: 5 drifting blocks followed by 10 steady ones are decided.
   auto b = Blocks(5, 200, 0.0, 0.6, 30.0, 0.0);
   for (const auto& x : Blocks(10, 360, 0.0, 0.55, 0, 0.01)) b.push_back(x);
