@@ -362,6 +362,33 @@ std::string NonFiniteGasReport(const cfd::CfdDemCoupling& cpl, long fluid_step, 
          ". Likely cause: the fluid step against the CFL and drag-relaxation limits (docs/cfd.md), or a particle "
          "state that blew up first";
 }
+// The static bed a run starts from: o.bed_checkpoint (must exist), or a
+// fill into out_dir/bed_checkpoint.h5 (reused on resume), with its
+// bed_fill.json.
+std::string StaticBed(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o) {
+  namespace fs = std::filesystem;
+  std::string bed = o.bed_checkpoint;
+  if (!bed.empty()) {
+    if (!fs::exists(bed))
+      throw OptionError("bed_checkpoint", "\"" + bed + "\"", "file not found (make one with `demcal fill`)");
+    return bed;
+  }
+  if (o.out_dir.empty()) throw OptionError("bed_checkpoint", "\"\"", "give a fill checkpoint or an out_dir to fill into");
+  bed = o.out_dir + "/bed_checkpoint.h5";
+  if (o.resume && fs::exists(bed)) return bed;
+  FillOptions f = FillOptionsFor(set, o);
+  f.checkpoint_path = bed;
+  f.log = o.log;
+  if (o.log)
+    o.log("filling the bed: " + std::to_string(ParticleCount(o)) + " particles of " + Num(f.particle_diameter_m * 1e3) +
+          " mm");
+  const FillResult fr = FillSpoutedBed(set, geo, ParticleCount(o), f);
+  if (o.log)
+    o.log("bed filled: height " + Num(fr.bed_height_m * 100) + " cm, voidage " + Num(fr.bed_voidage) +
+          (fr.settled ? "" : " (NOT settled)"));
+  WriteFileAtomically(o.out_dir + "/bed_fill.json", FillResultJson(fr) + "\n");
+  return bed;
+}
 }  // namespace
 
 SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o) {
@@ -377,24 +404,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
                                                        : o.out_dir + "/spout_checkpoint";
 
   // ---- the static bed
-  std::string bed = o.bed_checkpoint;
-  if (bed.empty()) {
-    if (o.out_dir.empty()) throw OptionError("bed_checkpoint", "\"\"", "give a fill checkpoint or an out_dir to fill into");
-    bed = o.out_dir + "/bed_checkpoint.h5";
-    if (!(o.resume && fs::exists(bed))) {
-      FillOptions f = FillOptionsFor(set, o);
-      f.checkpoint_path = bed;
-      f.log = o.log;
-      log("filling the bed: " + std::to_string(ParticleCount(o)) + " particles of " +
-          Num(f.particle_diameter_m * 1e3) + " mm");
-      const FillResult fr = FillSpoutedBed(set, geo, ParticleCount(o), f);
-      log("bed filled: height " + Num(fr.bed_height_m * 100) + " cm, voidage " + Num(fr.bed_voidage) +
-          (fr.settled ? "" : " (NOT settled)"));
-      if (!o.out_dir.empty()) WriteFileAtomically(o.out_dir + "/bed_fill.json", FillResultJson(fr) + "\n");
-    }
-  } else if (!fs::exists(bed)) {
-    throw OptionError("bed_checkpoint", "\"" + bed + "\"", "file not found (make one with `demcal fill`)");
-  }
+  const std::string bed = StaticBed(set, geo, o);
 
   SpoutResult res;
   res.n_particles = ParticleCount(o);
@@ -1075,21 +1085,7 @@ SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& 
     }
   }
   const auto wall0 = Clock::now();
-  std::string bed = o.bed_checkpoint;
-  if (bed.empty()) {
-    bed = o.out_dir + "/bed_checkpoint.h5";
-    if (!(o.resume && fs::exists(bed))) {
-      FillOptions f = FillOptionsFor(set, o);
-      f.checkpoint_path = bed;
-      f.log = o.log;
-      const FillResult fr = FillSpoutedBed(set, geo, ParticleCount(o), f);
-      if (o.log)
-        o.log("bed filled: height " + Num(fr.bed_height_m * 100) + " cm" + (fr.settled ? "" : " (NOT settled)"));
-      WriteFileAtomically(o.out_dir + "/bed_fill.json", FillResultJson(fr) + "\n");
-    }
-  } else if (!fs::exists(bed)) {
-    throw OptionError("bed_checkpoint", "\"" + bed + "\"", "file not found (make one with `demcal fill`)");
-  }
+  const std::string bed = StaticBed(set, geo, o);
   Model m = BuildModel(set, geo, o);
   dem::ReadCheckpoint(*m.scene.system, bed);
   SpoutStart s;
