@@ -325,6 +325,7 @@ void FlowSolver::set_fluid_fraction(std::vector<double> eps) {
                                   "; must be in (0, 1]");
   eps_ = std::move(eps);
   eps_changed_ = true;
+  face_eps_stale_ = true;
   matrix_dirty_ = true;
 }
 
@@ -376,6 +377,7 @@ void FlowSolver::refresh_face_eps() {
           out[f] = face_eps(ax, f, i, j, k);
         }
   }
+  face_eps_stale_ = false;
 }
 
 double FlowSolver::courant_speed_m_s() const {
@@ -581,7 +583,7 @@ StepReport FlowSolver::step(double dt) {
       if (type_[2][fb] == FaceType::inlet) vel_[2][fb] = inlet_face_velocity_ / eps_[g.cell(i, j, 0)];
     }
 
-  refresh_face_eps();
+  if (face_eps_stale_) refresh_face_eps();
 
   // ---- predictor ----
   std::array<std::vector<double>, 3> star = vel_;
@@ -873,6 +875,7 @@ void FlowSolver::restore(const FlowState& s) {
   vel_ = s.velocity_m_s;
   p_ = s.pressure_pa;
   eps_ = s.fluid_fraction;
+  face_eps_stale_ = true;
   eps_old_ = s.fluid_fraction_old;
   beta_ = s.beta_n_s_m4;
   vp_ = s.particle_velocity_m_s;

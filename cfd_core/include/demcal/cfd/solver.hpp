@@ -289,6 +289,7 @@ class FlowSolver {
   std::array<std::vector<std::array<Neighbour, 6>>, 3> nb_;
   std::array<std::vector<std::array<Link, 6>>, 3> link_;
   std::array<std::vector<double>, 3> face_eps_;  // see refresh_face_eps
+  bool face_eps_stale_ = true;                   // eps_ changed since face_eps_ was filled
   std::vector<double> p_;
   std::vector<double> eps_, eps_old_;
   std::vector<double> beta_;
