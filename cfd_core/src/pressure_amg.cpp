@@ -35,7 +35,6 @@ void RowProduct(int n, const int* outer, const int* inner, const double* values,
 struct AggregationAmg::Impl {
   struct Level {
     RowMatrix a;
-    Eigen::VectorXd inv_diag;
     std::vector<int> agg;  // unknown -> coarse unknown (empty on the coarsest level)
     int n_coarse = 0;
     // Value slot of the next level's matrix that each stored entry of this
@@ -59,17 +58,14 @@ struct AggregationAmg::Impl {
   std::vector<int> setup_outer, setup_inner;
   std::vector<int> row_slot;
 
-  static Eigen::VectorXd InverseDiagonal(const RowMatrix& a) {
-    Eigen::VectorXd d = Eigen::VectorXd::Zero(a.rows());
-    for (int i = 0; i < a.outerSize(); ++i)
+  // Throws unless every diagonal entry is positive (the smoother divides by it).
+  static void CheckDiagonal(const RowMatrix& a) {
+    for (int i = 0; i < a.outerSize(); ++i) {
+      double d = 0.0;
       for (RowMatrix::InnerIterator it(a, i); it; ++it)
-        if (it.col() == i) d[i] = it.value();
-    for (int i = 0; i < d.size(); ++i) {
-      if (!(d[i] > 0.0))
-        throw std::runtime_error("AMG: diagonal entry " + std::to_string(i) + " is not positive");
-      d[i] = 1.0 / d[i];
+        if (it.col() == i) d = it.value();
+      if (!(d > 0.0)) throw std::runtime_error("AMG: diagonal entry " + std::to_string(i) + " is not positive");
     }
-    return d;
   }
 
   static RowMatrix Galerkin(const RowMatrix& a, const std::vector<int>& agg, int nc) {
@@ -193,7 +189,7 @@ void AggregationAmg::Setup(const Eigen::SparseMatrix<double>& a, const std::vect
   std::vector<std::array<int, 3>> coords = ijk;
   while (true) {
     Impl::Level& L = m.levels.back();
-    L.inv_diag = Impl::InverseDiagonal(L.a);
+    Impl::CheckDiagonal(L.a);
     const int n = static_cast<int>(L.a.rows());
     if (n <= options.coarsest_size) break;
     L.order.clear();
@@ -235,7 +231,7 @@ void AggregationAmg::Refresh(const Eigen::SparseMatrix<double>& a) {
     m.levels.front().a = a;
     for (std::size_t l = 0; l < m.levels.size(); ++l) {
       Impl::Level& L = m.levels[l];
-      L.inv_diag = Impl::InverseDiagonal(L.a);
+      Impl::CheckDiagonal(L.a);
       if (l + 1 < m.levels.size()) m.levels[l + 1].a = Impl::Galerkin(L.a, L.agg, L.n_coarse);
     }
     m.FactorCoarsest(true);
@@ -249,7 +245,7 @@ void AggregationAmg::Refresh(const Eigen::SparseMatrix<double>& a) {
   }
   for (std::size_t l = 0; l < m.levels.size(); ++l) {
     Impl::Level& L = m.levels[l];
-    L.inv_diag = Impl::InverseDiagonal(L.a);
+    Impl::CheckDiagonal(L.a);
     if (l + 1 == m.levels.size()) break;
     RowMatrix& c = m.levels[l + 1].a;
     double* vc = c.valuePtr();
