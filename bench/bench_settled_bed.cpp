@@ -94,7 +94,7 @@ void WriteDump(const std::string& path, const ParticleArrays& p, long step) {
   std::fprintf(f, "ITEM: ATOMS id x y z radius vx vy vz omegax omegay omegaz\n");
   for (std::size_t i = 0; i < p.size(); ++i) {
     const Vec3 &x = p.position_m[i], &v = p.velocity_m_s[i], &w = p.angular_velocity_rad_s[i];
-    std::fprintf(f, "%ld %.10g %.10g %.10g %.10g %.6g %.6g %.6g %.6g %.6g %.6g\n", static_cast<long>(p.id[i]), x.x(),
+    std::fprintf(f, "%ld %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", static_cast<long>(p.id[i]), x.x(),
                  x.y(), x.z(), p.radius_m[i], v.x(), v.y(), v.z(), w.x(), w.y(), w.z());
   }
   std::fclose(f);
