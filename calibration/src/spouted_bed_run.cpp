@@ -403,8 +403,12 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
                            : o.out_dir.empty()         ? std::string()
                                                        : o.out_dir + "/spout_checkpoint";
 
-  // ---- the static bed
-  const std::string bed = StaticBed(set, geo, o);
+  // ---- the static bed (not needed when a ramp or hold resumes from its own
+  // checkpoint, which holds every particle: no refill of a folder that has a
+  // run checkpoint but no bed_checkpoint.h5)
+  const bool resuming = o.protocol != SpoutProtocol::points && o.resume && !ckpt.empty() &&
+                        fs::exists(ckpt + ".state.json");
+  const std::string bed = resuming ? std::string() : StaticBed(set, geo, o);
 
   SpoutResult res;
   res.n_particles = ParticleCount(o);
@@ -536,8 +540,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   std::unique_ptr<cfd::FieldWriter> fields;
   if (o.protocol != SpoutProtocol::points) {
     model = BuildModel(set, geo, o);
-    const bool resumed = o.resume && !ckpt.empty() && fs::exists(ckpt + ".state.json");
-    if (resumed) {
+    if (resuming) {
       std::ifstream f(ckpt + ".state.json");
       const nlohmann::json state = nlohmann::json::parse(f);
       model.coupling->ReadCheckpoint(RunCheckpointPrefix(ckpt, state));

@@ -67,8 +67,13 @@ kill -KILL $pid; wait $pid; rc=$?
 gen=$(/usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['checkpoint_files'])" "$TMP/k/spout_checkpoint.state.json")
 [ -s "$TMP/k/$gen.dem.h5" ] && [ -s "$TMP/k/$gen.gas.h5" ] && ok "SIGKILL: committed checkpoint set $gen is whole" \
   || bad "SIGKILL: checkpoint set $gen incomplete: $(ls "$TMP/k")"
-"$DEMCAL" spout "${TINY[@]}" "${BED[@]}" --out "$TMP/k" --resume > /dev/null 2> "$TMP/k2.log"; rc=$?
+# resumed WITHOUT --bed: the folder has a run checkpoint but no
+# bed_checkpoint.h5; the run checkpoint holds every particle, so it must
+# resume, not fill a new bed
+"$DEMCAL" spout "${TINY[@]}" --out "$TMP/k" --resume > /dev/null 2> "$TMP/k2.log"; rc=$?
 grep -q "resumed from" "$TMP/k2.log" || bad "SIGKILL: no resume line"
+grep -q "filling the bed" "$TMP/k2.log" && bad "SIGKILL: resume without --bed filled a new bed" \
+  || ok "SIGKILL: resume without --bed used the run checkpoint (no refill)"
 if [ $rc -eq 0 ] && cmp -s <(grep -v '^#' "$TMP/a/curve.csv") <(grep -v '^#' "$TMP/k/curve.csv"); then
   ok "SIGKILL + resume: curve identical to the uninterrupted run"
 else
