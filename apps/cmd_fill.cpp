@@ -19,7 +19,7 @@ void RegisterFill(CLI::App& app, Common& common, Runner& runner) {
   struct Args {
     int load_g = 400;
     int particles = 0;
-    std::string params = "experiments_data/parameter_sets/measured.toml";
+    std::string params = calib::DefaultMeasuredParameterSetPath();
     std::string geometry;
     std::string out_prefix = "out/fill";
     double diameter_m = 0;
@@ -31,7 +31,7 @@ void RegisterFill(CLI::App& app, Common& common, Runner& runner) {
       "fill", "pour a spouted-bed load (reference particle counts) into the vessel and let it settle");
   sub->add_option("--load-g", args->load_g, "solid load: 400, 300 or 200 g (the reference paper's particle counts)");
   sub->add_option("--particles", args->particles, "override the particle count");
-  sub->add_option("--params", args->params, "parameter set (TOML)");
+  sub->add_option("--params", args->params, "parameter set (TOML)")->capture_default_str();
   sub->add_option("--geometry", args->geometry, "vessel geometry (default experiments_data/spouted_bed/geometry.toml)");
   sub->add_option("--out", args->out_prefix, "output prefix: PREFIX_checkpoint.h5, PREFIX_bed.h5/.xmf, PREFIX.json");
   sub->add_option("--diameter-m", args->diameter_m, "particle diameter (coarse-grained runs); default: the set's");

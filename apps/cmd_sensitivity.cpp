@@ -118,7 +118,7 @@ calib::Evaluator MakeSpoutEvaluator(const calib::ParameterSet& set, const calib:
 void RegisterSensitivity(CLI::App& app, Common& common, Runner& runner) {
   struct Args {
     int load_g = 400;
-    std::string params = "experiments_data/parameter_sets/measured.toml";
+    std::string params = calib::DefaultMeasuredParameterSetPath();
     std::string geometry;
     std::string method = "both";
     int trajectories = 10;
@@ -142,7 +142,7 @@ void RegisterSensitivity(CLI::App& app, Common& common, Runner& runner) {
       "OAT and Morris sensitivity of U_ms and the bed pressure drops to the six coefficients and the drag law "
       "(MPI: mpirun -np N demcal sensitivity ...; resumes a killed study)");
   sub->add_option("--load-g", args->load_g, "solid load: 400, 300 or 200 g");
-  sub->add_option("--params", args->params, "parameter set (TOML): the base point; [std.pp]/[std.pw] give the ranges");
+  sub->add_option("--params", args->params, "parameter set (TOML): the base point; [std.pp]/[std.pw] give the ranges")->capture_default_str();
   sub->add_option("--geometry", args->geometry, "vessel geometry (default experiments_data/spouted_bed/geometry.toml)");
   sub->add_option("--method", args->method, "oat | morris | both");
   sub->add_option("--trajectories", args->trajectories, "Morris trajectories r (r (k + 1) runs)");

@@ -266,7 +266,7 @@ int RunHolds(const Common& common, const calib::ParameterSet& set, const calib::
 void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   struct Args {
     int load_g = 400;
-    std::string params = "experiments_data/parameter_sets/measured.toml";
+    std::string params = calib::DefaultMeasuredParameterSetPath();
     std::string geometry, bed, out, protocol, drag = "gidaspow", mapping = "trilinear", turbulence = "laminar", pressure_solver = "amg_cg";
     bool quick = false, resume = false, no_fields = false, no_plots = false;
     int particles = 0, interval = 0;
@@ -282,7 +282,7 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner) {
   CLI::App* sub = app.add_subcommand(
       "spout", "CFD-DEM characteristic curve and minimum spouting velocity of the conical spouted bed");
   sub->add_option("--load-g", a->load_g, "solid load: 400, 300 or 200 g (the reference paper's particle counts)");
-  sub->add_option("--params", a->params, "parameter set (TOML)");
+  sub->add_option("--params", a->params, "parameter set (TOML)")->capture_default_str();
   sub->add_option("--geometry", a->geometry, "vessel geometry (default experiments_data/spouted_bed/geometry.toml)");
   sub->add_flag("--quick", a->quick,
                 "REDUCED run: coarse-grained parcels (1.5 d, 1/3.4 of the particles), ramp 8-19-8 m/s at 15 m/s2 "

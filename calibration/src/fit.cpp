@@ -854,6 +854,6 @@ RowPredictor MakeTabulatedSurrogate(const Dataset& d, const ParameterSet& base, 
 #include <filesystem>
 namespace demcal::calib {
 std::string DefaultBaseParameterSetPath() {
-  return (std::filesystem::path(DefaultReferenceCasePath()).parent_path() / "parameter_sets" / "measured.toml").string();
+  return DefaultMeasuredParameterSetPath();
 }
 }  // namespace demcal::calib

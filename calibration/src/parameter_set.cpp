@@ -4,12 +4,14 @@
 
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <optional>
 #include <sstream>
 
 #include "demcal/calib/input_error.hpp"
+#include "demcal/calib/reference_case.hpp"
 
 namespace demcal::calib {
 namespace {
@@ -445,6 +447,11 @@ std::string ToToml(const ParameterSet& set) {
     for (const auto& [k, v] : set.notes) out << TomlKey(k) << " = " << QuoteToml(v) << "\n";
   }
   return out.str();
+}
+
+std::string DefaultMeasuredParameterSetPath() {
+  // Beside the reference case, so DEMCAL_DATA_DIR / DEMCAL_REFERENCE_CASE move both.
+  return (std::filesystem::path(DefaultReferenceCasePath()).parent_path() / "parameter_sets" / "measured.toml").string();
 }
 
 }  // namespace demcal::calib

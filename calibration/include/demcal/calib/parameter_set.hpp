@@ -102,6 +102,11 @@ const std::vector<std::string>& RollingModelNames();  // A, B, C
 // value, rule) on a missing file, TOML syntax error, missing required key,
 // unknown key, wrong type or broken rule.
 ParameterSet LoadParameterSet(const std::string& path);
+// The shipped measured set (parameter_sets/measured.toml beside
+// DefaultReferenceCasePath(): the source tree's experiments_data/ unless
+// DEMCAL_DATA_DIR says otherwise): the default of every command's --params,
+// wherever the command is run from.
+std::string DefaultMeasuredParameterSetPath();
 ParameterSet ParseParameterSet(std::string_view toml_text, const std::string& path_for_messages);
 
 // Checks the rules above on a set built in code (e.g. a fit result); throws
