@@ -18,7 +18,7 @@ namespace {
 
 constexpr double kColumnExtensionAboveOutlet_m = 2.0;
 
-constexpr double kPi = 3.14159265358979323846;
+using dem::kPi;
 constexpr double kLenTol = 0.05e-3;   // m
 constexpr double kAngleTol = 0.05;    // deg
 

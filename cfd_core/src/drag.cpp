@@ -1,5 +1,7 @@
 // Drag laws: see drag.hpp for the contract and the references of each form.
 #include "demcal/cfd/drag.hpp"
+#include "demcal/dem/contact_math.hpp"
+#include "demcal/dem/types.hpp"
 #include "format_number.hpp"
 
 #include <cmath>
@@ -10,7 +12,7 @@
 namespace demcal::cfd {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
+using dem::kPi;
 // Ergun (1952) constants.
 constexpr double kErgunViscous = 150.0;
 constexpr double kErgunInertial = 1.75;
@@ -18,9 +20,6 @@ constexpr double kErgunInertial = 1.75;
 constexpr double kGidaspowSwitchFluidFraction = 0.8;
 // Wen-Yu (1966) voidage exponent.
 constexpr double kWenYuExponent = -2.65;
-// Schiller-Naumann (1933) and Newton regime.
-constexpr double kNewtonRegimeReynolds = 1000.0;
-constexpr double kNewtonDragCoefficient = 0.44;
 
 using internal::fmt;
 
@@ -30,11 +29,9 @@ using internal::fmt;
 
 double particle_volume(double d) { return kPi * d * d * d / 6.0; }
 
-// Cd Re of Schiller-Naumann / Newton (finite at Re = 0).
-double cd_re_schiller_naumann(double re) {
-  if (re < kNewtonRegimeReynolds) return 24.0 * (1.0 + 0.15 * std::pow(re, 0.687));
-  return kNewtonDragCoefficient * re;
-}
+// Cd Re of Schiller-Naumann / Newton (finite at Re = 0): the one copy in
+// dem/contact_math.hpp, shared with the DEM's ambient air.
+double cd_re_schiller_naumann(double re) { return dem::StandardDragCoefficientTimesRe(re); }
 
 }  // namespace
 

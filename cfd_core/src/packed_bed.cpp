@@ -1,5 +1,6 @@
 // Packed beds: pour, voidage, Ergun, the fixed-bed run. See packed_bed.hpp.
 #include "demcal/cfd/packed_bed.hpp"
+#include "demcal/dem/types.hpp"
 #include "format_number.hpp"
 
 #include <algorithm>
@@ -15,7 +16,7 @@
 namespace demcal::cfd {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
+using dem::kPi;
 
 using internal::fmt;
 

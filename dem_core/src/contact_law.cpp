@@ -239,7 +239,7 @@ void ContactLaw::Setup(const MaterialTable& materials, const std::vector<double>
           p.tsuji_alpha = TsujiAlphaForRestitution(c.restitution);
         } else {
           const double a_dimless = KuwabaraKonoParameterForRestitution(c.restitution);
-          const double k_h = 4.0 / 3.0 * p.y_eff_pa * std::sqrt(r_eff);
+          const double k_h = HertzStiffness_n_m15(p.y_eff_pa, r_eff);
           const double v = cfg_.kk_reference_speed_m_s;
           const double length = std::pow(m_eff * v * v / k_h, 0.4);
           const double time = std::sqrt(m_eff / k_h) * std::pow(length, -0.25);

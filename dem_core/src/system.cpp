@@ -10,12 +10,6 @@
 
 namespace demcal::dem {
 
-double StandardSphereDragCoefficient(double re) {
-  if (re <= 0.0) return 0.0;
-  if (re < 1000.0) return 24.0 / re * (1.0 + 0.15 * std::pow(re, 0.687));  // Schiller & Naumann 1933
-  return 0.44;
-}
-
 double RayleighTime_s(double radius_m, double density_kg_m3, double young_modulus_pa, double poisson_ratio) {
   const double shear_modulus = young_modulus_pa / (2.0 * (1.0 + poisson_ratio));
   return kPi * radius_m * std::sqrt(density_kg_m3 / shear_modulus) / (0.1631 * poisson_ratio + 0.8766);
@@ -555,6 +549,17 @@ double DemSystem::KineticEnergy_j() const {
 }
 
 double DemSystem::ElasticEnergy_j() const {
+  // Normal springs (linear 1/2 K delta^2; Hertz 2/5 k_H delta^{5/2} with the
+  // pair's R*) and tangential springs (1/2 k_t |xi|^2, k_t the tangential
+  // ratio times the normal stiffness at this overlap), particle pairs and
+  // particle-wall contacts (wall: R* = R_i).
+  const bool linear = law_.config().normal == NormalModel::kLinear;
+  const double kt_ratio = law_.config().tangential_stiffness_ratio;
+  auto contact = [&](const PairConstants& pc, double r_eff, double delta, const Vec3& spring) {
+    const double normal = linear ? 0.5 * pc.k_linear_n_m * delta * delta
+                                 : HertzElasticEnergy_j(HertzStiffness_n_m15(pc.y_eff_pa, r_eff), delta);
+    return normal + 0.5 * kt_ratio * law_.NormalStiffness_n_m(pc, r_eff, delta) * spring.squaredNorm();
+  };
   double e = 0;
   for (std::size_t i = 0; i < p_.size(); ++i) {
     for (int k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
@@ -562,30 +567,21 @@ double DemSystem::ElasticEnergy_j() const {
       const double rsum = p_.radius_m[i] + p_.radius_m[j];
       const double dist = (p_.position_m[j] - p_.position_m[i]).norm();
       if (dist >= rsum) continue;
-      const double delta = rsum - dist;
-      const PairConstants& pc = law_.Pair(p_.material[i], p_.material[j]);
-      if (law_.config().normal == NormalModel::kLinear) {
-        e += 0.5 * pc.k_linear_n_m * delta * delta;
-      } else {
-        const double r_eff = p_.radius_m[i] * p_.radius_m[j] / rsum;
-        e += 0.4 * (4.0 / 3.0 * pc.y_eff_pa * std::sqrt(r_eff)) * std::pow(delta, 2.5);
-      }
-      const Vec3& xi = nl_.history[k].tangential_spring_m;
-      e += 0.5 * law_.config().tangential_stiffness_ratio * law_.NormalStiffness_n_m(pc, p_.radius_m[i], delta) *
-           xi.squaredNorm();
+      const double r_eff = p_.radius_m[i] * p_.radius_m[j] / rsum;
+      e += contact(law_.Pair(p_.material[i], p_.material[j]), r_eff, rsum - dist, nl_.history[k].tangential_spring_m);
     }
   }
   WallContact wc[kMaxWallContacts];
+  const int nf = total_wall_facets_;
   for (std::size_t i = 0; i < p_.size(); ++i) {
-    for (const auto& w : walls_) {
-      const int nc = w->Contacts(p_.position_m[i], p_.radius_m[i], wc);
+    for (std::size_t wi = 0; wi < walls_.size(); ++wi) {
+      const Wall& w = *walls_[wi];
+      const int nc = w.Contacts(p_.position_m[i], p_.radius_m[i], wc);
       for (int c = 0; c < nc; ++c) {
-        const PairConstants& pc = law_.Pair(p_.material[i], w->material());
-        const double delta = wc[c].overlap_m;
-        if (law_.config().normal == NormalModel::kLinear)
-          e += 0.5 * pc.k_linear_n_m * delta * delta;
-        else
-          e += 0.4 * (4.0 / 3.0 * pc.y_eff_pa * std::sqrt(p_.radius_m[i])) * std::pow(delta, 2.5);
+        const std::size_t slot = static_cast<std::size_t>(wall_facet_offset_[wi] + wc[c].facet);
+        const std::size_t h = i * static_cast<std::size_t>(nf) + slot;
+        const Vec3 spring = h < wall_history_.size() ? wall_history_[h].tangential_spring_m : Vec3::Zero();
+        e += contact(law_.Pair(p_.material[i], w.material()), p_.radius_m[i], wc[c].overlap_m, spring);
       }
     }
   }

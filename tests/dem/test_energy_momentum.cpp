@@ -79,5 +79,44 @@ TEST(Conservation, ContactsConserveLinearAndAngularMomentumToRoundOff) {
   EXPECT_LT((s.sys->AngularMomentum() - l0).norm(), 1e-11 * l_scale);
 }
 
+
+// ElasticEnergy_j of a Hertz pair of unequal spheres and of a sphere on a
+// wall, each with a loaded tangential spring, against the formulas written
+// out here: 2/5 k_H delta^{5/2} + 1/2 k_t |xi|^2 with k_H = 4/3 Y* sqrt(R*),
+// Y* = Y / (2 (1 - nu^2)) for one material against itself, R* = R_1 R_2 /
+// (R_1 + R_2) for the pair and R_1 for the wall, k_t = (k_t / k_n) x
+// 3/2 k_H delta^{1/2} (Hertz's tangent stiffness). Catches a pair energy
+// computed with one radius as R*, or wall springs left out.
+TEST(Conservation, ElasticEnergyOfHertzPairAndWallContactWithSprings) {
+  DemConfig cfg;
+  cfg.time_step_s = 1e-6;
+  cfg.gravity_m_s2 = Vec3::Zero();
+  cfg.law.normal = NormalModel::kHertzTsuji;
+  cfg.law.rolling = RollingModel::kNone;
+  Scene s = MakeScene(cfg, Coeffs(0.8, 0.5), Coeffs(0.8, 0.5));
+  const double r1 = kRadius_m, r2 = 0.6 * kRadius_m, d12 = 0.02 * r2, dw = 0.01 * r1;
+  // sphere 1 touches the floor (z = 0) with overlap dw and sphere 2 with overlap d12
+  s.sys->AddWall(std::make_unique<PlaneWall>(s.wall, Vec3::Zero(), Vec3(0, 0, 1), "floor"));
+  auto& p = s.sys->particles();
+  p.AddSphere(Vec3(0, 0, r1 - dw), r1, kDensity_kg_m3, s.abs, Vec3::Zero());
+  p.AddSphere(Vec3(r1 + r2 - d12, 0, r1 - dw), r2, kDensity_kg_m3, s.abs, Vec3::Zero());
+  s.sys->Setup();
+  const Vec3 xi_pair(0, 2e-6, 1e-6), xi_wall(3e-6, 0, 0);
+  ASSERT_EQ(s.sys->neighbor_list().num_pairs(), 1u);
+  s.sys->mutable_neighbor_list().history[0].tangential_spring_m = xi_pair;
+  // the floor is wall 0 with one facet: sphere 0's slot is 0
+  s.sys->wall_history()[0].tangential_spring_m = xi_wall;
+  const double nu = 0.35, y_eff = kYoung_pa / (2.0 * (1.0 - nu * nu));
+  const double ratio = cfg.law.tangential_stiffness_ratio;
+  auto energy = [&](double r_eff, double delta, const Vec3& xi) {
+    const double k_h = 4.0 / 3.0 * y_eff * std::sqrt(r_eff);
+    const double k_t = ratio * 1.5 * k_h * std::sqrt(delta);
+    return 0.4 * k_h * std::pow(delta, 2.5) + 0.5 * k_t * xi.squaredNorm();
+  };
+  // sphere 1 (index 0) and the floor; sphere 2 does not reach it
+  const double expected = energy(r1 * r2 / (r1 + r2), d12, xi_pair) + energy(r1, dw, xi_wall);
+  EXPECT_NEAR(s.sys->ElasticEnergy_j(), expected, 1e-9 * expected);
+}
+
 }  // namespace
 }  // namespace demcal::dem::test

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "demcal/dem/contact_math.hpp"
 #include "demcal/dem/impact_restitution.hpp"
 #include "demcal/dem/materials.hpp"
 #include "demcal/dem/types.hpp"
@@ -177,7 +178,7 @@ namespace demcal::dem {
 
 inline double ContactLaw::NormalStiffness_n_m(const PairConstants& p, double r_eff_m, double overlap_m) const {
   if (cfg_.normal == NormalModel::kLinear) return p.k_linear_n_m;
-  const double k_h = 4.0 / 3.0 * p.y_eff_pa * std::sqrt(r_eff_m);
+  const double k_h = HertzStiffness_n_m15(p.y_eff_pa, r_eff_m);
   return 1.5 * k_h * std::sqrt(std::max(overlap_m, 0.0));
 }
 
@@ -205,13 +206,13 @@ template <NormalModel kNormal, RollingModel kRolling>
     f_n = k_n * delta + gamma_n * v_n;                     // paper Eq. 20 (no clipping)
     k_tan = k_n;
   } else if constexpr (kNormal == NormalModel::kHertzTsuji) {
-    const double k_h = 4.0 / 3.0 * p.y_eff_pa * std::sqrt(k.r_eff_m);
+    const double k_h = HertzStiffness_n_m15(p.y_eff_pa, k.r_eff_m);
     const double sd = std::sqrt(delta);
     gamma_n = p.tsuji_alpha * std::sqrt(k.m_eff_kg * k_h) * std::sqrt(sd);  // Tsuji 1992 Eq. 12
     f_n = std::max(0.0, k_h * delta * sd + gamma_n * v_n);
     k_tan = 1.5 * k_h * sd;
   } else {
-    const double k_h = 4.0 / 3.0 * p.y_eff_pa * std::sqrt(k.r_eff_m);
+    const double k_h = HertzStiffness_n_m15(p.y_eff_pa, k.r_eff_m);
     const double sd = std::sqrt(delta);
     gamma_n = 1.5 * p.kk_dissipative_time_s * k_h * sd;  // Brilliantov 1996 Eq. 19
     f_n = std::max(0.0, k_h * delta * sd + gamma_n * v_n);

@@ -12,6 +12,7 @@
 #include "demcal/dem/contact_law.hpp"
 #include "demcal/dem/materials.hpp"
 #include "demcal/dem/neighbor_list.hpp"
+#include "demcal/dem/contact_math.hpp"
 #include "demcal/dem/particles.hpp"
 #include "demcal/dem/walls.hpp"
 
@@ -26,7 +27,6 @@ struct AmbientAir {
   double viscosity_pa_s = 1.81e-5;
   double drag_multiplier = 1.0;       // 1 = standard curve
 };
-double StandardSphereDragCoefficient(double reynolds);
 
 struct DemConfig {
   double time_step_s = 0;  // required
@@ -116,7 +116,7 @@ class DemSystem {
   double time_s() const { return time_s_; }
   long step_count() const { return step_; }
   double KineticEnergy_j() const;
-  double ElasticEnergy_j() const;  // stored in normal springs (linear law only; Hertz: 2/5 k delta^{5/2})
+  double ElasticEnergy_j() const;  // normal and tangential springs of all pair and wall contacts
   double PotentialEnergy_j() const; // gravity
   Vec3 LinearMomentum() const;
   Vec3 AngularMomentum() const;     // about the origin
