@@ -46,5 +46,6 @@ void RegisterSpout(CLI::App& app, Common& common, Runner& runner);
 void RegisterSensitivity(CLI::App& app, Common& common, Runner& runner);
 void RegisterExport(CLI::App& app, Common& common, Runner& runner);
 void RegisterGci(CLI::App& app, Common& common, Runner& runner);
+void RegisterReport(CLI::App& app, Common& common, Runner& runner);
 
 }  // namespace demcal::app

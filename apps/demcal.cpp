@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
   RegisterSensitivity(app, common, runner);
   RegisterExport(app, common, runner);
   RegisterGci(app, common, runner);
+  RegisterReport(app, common, runner);
   for (CLI::App* sub : app.get_subcommands({})) {
     sub->add_flag("--json", common.json, "print one JSON object on stdout (human text goes to stderr)");
     sub->add_option("--threads", common.threads, "OpenMP threads inside one simulation (default: all cores)");
