@@ -447,4 +447,9 @@ std::string ToToml(const ParameterSet& set) {
   return out.str();
 }
 
+std::vector<std::pair<std::string, std::string>> ParameterSetAttributes(const ParameterSet& set) {
+  return {{"parameter_set_name", set.name}, {"parameter_set_path", set.source_path},
+          {"parameter_set_toml", ToToml(set)}};
+}
+
 }  // namespace demcal::calib

@@ -199,7 +199,7 @@ FillResult FillSpoutedBed(const ParameterSet& set, const SpoutedBedGeometry& g, 
   res.bulk_solid_fraction = bm.bulk_solid_fraction;
   if (!o.checkpoint_path.empty()) dem::WriteCheckpoint(sys, o.checkpoint_path);
   if (!o.snapshot_prefix.empty()) {
-    dem::SnapshotWriter w(o.snapshot_prefix);
+    dem::SnapshotWriter w(o.snapshot_prefix, ParameterSetAttributes(set));
     w.Write(sys);
   }
   res.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -667,9 +667,9 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
       WriteFileAtomically(o.out_dir + "/plane_solid_fraction.csv", f.str());
     }
     if (o.write_fields) {
-      cfd::FieldWriter fw(o.out_dir + "/gas_final");
+      cfd::FieldWriter fw(o.out_dir + "/gas_final", ParameterSetAttributes(set));
       fw.Write(model.coupling->solver());
-      dem::SnapshotWriter pw(o.out_dir + "/particles_final");
+      dem::SnapshotWriter pw(o.out_dir + "/particles_final", ParameterSetAttributes(set));
       pw.Write(*model.scene.system);
     }
     WriteFileAtomically(o.out_dir + "/timings.json", timings_json().dump(2) + "\n");

@@ -18,9 +18,10 @@ std::string group_name(int n) {
 }
 }  // namespace
 
-FieldWriter::FieldWriter(std::string prefix) : prefix_(std::move(prefix)) {
+FieldWriter::FieldWriter(std::string prefix, const dem::FileAttributes& root_attributes) : prefix_(std::move(prefix)) {
   h5::Handle file(H5Fcreate(h5_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
   h5::Check(file, "create " + h5_path());
+  dem::WriteRootAttributes(file, root_attributes);
 }
 
 void FieldWriter::Write(const FlowSolver& s) {
@@ -46,6 +47,12 @@ void FieldWriter::Write(const FlowSolver& s) {
   h5::WriteDoubles(grp, "velocity_m_s", flat.data(), {dims[0], dims[1], dims[2], 3});
   const double t = s.time_s();
   h5::WriteDoubles(grp, "time_s", &t, {1});
+  for (const auto& [name, units] : {std::pair<const char*, const char*>{"fluid_fraction", "1"},
+                                    {"pressure_pa", "Pa"},
+                                    {"open_fraction", "1"},
+                                    {"velocity_m_s", "m/s"},
+                                    {"time_s", "s"}})
+    dem::WriteDatasetUnits(grp, name, units);
   times_.push_back(t);
   WriteXdmf(g);
 }

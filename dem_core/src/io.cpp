@@ -137,6 +137,23 @@ std::vector<ContactHistory> ReadHistory(hid_t loc, const std::string& name) {
 
 }  // namespace
 
+static_assert(sizeof(hid_t) == sizeof(std::int64_t), "io.hpp passes HDF5 ids as std::int64_t");
+
+void WriteDatasetUnits(std::int64_t loc, const std::string& name, const std::string& units) {
+  H5Handle set(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose);
+  Check(set, "open dataset " + name);
+  WriteStringAttr(set, "units", units);
+}
+
+void WriteRootAttributes(std::int64_t file, const FileAttributes& attributes) {
+  H5Handle root(H5Gopen2(file, "/", H5P_DEFAULT), H5Gclose);
+  Check(root, "open the root group");
+  WriteStringAttr(root, "units_convention",
+                  "SI units; every dataset has a string attribute 'units' (\"1\" = dimensionless); "
+                  "the dataset names end in their unit as well");
+  for (const auto& [k, v] : attributes) WriteStringAttr(root, k, v);
+}
+
 std::string ModelSignature(const DemSystem& s) {
   std::ostringstream os;
   os.precision(17);
@@ -153,9 +170,10 @@ std::string ModelSignature(const DemSystem& s) {
   return os.str();
 }
 
-SnapshotWriter::SnapshotWriter(std::string prefix) : prefix_(std::move(prefix)) {
+SnapshotWriter::SnapshotWriter(std::string prefix, const FileAttributes& root_attributes) : prefix_(std::move(prefix)) {
   H5Handle f(H5Fcreate(h5_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
   if (f < 0) throw SimulationError("cannot create snapshot file " + h5_path());
+  WriteRootAttributes(f, root_attributes);
 }
 
 void SnapshotWriter::Write(const DemSystem& s) {
@@ -167,11 +185,18 @@ void SnapshotWriter::Write(const DemSystem& s) {
   Check(g, std::string("create group ") + name);
   const ParticleArrays& p = s.particles();
   WriteDoubleAttr(g, "time_s", s.time_s());
+  WriteStringAttr(g, "time_units", "s");
   WriteDoubles(g, "position_m", Flat(p.position_m), p.size(), 3);
   WriteDoubles(g, "velocity_m_s", Flat(p.velocity_m_s), p.size(), 3);
   WriteDoubles(g, "angular_velocity_rad_s", Flat(p.angular_velocity_rad_s), p.size(), 3);
   WriteDoubles(g, "radius_m", p.radius_m.data(), p.size(), 1);
   WriteInts(g, "id", p.id);
+  for (const auto& [name, units] : {std::pair<const char*, const char*>{"position_m", "m"},
+                                    {"velocity_m_s", "m/s"},
+                                    {"angular_velocity_rad_s", "rad/s"},
+                                    {"radius_m", "m"},
+                                    {"id", "1"}})
+    WriteDatasetUnits(g, name, units);
   times_.push_back(s.time_s());
   sizes_.push_back(p.size());
   WriteXdmf();

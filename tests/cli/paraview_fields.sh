@@ -10,6 +10,11 @@
 #  - gas: cell arrays fluid_fraction (in [0, 1]), pressure_pa, open_fraction
 #    (in [0, 1]), velocity_m_s (3 components); the cell count equals the
 #    grid's in the XDMF topology.
+# Then /usr/bin/python3 with h5py (Debian python3-h5py) reads the HDF5
+# attributes: every dataset of both files has `units` equal to the SI unit
+# of its name (m, m/s, rad/s, 1, Pa, s); the root attribute
+# parameter_set_toml parses (tomllib) to the six coefficients of the
+# measured.toml given to the run, and parameter_set_path is that path.
 # Skips (77) with a message when pvpython is absent.
 set -u
 DEMCAL="$1"; ROOT="$2"
@@ -69,3 +74,32 @@ print("ok   gas_final.xmf: %d cells; fluid_fraction %.3g..%.3g, pressure_pa %.4g
 PY
 pvpython --force-offscreen-rendering "$TMP/check.py" "$TMP/a" 2>&1 | grep -v "^$" ; rc=${PIPESTATUS[0]}
 [ $rc -eq 0 ] || { echo "FAIL pvpython check (exit $rc)"; exit 1; }
+/usr/bin/python3 - "$TMP/a" "$ROOT/experiments_data/parameter_sets/measured.toml" <<'PY' || { echo "FAIL HDF5 attributes"; exit 1; }
+import sys, tomllib, h5py
+d, set_path = sys.argv[1], sys.argv[2]
+ref = tomllib.load(open(set_path, "rb"))
+def text(v):
+    return v.decode() if isinstance(v, bytes) else str(v)
+want = {"particles_final.h5": {"position_m": "m", "velocity_m_s": "m/s", "angular_velocity_rad_s": "rad/s",
+                               "radius_m": "m", "id": "1"},
+        "gas_final.h5": {"fluid_fraction": "1", "pressure_pa": "Pa", "open_fraction": "1", "velocity_m_s": "m/s",
+                         "time_s": "s"}}
+for name, units in want.items():
+    with h5py.File(d + "/" + name, "r") as f:
+        got = tomllib.loads(text(f.attrs["parameter_set_toml"]))
+        for pair in ("pp", "pw"):
+            for k in ("restitution", "static_friction", "rolling_friction"):
+                assert got[pair][k] == ref[pair][k], (name, pair, k, got[pair][k], ref[pair][k])
+        assert text(f.attrs["parameter_set_path"]) == set_path, text(f.attrs["parameter_set_path"])
+        groups = list(f.keys())
+        assert groups, name
+        n = 0
+        for g in groups:
+            for ds, u in units.items():
+                assert text(f[g][ds].attrs["units"]) == u, (name, g, ds, f[g][ds].attrs.get("units"))
+                n += 1
+            for ds in f[g]:
+                assert "units" in f[g][ds].attrs, (name, g, ds, "no units")
+    print("ok   %s: units on %d datasets (%s), parameter set '%s' from %s" %
+          (name, n, ", ".join("%s %s" % kv for kv in units.items()), got["name"], set_path))
+PY

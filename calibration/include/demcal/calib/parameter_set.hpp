@@ -27,6 +27,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace demcal::calib {
@@ -111,5 +112,11 @@ void ValidateParameterSet(const ParameterSet& set);
 // TOML text that ParseParameterSet reads back to an equal set (all numbers
 // are written in shortest round-trip form). [contact] is always written.
 std::string ToToml(const ParameterSet& set);
+
+// The set as text attributes for the root group of an HDF5 output
+// (dem::FileAttributes): parameter_set_name, parameter_set_path (the file it
+// was read from; "" for a set built in code) and parameter_set_toml (ToToml:
+// the whole set as the run used it, which ParseParameterSet reads back).
+std::vector<std::pair<std::string, std::string>> ParameterSetAttributes(const ParameterSet& set);
 
 }  // namespace demcal::calib
