@@ -549,7 +549,22 @@ def spout_section(page, spouts, statuses, root):
             page.p(f"{rel(p, root)}: the spout step {s}" + (f" (exit {j.get('rc')})" if "rc" in j else "")
                    + (f": {j.get('reason')}" if j.get("reason") else "") + (f"; log {j.get('log')}" if j.get("log")
                                                                             else "") + ".", cls="warn")
+    stale = set()
+    for p, j in statuses:  # the main job's spout step skipped or failed: a folder left by an earlier run is not this run
+        if j.get("status") != "ok":
+            stale.add(os.path.normpath(p[: -len(".status.json")]))
+            if j.get("out_dir"):
+                stale.add(os.path.normpath(j["out_dir"]))
     for d, j in spouts:
+        if os.path.normpath(d) in stale or os.path.normpath(os.path.relpath(d)) in stale:
+            page.p(f"{rel(d, root)}/ holds an earlier run's output (this job's spout step did not finish): "
+                   "not reported.", cls="note")
+            continue
+        side = os.path.normpath(d) + ".json"  # the run's stdout JSON beside its folder (main job) names the set
+        if not j.get("parameter_set") and os.path.isfile(side):
+            sj = load_json(side, page)
+            if isinstance(sj, dict) and sj.get("parameter_set"):
+                j = dict(j, parameter_set=sj["parameter_set"])
         ums = j.get("u_ms_m_s") or {}
         meas = j.get("reference_measured_u_ms_m_s")
         page.h3(f"{rel(d, root)}: {j.get('load_g', '?')} g, protocol {j.get('protocol', '?')}"

@@ -2,7 +2,8 @@
 # Installs every Debian 12 package demcal needs (build, tests, plots, benchmarks).
 # Run as root on a fresh Debian 12 machine. Idempotent.
 #   --fuzz     also clang (libFuzzer, for scripts/fuzz.sh)
-#   --viewers  also paraview (pvpython, for tests/cli/paraview_fields.sh; skipped without it)
+#   --viewers  also paraview (pvpython, for tests/cli/paraview_fields.sh) and chromium (headless, for
+#              tests/cli/report_html.sh); those tests report SKIPPED without them
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 PKGS=(
@@ -17,7 +18,7 @@ PKGS=(
 for arg in "$@"; do
   case "$arg" in
     --fuzz) PKGS+=(clang) ;;
-    --viewers) PKGS+=(paraview) ;;
+    --viewers) PKGS+=(paraview chromium) ;;
     *) echo "install_deps: unknown option $arg (--fuzz, --viewers)" >&2; exit 2 ;;
   esac
 done

@@ -89,4 +89,10 @@ fi
 /usr/bin/python3 scripts/main_job_report.py out > out/report.md
 echo "== wrote out/report.md =="
 cat out/report.md
+# ---- HTML report (demcal report, issue 15a): out/report.html, figures embedded; a failure here does not fail the job
+if "$DEMCAL" report out --out out/report.html 2> out/report_html.log; then
+  echo "== wrote out/report.html (open it in a browser) =="
+else
+  echo "demcal report failed (exit $?): see out/report_html.log; out/report.md stands" >&2
+fi
 exit "$SPOUT_RC"
