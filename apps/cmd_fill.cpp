@@ -2,6 +2,7 @@
 // settle, report the static bed height and voidage, and write the DEM
 // checkpoint + HDF5/XDMF snapshot that CFD-DEM runs start from.
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -25,6 +26,7 @@ void RegisterFill(CLI::App& app, Common& common, Runner& runner) {
     double diameter_m = 0;
     double time_step_s = 0;
     long long seed = 2026;
+    bool resume = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -39,6 +41,8 @@ void RegisterFill(CLI::App& app, Common& common, Runner& runner) {
   CLI::Option* seed_opt = sub->add_option("--seed", args->seed,
                   "seed of the lattice jitter and the top layer's site order (default 2026): another seed is another "
                   "bed realisation");
+  sub->add_flag("--resume", args->resume,
+                "continue an interrupted fill from PREFIX_checkpoint.partial.h5 (SIGINT/SIGTERM write it; exit 130/143)");
   sub->callback([&common, &runner, args, sub, seed_opt] {
     runner = [&common, args, sub, seed_opt]() -> int {
       int n = args->particles;
@@ -58,12 +62,38 @@ void RegisterFill(CLI::App& app, Common& common, Runner& runner) {
       o.checkpoint_path = args->out_prefix + "_checkpoint.h5";
       o.snapshot_prefix = args->out_prefix + "_bed";
       o.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
+      // SIGINT/SIGTERM: the settle loop stops after its check interval and writes the state so far
+      // (docs/reliability.md); `--resume` continues from it.
+      o.stop_on_request = true;
+      o.partial_checkpoint_path = args->out_prefix + "_checkpoint.partial.h5";
+      o.resume = args->resume;
+      InstallStopHandlers();
       const calib::FillResult r = calib::FillSpoutedBed(set, g, n, o);
-      const std::string js = calib::FillResultJson(r);
+      // FillResultJson's one line (keys in its order) with the interrupt keys added at the end
+      std::string js = calib::FillResultJson(r);
+      js.pop_back();  // the closing brace
+      js += std::string(", \"interrupted\": ") + (r.interrupted ? "true" : "false") +
+            ", \"resumed\": " + (r.resumed ? "true" : "false");
+      if (r.interrupted) js += ", \"partial_checkpoint\": " + nlohmann::json(o.partial_checkpoint_path).dump();
+      js += "}";
+      const nlohmann::json j = nlohmann::json::parse(js);
+      if (r.interrupted) {
+        dem::WriteFileAtomically(args->out_prefix + ".partial.json", js + "\n");
+        std::fprintf(stderr,
+                     "demcal fill: interrupted by signal %d at t = %.4f s; the state so far is in %s (%s.partial.json). "
+                     "Resume: the same command with --resume (exit %d)\n",
+                     dem::StopSignal(), r.settle_time_s, o.partial_checkpoint_path.c_str(), args->out_prefix.c_str(),
+                     InterruptedExitCode());
+        EmitJson(common, j);
+        return InterruptedExitCode();
+      }
       dem::WriteFileAtomically(args->out_prefix + ".json", js + "\n");
+      std::error_code ec;  // a finished fill leaves no partial state behind
+      std::filesystem::remove(o.partial_checkpoint_path, ec);
+      std::filesystem::remove(args->out_prefix + ".partial.json", ec);
       std::fprintf(stderr, "demcal fill: %d particles, bed height %.4f m, voidage %.4f, %s\n", r.n_particles,
                    r.bed_height_m, r.bed_voidage, r.settled ? "settled" : "NOT settled");
-      EmitJson(common, nlohmann::json::parse(js));
+      EmitJson(common, j);
       (void)sub;
       return r.settled ? 0 : 1;
     };

@@ -4,9 +4,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <random>
 #include <stdexcept>
 
+#include "demcal/dem/durable_file.hpp"
 #include "demcal/dem/io.hpp"
 
 namespace demcal::calib {
@@ -174,6 +176,15 @@ FillResult FillSpoutedBed(const ParameterSet& set, const SpoutedBedGeometry& g, 
   const double ke_thr = o.ke_per_particle_factor * m1 * 9.81 * res.particle_diameter_m;
   const long check_steps = std::max(1L, std::lround(o.check_interval_s / o.time_step_s));
   const long max_steps = std::lround(o.max_time_s / o.time_step_s);
+  if (o.resume && !o.partial_checkpoint_path.empty() && std::filesystem::exists(o.partial_checkpoint_path)) {
+    dem::ReadCheckpoint(sys, o.partial_checkpoint_path);
+    res.resumed = true;
+    if (o.log) {
+      char buf[300];
+      std::snprintf(buf, sizeof buf, "resumed from %s at t = %.4f s", o.partial_checkpoint_path.c_str(), sys.time_s());
+      o.log(buf);
+    }
+  }
   while (sys.step_count() < max_steps) {
     sys.Run(check_steps);
     res.ke_per_particle_j = sys.KineticEnergy_j() / n;
@@ -188,6 +199,10 @@ FillResult FillSpoutedBed(const ParameterSet& set, const SpoutedBedGeometry& g, 
       res.settled = true;
       break;
     }
+    if (o.stop_on_request && dem::StopRequested()) {
+      res.interrupted = true;
+      break;
+    }
   }
   res.settle_time_s = sys.time_s();
   res.steps = sys.step_count();
@@ -197,6 +212,11 @@ FillResult FillSpoutedBed(const ParameterSet& set, const SpoutedBedGeometry& g, 
   res.bed_voidage = bm.voidage;
   res.core_voidage = bm.core_voidage;
   res.bulk_solid_fraction = bm.bulk_solid_fraction;
+  if (res.interrupted) {
+    if (!o.partial_checkpoint_path.empty()) dem::WriteCheckpoint(sys, o.partial_checkpoint_path);
+    res.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return res;
+  }
   if (!o.checkpoint_path.empty()) dem::WriteCheckpoint(sys, o.checkpoint_path);
   if (!o.snapshot_prefix.empty()) {
     dem::SnapshotWriter w(o.snapshot_prefix, ParameterSetAttributes(set));

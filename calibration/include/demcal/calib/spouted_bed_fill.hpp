@@ -57,6 +57,17 @@ struct FillOptions {
   std::string checkpoint_path;        // empty: none
   std::string snapshot_prefix;        // empty: none (writes <prefix>.h5 / .xmf)
   std::function<void(const std::string&)> log;  // progress lines; may be empty
+  // Interrupts (demcal fill's SIGINT/SIGTERM handler, docs/reliability.md):
+  // with stop_on_request the settle loop polls dem::StopRequested() after
+  // each check interval; on a stop it writes the state so far to
+  // partial_checkpoint_path (not to checkpoint_path: an unsettled bed must
+  // not pass for a filled one), writes no snapshot and returns with
+  // interrupted = true. With resume and an existing partial checkpoint the
+  // loop continues from it (same construction, so the same particles), and
+  // the run ends as the uninterrupted one would (one thread: bit for bit).
+  bool stop_on_request = false;
+  std::string partial_checkpoint_path;  // empty: none written on a stop
+  bool resume = false;
 };
 
 struct FillResult {
@@ -73,6 +84,8 @@ struct FillResult {
   double settle_time_s = 0;           // simulated time when the rest criterion was met
   long steps = 0;
   bool settled = false;
+  bool interrupted = false;           // stopped by a stop request (stop_on_request); state in the partial checkpoint
+  bool resumed = false;               // continued from the partial checkpoint
   double ke_per_particle_j = 0;
   double max_speed_m_s = 0;
   double wall_time_s = 0;
