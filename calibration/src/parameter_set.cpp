@@ -454,4 +454,9 @@ std::string DefaultMeasuredParameterSetPath() {
   return (std::filesystem::path(DefaultReferenceCasePath()).parent_path() / "parameter_sets" / "measured.toml").string();
 }
 
+std::vector<std::pair<std::string, std::string>> ParameterSetAttributes(const ParameterSet& set) {
+  return {{"parameter_set_name", set.name}, {"parameter_set_path", set.source_path},
+          {"parameter_set_toml", ToToml(set)}};
+}
+
 }  // namespace demcal::calib
