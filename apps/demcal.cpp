@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "demcal/dem/progress.hpp"
 #include "command.hpp"
 #include "demcal/calib/input_error.hpp"
 #include "demcal/dem/durable_file.hpp"
@@ -65,6 +66,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (common.threads > 0) omp_set_num_threads(common.threads);
+  // Progress lines (dem/progress.hpp): only for a person watching a terminal.
+  demcal::dem::SetProgressEnabled(!common.json && demcal::dem::StderrIsTerminal());
   try {
     return runner ? runner() : 2;
   } catch (const demcal::InputError& e) {

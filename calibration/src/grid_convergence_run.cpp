@@ -11,6 +11,7 @@
 #include "demcal/calib/input_error.hpp"
 #include "demcal/cfd/grid.hpp"
 #include "demcal/cfd/solver.hpp"
+#include "demcal/dem/progress.hpp"
 
 namespace demcal::calib {
 namespace {
@@ -67,7 +68,9 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
   std::vector<std::pair<double, double>> samples;  // (dt, p) in the window
   double dt = solver.stable_time_step();
   double next_log = 0;
+  dem::Progress progress("gci grid dx = " + Num(dx * 1e3) + " mm", o.simulated_time_s, "s simulated");
   while (solver.time_s() < o.simulated_time_s - 1e-12) {
+    progress.Set(solver.time_s());
     const double lim = solver.stable_time_step();
     if (lim < dt || lim > 1.5 * dt) dt = lim;
     const double step = std::min(dt, o.simulated_time_s - solver.time_s());

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "demcal/dem/io.hpp"
+#include "demcal/dem/progress.hpp"
 
 namespace demcal::calib {
 namespace {
@@ -174,8 +175,11 @@ FillResult FillSpoutedBed(const ParameterSet& set, const SpoutedBedGeometry& g, 
   const double ke_thr = o.ke_per_particle_factor * m1 * 9.81 * res.particle_diameter_m;
   const long check_steps = std::max(1L, std::lround(o.check_interval_s / o.time_step_s));
   const long max_steps = std::lround(o.max_time_s / o.time_step_s);
+  // Progress against the longest fill allowed (it usually settles well before).
+  dem::Progress progress("fill", o.max_time_s, "s simulated (at most)");
   while (sys.step_count() < max_steps) {
     sys.Run(check_steps);
+    progress.Set(sys.time_s());
     res.ke_per_particle_j = sys.KineticEnergy_j() / n;
     res.max_speed_m_s = sys.MaxSpeed_m_s();
     if (o.log) {

@@ -22,6 +22,7 @@
 #include "demcal/cfd/coupling.hpp"
 #include "demcal/cfd/field_io.hpp"
 #include "demcal/dem/durable_file.hpp"
+#include "demcal/dem/progress.hpp"
 #include "demcal/dem/io.hpp"
 
 namespace demcal::calib {
@@ -434,7 +435,9 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
     long builds0 = dem_sys.neighbor_list().builds(), dem_steps0 = dem_sys.step_count();
     const auto w0 = Clock::now();
     const double t0 = st.time_s;
+    dem::Progress progress("spout", t_end - t0, "s simulated");
     while (st.time_s < t_end - 1e-12) {
+      progress.Set(st.time_s - t0);
       auto [u, branch] = velocity_branch_at(st.time_s);
       cpl.solver().set_inlet_velocity(u);
       cfd::StepReport rep;
@@ -1111,7 +1114,9 @@ SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& 
   };
   const long n_total = n_dev + (so.n_start_states - 1) * n_space;
   cpl.solver().set_inlet_velocity(so.u_develop_m_s);
+  dem::Progress progress("spout start (developed spout)", n_total * dtf, "s simulated");
   for (step = 1; step <= n_total; ++step) {
+    progress.Set(step * dtf);
     cpl.Step();
     const double dp = cpl.FrictionalPressureDrop(geo.pressure_section_z_m, z_high);
     if (!std::isfinite(dp)) throw std::runtime_error("spout start: pressure drop not finite at step " + std::to_string(step));
@@ -1198,10 +1203,14 @@ HoldRecord RunSpoutHold(const ParameterSet& set, const SpoutedBedGeometry& geo, 
   int target = ho.window_blocks;
   std::array<HoldCriterionResult, 3> cls;
   std::vector<double> window_phi;
+  // The hold's length grows with its extension blocks: the total shown is the current target.
+  dem::Progress progress("hold " + std::to_string(it.index) + " at " + Num(it.u_m_s) + " m/s",
+                         ho.settle_s + (ho.window_blocks + ho.max_extension_blocks) * ho.period_s, "s simulated (at most)");
   for (long step = 1;; ++step) {
     cpl.solver().set_inlet_velocity(it.u_m_s);
     cpl.Step();
     const double t = step * dtf;
+    progress.Set(t);
     const double dp = cpl.FrictionalPressureDrop(geo.pressure_section_z_m, z_high);
     if (!std::isfinite(dp)) throw std::runtime_error("spout hold: pressure drop not finite at t = " + Num(t));
     const bool recording = step > settle_steps;
