@@ -17,7 +17,7 @@ nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlo
 
 void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
   struct Args {
-    std::string test, data, params, optimizer = "ceres", out, loss = "squared";
+    std::string test, data, params, optimizer = "ceres", out, loss = "squared", surrogate = "automatic";
     double loss_scale = 0, outlier_threshold = 3.5;
     int bootstrap = 0;
     unsigned seed = 1;
@@ -35,6 +35,9 @@ void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--optimizer", a->optimizer, "ceres (least squares, covariance) | bobyqa (NLopt, bounded) | global (NLopt DIRECT + BOBYQA)");
   sub->add_option("--bootstrap", a->bootstrap, "bootstrap resamples for a percentile interval (0: none)");
   sub->add_option("--seed", a->seed, "bootstrap seed");
+  sub->add_option("--surrogate", a->surrogate,
+                  "automatic (= rows, the default) | rows (per-row local surrogates from DEM runs, DEM checks at the optimum) | "
+                  "direct (every residual and difference quotient a DEM run)");
   sub->add_option("--rel-step", a->rel_step, "finite-difference step relative to the coefficient (0: test default)");
   sub->add_option("--slide-threshold-m", a->slide_threshold_m,
                   "inclined plane: onset when the body has slipped this far on the plate (m, default 0.5e-3); set it to how the lab detects motion");
@@ -69,6 +72,7 @@ void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
       if (!(a->outlier_threshold > 0))
         throw InputError::Key("", 0, "outlier-threshold", FormatNumberForMessage(a->outlier_threshold), "must be > 0");
       o.outlier_threshold = a->outlier_threshold;
+      o.surrogate = ParseFitSurrogate(a->surrogate);
       std::string err;
       if (!o.IsValid(&err)) throw InputError::Key("", 0, "fit", "", err);
       for (const auto& s : d.defaulted) std::fprintf(stderr, "demcal fit: defaulted %s\n", s.c_str());
@@ -149,6 +153,13 @@ void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
                         {"simulations", r.evaluations},
                         {"failed_simulations", r.failed_evaluations},
                         {"termination", r.termination},
+                        {"surrogate",
+                         {{"mode", std::string(ToString(o.surrogate))},
+                          {"used", r.surrogate_used},
+                          {"rounds", r.surrogate_rounds},
+                          {"check_simulations", r.surrogate_check_simulations},
+                          {"check_max_relative_difference",
+                           r.surrogate_used ? Num(r.surrogate_check_max_relative_difference) : nlohmann::json(nullptr)}}},
                         {"rows", rows}});
       return 0;
     };

@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -15,6 +16,7 @@
 #include <sstream>
 
 #include "demcal/calib/input_error.hpp"
+#include "demcal/dem/progress.hpp"
 
 namespace demcal::calib {
 namespace {
@@ -373,7 +375,242 @@ void Optimize(const LeastSquaresProblem& p, const LeastSquaresOptions& o, Counte
   }
 }
 
+// ---- per-row local surrogates (FitOptions::Surrogate::rows) ----
+
+// One row's prediction as a function of its single coefficient, from three
+// DEM runs: quadratic through the points in (log x, log y) (in (x, y) when a
+// value is not positive), continued linearly with the end slopes beyond the
+// outer points; `offset` (in the model's y units) anchors it to a DEM value.
+struct LocalRowModel {
+  double u[3] = {0, 0, 0}, v[3] = {0, 0, 0};
+  bool log_y = true, failed = false;
+  double offset = 0;
+  double Quadratic(double t) const {
+    const double l0 = (t - u[1]) * (t - u[2]) / ((u[0] - u[1]) * (u[0] - u[2]));
+    const double l1 = (t - u[0]) * (t - u[2]) / ((u[1] - u[0]) * (u[1] - u[2]));
+    const double l2 = (t - u[0]) * (t - u[1]) / ((u[2] - u[0]) * (u[2] - u[1]));
+    return v[0] * l0 + v[1] * l1 + v[2] * l2;
+  }
+  double Slope(double t) const {
+    const double d0 = (2 * t - u[1] - u[2]) / ((u[0] - u[1]) * (u[0] - u[2]));
+    const double d1 = (2 * t - u[0] - u[2]) / ((u[1] - u[0]) * (u[1] - u[2]));
+    const double d2 = (2 * t - u[0] - u[1]) / ((u[2] - u[0]) * (u[2] - u[1]));
+    return v[0] * d0 + v[1] * d1 + v[2] * d2;
+  }
+  double Raw(double x) const {  // without the anchor, in the model's y units
+    const double t = std::log(x);
+    if (t < u[0]) return v[0] + Slope(u[0]) * (t - u[0]);
+    if (t > u[2]) return v[2] + Slope(u[2]) * (t - u[2]);
+    return Quadratic(t);
+  }
+  double operator()(double x) const {
+    if (failed) throw VirtualTestError("row surrogate: the DEM run at the optimum failed for this row");
+    const double w = Raw(x) + offset;
+    return log_y ? std::exp(w) : w;
+  }
+};
+
+struct RowSurrogateOutcome {
+  bool ok = false;
+  std::string note;
+  LeastSquaresResult ls;
+  int rounds = 0;
+  long dem_runs = 0, check_runs = 0;
+  double check_max_rel = 0;
+  int jump_rows = 0;            // rows given their pair's median slope in the last table
+  double last_move_in_se = 0;   // the last fit's largest move from the DEM check point, in standard errors
+};
+
+// The table points c (1 - h), c, c (1 + h), moved inside [lower, upper].
+std::array<double, 3> TablePoints(const FitParameter& fp, double c, double h) {
+  double lo = c * (1 - h), hi = c * (1 + h);
+  if (hi > fp.upper) {
+    hi = fp.upper;
+    lo = hi * (1 - 2 * h);
+  }
+  if (lo < fp.lower) {
+    lo = fp.lower;
+    hi = std::min(fp.upper, lo * (1 + 2 * h));
+  }
+  return {lo, 0.5 * (lo + hi), hi};
+}
+
+// Rounds: a table (3 DEM runs per row) where the centre is new or more than
+// 2h from the last table's centre, else an anchoring (1 DEM run per row at the centre:
+// each row's surrogate is shifted to the DEM value there, its error before the
+// shift is the check); then a fit on the surrogates from the centre. Done
+// after an anchoring round whose fit moves every parameter by at most
+// max(1e-4 |c|, 0.05 standard errors): the last DEM runs were at the optimum.
+RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const LeastSquaresOptions& so, int max_rounds,
+                                           const std::string& label) {
+  RowSurrogateOutcome out;
+  const std::size_t n = p.measured.size(), np = p.parameters.size();
+  for (const auto& rp : p.row_parameters)
+    if (rp.size() != 1) {
+      out.note = "row surrogate: a row depends on more than one parameter";
+      return out;
+    }
+  const double h = std::max(so.relative_step, 0.03);
+  const int threads = Threads(so);
+  auto models = std::make_shared<std::vector<LocalRowModel>>(n);
+  LeastSquaresProblem q = p;
+  const std::vector<std::vector<int>> row_par = p.row_parameters;
+  q.predict = [models, row_par](std::size_t i, const std::vector<double>& x) {
+    return (*models)[i](x[row_par[i][0]]);
+  };
+  LeastSquaresOptions inner = so;  // on the smooth surrogate: small difference steps
+  inner.relative_step = std::min(so.relative_step, 1e-4);
+  inner.bootstrap_samples = 0;
+  std::vector<double> centre(np);
+  for (std::size_t k = 0; k < np; ++k)
+    centre[k] = std::clamp(p.parameters[k].initial, p.parameters[k].lower, p.parameters[k].upper);
+  std::vector<std::array<double, 3>> points(np);
+  std::vector<double> y(3 * n);
+  std::vector<std::string> errors(3 * n);
+  bool have_table = false, converged = false;
+  int tables = 0, checks_since_table = 0;
+  // DEM runs of the rows at the given coefficient per row (parallel).
+  auto run = [&](std::size_t count, auto&& coefficient_of) {
+    std::fill(errors.begin(), errors.end(), std::string());
+    dem::Progress progress(label + ": " + (count == n ? "DEM check at the optimum" : "surrogate table") + ", round " +
+                               std::to_string(out.rounds),
+                           static_cast<double>(count), "DEM runs");
+#pragma omp parallel for schedule(dynamic) num_threads(threads)
+    for (std::size_t t = 0; t < count; ++t) {
+      const std::size_t i = count == n ? t : t / 3;
+      std::vector<double> x = centre;
+      x[row_par[i][0]] = coefficient_of(t);
+      try {
+        y[t] = p.predict(i, x);
+        if (!std::isfinite(y[t])) errors[t] = "non-finite prediction";
+      } catch (const std::exception& e) {
+        errors[t] = e.what();
+      }
+      progress.Add();
+    }
+    out.dem_runs += static_cast<long>(count);
+  };
+  while (!converged && out.rounds < max_rounds) {
+    ++out.rounds;
+    bool need_table = !have_table;
+    // A new table once the centre is more than 2h from the last table's
+    // centre (the straight continuation in the logs serves up to there).
+    for (std::size_t k = 0; k < np && !need_table; ++k)
+      if (std::abs(std::log(centre[k] / points[k][1])) > 2 * h) need_table = true;
+    if (need_table) {
+      ++tables;
+      for (std::size_t k = 0; k < np; ++k) points[k] = TablePoints(p.parameters[k], centre[k], h);
+      run(3 * n, [&](std::size_t t) { return points[row_par[t / 3][0]][t % 3]; });
+      for (std::size_t t = 0; t < 3 * n; ++t)
+        if (!errors[t].empty()) {
+          out.note = "row surrogate: row " + std::to_string(t / 3 + 1) + " failed at " +
+                     std::to_string(points[row_par[t / 3][0]][t % 3]) + " (" + errors[t] + "): direct fit";
+          return out;
+        }
+      for (std::size_t i = 0; i < n; ++i) {
+        LocalRowModel& m = (*models)[i];
+        const int k = row_par[i][0];
+        m = LocalRowModel{};
+        m.log_y = y[3 * i] > 0 && y[3 * i + 1] > 0 && y[3 * i + 2] > 0;
+        for (int j = 0; j < 3; ++j) {
+          m.u[j] = std::log(points[k][j]);
+          m.v[j] = m.log_y ? std::log(y[3 * i + j]) : y[3 * i + j];
+        }
+      }
+      // A row whose DEM value jumps inside the table (on the launch ramp a
+      // bounce at the joint that appears or vanishes) would give a slope far
+      // from its pair's: such a row gets the median slope of its parameter's
+      // rows (a straight line in the logs through its centre point).
+      out.jump_rows = 0;
+      for (std::size_t k = 0; k < np; ++k) {
+        std::vector<double> slopes;
+        for (std::size_t i = 0; i < n; ++i)
+          if (row_par[i][0] == static_cast<int>(k)) slopes.push_back((*models)[i].Slope((*models)[i].u[1]));
+        if (slopes.size() < 5) continue;
+        std::vector<double> sorted = slopes;
+        std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+        const double med = sorted[sorted.size() / 2];
+        for (double& v : sorted) v = std::abs(v - med);
+        std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+        const double mad = 1.4826 * sorted[sorted.size() / 2];
+        const double tol = std::max(6.0 * mad, 0.1 * std::abs(med));
+        for (std::size_t i = 0; i < n; ++i) {
+          if (row_par[i][0] != static_cast<int>(k)) continue;
+          LocalRowModel& m = (*models)[i];
+          if (std::abs(m.Slope(m.u[1]) - med) <= tol) continue;
+          ++out.jump_rows;
+          m.v[0] = m.v[1] + med * (m.u[0] - m.u[1]);
+          m.v[2] = m.v[1] + med * (m.u[2] - m.u[1]);
+        }
+      }
+      have_table = true;
+      checks_since_table = 0;
+    } else {
+      ++checks_since_table;
+      run(n, [&](std::size_t t) { return centre[row_par[t][0]]; });
+      out.check_runs += static_cast<long>(n);
+      out.check_max_rel = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        LocalRowModel& m = (*models)[i];
+        m.failed = !errors[i].empty() || (m.log_y && !(y[i] > 0));
+        if (m.failed) continue;
+        const double before = m.Raw(centre[row_par[i][0]]) + m.offset;
+        out.check_max_rel =
+            std::max(out.check_max_rel, std::abs(y[i] - (m.log_y ? std::exp(before) : before)) / std::abs(y[i]));
+        m.offset += (m.log_y ? std::log(y[i]) : y[i]) - before;
+      }
+    }
+    for (std::size_t k = 0; k < np; ++k) q.parameters[k].initial = centre[k];
+    const LeastSquaresResult r = SolveLeastSquares(q, inner);
+    // Converged after a DEM check whose anchored fit moved every parameter by
+    // at most max(1e-4 |c|, 0.25 standard errors); rows that jump between DEM
+    // runs can make the optimum wander by a fraction of a standard error, so
+    // after two checks in the same table the last one stands.
+    converged = !need_table;
+    out.last_move_in_se = 0;
+    for (std::size_t k = 0; k < np; ++k) {
+      const double se = std::isfinite(r.std_error[k]) ? r.std_error[k] : 0.0;
+      if (se > 0) out.last_move_in_se = std::max(out.last_move_in_se, std::abs(r.x[k] - centre[k]) / se);
+      if (std::abs(r.x[k] - centre[k]) > std::max(1e-4 * std::abs(centre[k]), 0.25 * se)) converged = false;
+      centre[k] = r.x[k];
+    }
+    if (checks_since_table >= 2) converged = true;
+  }
+  for (std::size_t k = 0; k < np; ++k) q.parameters[k].initial = centre[k];
+  LeastSquaresOptions fin = so;
+  fin.relative_step = inner.relative_step;
+  out.ls = SolveLeastSquares(q, fin);
+  std::ostringstream term;
+  term << "row surrogates (DEM runs per row at c(1-h), c, c(1+h), h = " << h << ", then at the optimum): " << tables
+       << " table" << (tables == 1 ? "" : "s") << ", " << out.rounds - tables << " DEM check"
+       << (out.rounds - tables == 1 ? "" : "s") << " at the optimum"
+       << (converged ? "" : " (NOT converged within the rounds: the optimum moved after the last DEM runs)")
+       << ", last check: largest |DEM - surrogate| / DEM = " << out.check_max_rel << ", then the optimum moved "
+       << out.last_move_in_se << " standard errors; " << out.jump_rows
+       << " rows with a jump in the last table (given their pair's median slope)"
+       << "; fit on the anchored surrogates: " << out.ls.termination;
+  out.ls.termination = term.str();
+  out.ok = true;
+  return out;
+}
+
 }  // namespace
+
+std::string_view ToString(FitOptions::Surrogate s) {
+  switch (s) {
+    case FitOptions::Surrogate::direct: return "direct";
+    case FitOptions::Surrogate::rows: return "rows";
+    case FitOptions::Surrogate::automatic:
+    default: return "automatic";
+  }
+}
+
+FitOptions::Surrogate ParseFitSurrogate(std::string_view text) {
+  if (text == "automatic" || text == "auto") return FitOptions::Surrogate::automatic;
+  if (text == "direct" || text == "none") return FitOptions::Surrogate::direct;
+  if (text == "rows") return FitOptions::Surrogate::rows;
+  throw InputError::Key("", 0, "surrogate", "\"" + std::string(text) + "\"", "must be one of automatic, direct, rows");
+}
 
 std::string_view ToString(Optimizer o) {
   switch (o) {
@@ -446,6 +683,10 @@ bool LeastSquaresOptions::IsValid(std::string* error) const {
 bool FitOptions::IsValid(std::string* error) const {
   LeastSquaresOptions s = solver;
   if (s.relative_step == 0) s.relative_step = 1e-3;  // 0: the test's default
+  if (surrogate_max_rounds < 1) {
+    if (error) *error = "surrogate_max_rounds = " + std::to_string(surrogate_max_rounds) + ": must be >= 1";
+    return false;
+  }
   if (!(outlier_threshold > 0)) {
     if (error) *error = "outlier_threshold = " + std::to_string(outlier_threshold) + ": must be > 0";
     return false;
@@ -562,6 +803,7 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSq
     LeastSquaresOptions bo = ro;
     bo.bootstrap_samples = 0;
     bo.compute_uncertainty = false;
+    dem::Progress progress("bootstrap", o.bootstrap_samples, "refits");
     for (int b = 0; b < o.bootstrap_samples; ++b) {
       LeastSquaresProblem q;
       q.parameters = p.parameters;
@@ -584,6 +826,7 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSq
       c.failed += cb.failed.load();
       for (std::size_t k = 0; k < np; ++k) samples[k].push_back(xb[k]);
       ++res.bootstrap_done;
+      progress.Add();
     }
     const double alpha = 0.5 * (1 - o.confidence);
     for (std::size_t k = 0; k < np; ++k) {
@@ -694,7 +937,9 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
     p.scale.push_back(scale > 0 ? scale : p.measured.back());
   }
   const VirtualTestOptions vo = o.virtual_options;
-  p.predict = [&d, &base, &predictor, &index, vo, test](std::size_t i, const std::vector<double>& x) {
+  std::shared_ptr<dem::Progress> direct_progress;  // the direct path: a count of DEM runs
+  p.predict = [&d, &base, &predictor, &index, vo, test, &direct_progress](std::size_t i, const std::vector<double>& x) {
+    if (direct_progress) direct_progress->Add();
     ParameterSet trial = base;
     const Pair pair = RowPair(d, i);
     CoefficientOf(trial, pair, test) = x[index.at(pair)];
@@ -702,7 +947,14 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
   };
   LeastSquaresOptions so = o.solver;
   if (so.relative_step == 0) so.relative_step = DefaultRelativeStep(test);
-  const LeastSquaresResult ls = SolveLeastSquares(p, so);
+  const bool rows_surrogate =
+      !predictor && (o.surrogate == FitOptions::Surrogate::rows || o.surrogate == FitOptions::Surrogate::automatic);
+  RowSurrogateOutcome rs;
+  const std::string label = "fit " + std::string(ToString(test));
+  if (rows_surrogate) rs = SolveWithRowSurrogates(p, so, o.surrogate_max_rounds, label);
+  if (!rs.ok) direct_progress = std::make_shared<dem::Progress>(label, 0.0, "DEM runs");
+  const LeastSquaresResult ls = rs.ok ? rs.ls : SolveLeastSquares(p, so);
+  if (direct_progress) direct_progress->Finish();
 
   FitResult r;
   r.test = test;
@@ -778,6 +1030,18 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
   r.evaluations = ls.evaluations;
   r.failed_evaluations = ls.failed_evaluations;
   r.termination = ls.termination;
+  if (rs.ok) {  // simulations: the DEM runs (the surrogate's own evaluations cost nothing)
+    r.surrogate_used = true;
+    r.surrogate_rounds = rs.rounds;
+    r.surrogate_check_simulations = rs.check_runs;
+    r.surrogate_check_max_relative_difference = rs.check_max_rel;
+    r.evaluations = rs.dem_runs;
+    r.failed_evaluations = 0;
+    for (double v : ls.predicted)
+      if (std::isnan(v)) ++r.failed_evaluations;
+  } else if (!rs.note.empty()) {
+    r.termination = rs.note + "; " + r.termination;
+  }
   r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }

@@ -132,8 +132,33 @@ struct FitOptions {
   // reported as outliers (FitResult::outliers). 3.5: a Gaussian row passes
   // with probability 1 - 4.7e-4 (about 1 false flag in 2000 rows).
   double outlier_threshold = 3.5;
+  // How the optimizer sees the simulation (ignored when FitDataset is given a
+  // predictor):
+  //  direct: every residual and central difference is a DEM run;
+  //  rows: per-row local surrogates built from DEM runs (each row's virtual
+  //    test at its pair's coefficient c (1 - h), c, c (1 + h), h the relative
+  //    step, interpolated quadratically in log(coefficient), log(observable),
+  //    linear in the logs beyond the three points; h = max(relative step,
+  //    0.03)), a new table when the surrogate optimum is more than 2h from the
+  //    table's centre, then
+  //    full DEM runs of every row at the optimum that anchor each row's
+  //    surrogate there, until the optimum moves by <= 0.25 standard errors
+  //    (the reported predictions, residuals and outliers are the DEM values
+  //    at the last check); a row whose value jumps inside its table gets its
+  //    pair's median slope; any failed table run: the direct path;
+  //  automatic (default): rows. Measured on the shipped synthetic data (100
+  //    rows, CPU seconds on the shared 2-core machine): free fall 61 -> 17 s,
+  //    inclined plane 117 -> 25 s, the same coefficients to 5-6 digits; the
+  //    launch ramp, whose distance jitters and for some rows jumps as the
+  //    coefficient moves, needs no wide difference steps on the surrogate.
+  enum class Surrogate { automatic, direct, rows };
+  Surrogate surrogate = Surrogate::automatic;
+  int surrogate_max_rounds = 6;
   bool IsValid(std::string* error) const;
 };
+
+std::string_view ToString(FitOptions::Surrogate s);
+FitOptions::Surrogate ParseFitSurrogate(std::string_view text);  // automatic | direct | rows; throws InputError
 
 // A row the fit flags: its standardized residual is beyond the threshold.
 struct OutlierRow {
@@ -174,6 +199,14 @@ struct FitResult {
   long evaluations = 0, failed_evaluations = 0;
   std::string termination;
   double wall_time_s = 0;
+  // The row-surrogate path (FitOptions::Surrogate::rows): rounds of tables,
+  // DEM runs in the tables and in the final check (all counted in
+  // `evaluations`), and the largest |DEM - surrogate| / DEM over the rows at
+  // the optimum before the anchoring (the surrogate's own error there).
+  bool surrogate_used = false;
+  int surrogate_rounds = 0;
+  long surrogate_check_simulations = 0;
+  double surrogate_check_max_relative_difference = 0;
   const FittedCoefficient* Find(Pair pair) const;
 };
 
