@@ -246,7 +246,7 @@ int RunHolds(const Common& common, const calib::ParameterSet& set, const calib::
                      e["ci95_m_s"][0].get<double>(), e["ci95_m_s"][1].get<double>(),
                      e["transition_width_m_s"].get<double>(), e["n_holds"].get<int>());
       else
-        std::fprintf(stderr, "  U_ms %-8s null: %s\n", e["criterion"].get<std::string>().c_str(),
+        std::fprintf(stderr, "  U_ms %-8s not found: %s\n", e["criterion"].get<std::string>().c_str(),
                      e.value("reason", "").c_str());
     }
     std::fprintf(stderr, "demcal spout --protocol holds: %d g%s, %zu holds, %.2f s simulated; measured U_ms %.2f m/s\n",

@@ -84,8 +84,10 @@ void RegisterVirtual(CLI::App& app, Common& common, Runner& runner) {
           std::fprintf(stderr, "  row %zu: failed: %s\n", i + 1, errors[i].c_str());
         } else {
           j["predicted"] = pred[i];
+          char measured[48] = "";
+          if (!std::isnan(m)) std::snprintf(measured, sizeof measured, " measured %.6g", m);
           std::fprintf(stderr, "  row %3zu %s predicted %.6g%s\n", i + 1, std::string(ToString(RowPair(d, i))).c_str(),
-                       pred[i], std::isnan(m) ? "" : (" measured " + std::to_string(m)).c_str());
+                       pred[i], measured);
         }
         rows.push_back(j);
       }
