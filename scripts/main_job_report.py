@@ -184,8 +184,61 @@ def pressure_caution(j):
             f"of the spout, so the pressure-criterion U_ms of this run is weak evidence.")
 
 
+def holds_section(out, j, status):
+    """The short holds design of the main job (demcal spout --protocol holds --quick)."""
+    measured = j.get("reference_measured_u_ms_m_s")
+    params = j.get("parameter_set") or status.get("params") or "?"
+    print(f"Parameter set: `{params}` ({status.get('params_kind', '?')}).\n")
+    hold = j.get("hold") or {}
+    design = j.get("design") or {}
+    n = j.get("n_holds")
+    text = (f"**A bracket, not an estimate with a 95 % interval.** This is the main job's SHORT holds design on the "
+            f"QUICK reduced bed (coarse-grain ratio {fmt(j.get('coarse_grain_ratio'), 'g', '?')}): "
+            f"{n} holds of the inlet velocity (the design's bracket, {fmt(design.get('u_high_m_s'), 'g', '?')} and "
+            f"{fmt(design.get('u_low_m_s'), 'g', '?')} m/s, first), each settled "
+            f"{fmt(hold.get('settle_s'), 'g', '?')} s and averaged over {hold.get('window_blocks', '?')} assumed "
+            f"pulsation periods of {fmt(hold.get('pulsation_period_s'), 'g', '?')} s, "
+            f"{fmt(j.get('simulated_time_s'), '.2f', '?')} s simulated. It tells whether each criterion sees "
+            "spouting at the top and a collapsed bed at the bottom of the bracket, i.e. whether U_ms lies between "
+            "them; the logistic fit through so few holds is not a measurement of U_ms (the full study: "
+            "docs/spouted_bed.md section 9, some 12-40 holds).\n")
+    print(text)
+    print("| criterion | holds: spouting / not / undecided | U_ms inside the bracket? |")
+    print("| --- | --- | --- |")
+    rows = []
+    csv_path = os.path.join(out, SPOUT, "holds.csv")
+    if os.path.exists(csv_path):
+        import csv
+        with open(csv_path) as f:
+            rows = list(csv.DictReader(f))
+    for e in j.get("u_ms_estimates") or []:
+        c = e.get("criterion")
+        cls = [r.get(c) for r in rows]
+        sp, no, und = cls.count("spouting"), cls.count("not_spouting"), cls.count("undecided")
+        lo = [float(r["u_m_s"]) for r in rows if r.get(c) == "not_spouting"]
+        hi = [float(r["u_m_s"]) for r in rows if r.get(c) == "spouting"]
+        if lo and hi and max(lo) < min(hi):
+            verdict = f"yes: between {max(lo):.1f} and {min(hi):.1f} m/s"
+        elif hi and not lo:
+            verdict = "no collapse seen: U_ms below the lowest hold (or undecided)"
+        elif lo and not hi:
+            verdict = "no spouting seen: U_ms above the highest hold"
+        else:
+            verdict = "not bracketed"
+        print(f"| {c} | {sp} / {no} / {und} | {verdict} |")
+    print()
+    if finite(measured):
+        print(f"- measured U_ms (reference paper): {measured:.2f} m/s")
+    st = j.get("start") or {}
+    if finite(st.get("dp_reference_pa")):
+        print(f"- developed-spout pressure drop (start): {st['dp_reference_pa']:.0f} Pa")
+    if finite(j.get("wall_time_s_this_run")):
+        print(f"- wall time: {j['wall_time_s_this_run'] / 60:.1f} min")
+    print(f"- holds: `{SPOUT}/holds.csv`; P(spouting) plot: `{SPOUT}/p_spouting.png`\n")
+
+
 def spout_section(out, load):
-    print("## Spouted bed (400 g, QUICK reduced run)\n")
+    print("## Spouted bed (400 g, QUICK reduced bed)\n")
     status = load(f"{SPOUT}.status.json") or {}
     j = load(f"{SPOUT}.json")
     res_dir = os.path.join(out, SPOUT)
@@ -201,6 +254,9 @@ def spout_section(out, load):
         what = f"failed (exit {rc})" if status.get("status") == "failed" else "did not finish or did not run"
         print(f"**The QUICK spout run {what}**: no result in `{os.path.join(out, SPOUT + '.json')}`; "
               f"see `{os.path.join(out, SPOUT + '.log')}`.\n")
+        return
+    if j.get("protocol") == "holds":
+        holds_section(out, j, status)
         return
     measured = j.get("reference_measured_u_ms_m_s")
     ums = j.get("u_ms_m_s") or {}

@@ -8,11 +8,16 @@
 #      least squares, Huber loss, and least squares without the most-flagged row;
 #   3. the measured and literature parameter sets compared on the data;
 #   4. the discrepancy diagnosis of each test (residual plots in out/diagnose_*);
-#   5. the conical spouted bed, 400 g, QUICK reduced run (`demcal spout --quick`:
-#      coarse-grained parcels, fast ramps; 10-20 min on 2 cores) with the
+#   5. the conical spouted bed, 400 g, QUICK reduced bed, the SHORT holds
+#      design (`demcal spout --protocol holds --quick`, docs/spouted_bed.md
+#      section 9): a developed spout, then DEMCAL_MAIN_JOB_SPOUT_HOLDS (default 2)
+#      holds of shortened windows (the bracket 19 / 8 m/s: U_ms inside or
+#      outside it per criterion, NOT the 95 % interval of a full study); about
+#      1.5 s simulated, some 6 min on 2 idle cores with the fill) with the
 #      fitted parameter set (out/fitted_set.toml: the base set with the six
 #      fitted coefficients; the base measured set if that cannot be written);
-#      skipped with DEMCAL_MAIN_JOB_SKIP_SPOUT=1;
+#      a rerun with the same set reuses the fill (bed_checkpoint.h5), never the
+#      holds; skipped with DEMCAL_MAIN_JOB_SKIP_SPOUT=1;
 # and writes out/report.md with the figures. A failed spout run still gets the
 # report (which says so); the script then exits with the spout's status.
 set -euo pipefail
@@ -75,15 +80,27 @@ if [[ "${DEMCAL_MAIN_JOB_SKIP_SPOUT:-0}" == "1" ]]; then
   printf '{"status": "skipped", "reason": "DEMCAL_MAIN_JOB_SKIP_SPOUT=1", "params": "%s", "params_kind": "%s"}\n' \
     "$SPOUT_PARAMS" "$SPOUT_PARAMS_KIND" > out/spout_400g_quick.status.json
 else
-  echo "== spout 400 g QUICK (reduced run, coarse-grained; 10-20 min) with $SPOUT_PARAMS ($SPOUT_PARAMS_KIND) =="
-  # no stale curve/result from an earlier run may stand in for this one
-  rm -f "$SPOUT_OUT"/{result.json,curve.csv,series.csv,plane_solid_fraction.csv,curve.png,solid_fraction_plane.png}
-  "$DEMCAL" spout --quick --load-g 400 --params "$SPOUT_PARAMS" --out "$SPOUT_OUT" --json \
-    > out/spout_400g_quick.json 2> out/spout_400g_quick.log || SPOUT_RC=$?
+  HOLDS=${DEMCAL_MAIN_JOB_SPOUT_HOLDS:-2}
+  echo "== spout 400 g QUICK, short holds design ($HOLDS holds; a bracket, not the full study) with $SPOUT_PARAMS ($SPOUT_PARAMS_KIND) =="
+  # No stale study may stand in for this one: the holds, start states and
+  # results go; the fill stays only when it was made with the same set.
+  mkdir -p "$SPOUT_OUT"
+  if ! cmp -s "$SPOUT_PARAMS" "$SPOUT_OUT/fill_params.toml" 2>/dev/null; then
+    rm -f "$SPOUT_OUT"/bed_checkpoint.h5 "$SPOUT_OUT"/bed_fill.json
+  fi
+  rm -rf "$SPOUT_OUT"/holds "$SPOUT_OUT"/start
+  rm -f "$SPOUT_OUT"/{result.json,holds.csv,p_spouting.png,curve.csv,series.csv,plane_solid_fraction.csv,curve.png,solid_fraction_plane.png}
+  # Shortened holds (section 9 "short design"): develop 0.3 s at 19 m/s, one
+  # start state, settle 0.2 s, a window of 4 assumed periods of 0.1 s, no
+  # extension blocks: 0.3 + HOLDS x 0.6 s simulated.
+  "$DEMCAL" spout --protocol holds --quick --load-g 400 --params "$SPOUT_PARAMS" --max-holds "$HOLDS" \
+    --develop-time 0.3 --start-states 1 --hold-settle 0.2 --hold-blocks 4 --hold-extension-blocks 0 \
+    --out "$SPOUT_OUT" --json > out/spout_400g_quick.json 2> out/spout_400g_quick.log || SPOUT_RC=$?
+  [[ -f "$SPOUT_OUT/bed_checkpoint.h5" ]] && cp "$SPOUT_PARAMS" "$SPOUT_OUT/fill_params.toml"
   if [[ $SPOUT_RC -eq 0 ]]; then status=ok; else status=failed; fi
   printf '{"status": "%s", "rc": %d, "params": "%s", "params_kind": "%s", "out_dir": "%s", "log": "out/spout_400g_quick.log"}\n' \
     "$status" "$SPOUT_RC" "$SPOUT_PARAMS" "$SPOUT_PARAMS_KIND" "$SPOUT_OUT" > out/spout_400g_quick.status.json
-  tail -n 4 out/spout_400g_quick.log || true
+  tail -n 6 out/spout_400g_quick.log || true
   [[ $SPOUT_RC -eq 0 ]] || echo "demcal spout FAILED (exit $SPOUT_RC): see out/spout_400g_quick.log" >&2
 fi
 /usr/bin/python3 scripts/main_job_report.py out > out/report.md
