@@ -12,6 +12,7 @@
 
 #include "demcal/calib/input_error.hpp"
 #include "demcal/dem/types.hpp"
+#include "demcal/dem/progress.hpp"
 
 namespace demcal::calib {
 namespace {
@@ -236,6 +237,7 @@ DiagnosisSurrogate::DiagnosisSurrogate(const Dataset& design, const ParameterSet
     const auto it = o.centres.find(p);
     return it != o.centres.end() ? it->second : CoefficientOf(base, p, design.test);
   };
+  dem::Progress progress("diagnose: surrogate tables", static_cast<double>(value.size()), "DEM runs");
 #pragma omp parallel for schedule(dynamic)
   for (std::size_t k = 0; k < value.size(); ++k) {
     const std::size_t i = k / (nv * nn), v = (k / nn) % nv, j = k % nn;
@@ -247,7 +249,9 @@ DiagnosisSurrogate::DiagnosisSurrogate(const Dataset& design, const ParameterSet
     } catch (const std::exception& e) {
       err[k] = e.what();
     }
+    progress.Add();
   }
+  progress.Finish();
   for (std::size_t k = 0; k < value.size(); ++k)
     if (!err[k].empty()) throw VirtualTestError("surrogate table, row " + std::to_string(k / (nv * nn) + 1) + ": " + err[k]);
   for (std::size_t v = 0; v < nv; ++v) {

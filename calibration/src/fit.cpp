@@ -13,6 +13,7 @@
 #include <limits>
 #include <numeric>
 #include <random>
+#include <iomanip>
 #include <sstream>
 
 #include "demcal/calib/input_error.hpp"
@@ -385,6 +386,11 @@ struct LocalRowModel {
   double u[3] = {0, 0, 0}, v[3] = {0, 0, 0};
   bool log_y = true, failed = false;
   double offset = 0;
+  // Pooled rows (the pair's rows scatter): a straight line in the logs with
+  // the pair's median slope, its level the mean over all this row's DEM runs.
+  bool pooled = false;
+  double level_sum = 0;
+  int level_n = 0;
   double Quadratic(double t) const {
     const double l0 = (t - u[1]) * (t - u[2]) / ((u[0] - u[1]) * (u[0] - u[2]));
     const double l1 = (t - u[0]) * (t - u[2]) / ((u[1] - u[0]) * (u[1] - u[2]));
@@ -418,6 +424,8 @@ struct RowSurrogateOutcome {
   long dem_runs = 0, check_runs = 0;
   double check_max_rel = 0;
   int jump_rows = 0;            // rows given their pair's median slope in the last table
+  int pooled_parameters = 0;    // parameters whose rows were pooled in the last table
+  double check_rms_rel = 0;     // RMS of |DEM - surrogate| / DEM at the last check
   double last_move_in_se = 0;   // the last fit's largest move from the DEM check point, in standard errors
 };
 
@@ -442,7 +450,7 @@ std::array<double, 3> TablePoints(const FitParameter& fp, double c, double h) {
 // after an anchoring round whose fit moves every parameter by at most
 // max(1e-4 |c|, 0.05 standard errors): the last DEM runs were at the optimum.
 RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const LeastSquaresOptions& so, int max_rounds,
-                                           const std::string& label) {
+                                           const std::string& label, double min_half_width) {
   RowSurrogateOutcome out;
   const std::size_t n = p.measured.size(), np = p.parameters.size();
   for (const auto& rp : p.row_parameters)
@@ -450,7 +458,7 @@ RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const L
       out.note = "row surrogate: a row depends on more than one parameter";
       return out;
     }
-  const double h = std::max(so.relative_step, 0.03);
+  const double h = std::max(so.relative_step, min_half_width);
   const int threads = Threads(so);
   auto models = std::make_shared<std::vector<LocalRowModel>>(n);
   LeastSquaresProblem q = p;
@@ -521,11 +529,22 @@ RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const L
       // bounce at the joint that appears or vanishes) would give a slope far
       // from its pair's: such a row gets the median slope of its parameter's
       // rows (a straight line in the logs through its centre point).
+      //
+      // When the rows' secant slopes scatter by more than 10 % of their median
+      // (robust spread 1.4826 MAD), the DEM values jitter within the table
+      // (measured on the launch ramp with the 45 deg V-groove: +-2-4 % from one
+      // coefficient value to the next 0.2 % away, docs/calibration.md): all
+      // that pair's rows are pooled instead, a straight line in the logs with
+      // the median slope and a level averaged over the row's DEM runs.
       out.jump_rows = 0;
+      out.pooled_parameters = 0;
       for (std::size_t k = 0; k < np; ++k) {
         std::vector<double> slopes;
         for (std::size_t i = 0; i < n; ++i)
-          if (row_par[i][0] == static_cast<int>(k)) slopes.push_back((*models)[i].Slope((*models)[i].u[1]));
+          if (row_par[i][0] == static_cast<int>(k)) {
+            const LocalRowModel& m = (*models)[i];
+            slopes.push_back((m.v[2] - m.v[0]) / (m.u[2] - m.u[0]));
+          }
         if (slopes.size() < 5) continue;
         std::vector<double> sorted = slopes;
         std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
@@ -533,10 +552,20 @@ RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const L
         for (double& v : sorted) v = std::abs(v - med);
         std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
         const double mad = 1.4826 * sorted[sorted.size() / 2];
+        const bool pool = mad > 0.1 * std::abs(med);
+        if (pool) ++out.pooled_parameters;
         const double tol = std::max(6.0 * mad, 0.1 * std::abs(med));
         for (std::size_t i = 0; i < n; ++i) {
           if (row_par[i][0] != static_cast<int>(k)) continue;
           LocalRowModel& m = (*models)[i];
+          if (pool) {
+            m.pooled = true;
+            m.level_n = 3;
+            m.level_sum = 0;
+            for (int j = 0; j < 3; ++j) m.level_sum += m.v[j] - med * (m.u[j] - m.u[1]);
+            for (int j = 0; j < 3; ++j) m.v[j] = m.level_sum / m.level_n + med * (m.u[j] - m.u[1]);
+            continue;
+          }
           if (std::abs(m.Slope(m.u[1]) - med) <= tol) continue;
           ++out.jump_rows;
           m.v[0] = m.v[1] + med * (m.u[0] - m.u[1]);
@@ -550,15 +579,30 @@ RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const L
       run(n, [&](std::size_t t) { return centre[row_par[t][0]]; });
       out.check_runs += static_cast<long>(n);
       out.check_max_rel = 0;
+      double check_sq = 0;
+      int check_count = 0;
       for (std::size_t i = 0; i < n; ++i) {
         LocalRowModel& m = (*models)[i];
         m.failed = !errors[i].empty() || (m.log_y && !(y[i] > 0));
         if (m.failed) continue;
-        const double before = m.Raw(centre[row_par[i][0]]) + m.offset;
-        out.check_max_rel =
-            std::max(out.check_max_rel, std::abs(y[i] - (m.log_y ? std::exp(before) : before)) / std::abs(y[i]));
-        m.offset += (m.log_y ? std::log(y[i]) : y[i]) - before;
+        const double c = centre[row_par[i][0]];
+        const double before = m.Raw(c) + m.offset;
+        const double rel = std::abs(y[i] - (m.log_y ? std::exp(before) : before)) / std::abs(y[i]);
+        out.check_max_rel = std::max(out.check_max_rel, rel);
+        check_sq += rel * rel;
+        ++check_count;
+        const double vy = m.log_y ? std::log(y[i]) : y[i];
+        if (m.pooled) {  // one more DEM run of the row: the level is the mean over all of them
+          const double slope = (m.v[2] - m.v[0]) / (m.u[2] - m.u[0]);
+          const double old_level = m.level_sum / m.level_n;
+          m.level_sum += vy - slope * (std::log(c) - m.u[1]);
+          ++m.level_n;
+          for (double& v : m.v) v += m.level_sum / m.level_n - old_level;
+        } else {
+          m.offset += vy - before;
+        }
       }
+      out.check_rms_rel = check_count ? std::sqrt(check_sq / check_count) : 0.0;
     }
     for (std::size_t k = 0; k < np; ++k) q.parameters[k].initial = centre[k];
     const LeastSquaresResult r = SolveLeastSquares(q, inner);
@@ -585,9 +629,11 @@ RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const L
        << " table" << (tables == 1 ? "" : "s") << ", " << out.rounds - tables << " DEM check"
        << (out.rounds - tables == 1 ? "" : "s") << " at the optimum"
        << (converged ? "" : " (NOT converged within the rounds: the optimum moved after the last DEM runs)")
-       << ", last check: largest |DEM - surrogate| / DEM = " << out.check_max_rel << ", then the optimum moved "
-       << out.last_move_in_se << " standard errors; " << out.jump_rows
-       << " rows with a jump in the last table (given their pair's median slope)"
+       << ", last check: |DEM - surrogate| / DEM largest " << std::setprecision(2) << 100 * out.check_max_rel
+       << " %, RMS " << 100 * out.check_rms_rel << " %, then the optimum moved " << out.last_move_in_se
+       << " standard errors; " << std::setprecision(6) << out.jump_rows
+       << " rows with a jump in the last table (given their pair's median slope); " << out.pooled_parameters
+       << " parameter(s) whose rows jitter, pooled (median slope, level = mean of each row's DEM runs)"
        << "; fit on the anchored surrogates: " << out.ls.termination;
   out.ls.termination = term.str();
   out.ok = true;
@@ -951,7 +997,10 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
       !predictor && (o.surrogate == FitOptions::Surrogate::rows || o.surrogate == FitOptions::Surrogate::automatic);
   RowSurrogateOutcome rs;
   const std::string label = "fit " + std::string(ToString(test));
-  if (rows_surrogate) rs = SolveWithRowSurrogates(p, so, o.surrogate_max_rounds, label);
+  // Table half-width: 0.03; 0.1 on the launch ramp, whose distances jitter by
+  // a few per cent (a wider table spans the slope over the jitter).
+  if (rows_surrogate)
+    rs = SolveWithRowSurrogates(p, so, o.surrogate_max_rounds, label, test == BenchTest::launch_ramp ? 0.1 : 0.03);
   if (!rs.ok) direct_progress = std::make_shared<dem::Progress>(label, 0.0, "DEM runs");
   const LeastSquaresResult ls = rs.ok ? rs.ls : SolveLeastSquares(p, so);
   if (direct_progress) direct_progress->Finish();

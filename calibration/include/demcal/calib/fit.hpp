@@ -139,7 +139,9 @@ struct FitOptions {
   //    test at its pair's coefficient c (1 - h), c, c (1 + h), h the relative
   //    step, interpolated quadratically in log(coefficient), log(observable),
   //    linear in the logs beyond the three points; h = max(relative step,
-  //    0.03)), a new table when the surrogate optimum is more than 2h from the
+  //    0.03), 0.1 on the launch ramp; a pair whose rows' slopes scatter by
+  //    more than 10 % is pooled: its median slope, each row's level the mean
+  //    of its DEM runs), a new table when the surrogate optimum is more than 2h from the
   //    table's centre, then
   //    full DEM runs of every row at the optimum that anchor each row's
   //    surrogate there, until the optimum moves by <= 0.25 standard errors
