@@ -450,7 +450,7 @@ std::array<double, 3> TablePoints(const FitParameter& fp, double c, double h) {
 // after an anchoring round whose fit moves every parameter by at most
 // max(1e-4 |c|, 0.05 standard errors): the last DEM runs were at the optimum.
 RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const LeastSquaresOptions& so, int max_rounds,
-                                           const std::string& label, double min_half_width) {
+                                           const std::string& label, double min_half_width, bool always_pool) {
   RowSurrogateOutcome out;
   const std::size_t n = p.measured.size(), np = p.parameters.size();
   for (const auto& rp : p.row_parameters)
@@ -545,14 +545,14 @@ RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const L
             const LocalRowModel& m = (*models)[i];
             slopes.push_back((m.v[2] - m.v[0]) / (m.u[2] - m.u[0]));
           }
-        if (slopes.size() < 5) continue;
+        if (slopes.empty() || (slopes.size() < 5 && !always_pool)) continue;
         std::vector<double> sorted = slopes;
         std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
         const double med = sorted[sorted.size() / 2];
         for (double& v : sorted) v = std::abs(v - med);
         std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
         const double mad = 1.4826 * sorted[sorted.size() / 2];
-        const bool pool = mad > 0.1 * std::abs(med);
+        const bool pool = always_pool || mad > 0.1 * std::abs(med);
         if (pool) ++out.pooled_parameters;
         const double tol = std::max(6.0 * mad, 0.1 * std::abs(med));
         for (std::size_t i = 0; i < n; ++i) {
@@ -998,9 +998,12 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
   RowSurrogateOutcome rs;
   const std::string label = "fit " + std::string(ToString(test));
   // Table half-width: 0.03; 0.1 on the launch ramp, whose distances jitter by
-  // a few per cent (a wider table spans the slope over the jitter).
-  if (rows_surrogate)
-    rs = SolveWithRowSurrogates(p, so, o.surrogate_max_rounds, label, test == BenchTest::launch_ramp ? 0.1 : 0.03);
+  // a few per cent from one coefficient value to the next (a wider table
+  // spans the slope over the jitter), and there the rows are always pooled:
+  // the level of each row is the mean of all its DEM runs, which averages the
+  // jitter instead of anchoring on one draw of it.
+  const bool ramp = test == BenchTest::launch_ramp;
+  if (rows_surrogate) rs = SolveWithRowSurrogates(p, so, o.surrogate_max_rounds, label, ramp ? 0.1 : 0.03, ramp);
   if (!rs.ok) direct_progress = std::make_shared<dem::Progress>(label, 0.0, "DEM runs");
   const LeastSquaresResult ls = rs.ok ? rs.ls : SolveLeastSquares(p, so);
   if (direct_progress) direct_progress->Finish();
