@@ -54,6 +54,7 @@ void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
       using namespace demcal::calib;
       const BenchTest test = ParseBenchTest(a->test);
       const Optimizer opt = ParseOptimizer(a->optimizer);
+      const FitOptions::Surrogate surrogate = ParseFitSurrogate(a->surrogate);
       const std::string base_path = a->params.empty() ? DefaultBaseParameterSetPath() : a->params;
       const ParameterSet base = LoadParameterSet(base_path);
       const Dataset d = LoadDataset(test, a->data);
@@ -72,7 +73,7 @@ void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
       if (!(a->outlier_threshold > 0))
         throw InputError::Key("", 0, "outlier-threshold", FormatNumberForMessage(a->outlier_threshold), "must be > 0");
       o.outlier_threshold = a->outlier_threshold;
-      o.surrogate = ParseFitSurrogate(a->surrogate);
+      o.surrogate = surrogate;
       std::string err;
       if (!o.IsValid(&err)) throw InputError::Key("", 0, "fit", "", err);
       for (const auto& s : d.defaulted) std::fprintf(stderr, "demcal fit: defaulted %s\n", s.c_str());

@@ -36,6 +36,10 @@ if [ $rc -ne 2 ] || ! grep -q "missing_column.csv" "$TMP/err" || ! grep -q "rebo
 # Unknown optimizer -> exit 2.
 "$DEMCAL" fit --test free_fall --data "$TMP/rebound_above_drop.csv" --optimizer newton >/dev/null 2>"$TMP/err"; rc=$?
 [ $rc -eq 2 ] || { echo "FAIL bad optimizer: exit $rc"; fail=1; }
+# Unknown --surrogate -> exit 2 naming the option and the allowed values.
+"$DEMCAL" fit --test free_fall --data "$TMP/rebound_above_drop.csv" --surrogate spline >/dev/null 2>"$TMP/err"; rc=$?
+if [ $rc -ne 2 ] || ! grep -q "surrogate" "$TMP/err" || ! grep -q "automatic, direct, rows" "$TMP/err"; then
+  echo "FAIL bad surrogate: exit $rc: $(cat "$TMP/err")"; fail=1; else echo "ok   bad surrogate: $(cat "$TMP/err")"; fi
 for sub in virtual fit compare synth; do
   "$DEMCAL" $sub --help >/dev/null 2>&1 || { echo "FAIL $sub --help"; fail=1; }
 done
