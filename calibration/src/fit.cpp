@@ -444,11 +444,13 @@ std::array<double, 3> TablePoints(const FitParameter& fp, double c, double h) {
 }
 
 // Rounds: a table (3 DEM runs per row) where the centre is new or more than
-// 2h from the last table's centre, else an anchoring (1 DEM run per row at the centre:
-// each row's surrogate is shifted to the DEM value there, its error before the
-// shift is the check); then a fit on the surrogates from the centre. Done
-// after an anchoring round whose fit moves every parameter by at most
-// max(1e-4 |c|, 0.05 standard errors): the last DEM runs were at the optimum.
+// 2h from the last table's centre, else a DEM check (1 DEM run per row at the
+// centre: each row's surrogate is shifted to the DEM value there, or for
+// pooled rows its level re-averaged; its error before the shift is the
+// check); then a fit on the surrogates from the centre. Done after a check
+// whose fit moves every parameter by at most max(1e-4 |c|, 0.25 standard
+// errors), or after two checks in one table: the last DEM runs were at (or
+// next to) the optimum.
 RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const LeastSquaresOptions& so, int max_rounds,
                                            const std::string& label, double min_half_width, bool always_pool) {
   RowSurrogateOutcome out;
