@@ -384,9 +384,12 @@ std::string StaticBed(const ParameterSet& set, const SpoutedBedGeometry& geo, co
     o.log("filling the bed: " + std::to_string(ParticleCount(o)) + " particles of " + Num(f.particle_diameter_m * 1e3) +
           " mm");
   const FillResult fr = FillSpoutedBed(set, geo, ParticleCount(o), f);
-  if (o.log)
-    o.log("bed filled: height " + Num(fr.bed_height_m * 100) + " cm, voidage " + Num(fr.bed_voidage) +
-          (fr.settled ? "" : " (NOT settled)"));
+  if (o.log) {  // human text: 0.01 cm and 3 digits of voidage (bed_fill.json keeps the full values)
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "bed filled: height %.2f cm, voidage %.3f%s", fr.bed_height_m * 100, fr.bed_voidage,
+                  fr.settled ? "" : " (NOT settled)");
+    o.log(buf);
+  }
   WriteFileAtomically(o.out_dir + "/bed_fill.json", FillResultJson(fr) + "\n");
   return bed;
 }
