@@ -10,6 +10,7 @@
 
 #include "demcal/dem/durable_file.hpp"
 #include "demcal/dem/io.hpp"
+#include "demcal/dem/progress.hpp"
 
 namespace demcal::calib {
 namespace {
@@ -185,8 +186,11 @@ FillResult FillSpoutedBed(const ParameterSet& set, const SpoutedBedGeometry& g, 
       o.log(buf);
     }
   }
+  // Progress against the longest fill allowed (it usually settles well before).
+  dem::Progress progress("fill", o.max_time_s, "s simulated (at most)");
   while (sys.step_count() < max_steps) {
     sys.Run(check_steps);
+    progress.Set(sys.time_s());
     res.ke_per_particle_j = sys.KineticEnergy_j() / n;
     res.max_speed_m_s = sys.MaxSpeed_m_s();
     if (o.log) {
