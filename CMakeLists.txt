@@ -97,7 +97,7 @@ if(DEMCAL_BUILD_TESTS)
   set(SLOW_TESTS_cfd "MinimumFluidization.*:KEpsilon.*TurbulentPipe*:PipeFlow.*")
   set(SLOW_TESTS_calibration "SpoutOnset.*:SpoutHoldsBed.*:SpoutedBedFill.*:DiagnosisSlow.*:FitCoverageSlow.*:FitRecovery.RecoversRollingFriction*")
   # Slow command-line tests (names after cli.).
-  set(SLOW_CLI_TESTS spout_contract spout_holds_bed diagnose_contract export_liggghts spout_interrupt)
+  set(SLOW_CLI_TESTS spout_contract spout_holds_bed diagnose_contract export_liggghts export_liggghts_match spout_interrupt)
   set(TEST_ENV "OMP_NUM_THREADS=2;OMP_WAIT_POLICY=passive")
   foreach(mod dem cfd calibration)
     file(GLOB TEST_SOURCES CONFIGURE_DEPENDS tests/${mod}/*.cpp)

@@ -12,7 +12,8 @@ namespace demcal::app {
 
 void RegisterExport(CLI::App& app, Common& common, Runner& runner) {
   struct Args {
-    std::string target, params, which, data, out, geometry;
+    std::string target, params, which, data, out, geometry, match, liggghts = "liggghts";
+    int match_runs = 8;
     int load_g = 400;
     int particles = 0;
   };
@@ -27,6 +28,12 @@ void RegisterExport(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--geometry", a->geometry, "spouted_bed_fill: vessel geometry TOML (default: the reference case's)");
   sub->add_option("--load-g", a->load_g, "spouted_bed_fill: 400, 300 or 200 g (the reference particle counts)");
   sub->add_option("--particles", a->particles, "spouted_bed_fill: override the particle count");
+  sub->add_option("--match-demcal", a->match,
+                  "launch_ramp: fit the deck's coefficientRollingFriction by LIGGGHTS runs so that LIGGGHTS "
+                  "reproduces demcal's distances: pair (one value per pair, the portable one) or row (one per row); "
+                  "the deck says what changed and why (docs/export.md)");
+  sub->add_option("--liggghts", a->liggghts, "--match-demcal: the LIGGGHTS command (default liggghts)");
+  sub->add_option("--match-runs", a->match_runs, "--match-demcal: LIGGGHTS runs of the deck, at most (default 8)");
   sub->callback([&common, &runner, a] {
     runner = [&common, a]() -> int {
       using namespace demcal::calib;
@@ -49,17 +56,47 @@ void RegisterExport(CLI::App& app, Common& common, Runner& runner) {
         d = LoadDataset(o.which == LiggghtsCase::free_fall ? BenchTest::free_fall : BenchTest::launch_ramp, a->data);
         o.dataset = &d;
       }
-      const LiggghtsExportResult r = ExportLiggghts(set, o);
+      nlohmann::json match_json = nullptr;
+      LiggghtsExportResult r;
+      if (!a->match.empty()) {
+        MatchDemcalOptions mo;
+        mo.mode = a->match;
+        mo.liggghts_command = a->liggghts;
+        mo.max_runs = a->match_runs;
+        const MatchDemcalResult m = ExportLiggghtsMatchingDemcal(set, o, mo);
+        r = m.deck;
+        nlohmann::json rows = nlohmann::json::array();
+        for (std::size_t i = 0; i < m.rows.size(); ++i) {
+          const MatchDemcalRow& x = m.rows[i];
+          rows.push_back({{"row", i + 1},
+                          {"pair", ToString(x.pair)},
+                          {"demcal_m", x.demcal_m},
+                          {"liggghts_mapped_m", x.liggghts_mapped_m},
+                          {"liggghts_fitted_m", x.liggghts_fitted_m},
+                          {"coefficient_mapped", x.coefficient_mapped},
+                          {"coefficient_fitted", x.coefficient_fitted}});
+        }
+        match_json = {{"mode", m.mode},
+                      {"coefficient", "coefficientRollingFriction"},
+                      {"liggghts_runs", m.liggghts_runs},
+                      {"converged", m.converged},
+                      {"max_abs_rel_diff", m.max_abs_rel_diff},
+                      {"rows", rows}};
+      } else {
+        r = ExportLiggghts(set, o);
+      }
       std::fprintf(stderr, "demcal export liggghts: %s, set '%s' -> %s (%zu files)\n", a->which.c_str(),
                    set.name.c_str(), a->out.c_str(), r.files.size());
       for (const auto& n : r.notes) std::fprintf(stderr, "  %s\n", n.c_str());
-      EmitJson(common, {{"target", "liggghts"},
-                        {"case", a->which},
-                        {"params", a->params},
-                        {"out", a->out},
-                        {"deck", std::string("in.") + ToString(o.which)},
-                        {"files", r.files},
-                        {"notes", r.notes}});
+      nlohmann::json out = {{"target", "liggghts"},
+                            {"case", a->which},
+                            {"params", a->params},
+                            {"out", a->out},
+                            {"deck", std::string("in.") + ToString(o.which)},
+                            {"files", r.files},
+                            {"notes", r.notes}};
+      if (!match_json.is_null()) out["match_demcal"] = match_json;
+      EmitJson(common, out);
       return 0;
     };
   });

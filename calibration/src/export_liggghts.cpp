@@ -8,6 +8,7 @@
 #include <fstream>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
 
 #include "demcal/calib/dem_setup.hpp"
 #include "demcal/calib/input_error.hpp"
@@ -93,13 +94,51 @@ std::string PropertyMatrix(const char* name, double pp, double pw) {
 
 std::string RollingStyle(const ParameterSet& set) { return set.contact.rolling_model == "C" ? "epsd" : "cdt"; }
 
+bool IsHertz(const ParameterSet& set) { return set.contact.normal_model == "hertz_tsuji"; }
+
 std::string ModelLine(const ParameterSet& set) {
-  return "model hooke/stiffness tangential history rolling_friction " + RollingStyle(set);
+  return std::string("model ") + (IsHertz(set) ? "hertz" : "hooke/stiffness") + " tangential history rolling_friction " +
+         RollingStyle(set);
+}
+// Settings after the model (pair_style and every wall/gran): linear with
+// absolute damping (no tensile clipping, as demcal's linear law); Hertz with
+// the tensile force clipped to zero, as demcal's Hertz-Tsuji law.
+std::string ModelSettings(const ParameterSet& set) { return IsHertz(set) ? "limitForce on" : "absolute_damping on"; }
+
+// Per-type property (youngsModulus, poissonsRatio): type 1 particle, type 2 wall.
+std::string PropertyVector(const char* name, double t1, double t2) {
+  return "fix " + std::string(name) + " all property/global " + name + " peratomtype " + Num(t1) + " " + Num(t2) + "\n";
 }
 
+// rolling_from_variables: coefficientRollingFriction reads ${mu_r_pp} and
+// ${mu_r_pw}, set per data row by the launch-ramp deck (fitted decks).
 std::string MaterialBlock(const ParameterSet& set, const LiggghtsPairCoefficients& pp,
-                          const LiggghtsPairCoefficients& pw) {
+                          const LiggghtsPairCoefficients& pw, bool rolling_from_variables = false) {
   std::ostringstream o;
+  const std::string rolling_line =
+      rolling_from_variables
+          ? "fix coefficientRollingFriction all property/global coefficientRollingFriction peratomtypepair 2 "
+            "${mu_r_pp} ${mu_r_pw} ${mu_r_pw} ${mu_r_pw}\n"
+          : PropertyMatrix("coefficientRollingFriction", pp.rolling_friction, pw.rolling_friction);
+  if (IsHertz(set)) {
+    o << "# Contact model (docs/export.md): demcal Hertz with Tsuji damping + Cundall-Strack + rolling model "
+      << set.contact.rolling_model << ".\n"
+      << "# LIGGGHTS hertz damps with 2 sqrt(5/6) |beta(e_L)| sqrt(S_n m*), S_n = 2 Y* sqrt(R* delta) (normal_model_hertz.h),\n"
+      << "# demcal with alpha(e) sqrt(m* k_H) delta^1/4, k_H = 4/3 Y* sqrt(R*) (Tsuji et al. 1992 Eq. 12): the same law\n"
+      << "# when |beta(e_L)| = alpha(e) / sqrt(5). coefficientRestitution below is that e_L, not the set's e:\n"
+      << "# pp e = " << Short(pp.restitution) << " (alpha " << Short(pp.tsuji_alpha) << ") -> e_L = "
+      << Short(pp.liggghts_restitution) << "; pw e = " << Short(pw.restitution) << " (alpha " << Short(pw.tsuji_alpha)
+      << ") -> e_L = " << Short(pw.liggghts_restitution) << ".\n";
+    o << PropertyVector("youngsModulus", pp.young_modulus_pa, pw.young_modulus_pa)
+      << PropertyVector("poissonsRatio", pp.poisson_ratio, pw.poisson_ratio)
+      << PropertyMatrix("coefficientRestitution", pp.liggghts_restitution, pw.liggghts_restitution)
+      << PropertyMatrix("coefficientFriction", pp.static_friction, pw.static_friction) << rolling_line;
+    if (set.contact.rolling_model == "C")
+      o << PropertyMatrix("coefficientRollingViscousDamping", kEpsdDampingRatio, kEpsdDampingRatio);
+    o << "pair_style gran " << ModelLine(set) << " " << ModelSettings(set) << "\n"
+      << "pair_coeff * *\n";
+    return o.str();
+  }
   o << "# Contact model (docs/export.md): demcal linear spring-dashpot + Cundall-Strack + rolling model "
     << set.contact.rolling_model << ".\n"
     << "# k_n, k_t (N/m) and the absolute dampings gamma_n = gamma_t = 2 beta sqrt(m_c k_n) (kg/s),\n"
@@ -110,11 +149,10 @@ std::string MaterialBlock(const ParameterSet& set, const LiggghtsPairCoefficient
   o << PropertyMatrix("kn", pp.kn_n_m, pw.kn_n_m) << PropertyMatrix("kt", pp.kt_n_m, pw.kt_n_m)
     << PropertyMatrix("gamman_abs", pp.gamman_abs_kg_s, pw.gamman_abs_kg_s)
     << PropertyMatrix("gammat_abs", pp.gammat_abs_kg_s, pw.gammat_abs_kg_s)
-    << PropertyMatrix("coefficientFriction", pp.static_friction, pw.static_friction)
-    << PropertyMatrix("coefficientRollingFriction", pp.rolling_friction, pw.rolling_friction);
+    << PropertyMatrix("coefficientFriction", pp.static_friction, pw.static_friction) << rolling_line;
   if (set.contact.rolling_model == "C")
     o << PropertyMatrix("coefficientRollingViscousDamping", kEpsdDampingRatio, kEpsdDampingRatio);
-  o << "pair_style gran " << ModelLine(set) << " absolute_damping on\n"
+  o << "pair_style gran " << ModelLine(set) << " " << ModelSettings(set) << "\n"
     << "pair_coeff * *\n";
   return o.str();
 }
@@ -146,12 +184,12 @@ std::string CommonPreamble(bool processors_line) {
 // with the particle and wall types, the neighbour list, the model, the step
 // (set per row as ${dt_s}) and gravity.
 std::string BenchRowModel(const ParameterSet& set, const LiggghtsPairCoefficients& pp,
-                          const LiggghtsPairCoefficients& pw, double g) {
+                          const LiggghtsPairCoefficients& pw, double g, bool rolling_from_variables = false) {
   std::ostringstream o;
   o << "create_box 2 domain\n"
     << "neighbor " << Num(kSkin_m) << " bin\n"
     << "neigh_modify delay 0\n"
-    << MaterialBlock(set, pp, pw)
+    << MaterialBlock(set, pp, pw, rolling_from_variables)
     << "timestep ${dt_s}\n"
     << "fix gravi all gravity " << Num(g) << " vector 0.0 0.0 -1.0\n";
   return o.str();
@@ -244,6 +282,19 @@ BenchDeckCommon BenchCoefficients(const ParameterSet& set, const Dataset& d, dou
 
 std::vector<std::string> CommonNotes(const ParameterSet& set, const BenchDeckCommon& c) {
   std::vector<std::string> n;
+  if (IsHertz(set)) {
+    n.push_back("Hertz-Tsuji -> model hertz with limitForce on (tensile force clipped, as demcal): youngsModulus " +
+                Short(set.contact.young_modulus_pa) + " Pa and poissonsRatio " + Short(set.contact.poisson_ratio) +
+                " for both types (Y* = 1/((1-nu_i^2)/Y_i + (1-nu_j^2)/Y_j), R* = r, m* = m at a wall in both codes); "
+                "coefficientRestitution = e_L with |beta(e_L)| = alpha(e)/sqrt(5): pp e " + Short(c.pp.restitution) +
+                " -> " + Short(c.pp.liggghts_restitution) + ", pw e " + Short(c.pw.restitution) + " -> " +
+                Short(c.pw.liggghts_restitution) + " (the same damping law; typing the set's e into LIGGGHTS would "
+                "give another rebound)");
+    n.push_back("no air drag or buoyancy: LIGGGHTS has none; this deck reproduces `demcal virtual` without --air");
+    n.push_back("the pp plate is a wall of atom type 1 (the particle material), the pw plate a wall of type 2 (" +
+                set.wall_material + "), as in demcal's virtual tests");
+    return n;
+  }
   n.push_back("linear spring-dashpot -> hooke/stiffness with absolute_damping on: k_n is demcal's K of the pair (pp " +
               Short(c.pp.kn_n_m) + " N/m, pw " + Short(c.pw.kn_n_m) + " N/m" +
               (set.contact.normal_stiffness_n_m > 0 ? ", the set's normal_stiffness_n_m"
@@ -270,7 +321,8 @@ LiggghtsExportResult ExportFreeFall(const ParameterSet& set, const Dataset& d, c
       << CommonPreamble(false)
       << "region domain block -0.01 0.01 -0.01 0.01 -0.005 ${z_top_m} units box\n"
       << BenchRowModel(set, c.pp, c.pw, g)
-      << "fix plate all wall/gran " << ModelLine(set) << " primitive type ${plate_type} zplane 0.0 absolute_damping on\n"
+      << "fix plate all wall/gran " << ModelLine(set) << " primitive type ${plate_type} zplane 0.0 " << ModelSettings(set)
+      << "\n"
       << "create_atoms 1 single 0.0 0.0 ${z0_m} units box\n"
       << "set atom 1 diameter " << Num(c.particle.diameter_m) << " density " << Num(c.particle.density_kg_m3) << "\n"
       << "fix integr all nve/sphere\n"
@@ -315,12 +367,17 @@ LiggghtsExportResult ExportFreeFall(const ParameterSet& set, const Dataset& d, c
   return res;
 }
 
-LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const Dataset& d, const fs::path& dir, double g) {
+LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const LiggghtsExportOptions& o, const fs::path& dir) {
+  const Dataset& d = *o.dataset;
+  const double g = o.gravity_m_s2;
+  const bool fitted = !o.launch_ramp_rolling_friction.empty();
+  if (fitted && o.launch_ramp_rolling_friction.size() != d.launch_ramp.size())
+    throw std::invalid_argument("ExportLaunchRamp: one fitted rolling friction per data row expected");
   LiggghtsExportResult res;
   const double psi = GrooveHalfAngle_deg(d.conditions);
   const BenchDeckCommon c = BenchCoefficients(set, d, psi);
   res.notes = CommonNotes(set, c);
-  if (psi < 90.0) {
+  if (psi < 90.0 && !o.match_demcal) {
     res.notes.push_back("V-groove of half angle " + Short(psi) + " deg: coefficientRollingFriction = mu_r / cos(90 deg - psi) = " +
                         "pp " + Short(c.pp.rolling_friction) + ", pw " + Short(c.pw.rolling_friction) +
                         " (set: pp " + Short(set.pp.rolling_friction) + ", pw " + Short(set.pw.rolling_friction) +
@@ -332,14 +389,18 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const Dataset& d,
                         "the two codes leave different spring states after the impact at the joint (LIGGGHTS tests "
                         "the Coulomb limit on the spring force alone and drops the damping while sliding, demcal "
                         "tests spring + damping); no single coefficient removes it. A flat track "
-                        "(v_groove_half_angle_deg = 90) is verified");
+                        "(v_groove_half_angle_deg = 90) is verified; `demcal export liggghts --match-demcal` fits "
+                        "the deck's coefficientRollingFriction in LIGGGHTS instead");
   }
-  if (set.contact.rolling_model == "A")
+  if (o.match_demcal) {
+    for (const auto& n : o.extra_notes) res.notes.push_back(n);
+  } else if (set.contact.rolling_model == "A")
     res.notes.push_back("rolling model A -> cdt; CDT uses the elastic force k_n delta (demcal the full normal force) and "
                         "does not clip the torque at rest");
   else
     res.notes.push_back("WARNING: rolling model C -> epsd (coefficientRollingViscousDamping 0.3) is NOT verified within "
-                        "2 %: measured on a flat track LIGGGHTS rolls 1-3 % shorter (docs/export.md)");
+                        "2 %: measured on a flat track LIGGGHTS rolls 1-3 % shorter (docs/export.md); "
+                        "`--match-demcal` fits the deck's coefficientRollingFriction in LIGGGHTS instead");
   res.notes.push_back("observable: x of the sphere's centre (= its contact point) when at rest on the plate (speed < " +
                       Short(kRestSpeed_m_s) + " m/s, x > 0), checked every 100 steps");
   const double r = 0.5 * c.particle.diameter_m;
@@ -350,9 +411,9 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const Dataset& d,
       << "clear\n"
       << CommonPreamble(false)
       << "region domain block ${xlo_m} ${xhi_m} -0.02 0.02 ${zlo_m} ${zhi_m} units box\n"
-      << BenchRowModel(set, c.pp, c.pw, g)
+      << BenchRowModel(set, c.pp, c.pw, g, /*rolling_from_variables=*/true)
       << "fix ramp all mesh/surface file ${ramp_stl} type ${plate_type}\n"
-      << "fix walls all wall/gran " << ModelLine(set) << " mesh n_meshes 1 meshes ramp absolute_damping on\n"
+      << "fix walls all wall/gran " << ModelLine(set) << " mesh n_meshes 1 meshes ramp " << ModelSettings(set) << "\n"
       << "create_atoms 1 single ${x0_m} 0.0 ${z0_m} units box\n"
       << "set atom 1 diameter " << Num(c.particle.diameter_m) << " density " << Num(c.particle.density_kg_m3) << "\n"
       << "fix integr all nve/sphere\n"
@@ -418,7 +479,16 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const Dataset& d,
          << "variable zlo_m equal " << Num(-0.01) << "\n"
          << "variable zhi_m equal " << Num(incline_len * st + 0.02) << "\n"
          << "variable dt_s equal " << Num(dt) << "\n"
-         << "variable max_chunks equal " << max_chunks << "\n"
+         << "variable max_chunks equal " << max_chunks << "\n";
+    // coefficientRollingFriction of this row: the mapping, or the fitted value for the row's pair.
+    double mu_pp = c.pp.rolling_friction, mu_pw = c.pw.rolling_friction;
+    if (fitted) (lr.pair == Pair::pp ? mu_pp : mu_pw) = o.launch_ramp_rolling_friction[i];
+    deck << "variable mu_r_pp equal " << Num(mu_pp) << "\n"
+         << "variable mu_r_pw equal " << Num(mu_pw)
+         << (fitted ? std::string("   # ") + std::string(ToString(lr.pair)) + " fitted by --match-demcal (mapping: " +
+                          Short(lr.pair == Pair::pp ? c.pp.rolling_friction : c.pw.rolling_friction) + ")"
+                    : std::string())
+         << "\n"
          << "include launch_ramp_row.liggghts\n";
   }
   WriteText(dir / "in.launch_ramp", deck.str());
@@ -605,16 +675,22 @@ void CheckLiggghtsCompatible(const ParameterSet& set, LiggghtsCase which) {
     refuse("contact.normal_model", "\"hertz_kuwabara_kono\"",
            "LIGGGHTS 3.8 has no viscoelastic Hertz damping F = k_H (delta^3/2 + 3/2 A delta^1/2 v_n) (Kuwabara & Kono "
            "1987); its hertz law keeps e constant");
-  if (set.contact.normal_model == "hertz_tsuji")
+  // Hertz-Tsuji: the normal law maps exactly onto LIGGGHTS `model hertz`
+  // (LiggghtsHertzRestitution), the tangential spring does not: LIGGGHTS
+  // hertz fixes k_t = 8 G* sqrt(R* delta) and gamma_t from S_t (no k_t/k_n
+  // option), demcal k_t = ratio x 2 Y* sqrt(R* delta), gamma_t = gamma_n.
+  // Exported where the tangential law does not act: the head-on drop.
+  if (set.contact.normal_model == "hertz_tsuji" && which != LiggghtsCase::free_fall)
     refuse("contact.normal_model", "\"hertz_tsuji\"",
-           "LIGGGHTS hertz damps with 2 sqrt(5/6) beta(e) sqrt(S_n m*), demcal with Tsuji's alpha(e) from the exact "
-           "dimensionless collision; the mapping between them is not implemented or verified here");
+           "the normal law maps onto LIGGGHTS hertz (exported for --case free_fall), but LIGGGHTS hertz fixes the "
+           "tangential spring at k_t = 8 G* sqrt(R* delta) with its own gamma_t, demcal uses k_t = "
+           "tangential_stiffness_ratio x 2 Y* sqrt(R* delta) and gamma_t = gamma_n; rolling and sliding would differ");
   if (set.contact.rolling_model == "B")
     refuse("contact.rolling_model", "\"B\"",
            "LIGGGHTS 3.8 has no viscous rolling torque mu_v |F_n| R^2 |omega_r| (Ai et al. 2011 model B); cdt, epsd, "
            "epsd2 and epsd3 mean something else");
-  if (!(set.contact.normal_model == "linear"))
-    refuse("contact.normal_model", "\"" + set.contact.normal_model + "\"", "only linear is exported");
+  if (!(set.contact.normal_model == "linear" || set.contact.normal_model == "hertz_tsuji"))
+    refuse("contact.normal_model", "\"" + set.contact.normal_model + "\"", "only linear and hertz_tsuji are exported");
   if (set.contact.rolling_model == "C" && (set.pp.rolling_friction <= 0 || set.pw.rolling_friction <= 0))
     refuse("contact.rolling_model", "\"C\"", "EPSD needs rolling_friction > 0 for pp and pw");
   const auto n = set.mechanisms.find(kMechLoadFrictionExponent);
@@ -651,7 +727,28 @@ LiggghtsPairCoefficients LiggghtsPair(const ParameterSet& set, Pair pair, double
   out.rolling_friction = (set.contact.rolling_model == "A" ? c.rolling_friction / std::cos(b) : c.rolling_friction);
   out.contact_mass_kg = contact_mass_kg;
   out.restitution = c.restitution;
+  if (set.contact.normal_model == "hertz_tsuji") {
+    out.young_modulus_pa = set.contact.young_modulus_pa;
+    out.poisson_ratio = set.contact.poisson_ratio;
+    out.tsuji_alpha = pc.tsuji_alpha;
+    try {
+      out.liggghts_restitution = LiggghtsHertzRestitution(pc.tsuji_alpha);
+    } catch (const std::invalid_argument& e) {
+      throw ExportUnsupportedError(set.source_path, 0, InputError::FieldKind::key,
+                                   std::string(pair == Pair::pp ? "pp" : "pw") + ".restitution",
+                                   FormatNumberForMessage(c.restitution),
+                                   std::string("no LIGGGHTS counterpart, not exported: ") + e.what());
+    }
+  }
   return out;
+}
+
+double LiggghtsHertzRestitution(double tsuji_alpha) {
+  const double b = tsuji_alpha / std::sqrt(5.0);
+  if (!(b >= 0.0 && b < 1.0))
+    throw std::invalid_argument("Tsuji alpha = " + Short(tsuji_alpha) +
+                                " needs |beta| = alpha/sqrt(5) >= 1 in LIGGGHTS hertz (restitution too low)");
+  return std::exp(-kPi * b / std::sqrt(1.0 - b * b));
 }
 
 LiggghtsExportResult ExportLiggghts(const ParameterSet& set, const LiggghtsExportOptions& o) {
@@ -667,10 +764,11 @@ LiggghtsExportResult ExportLiggghts(const ParameterSet& set, const LiggghtsExpor
       throw InputError::File(o.dataset->csv_path, 0, "not a " + std::string(ToString(want)) + " dataset");
     if (o.which == LiggghtsCase::free_fall && o.dataset->free_fall.empty())
       throw InputError::File(o.dataset->csv_path, 0, "no drop-height rows (the bounce-train form is not exported)");
-    if (o.which == LiggghtsCase::launch_ramp && set.contact.rolling_model == "C" &&
+    if (o.which == LiggghtsCase::launch_ramp && set.contact.rolling_model == "C" && !o.match_demcal &&
         GrooveHalfAngle_deg(o.dataset->conditions) < 90.0)
       throw ExportUnsupportedError(set.source_path, 0, InputError::FieldKind::key, "contact.rolling_model", "\"C\"",
-                                   "no LIGGGHTS counterpart verified for EPSD on a V-groove launch ramp, not exported");
+                                   "no LIGGGHTS counterpart verified for EPSD on a V-groove launch ramp, not exported (--match-demcal "
+                                   "fits the deck's rolling coefficient in LIGGGHTS instead)");
   }
   std::error_code ec;
   fs::create_directories(o.out_dir, ec);
@@ -680,7 +778,7 @@ LiggghtsExportResult ExportLiggghts(const ParameterSet& set, const LiggghtsExpor
   LiggghtsExportResult res;
   switch (o.which) {
     case LiggghtsCase::free_fall: res = ExportFreeFall(set, *o.dataset, dir, o.gravity_m_s2); break;
-    case LiggghtsCase::launch_ramp: res = ExportLaunchRamp(set, *o.dataset, dir, o.gravity_m_s2); break;
+    case LiggghtsCase::launch_ramp: res = ExportLaunchRamp(set, o, dir); break;
     case LiggghtsCase::spouted_bed_fill: res = ExportSpoutedBedFill(set, o, dir); break;
   }
   WriteText(dir / "README.md", Readme(set, o.which, res));

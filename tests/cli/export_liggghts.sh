@@ -31,6 +31,16 @@ refuse() {  # name key value
 }
 refuse hertz_kuwabara_kono normal_model '"hertz_kuwabara_kono"'
 refuse rolling_b rolling_model '"B"'
+# Hertz-Tsuji: exported for the drop (checked in LIGGGHTS below), refused for
+# the launch ramp (LIGGGHTS hertz fixes its own tangential spring).
+sed 's/^normal_model = .*/normal_model = "hertz_tsuji"/' "$PARAMS" > "$TMP/hertz_tsuji.toml"
+mkdir -p "$TMP/ramp1"; printf 'pair,ramp_angle_deg,release_height_m\npp,20,0.003\n' > "$TMP/ramp1/launch_ramp.csv"
+"$DEMCAL" export liggghts --params "$TMP/hertz_tsuji.toml" --case launch_ramp --data "$TMP/ramp1/launch_ramp.csv" \
+  --out "$TMP/out_ht_ramp" >/dev/null 2>"$TMP/err"
+rc=$?; msg=$(cat "$TMP/err")
+if [ $rc -eq 2 ] && [ "$(wc -l < "$TMP/err")" -eq 1 ] && [[ "$msg" == *"contact.normal_model"*"tangential"* ]] &&
+   [ ! -e "$TMP/out_ht_ramp/in.launch_ramp" ]; then echo "ok   refuse hertz_tsuji launch_ramp: $msg"
+else echo "FAIL refuse hertz_tsuji launch_ramp: exit $rc: $msg"; fail=1; fi
 "$DEMCAL" export liggghts --params "$PARAMS" --case drum --out "$TMP/x" >/dev/null 2>"$TMP/err"
 [ $? -eq 2 ] && grep -q -- "--case" "$TMP/err" && echo "ok   unknown case: $(cat "$TMP/err")" || { echo "FAIL unknown case: $(cat "$TMP/err")"; fail=1; }
 "$DEMCAL" export liggghts --params "$PARAMS" --case free_fall --out "$TMP/x" >/dev/null 2>"$TMP/err"
@@ -54,6 +64,11 @@ export_case() {  # case data outdir
   echo "ok   export $1 -> $3"
 }
 export_case free_fall "$TMP/free_fall.csv" "$TMP/deck_ff"
+PARAMS_MAIN="$PARAMS"; PARAMS="$TMP/hertz_tsuji.toml"
+export_case free_fall "$TMP/free_fall.csv" "$TMP/deck_ff_ht"
+grep -q "^pair_style gran model hertz .* limitForce on" "$TMP/deck_ff_ht/free_fall_row.liggghts" ||
+  { echo "FAIL hertz_tsuji deck: no model hertz with limitForce on"; fail=1; }
+PARAMS="$PARAMS_MAIN"
 export_case launch_ramp "$TMP/ramp_groove/launch_ramp.csv" "$TMP/deck_groove"
 export_case launch_ramp "$TMP/ramp_flat/launch_ramp.csv" "$TMP/deck_flat"
 grep -q "mesh/surface file" "$TMP/deck_groove/launch_ramp_row.liggghts" || { echo "FAIL ramp deck has no mesh/surface"; fail=1; }
@@ -89,10 +104,11 @@ run_deck() {  # dir case
     { echo "FAIL liggghts $2 in $1: $(tail -3 "$1/liggghts.out")"; fail=1; return 1; }
   [ -f "$1/predicted.csv" ] || { echo "FAIL no predicted.csv in $1"; fail=1; return 1; }
 }
-compare() {  # test data deck tol_rel
-  "$DEMCAL" virtual --test "$1" --params "$PARAMS" --data "$2" --json > "$TMP/virtual.json" 2>/dev/null ||
+compare() {  # test data deck tol_rel [params]
+  local params=${5:-$PARAMS}
+  "$DEMCAL" virtual --test "$1" --params "$params" --data "$2" --json > "$TMP/virtual.json" 2>/dev/null ||
     { echo "FAIL demcal virtual $1 $2"; fail=1; return; }
-  $PY - "$TMP/virtual.json" "$3/predicted.csv" "$4" "$1" "$PARAMS" <<'PYEOF' || fail=1
+  $PY - "$TMP/virtual.json" "$3/predicted.csv" "$4" "$1" "$params" <<'PYEOF' || fail=1
 import csv, json, sys, tomllib
 virt = json.load(open(sys.argv[1]))["rows"]
 rows = list(csv.DictReader(open(sys.argv[2])))
@@ -113,12 +129,15 @@ for r in rows:
         ratio = dem / (e * e * v["drop_height_m"])
         extra = f" demcal/(e^2 H) = {ratio:.4f}"
         if abs(ratio - 1) > 0.02: ok = False; extra += " (want within 2 %)"
-    print(f"{'ok  ' if ok else 'FAIL'} {test} row {i} {v['pair']}: LIGGGHTS {lig:.6g} m, demcal {dem:.6g} m, "
+    print(f"{'ok  ' if ok else 'FAIL'} {test} ({params['contact']['normal_model']}) row {i} {v['pair']}: LIGGGHTS {lig:.6g} m, demcal {dem:.6g} m, "
           f"difference {100*rel:+.3g} % (tolerance {100*tol:.0f} %){extra}")
     bad += not ok
 sys.exit(1 if bad else 0)
 PYEOF
 }
 if run_deck "$TMP/deck_ff" free_fall; then compare free_fall "$TMP/free_fall.csv" "$TMP/deck_ff" 0.01; fi
+if run_deck "$TMP/deck_ff_ht" free_fall; then
+  compare free_fall "$TMP/free_fall.csv" "$TMP/deck_ff_ht" 0.01 "$TMP/hertz_tsuji.toml"
+fi
 if run_deck "$TMP/deck_flat" launch_ramp; then compare launch_ramp "$TMP/ramp_flat/launch_ramp.csv" "$TMP/deck_flat" 0.02; fi
 exit $fail

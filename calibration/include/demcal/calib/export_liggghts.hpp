@@ -75,7 +75,24 @@ struct LiggghtsPairCoefficients {
   double rolling_friction = 0;  // coefficientRollingFriction (after the groove factor)
   double contact_mass_kg = 0; // m_c used for the damping
   double restitution = 0;     // the set's e (reproduced exactly by gamman_abs)
+  // Hertz-Tsuji sets only (`model hertz`): Young's modulus and Poisson ratio
+  // of the pair's materials, and LIGGGHTS' coefficientRestitution e_L whose
+  // damping 2 sqrt(5/6) |beta(e_L)| sqrt(S_n m*) equals demcal's Tsuji
+  // damping alpha(e) sqrt(m* k_H) delta^1/4 (LiggghtsHertzRestitution).
+  double young_modulus_pa = 0, poisson_ratio = 0;
+  double tsuji_alpha = 0;
+  double liggghts_restitution = 0;
 };
+
+// LIGGGHTS `model hertz` (normal_model_hertz.h) damps with
+// gamma_n = -2 sqrt(5/6) beta_L sqrt(S_n m*), S_n = 2 Y* sqrt(R* delta),
+// beta_L = ln e_L / sqrt(ln^2 e_L + pi^2); demcal's Hertz-Tsuji damping is
+// alpha(e) sqrt(m* k_H) delta^1/4, k_H = 4/3 Y* sqrt(R*) (Tsuji, Tanaka &
+// Ishida 1992, Eq. 12). Both are c sqrt(m* Y* sqrt(R*)) delta^1/4 v_n; equal
+// when |beta_L| = alpha / sqrt(5). Returns e_L = exp(-pi b / sqrt(1 - b^2)),
+// b = alpha / sqrt(5); throws std::invalid_argument when alpha >= sqrt(5)
+// (demcal's e too small for LIGGGHTS' form).
+double LiggghtsHertzRestitution(double tsuji_alpha);
 
 struct LiggghtsExportOptions {
   LiggghtsCase which = LiggghtsCase::free_fall;
@@ -87,6 +104,14 @@ struct LiggghtsExportOptions {
   int n_particles = 0;                    // > 0 overrides the load's count
   FillOptions fill;                       // time step, lattice, seed, rest criterion (as `demcal fill`)
   double gravity_m_s2 = 9.81;
+  // launch_ramp: LIGGGHTS coefficientRollingFriction of each data row's pair
+  // (empty: the mapping of LiggghtsPair). Set by ExportLiggghtsMatchingDemcal.
+  std::vector<double> launch_ramp_rolling_friction;
+  // Lines added to the deck's header and README (what the fit changed and why).
+  std::vector<std::string> extra_notes;
+  // The deck is fitted to demcal's observable (match-demcal): lifts the
+  // refusal of rolling model C on a V-groove launch ramp.
+  bool match_demcal = false;
 };
 
 struct LiggghtsExportResult {
@@ -108,6 +133,40 @@ LiggghtsPairCoefficients LiggghtsPair(const ParameterSet& set, Pair pair, double
 // Writes the deck, its include files, meshes and README into options.out_dir.
 // Throws InputError (bad options, unwritable folder), ExportUnsupportedError.
 LiggghtsExportResult ExportLiggghts(const ParameterSet& set, const LiggghtsExportOptions& options);
+
+// ---- match-demcal (docs/export.md "Fitted decks") ----
+// Where a convention difference makes the exported launch-ramp deck roll
+// another distance than `demcal virtual` (V-groove: the Cundall-Strack
+// Coulomb test; model C: the joint), the deck's coefficientRollingFriction
+// is fitted by short LIGGGHTS runs so that LIGGGHTS reproduces demcal's
+// distances: one coefficient per pair (mode "pair": the portable value,
+// minimax of ln(LIGGGHTS/demcal) over that pair's rows) or one per row
+// (mode "row"). Each iteration runs the whole deck once.
+struct MatchDemcalOptions {
+  std::string mode = "pair";                 // "pair" | "row"
+  std::string liggghts_command = "liggghts"; // run as `cd DIR && CMD -in in.launch_ramp -echo none -log none`
+  int max_runs = 8;                          // LIGGGHTS runs of the whole deck, at most
+  double tolerance = 2e-3;                   // |objective| in ln units (0.2 %)
+};
+struct MatchDemcalRow {
+  Pair pair = Pair::pp;
+  double demcal_m = 0, liggghts_mapped_m = 0, liggghts_fitted_m = 0;
+  double coefficient_mapped = 0, coefficient_fitted = 0;  // LIGGGHTS coefficientRollingFriction
+};
+struct MatchDemcalResult {
+  std::string mode;
+  std::vector<MatchDemcalRow> rows;
+  int liggghts_runs = 0;
+  double max_abs_rel_diff = 0;  // after the fit, over all rows
+  bool converged = false;
+  LiggghtsExportResult deck;
+};
+// Runs demcal's virtual launch ramp for every row (no air, as `demcal
+// virtual`), then LIGGGHTS on the exported deck, and refits. Leaves the
+// fitted deck (and its LIGGGHTS predicted.csv) in options.out_dir. Throws
+// InputError when LIGGGHTS cannot be run or a row gives no distance.
+MatchDemcalResult ExportLiggghtsMatchingDemcal(const ParameterSet& set, const LiggghtsExportOptions& options,
+                                               const MatchDemcalOptions& match);
 
 // Binary STL (LIGGGHTS `fix mesh/surface file ... type N`) of the vessel wall
 // above the screen: the profile r(z) for z >= bed_bottom, revolved with
