@@ -4,7 +4,9 @@
 // reader. The cross-code runs are tests/cli/export_liggghts.sh.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -13,6 +15,7 @@
 #include "demcal/calib/export_liggghts.hpp"
 #include "demcal/calib/parameter_set.hpp"
 #include "demcal/calib/spouted_bed_geometry.hpp"
+#include "demcal/dem/contact_law.hpp"
 
 namespace demcal::calib {
 namespace {
@@ -92,6 +95,59 @@ std::string RefusalOf(ParameterSet s) {
     return e.what();
   }
   return "";
+}
+
+// LIGGGHTS `model hertz` (normal_model_hertz.h) with restitution e_L:
+// m x'' = -4/3 Y* sqrt(R) x^3/2 - 2 sqrt(5/6) |beta(e_L)| sqrt(2 Y* sqrt(R x) m) x',
+// force clipped at zero (limitForce on). In units m = 1, 4/3 Y* sqrt(R) = 1 and
+// impact speed 1 (e does not depend on it for this form):
+// s'' = -s^3/2 - sqrt(5) |beta| s^1/4 s'. Integrated here (RK4) until the
+// sphere leaves (s back to 0): the rebound speed is the restitution.
+double LiggghtsHertzCollisionRestitution(double e_l) {
+  const double le = std::log(e_l);
+  const double c = std::sqrt(5.0) * std::abs(le / std::sqrt(le * le + kPi * kPi));
+  auto acc = [c](double x, double v) {
+    if (x <= 0) return 0.0;
+    return std::min(0.0, -std::pow(x, 1.5) - c * std::pow(x, 0.25) * v);
+  };
+  double x = 0, v = 1, h = 1e-5;
+  for (int i = 0; i < 10000000; ++i) {
+    const double k1x = v, k1v = acc(x, v);
+    const double k2x = v + 0.5 * h * k1v, k2v = acc(x + 0.5 * h * k1x, v + 0.5 * h * k1v);
+    const double k3x = v + 0.5 * h * k2v, k3v = acc(x + 0.5 * h * k2x, v + 0.5 * h * k2v);
+    const double k4x = v + h * k3v, k4v = acc(x + h * k3x, v + h * k3v);
+    x += h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x);
+    v += h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+    if (x <= 0 && i > 10) return -v;
+  }
+  return -1;
+}
+
+TEST(ExportLiggghts, HertzTsujiRestitutionMapsSoThatLiggghtsHertzReboundsWithTheSetsE) {
+  // demcal's Tsuji alpha(e) for the set's e; the exported e_L in LIGGGHTS'
+  // own law must give back e (integrated above, independently of demcal).
+  for (double e : {0.5, 0.75, 0.8, 0.95}) {
+    const double alpha = dem::TsujiAlphaForRestitution(e);
+    const double e_l = LiggghtsHertzRestitution(alpha);
+    EXPECT_NEAR(LiggghtsHertzCollisionRestitution(e_l), e, 2e-3) << "e = " << e << ", e_L = " << e_l;
+    EXPECT_NE(e_l, e);  // the two codes' "e" differ: typing e into LIGGGHTS would be wrong
+  }
+  // Too dissipative for LIGGGHTS' form: alpha >= sqrt(5).
+  EXPECT_THROW(LiggghtsHertzRestitution(2.3), std::invalid_argument);
+}
+
+TEST(ExportLiggghts, HertzTsujiIsExportedForTheDropOnly) {
+  ParameterSet s = Measured();
+  s.contact.normal_model = "hertz_tsuji";
+  EXPECT_NO_THROW(CheckLiggghtsCompatible(s, LiggghtsCase::free_fall));
+  for (LiggghtsCase c : {LiggghtsCase::launch_ramp, LiggghtsCase::spouted_bed_fill}) {
+    try {
+      CheckLiggghtsCompatible(s, c);
+      ADD_FAILURE() << "hertz_tsuji exported for " << ToString(c);
+    } catch (const ExportUnsupportedError& e) {
+      EXPECT_NE(std::string(e.what()).find("tangential"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(ExportLiggghts, ModelsWithoutCounterpartAreRefusedNamingTheKey) {

@@ -30,15 +30,21 @@
 //     epsd` (rolling_model_epsd.h: k_r = 2.25 k_n mu_r^2 R^2, limit
 //     mu_r R |F_n|, dashpot 2 eta_r sqrt(I_r k_r), eta_r = 0.3 =
 //     coefficientRollingViscousDamping).
+//   Hertz-Tsuji -> `model hertz` with limitForce on and coefficientRestitution
+//     e_L, |beta(e_L)| = alpha(e)/sqrt(5) (LiggghtsHertzRestitution): the same
+//     damping law; free fall only (LIGGGHTS hertz fixes its own k_t, gamma_t).
 // Verified in LIGGGHTS 3.8.0 (tests/cli/export_liggghts.sh, docs/export.md):
-// free fall to round-off, flat launch ramp (model A) within 0.3 %, the 400 g
-// fill's bed height within 0.01 cm. Not within 2 %: the V-groove launch ramp
-// (1-15 %, tangential-spring wedge) and model C (1-3 %); those decks say so.
-// Refused (ExportUnsupportedError, exit 2 in the app): normal models
-// hertz_tsuji and hertz_kuwabara_kono, rolling model B, load-dependent
+// free fall to round-off (linear and Hertz-Tsuji), flat launch ramp (model A)
+// within 0.3 %, the 400 g fill's bed height within 0.01 cm. The V-groove
+// launch ramp (1-15 %: the Cundall-Strack Coulomb test, measured) and model C
+// (1-3 %) are not reproduced by the mapping; ExportLiggghtsMatchingDemcal
+// (--match-demcal) fits the deck's rolling coefficient in LIGGGHTS instead
+// (tests/cli/export_liggghts_match.sh).
+// Refused (ExportUnsupportedError, exit 2 in the app): hertz_kuwabara_kono,
+// hertz_tsuji except for the free fall, rolling model B, load-dependent
 // friction (mechanisms.load_friction_exponent) for the bed, and rolling
-// model C on a V-groove launch ramp. Other [mechanisms] entries are ignored,
-// as `demcal virtual` and `demcal fill` ignore them.
+// model C on a V-groove launch ramp unless fitted. Other [mechanisms] entries
+// are ignored, as `demcal virtual` and `demcal fill` ignore them.
 #pragma once
 
 #include <string>
