@@ -483,12 +483,12 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const LiggghtsExp
     // coefficientRollingFriction of this row: the mapping, or the fitted value for the row's pair.
     double mu_pp = c.pp.rolling_friction, mu_pw = c.pw.rolling_friction;
     if (fitted) (lr.pair == Pair::pp ? mu_pp : mu_pw) = o.launch_ramp_rolling_friction[i];
+    if (fitted)
+      deck << "# coefficientRollingFriction of this row's pair (" << ToString(lr.pair)
+           << ") fitted by --match-demcal (mapping: "
+           << Short(lr.pair == Pair::pp ? c.pp.rolling_friction : c.pw.rolling_friction) << ")\n";
     deck << "variable mu_r_pp equal " << Num(mu_pp) << "\n"
-         << "variable mu_r_pw equal " << Num(mu_pw)
-         << (fitted ? std::string("   # ") + std::string(ToString(lr.pair)) + " fitted by --match-demcal (mapping: " +
-                          Short(lr.pair == Pair::pp ? c.pp.rolling_friction : c.pw.rolling_friction) + ")"
-                    : std::string())
-         << "\n"
+         << "variable mu_r_pw equal " << Num(mu_pw) << "\n"
          << "include launch_ramp_row.liggghts\n";
   }
   WriteText(dir / "in.launch_ramp", deck.str());
