@@ -30,15 +30,21 @@
 //     epsd` (rolling_model_epsd.h: k_r = 2.25 k_n mu_r^2 R^2, limit
 //     mu_r R |F_n|, dashpot 2 eta_r sqrt(I_r k_r), eta_r = 0.3 =
 //     coefficientRollingViscousDamping).
+//   Hertz-Tsuji -> `model hertz` with limitForce on and coefficientRestitution
+//     e_L, |beta(e_L)| = alpha(e)/sqrt(5) (LiggghtsHertzRestitution): the same
+//     damping law; free fall only (LIGGGHTS hertz fixes its own k_t, gamma_t).
 // Verified in LIGGGHTS 3.8.0 (tests/cli/export_liggghts.sh, docs/export.md):
-// free fall to round-off, flat launch ramp (model A) within 0.3 %, the 400 g
-// fill's bed height within 0.01 cm. Not within 2 %: the V-groove launch ramp
-// (1-15 %, tangential-spring wedge) and model C (1-3 %); those decks say so.
-// Refused (ExportUnsupportedError, exit 2 in the app): normal models
-// hertz_tsuji and hertz_kuwabara_kono, rolling model B, load-dependent
+// free fall to round-off (linear and Hertz-Tsuji), flat launch ramp (model A)
+// within 0.3 %, the 400 g fill's bed height within 0.01 cm. The V-groove
+// launch ramp (1-15 %: the Cundall-Strack Coulomb test, measured) and model C
+// (1-3 %) are not reproduced by the mapping; ExportLiggghtsMatchingDemcal
+// (--match-demcal) fits the deck's rolling coefficient in LIGGGHTS instead
+// (tests/cli/export_liggghts_match.sh).
+// Refused (ExportUnsupportedError, exit 2 in the app): hertz_kuwabara_kono,
+// hertz_tsuji except for the free fall, rolling model B, load-dependent
 // friction (mechanisms.load_friction_exponent) for the bed, and rolling
-// model C on a V-groove launch ramp. Other [mechanisms] entries are ignored,
-// as `demcal virtual` and `demcal fill` ignore them.
+// model C on a V-groove launch ramp unless fitted. Other [mechanisms] entries
+// are ignored, as `demcal virtual` and `demcal fill` ignore them.
 #pragma once
 
 #include <string>
@@ -75,7 +81,24 @@ struct LiggghtsPairCoefficients {
   double rolling_friction = 0;  // coefficientRollingFriction (after the groove factor)
   double contact_mass_kg = 0; // m_c used for the damping
   double restitution = 0;     // the set's e (reproduced exactly by gamman_abs)
+  // Hertz-Tsuji sets only (`model hertz`): Young's modulus and Poisson ratio
+  // of the pair's materials, and LIGGGHTS' coefficientRestitution e_L whose
+  // damping 2 sqrt(5/6) |beta(e_L)| sqrt(S_n m*) equals demcal's Tsuji
+  // damping alpha(e) sqrt(m* k_H) delta^1/4 (LiggghtsHertzRestitution).
+  double young_modulus_pa = 0, poisson_ratio = 0;
+  double tsuji_alpha = 0;
+  double liggghts_restitution = 0;
 };
+
+// LIGGGHTS `model hertz` (normal_model_hertz.h) damps with
+// gamma_n = -2 sqrt(5/6) beta_L sqrt(S_n m*), S_n = 2 Y* sqrt(R* delta),
+// beta_L = ln e_L / sqrt(ln^2 e_L + pi^2); demcal's Hertz-Tsuji damping is
+// alpha(e) sqrt(m* k_H) delta^1/4, k_H = 4/3 Y* sqrt(R*) (Tsuji, Tanaka &
+// Ishida 1992, Eq. 12). Both are c sqrt(m* Y* sqrt(R*)) delta^1/4 v_n; equal
+// when |beta_L| = alpha / sqrt(5). Returns e_L = exp(-pi b / sqrt(1 - b^2)),
+// b = alpha / sqrt(5); throws std::invalid_argument when alpha >= sqrt(5)
+// (demcal's e too small for LIGGGHTS' form).
+double LiggghtsHertzRestitution(double tsuji_alpha);
 
 struct LiggghtsExportOptions {
   LiggghtsCase which = LiggghtsCase::free_fall;
@@ -87,6 +110,14 @@ struct LiggghtsExportOptions {
   int n_particles = 0;                    // > 0 overrides the load's count
   FillOptions fill;                       // time step, lattice, seed, rest criterion (as `demcal fill`)
   double gravity_m_s2 = 9.81;
+  // launch_ramp: LIGGGHTS coefficientRollingFriction of each data row's pair
+  // (empty: the mapping of LiggghtsPair). Set by ExportLiggghtsMatchingDemcal.
+  std::vector<double> launch_ramp_rolling_friction;
+  // Lines added to the deck's header and README (what the fit changed and why).
+  std::vector<std::string> extra_notes;
+  // The deck is fitted to demcal's observable (match-demcal): lifts the
+  // refusal of rolling model C on a V-groove launch ramp.
+  bool match_demcal = false;
 };
 
 struct LiggghtsExportResult {
@@ -108,6 +139,40 @@ LiggghtsPairCoefficients LiggghtsPair(const ParameterSet& set, Pair pair, double
 // Writes the deck, its include files, meshes and README into options.out_dir.
 // Throws InputError (bad options, unwritable folder), ExportUnsupportedError.
 LiggghtsExportResult ExportLiggghts(const ParameterSet& set, const LiggghtsExportOptions& options);
+
+// ---- match-demcal (docs/export.md "Fitted decks") ----
+// Where a convention difference makes the exported launch-ramp deck roll
+// another distance than `demcal virtual` (V-groove: the Cundall-Strack
+// Coulomb test; model C: the joint), the deck's coefficientRollingFriction
+// is fitted by short LIGGGHTS runs so that LIGGGHTS reproduces demcal's
+// distances: one coefficient per pair (mode "pair": the portable value,
+// minimax of ln(LIGGGHTS/demcal) over that pair's rows) or one per row
+// (mode "row"). Each iteration runs the whole deck once.
+struct MatchDemcalOptions {
+  std::string mode = "pair";                 // "pair" | "row"
+  std::string liggghts_command = "liggghts"; // run as `cd DIR && CMD -in in.launch_ramp -echo none -log none`
+  int max_runs = 8;                          // LIGGGHTS runs of the whole deck, at most
+  double tolerance = 2e-3;                   // |objective| in ln units (0.2 %)
+};
+struct MatchDemcalRow {
+  Pair pair = Pair::pp;
+  double demcal_m = 0, liggghts_mapped_m = 0, liggghts_fitted_m = 0;
+  double coefficient_mapped = 0, coefficient_fitted = 0;  // LIGGGHTS coefficientRollingFriction
+};
+struct MatchDemcalResult {
+  std::string mode;
+  std::vector<MatchDemcalRow> rows;
+  int liggghts_runs = 0;
+  double max_abs_rel_diff = 0;  // after the fit, over all rows
+  bool converged = false;
+  LiggghtsExportResult deck;
+};
+// Runs demcal's virtual launch ramp for every row (no air, as `demcal
+// virtual`), then LIGGGHTS on the exported deck, and refits. Leaves the
+// fitted deck (and its LIGGGHTS predicted.csv) in options.out_dir. Throws
+// InputError when LIGGGHTS cannot be run or a row gives no distance.
+MatchDemcalResult ExportLiggghtsMatchingDemcal(const ParameterSet& set, const LiggghtsExportOptions& options,
+                                               const MatchDemcalOptions& match);
 
 // Binary STL (LIGGGHTS `fix mesh/surface file ... type N`) of the vessel wall
 // above the screen: the profile r(z) for z >= bed_bottom, revolved with
