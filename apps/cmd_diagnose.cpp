@@ -57,6 +57,7 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
     bool no_plots = false, no_dem_check = false;
     double alpha = 0.01, slide_threshold_m = 0.5e-3;
     int folds = 5;
+    int dem_verify_rows = 16;
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -71,6 +72,9 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--folds", a->folds, "cross-validation folds (default 5; fold of row i = i mod folds)");
   sub->add_option("--slide-threshold-m", a->slide_threshold_m,
                   "inclined plane: onset when the body has slipped this far on the plate (m, default 0.5e-3); set it to how the lab detects motion");
+  sub->add_option("--dem-verify-rows", a->dem_verify_rows,
+                  "re-simulate the named model and the baseline with the full DEM on this many held-out rows (those "
+                  "carrying most of the surrogate's gain) before naming a cause (default 16; 0: off)");
   sub->add_flag("--no-plots", a->no_plots, "do not call scripts/plot_residuals.py");
   sub->add_flag("--no-dem-check", a->no_dem_check, "skip the full-DEM re-simulation of the fitted models");
   sub->callback([&runner, &common, a] {
@@ -85,6 +89,9 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
       DiagnoseOptions o;
       o.alpha = a->alpha;
       o.folds = a->folds;
+      if (a->dem_verify_rows < 0)
+        throw InputError::Key("", 0, "dem-verify-rows", std::to_string(a->dem_verify_rows), "must be >= 0 (0: off)");
+      if (a->dem_verify_rows > 0) o.dem_verify_rows = a->dem_verify_rows;
       std::string err;
       if (!o.IsValid(&err)) throw InputError::Key("", 0, "diagnose", "", err);
       for (const auto& s : d.defaulted) std::fprintf(stderr, "demcal diagnose: defaulted %s\n", s.c_str());
@@ -106,6 +113,7 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
       const DiagnosisSurrogate sur(d, base, so);
       std::fprintf(stderr, "demcal diagnose: %s, %zu rows; surrogate from %d DEM runs (%.1f s)\n",
                    std::string(ToString(test)).c_str(), d.RowCount(), sur.simulations(), sur.build_time_s());
+      if (a->dem_verify_rows > 0) o.dem_verifier = DemExtendedPredictor(so.virtual_options);
       const Diagnosis dg = Diagnose(d, base, sur.Predictor(), o);
       nlohmann::json j = nlohmann::json::parse(DiagnosisToJson(dg, d));
       j["params"] = base_path;

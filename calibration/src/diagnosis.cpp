@@ -546,6 +546,9 @@ bool DiagnoseOptions::IsValid(std::string* error) const {
   else if (!(decisive_delta_bic < 0)) os << "decisive_delta_bic = " << decisive_delta_bic << ": must be < 0";
   else if (folds < 2) os << "folds = " << folds << ": must be >= 2";
   else if (max_mechanisms < 1) os << "max_mechanisms = " << max_mechanisms << ": must be >= 1";
+  else if (dem_verify_rows < 1) os << "dem_verify_rows = " << dem_verify_rows << ": must be >= 1";
+  else if (!(dem_verify_min_gain_fraction > 0 && dem_verify_min_gain_fraction <= 1))
+    os << "dem_verify_min_gain_fraction = " << dem_verify_min_gain_fraction << ": must be in (0, 1]";
   else return solver.IsValid(error);
   if (error) *error = os.str();
   return false;
@@ -677,18 +680,27 @@ ModelFit FitModel(const Dataset& d, const ParameterSet& base, const std::vector<
   // k-fold cross-validation: fold of row i = i mod folds, refit from the full fit.
   double ho_abs = 0, ho_rel = 0;
   int ho_n = 0;
+  f.heldout_predicted.assign(n, kNaN);
+  f.fold_coefficient.assign(o.folds, {});
+  f.fold_parameters.assign(o.folds, {});
   for (int fold = 0; fold < o.folds; ++fold) {
     std::vector<std::size_t> train, test;
     for (std::size_t i = 0; i < n; ++i) (int(i % o.folds) == fold ? test : train).push_back(i);
     if (test.empty()) continue;
     const LeastSquaresResult rf = Solve(d, base, mechs, predictor, o, lay, r.x, train, false);
     ParameterSet s = base;
-    for (std::size_t k = 0; k < lay.pairs.size(); ++k) CoefficientOf(s, lay.pairs[k], d.test) = rf.x[k];
+    for (std::size_t k = 0; k < lay.pairs.size(); ++k) {
+      CoefficientOf(s, lay.pairs[k], d.test) = rf.x[k];
+      f.fold_coefficient[fold][lay.pairs[k]] = rf.x[k];
+    }
     std::map<std::string, double> mp;
     for (std::size_t k = 0; k < lay.params.size(); ++k) mp[lay.params[k]] = rf.x[lay.pairs.size() + k];
+    f.fold_parameters[fold] = mp;
     for (auto i : test) {
       try {
-        const double e = predictor(d, i, s, mechs, mp) - RowMeasured(d, i);
+        const double pred = predictor(d, i, s, mechs, mp);
+        f.heldout_predicted[i] = pred;
+        const double e = pred - RowMeasured(d, i);
         ho_abs += e * e;
         ho_rel += std::pow(e / RowScale(d, i, cf), 2);
         ++ho_n;
@@ -737,6 +749,60 @@ std::string NextExperiment(const std::string& a, const std::string& b) {
     return "one tilt rate with added masses 0-20 g, and one added mass with tilt rates 0.5-5 deg/s (or record the onset "
            "on video): load-dependent friction moves the angle with the mass only, the reaction lag with the rate only";
   return "vary each covariate on its own at fixed values of the others";
+}
+
+// Full-DEM check of the named model `ext` against the baseline `b` on the
+// held-out rows that carry most of the surrogate's held-out gain (see
+// DiagnoseOptions::dem_verifier).
+DemVerification VerifyWithDem(const Dataset& d, const ParameterSet& base, const ModelFit& b, const ModelFit& ext,
+                              const DiagnoseOptions& o) {
+  DemVerification v;
+  v.mechanism = JoinMechanismList(ext.mechanisms);
+  v.min_gain_fraction = o.dem_verify_min_gain_fraction;
+  const std::map<Pair, double> cf = ClosedFormEstimates(d);
+  const std::size_t n = d.RowCount();
+  auto rel2 = [&](double pred, std::size_t i) { return std::pow((pred - RowMeasured(d, i)) / RowScale(d, i, cf), 2); };
+  std::vector<std::pair<double, std::size_t>> gain;
+  for (std::size_t i = 0; i < n; ++i)
+    if (std::isfinite(b.heldout_predicted[i]) && std::isfinite(ext.heldout_predicted[i]))
+      gain.push_back({rel2(b.heldout_predicted[i], i) - rel2(ext.heldout_predicted[i], i), i});
+  std::sort(gain.begin(), gain.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+  const std::size_t m = std::min<std::size_t>(gain.size(), std::size_t(std::max(1, o.dem_verify_rows)));
+  for (std::size_t k = 0; k < m; ++k) v.rows.push_back(gain[k].second);
+  std::sort(v.rows.begin(), v.rows.end());
+  // 2 m DEM runs: each row with its fold's refitted values, baseline and extension.
+  std::vector<double> dem(2 * m, kNaN);
+#pragma omp parallel for schedule(dynamic)
+  for (std::size_t k = 0; k < 2 * m; ++k) {
+    const std::size_t i = v.rows[k / 2];
+    const ModelFit& f = k % 2 == 0 ? b : ext;
+    const int fold = int(i % f.fold_coefficient.size());
+    ParameterSet s = base;
+    for (const auto& [p, c] : f.fold_coefficient[fold]) CoefficientOf(s, p, d.test) = c;
+    try {
+      dem[k] = o.dem_verifier(d, i, s, f.mechanisms, f.fold_parameters[fold]);
+    } catch (const std::exception&) {
+    }
+  }
+  double sb = 0, se = 0, db = 0, de = 0;
+  for (std::size_t k = 0; k < m; ++k) {
+    const std::size_t i = v.rows[k];
+    ++v.dem_runs, ++v.dem_runs;
+    if (!std::isfinite(dem[2 * k]) || !std::isfinite(dem[2 * k + 1])) {
+      ++v.failed_runs;
+      continue;
+    }
+    sb += rel2(b.heldout_predicted[i], i);
+    se += rel2(ext.heldout_predicted[i], i);
+    db += rel2(dem[2 * k], i);
+    de += rel2(dem[2 * k + 1], i);
+  }
+  v.surrogate_gain = sb - se;
+  v.dem_gain = db - de;
+  v.surrogate_ratio = sb > 0 ? std::sqrt(se / sb) : kNaN;
+  v.dem_ratio = db > 0 ? std::sqrt(de / db) : kNaN;
+  v.confirmed = v.dem_gain > 0 && v.dem_gain >= v.min_gain_fraction * v.surrogate_gain;
+  return v;
 }
 
 }  // namespace
@@ -905,6 +971,31 @@ Diagnosis Diagnose(const Dataset& d, const ParameterSet& base, const ExtendedPre
       f.text = f.mechanism + " lowers the held-out error to " + std::to_string(ratio) +
                " of the baseline's but leaves structure: part of the effect may be this mechanism, the rest is "
                "outside the catalog";
+      out.finding_details.push_back(f);
+    } else if (o.dem_verifier &&
+               !(out.dem_verification = VerifyWithDem(d, base, b, current, o))->confirmed) {
+      // The gain is not the data's: re-simulated with the full DEM, the
+      // named model does not beat the baseline on the rows that carried the
+      // surrogate's gain. The structure is the surrogate's (its interpolation
+      // between DEM runs), not a cause.
+      const DemVerification& v = *out.dem_verification;
+      out.cause = b.structure.structured ? "unexplained" : "none";
+      std::ostringstream os;
+      os.precision(3);
+      os << JoinMechanismList(chosen) << " passed the rule on the surrogate (delta BIC " << current.bic - b.bic
+         << ", held-out RMSE ratio " << ratio << ") but the full DEM on the " << v.rows.size()
+         << " held-out rows that carried its gain confirms " << (v.surrogate_gain > 0 ? v.dem_gain / v.surrogate_gain : 0.0)
+         << " of it (rule: >= " << v.min_gain_fraction << "; held-out RMSE ratio on those rows " << v.surrogate_ratio
+         << " surrogate, " << v.dem_ratio << " DEM)";
+      out.reason = os.str() + ": the structure is the surrogate's, not a cause";
+      Finding f;
+      f.kind = "surrogate_structure";
+      f.mechanism = JoinMechanismList(chosen);
+      f.size = v.surrogate_gain > 0 ? v.dem_gain / v.surrogate_gain : 0.0;
+      f.p_value = kNaN;
+      f.text = os.str() + ": the surrogate (per-row tables of DEM runs) differs from the DEM where this extension "
+                          "gained; no cause is named. Next: denser surrogate tables (more coefficient nodes) or a "
+                          "fit on the full DEM";
       out.finding_details.push_back(f);
     } else {
       out.causes = chosen;
@@ -1093,6 +1184,23 @@ std::string DiagnosisToJson(const Diagnosis& d, const Dataset& ds) {
                                  {"kuwabara_kono_0_2_inside", std::isfinite(sd) && lo <= 0.2 && 0.2 <= hi},
                                  {"pinned_at_bound", !k.fit.pinned.empty()},
                                  {"delta_bic", k.delta_bic}};
+  }
+  if (d.dem_verification) {
+    const DemVerification& v = *d.dem_verification;
+    std::vector<std::size_t> rows;
+    for (auto i : v.rows) rows.push_back(i + 1);
+    j["dem_verification"] = {{"mechanism", v.mechanism},
+                             {"rows", rows},
+                             {"dem_runs", v.dem_runs},
+                             {"failed_rows", v.failed_runs},
+                             {"surrogate_heldout_gain", num(v.surrogate_gain)},
+                             {"dem_heldout_gain", num(v.dem_gain)},
+                             {"surrogate_heldout_rmse_ratio", num(v.surrogate_ratio)},
+                             {"dem_heldout_rmse_ratio", num(v.dem_ratio)},
+                             {"min_gain_fraction", v.min_gain_fraction},
+                             {"confirmed", v.confirmed}};
+  } else {
+    j["dem_verification"] = nullptr;
   }
   if (!d.ambiguous_with.empty()) {
     j["ambiguous_with"] = d.ambiguous_with;

@@ -115,7 +115,9 @@ double InclinedPlaneOnce(const ParameterSet& set, Pair pair, int body_spheres, d
                          bool from_horizontal) {
   const Particle part = BenchParticle(set, cond);
   const double dt = TimeStep(set, pair, part, o, 20.0, 0.1);
-  DemScene sc = MakeDemScene(set, SceneOptions(part, cond, o, dt));
+  DemSceneOptions scene_options = SceneOptions(part, cond, o, dt);
+  scene_options.contact_level_mechanisms = o.contact_level_load_friction;
+  DemScene sc = MakeDemScene(set, scene_options);
   dem::DemSystem& sys = *sc.system;
   const PairCoefficients& pc = pair == Pair::pp ? set.pp : set.pw;
   const double onset_guess_rad = std::atan(pc.static_friction);
@@ -425,7 +427,11 @@ double SimulateInclinedPlane(const ParameterSet& set, Pair pair, int body_sphere
   const double lag_s = MechanismValue(o, kMechTiltReactionTime, 0.0);
   if (!std::isfinite(lag_s)) throw dem::SetupError("inclined plane: " + std::string(kMechTiltReactionTime) + " = " + Num(lag_s) + ": must be finite");
   ParameterSet eff = set;
-  if (n_exp != 0.0) {
+  if (n_exp != 0.0 && o.contact_level_load_friction) {
+    // Per contact in dem_core (InclinedPlaneOnce passes the flag to the scene).
+    eff.mechanisms[kMechLoadFrictionExponent] = n_exp;
+    eff.mechanisms[kMechLoadFrictionReferenceN] = MechanismValue(o, kMechLoadFrictionReferenceN, 0.0);
+  } else if (n_exp != 0.0) {
     const Particle part = BenchParticle(set, cond);
     const double sphere_kg = part.density_kg_m3 * kPi / 6.0 * std::pow(part.diameter_m, 3);
     const double bare_n = body_spheres * sphere_kg * o.gravity_m_s2;

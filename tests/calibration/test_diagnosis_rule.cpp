@@ -178,5 +178,82 @@ TEST(DiagnosisRule, AirDragWithDefaultedAirSaysSo) {
   EXPECT_TRUE(said);
 }
 
+
+// The full-model check of a named cause (DiagnoseOptions::dem_verifier). A
+// stand-in "surrogate" whose baseline lag is 0.05 s too short (0.07 s
+// instead of the 0.12 s that the stand-in "DEM" = AnalyticPredictor has)
+// shows a tilt-rate trend that tilt_rate_lag (tau = 0.05 s) removes. The
+// data are the DEM's baseline (no lag beyond 0.12 s) with 0.5 % noise: the
+// gain is the surrogate's. Re-simulated with the DEM both fitted models are
+// off: the baseline's angle is high by tau x mean rate (its mu_s absorbed
+// the missing lag on average), the extension's by tau x rate, so the DEM
+// gain of row i is about tau^2 (mean_rate^2 - rate_i^2), which sums to <= 0
+// over rows at both ends of the rate range (the rows the surrogate's gain
+// selects) up to the noise: far below the half of the surrogate's gain the
+// rule asks for. No cause may be named and a surrogate_structure finding
+// must say why.
+// Control: the same data with a true extra lag of 0.05 s and the surrogate
+// equal to the DEM: the DEM confirms the whole gain and tilt_rate_lag is
+// named with tau within 0.01 s of 0.05 s.
+Dataset SlidesWithLag(double extra_lag_s, unsigned seed) {
+  Dataset d;
+  d.test = BenchTest::inclined_plane;
+  d.has_measured = true;
+  d.csv_path = "lag";
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0, 1);
+  for (int k = 0; k < 40; ++k) {
+    InclinedPlaneRow r;
+    r.pair = Pair::pw;
+    r.added_mass_kg = 0.020 * ((k * 7) % 40) / 39.0;
+    r.tilt_rate_deg_per_s = 0.5 + 4.5 * (k % 10) / 9.0;
+    r.slide_angle_deg = (std::atan(0.35) * 180 / M_PI + r.tilt_rate_deg_per_s * (kBaselineLag_s + extra_lag_s)) *
+                        (1 + 0.005 * noise(rng));
+    r.source_line = k + 2;
+    d.inclined_plane.push_back(r);
+  }
+  return d;
+}
+
+TEST(DiagnosisRule, AGainTheFullModelDoesNotConfirmIsSurrogateStructureNotACause) {
+  const ExtendedPredictor dem = AnalyticPredictor();
+  const ExtendedPredictor surrogate = [dem](const Dataset& d, std::size_t i, const ParameterSet& s,
+                                            const std::vector<std::string>& m, const std::map<std::string, double>& p) {
+    return dem(d, i, s, m, p) - d.inclined_plane[i].tilt_rate_deg_per_s * 0.05;
+  };
+  ParameterSet base = test::Measured();
+  base.pw.static_friction = 0.35;
+  const Dataset d = SlidesWithLag(0.0, 11);
+  DiagnoseOptions o;
+  // Without the check the surrogate's gap is named as a cause.
+  const Diagnosis unchecked = Diagnose(d, base, surrogate, o);
+  ASSERT_EQ(unchecked.cause, "tilt_rate_lag") << unchecked.reason;
+  o.dem_verifier = dem;
+  o.dem_verify_rows = 12;
+  const Diagnosis dg = Diagnose(d, base, surrogate, o);
+  EXPECT_TRUE(dg.causes.empty()) << dg.cause << ": " << dg.reason;
+  EXPECT_FALSE(dg.extended.has_value());
+  ASSERT_TRUE(dg.dem_verification.has_value());
+  EXPECT_FALSE(dg.dem_verification->confirmed);
+  EXPECT_EQ(dg.dem_verification->rows.size(), 12u);
+  EXPECT_EQ(dg.dem_verification->dem_runs, 24);
+  EXPECT_GT(dg.dem_verification->surrogate_gain, 0.0);
+  EXPECT_LT(dg.dem_verification->dem_gain, 0.5 * dg.dem_verification->surrogate_gain) << dg.reason;
+  bool finding = false;
+  for (const auto& f : dg.finding_details) finding = finding || (f.kind == "surrogate_structure" && f.mechanism == "tilt_rate_lag");
+  EXPECT_TRUE(finding);
+  EXPECT_NE(DiagnosisToJson(dg, d).find("\"dem_verification\""), std::string::npos);
+
+  // Control: a real lag, surrogate = DEM.
+  const Dataset real = SlidesWithLag(0.05, 11);
+  const Diagnosis ok = Diagnose(real, base, dem, o);
+  ASSERT_EQ(ok.cause, "tilt_rate_lag") << ok.reason;
+  ASSERT_TRUE(ok.dem_verification.has_value());
+  EXPECT_TRUE(ok.dem_verification->confirmed);
+  EXPECT_NEAR(ok.dem_verification->dem_gain, ok.dem_verification->surrogate_gain,
+              1e-9 * ok.dem_verification->surrogate_gain);
+  EXPECT_NEAR(ok.extended->parameters.at(kMechTiltReactionTime), 0.05, 0.01);
+}
+
 }  // namespace
 }  // namespace demcal::calib

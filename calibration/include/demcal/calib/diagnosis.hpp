@@ -133,6 +133,12 @@ struct ModelFit {
   std::vector<std::string> pinned;
   bool ok = false;
   std::string termination;
+  // Cross-validation detail: the held-out prediction of each row (NaN where
+  // it failed) and each fold's refitted coefficients and parameters (fold of
+  // row i = i mod folds), so that a held-out row can be re-simulated.
+  std::vector<double> heldout_predicted;
+  std::vector<std::map<Pair, double>> fold_coefficient;
+  std::vector<std::map<std::string, double>> fold_parameters;
 };
 
 struct DiagnoseOptions {
@@ -147,6 +153,18 @@ struct DiagnoseOptions {
   // more than half of the held-out mean square error), is named as the cause
   // even when structure remains (design.md 6a); the rest goes to findings.
   double most_heldout_ratio = 0.70710678118654752;
+  // Full-DEM check of a named cause inside the decision (docs/diagnosis.md,
+  // "DEM check of the named cause"). When set (demcal diagnose sets it to
+  // DemExtendedPredictor), the named model and the baseline are re-simulated
+  // with it on the held-out rows that carry most of the surrogate's held-out
+  // gain (at most dem_verify_rows rows, each with its own fold's refitted
+  // values); the cause is named only when the DEM confirms at least
+  // dem_verify_min_gain_fraction of the surrogate's held-out gain on those
+  // rows. Otherwise the gain is the surrogate's structure, not the data's:
+  // no cause is named and a "surrogate_structure" finding says so.
+  ExtendedPredictor dem_verifier;
+  int dem_verify_rows = 16;
+  double dem_verify_min_gain_fraction = 0.5;
   LeastSquaresOptions solver{.optimizer = Optimizer::ceres, .relative_step = 1e-3, .max_iterations = 30,
                              .threads = 1, .compute_uncertainty = true};
   bool IsValid(std::string* error) const;
@@ -176,6 +194,20 @@ struct Finding {
   std::string text;       // one sentence with the next step
 };
 
+// The full-DEM check of the named model (DiagnoseOptions::dem_verifier).
+struct DemVerification {
+  std::string mechanism;           // the model checked ("a" or "a+b")
+  std::vector<std::size_t> rows;   // 0-based rows re-simulated (held out in their fold)
+  int dem_runs = 0, failed_runs = 0;
+  // Sums over `rows` of (baseline - extended) held-out squared relative error:
+  // on the surrogate and with the full DEM.
+  double surrogate_gain = 0, dem_gain = 0;
+  // Held-out relative RMSE ratio (extended / baseline) over `rows`.
+  double surrogate_ratio = 0, dem_ratio = 0;
+  double min_gain_fraction = 0.5;
+  bool confirmed = false;          // dem_gain >= min_gain_fraction x surrogate_gain (and > 0)
+};
+
 struct Diagnosis {
   BenchTest test = BenchTest::free_fall;
   ModelFit baseline;
@@ -189,6 +221,7 @@ struct Diagnosis {
   std::vector<std::string> findings;    // e.g. the trial-order drift (the texts of finding_details)
   std::vector<Finding> finding_details;
   std::string reason;                   // one sentence: why this cause
+  std::optional<DemVerification> dem_verification;  // when a cause passed the surrogate's rule and a verifier was given
 };
 
 // Throws InputError when the dataset has no measured column or too few rows.

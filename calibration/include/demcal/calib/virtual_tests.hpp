@@ -58,6 +58,13 @@ struct VirtualTestOptions {
   // constant-deceleration roll-time estimate + 2 s.
   double rest_speed_m_s = 1e-3;
   double max_roll_time_factor = 4.0;
+  // Inclined plane: apply load_dependent_friction in every contact of the
+  // body (dem_core's Coulomb limit mu_0 (|F_n| / F_ref,c)^(-n), F_ref,c =
+  // F_ref / 4; DemSceneOptions::contact_level_mechanisms) instead of setting
+  // the body's mu_s from its whole weight. The DEM then decides the onset
+  // from the four contacts' own loads (unequal on a tilted plate). Used to
+  // make test truths by a route other than the diagnosis's own model.
+  bool contact_level_load_friction = false;
   // Hook for the mechanism catalog (issue 4): parameter name -> value, read
   // by the test it belongs to (KnownMechanismParameters). Unknown names are
   // rejected by IsValid, so a typo never runs silently as the baseline.
