@@ -205,6 +205,14 @@ TEST(BounceTrainFit, FlagsAConstructedSlipWithItsLineAndHuberIsNotPulledByIt) {
   EXPECT_LT(std::abs(hu.coefficients[0].value - 0.88), std::abs(ls.coefficients[0].value - 0.88));
   std::printf("  slip: least squares e = %.5f, Huber e = %.5f (a = %.3g)\n", ls.coefficients[0].value,
               hu.coefficients[0].value, hu.loss_scale);
+  // Cauchy (redescending: the slip's weight falls as 1 / (1 + (r/a)^2)) is
+  // pulled no more than Huber and flags the same row.
+  o.solver.loss = Loss::cauchy;
+  const FitResult ca = FitDataset(d, StiffSet(), o);
+  ASSERT_FALSE(ca.outliers.empty());
+  EXPECT_EQ(ca.outliers.front().source_line, 17u);
+  EXPECT_NEAR(ca.coefficients[0].value, 0.88, 0.001);
+  EXPECT_LT(std::abs(ca.coefficients[0].value - 0.88), std::abs(ls.coefficients[0].value - 0.88));
 }
 
 // The shipped measured golf-ball file: the README's slip (trial 1, bounce 4,

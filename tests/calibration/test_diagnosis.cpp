@@ -2,6 +2,8 @@
 // hidden effects (fast tests).
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <cmath>
 
 #include "bench_fixtures.hpp"
@@ -107,6 +109,29 @@ TEST(VirtualTestMechanisms, LoadDependentFrictionLowersTheAngleUnderLoad) {
   EXPECT_NEAR(at_ref, base_ref, 0.02);
   const double heavy = SimulateInclinedPlane(s, Pair::pw, 4, 0.02, 2.0, Conditions(), o);
   EXPECT_LT(heavy, base_ref - 0.5);
+}
+
+// The same law per contact in dem_core (contact_level_load_friction, the
+// truth route of the seed tests): each of the four contacts carries about a
+// quarter of the weight against F_ref / 4, so the onset is near the
+// body-level law's. Equal loads would give the same angle exactly; on the
+// tilted plate the downhill contacts carry more (for n = 0.1 and a ~20 %
+// load transfer the total Coulomb capacity changes by ~0.1 %, about
+// 0.03 deg), so 0.3 deg is a loose bound; the angle must still fall under
+// load as the body-level one does (2^-0.1: about 1.3 deg at 20 g).
+TEST(VirtualTestMechanisms, LoadDependentFrictionPerContactMatchesTheBodyLevelLaw) {
+  const ParameterSet s = LoadParameterSet(kSets + "measured.toml");
+  VirtualTestOptions body;
+  body.mechanisms[kMechLoadFrictionExponent] = 0.1;
+  VirtualTestOptions contact = body;
+  contact.contact_level_load_friction = true;
+  const double heavy_body = SimulateInclinedPlane(s, Pair::pw, 4, 0.02, 2.0, Conditions(), body);
+  const double heavy_contact = SimulateInclinedPlane(s, Pair::pw, 4, 0.02, 2.0, Conditions(), contact);
+  const double base = SimulateInclinedPlane(s, Pair::pw, 4, 0.02, 2.0, Conditions(), {});
+  EXPECT_NEAR(heavy_contact, heavy_body, 0.3);
+  EXPECT_LT(heavy_contact, base - 0.5);
+  std::printf("  20 g, n = 0.1: body-level %.3f deg, per contact %.3f deg, n = 0: %.3f deg\n", heavy_body,
+              heavy_contact, base);
 }
 
 TEST(VirtualTestMechanisms, JointLossShortensTheRoll) {

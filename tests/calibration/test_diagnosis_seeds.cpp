@@ -41,6 +41,7 @@
 #include <memory>
 #include <numeric>
 #include <random>
+#include <tuple>
 
 #include "bench_fixtures.hpp"
 #include "demcal/calib/diagnosis.hpp"
@@ -100,6 +101,7 @@ TestBench& Bench(BenchTest t) {
     std::printf("[diagnosis] %s surrogate on a pool of %zu rows: %d DEM runs, %.1f s\n",
                 std::string(ToString(t)).c_str(), b->pool.RowCount(), b->surrogate->simulations(),
                 b->surrogate->build_time_s());
+    std::fflush(stdout);
   }
   return *b;
 }
@@ -129,6 +131,11 @@ ExtendedPredictor OnDesign(const ExtendedPredictor& pool_predictor, const Datase
 // largest effect against the no-effect truth in noise units.
 std::pair<std::vector<double>, double> TruthWith(BenchTest t, const std::string& effect,
                                                  const std::map<std::string, double>& params = {}) {
+  // Cached per process: a truth asked twice (a default size, then scaled from it) is simulated once.
+  static std::map<std::tuple<BenchTest, std::string, std::map<std::string, double>>,
+                  std::pair<std::vector<double>, double>> cache;
+  const auto key = std::make_tuple(t, effect, params);
+  if (const auto it = cache.find(key); it != cache.end()) return it->second;
   TestBench& b = Bench(t);
   SynthOptions so = PoolOptions(t);
   so.hidden_effect = effect;
@@ -145,7 +152,8 @@ std::pair<std::vector<double>, double> TruthWith(BenchTest t, const std::string&
   std::printf("[diagnosis] %s truth '%s': %.1f s of DEM; largest effect %.1f %% = %.1f x the noise\n",
               std::string(ToString(t)).c_str(), effect.c_str(),
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 100 * top, top / kNoise);
-  return {v, top / kNoise};
+  std::fflush(stdout);
+  return cache[key] = {v, top / kNoise};
 }
 std::vector<double> TruthValues(BenchTest t, const std::string& effect) { return TruthWith(t, effect).first; }
 
@@ -269,6 +277,7 @@ Tally RunSeeds(BenchTest t, const std::string& effect, const std::function<bool(
   std::printf("; held-out better %d, coefficient within tolerance %d; DEM checks %d (rejected %d) (%.1f s)\n",
               tally.heldout_better, tally.within_tolerance, tally.dem_checked, tally.dem_rejected,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  std::fflush(stdout);
   if (check_extension) {
     EXPECT_EQ(tally.heldout_better, tally.correct) << effect;
     EXPECT_EQ(tally.within_tolerance, tally.correct) << effect;

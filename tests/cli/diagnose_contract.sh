@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # demcal diagnose: JSON contract of design.md section 6 on a small synthetic
 # free-fall dataset with hidden air drag (24 drops, 2 % noise; about 40 s on
-# 2 cores: 480 DEM runs for the surrogate and 48 for the DEM check), the PNG
+# 2 cores: 480 DEM runs for the surrogate, 32 for the DEM check of the named
+# cause and 48 for dem_check), the PNG
 # (or the note when matplotlib is missing), and exit code 2 on bad input.
 set -u
 DEMCAL="$1"; ROOT="$2"
@@ -27,10 +28,17 @@ assert j["gain"]["delta_bic"] < -10 and j["gain"]["heldout_rmse_ratio"] < 1
 assert {c["mechanism"] for c in j["candidates"]} >= {"air_drag", "velocity_dependent_restitution"}
 assert abs(j["extended"]["params"]["pw"]["restitution"] - 0.75) < 0.01, j["extended"]["params"]
 assert j["dem_check"]["extended_rmse"] < j["dem_check"]["baseline_rmse"]
+v = j["dem_verification"]  # the full-DEM check of the named cause (16 held-out rows, 2 runs each)
+assert v["mechanism"] == "air_drag" and v["confirmed"] is True, v
+assert v["dem_runs"] == 32 and len(v["rows"]) == 16, v
+assert v["dem_heldout_gain"] >= 0.5 * v["surrogate_heldout_gain"] > 0, v
 assert os.path.exists(j["residuals_csv"])
 assert j["plot_png"] is None and "plot_note" in j or os.path.getsize(j["plot_png"]) > 1000
 ' < "$TMP/d.json" || { echo "FAIL diagnose json"; cat "$TMP/d.json" | head -60; cat "$TMP/d.err"; fail=1; }
 cat "$TMP/d.err"
+# Bad option: a negative number of DEM-check rows -> exit 2 naming the option.
+"$DEMCAL" diagnose --test free_fall --data "$TMP/ff.csv" --dem-verify-rows -1 > /dev/null 2> "$TMP/v.err"; rc=$?
+[ $rc -eq 2 ] && grep -q "dem-verify-rows" "$TMP/v.err" || { echo "FAIL --dem-verify-rows -1 rc=$rc"; cat "$TMP/v.err"; fail=1; }
 # Bad input: no measured column -> exit 2 with the file named.
 printf 'pair,drop_height_m\npw,0.5\n' > "$TMP/nomeas.csv"
 "$DEMCAL" diagnose --test free_fall --data "$TMP/nomeas.csv" > /dev/null 2> "$TMP/e.err"; rc=$?
