@@ -358,27 +358,43 @@ TEST(DiagnosisSlow, InclinedPlaneNamesEachHiddenEffectAndNothingWhereThereIsNone
   EXPECT_GE(drift.correct, 9) << "inclined plane, friction drifting with trial order (outside the catalog)";
 }
 
+// DEMCAL_DIAG_ONLY=near_clean (developer knob, like DEMCAL_POWER_TEST):
+// run only the launch ramp's near-clean case; the other scenarios are then
+// skipped, reported as skipped and not asserted.
+bool RampScenarioWanted(const std::string& name) {
+  const char* only = std::getenv("DEMCAL_DIAG_ONLY");
+  const bool wanted = !only || !*only || name.find(only) != std::string::npos;
+  if (!wanted) std::printf("[diagnosis] launch_ramp '%s': skipped (DEMCAL_DIAG_ONLY=%s)\n", name.c_str(), only);
+  return wanted;
+}
+
 TEST(DiagnosisSlow, LaunchRampNamesEachHiddenEffectAndNothingWhereThereIsNone) {
-  EXPECT_GE(RunSeeds(BenchTest::launch_ramp, "none", NamesNone(), false).correct, 9) << "launch ramp, no effect";
-  ExpectMechanism(BenchTest::launch_ramp, "air_drag");
-  ExpectMechanism(BenchTest::launch_ramp, "viscous_rolling_resistance");
-  ExpectMechanism(BenchTest::launch_ramp, "ramp_transition_loss", 8);
+  if (RampScenarioWanted("none"))
+    EXPECT_GE(RunSeeds(BenchTest::launch_ramp, "none", NamesNone(), false).correct, 9) << "launch ramp, no effect";
+  if (RampScenarioWanted("air_drag")) ExpectMechanism(BenchTest::launch_ramp, "air_drag");
+  if (RampScenarioWanted("viscous_rolling_resistance")) ExpectMechanism(BenchTest::launch_ramp, "viscous_rolling_resistance");
+  if (RampScenarioWanted("ramp_transition_loss")) ExpectMechanism(BenchTest::launch_ramp, "ramp_transition_loss", 8);
   // Outside the catalog: rolling friction drifting with trial order (the
   // speed-independent loss model B does not have), at its default size.
-  const Tally drift = RunSeeds(BenchTest::launch_ramp, "rolling_friction_drift", NoCatalogCause(), false);
-  EXPECT_GE(drift.correct, 9) << "launch ramp, rolling friction drifting with trial order (outside the catalog)";
+  if (RampScenarioWanted("rolling_friction_drift")) {
+    const Tally drift = RunSeeds(BenchTest::launch_ramp, "rolling_friction_drift", NoCatalogCause(), false);
+    EXPECT_GE(drift.correct, 9) << "launch ramp, rolling friction drifting with trial order (outside the catalog)";
+  }
   // Near-clean full-DEM data: the drift scaled to 1x the noise at its
   // largest. The truth comes from the DEM, the diagnosis runs on the
   // surrogate, and their difference between table nodes (up to ~9 % on a
   // few rows) once got viscous rolling named 7 of 10 (power table,
   // 2026-12-15). The full-DEM check must leave it without a named cause.
-  const double k_default = TruthWith(BenchTest::launch_ramp, "rolling_friction_drift").second;
-  const std::vector<double> near_clean =
-      TruthWith(BenchTest::launch_ramp, "rolling_friction_drift",
-                {{"rolling_friction_drift", kDefaultRestitutionDrift / k_default}})
-          .first;
-  const Tally clean = RunSeeds(BenchTest::launch_ramp, "rolling_friction_drift@1x", NoCatalogCause(), false, near_clean);
-  EXPECT_GE(clean.correct, 8) << "launch ramp, near-clean full-DEM data (drift at 1x the noise): no named cause";
+  if (RampScenarioWanted("near_clean")) {
+    const double k_default = TruthWith(BenchTest::launch_ramp, "rolling_friction_drift").second;
+    const std::vector<double> near_clean =
+        TruthWith(BenchTest::launch_ramp, "rolling_friction_drift",
+                  {{"rolling_friction_drift", kDefaultRestitutionDrift / k_default}})
+            .first;
+    const Tally clean =
+        RunSeeds(BenchTest::launch_ramp, "rolling_friction_drift@1x (near_clean)", NoCatalogCause(), false, near_clean);
+    EXPECT_GE(clean.correct, 8) << "launch ramp, near-clean full-DEM data (drift at 1x the noise): no named cause";
+  }
 }
 
 // Effect-size sweep for the power table of docs/diagnosis.md. Not part of
