@@ -25,10 +25,15 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--gas-density-kg-m3", o->gas_density_kg_m3, "gas density (default: air 1.205)");
   sub->add_option("--gas-viscosity-pa-s", o->gas_viscosity_pa_s, "gas viscosity (default: air 1.81e-5)");
   sub->add_option("--drag", o->drag_law, "drag law: gidaspow | wen_yu | ergun | di_felice | beetstra | koch_hill");
-  sub->add_option("--mapping", *mapping, "void-fraction mapping: divided | trilinear | gaussian");
+  sub->add_option("--mapping", *mapping, "void-fraction mapping: divided | trilinear | gaussian | kernel");
+  sub->add_option("--kernel-length-m", o->kernel_length_m,
+                  "kernel mapping: half-width of the smoothing kernel (default 2 particle diameters)");
+  sub->add_option("--cut-faces", o->cut_faces,
+                  "cut faces of the gas grid: closed (default) | open (issue 13, FAVOR-style)");
   sub->add_option("--turbulence", o->turbulence_model,
                   "gas turbulence model: laminar (default) | k_epsilon (standard k-epsilon, log-law wall functions)");
-  sub->add_option("--cell-size-m", o->cell_size_m, "gas cell size (default and minimum: 3 particle diameters)");
+  sub->add_option("--cell-size-m", o->cell_size_m,
+                  "gas cell size (default and minimum: 3 particle diameters; kernel mapping: >= d/2)");
   sub->add_option("--seed", o->seed, "seed of the packing jitter");
   sub->add_option("--fields", o->fields_prefix, "write gas fields to PREFIX.h5 + PREFIX.xmf (ParaView)");
   sub->callback([&runner, &common, o, mapping] {
@@ -53,6 +58,10 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
                    100.0 * (r.pressure_drop_pa / r.ergun_pa - 1.0), r.wall_factor,
                    o->column_diameter_m / o->particle_diameter_m, r.ergun_wall_corrected_pa,
                    100.0 * (r.pressure_drop_pa / r.ergun_wall_corrected_pa - 1.0));
+      std::fprintf(stderr, "  cut faces %s: open z-face area in the bed %.4f of the cross-section%s\n",
+                   o->cut_faces.c_str(), r.open_area_fraction,
+                   r.kernel_length_m > 0.0 ? (", kernel half-width " + std::to_string(r.kernel_length_m) + " m").c_str()
+                                           : "");
       EmitJson(common, {{"pressure_drop_pa", r.pressure_drop_pa},
                         {"bed_voidage", r.bed_voidage},
                         {"ergun_pa", r.ergun_pa},
@@ -65,6 +74,10 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
                         {"particle_count", r.particle_count},
                         {"superficial_velocity_m_s", o->superficial_velocity_m_s},
                         {"cell_size_m", r.cell_size_m},
+                        {"mapping", *mapping},
+                        {"kernel_length_m", r.kernel_length_m},
+                        {"cut_faces", o->cut_faces},
+                        {"open_area_fraction", r.open_area_fraction},
                         {"drag_law", r.drag_law},
                         {"turbulence_model", r.turbulence_model},
                         {"converged", r.converged}});

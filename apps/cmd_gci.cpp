@@ -31,6 +31,7 @@ void RegisterGci(CLI::App& app, Common& common, Runner& runner) {
                   "inlet pressure section, height above the Venturi entrance (default 0.01)");
   sub->add_option("--pressure-solver", a->o.pressure_solver, "amg_cg (default) | ic_cg");
   sub->add_option("--turbulence", a->o.turbulence_model, "laminar (default) | k_epsilon");
+  sub->add_option("--cut-faces", a->o.cut_faces, "cut faces of the gas grid: closed (default) | open (issue 13, FAVOR-style)");
   sub->add_option("--pick-tolerance", a->o.pick_tolerance,
                   "pick the coarsest grid within this fraction of the extrapolated value (default 0.05)");
   sub->add_option("--out", a->out, "write the JSON result to this file (also after each grid, partial)");
@@ -53,14 +54,15 @@ void RegisterGci(CLI::App& app, Common& common, Runner& runner) {
       const calib::VesselGciResult r = calib::RunVesselGci(geo, o);
       const auto& g = r.gci;
       std::fprintf(stderr, "demcal gci: %s, single-phase gas at %.4g m/s, %s, response: inlet pressure %.3g m above the"
-                           " Venturi entrance (time mean of the last %.3g s of %.3g s)\n",
+                           " Venturi entrance (time mean of the last %.3g s of %.3g s), cut faces %s\n",
                    geo.name.c_str(), o.inlet_velocity_m_s, o.turbulence_model.c_str(), o.probe_height_above_inlet_m,
-                   o.average_time_s, o.simulated_time_s);
-      std::fprintf(stderr, "  %-10s %-14s %-10s %-14s %-10s %-10s\n", "dx (mm)", "cells", "steps", "p_in (Pa)", "s.e. (Pa)",
-                   "drift (Pa)");
+                   o.average_time_s, o.simulated_time_s, o.cut_faces.c_str());
+      std::fprintf(stderr, "  %-10s %-14s %-10s %-14s %-10s %-10s %s\n", "dx (mm)", "cells", "steps", "p_in (Pa)",
+                   "s.e. (Pa)", "drift (Pa)", "throat open");
       for (const auto& run : r.runs)
-        std::fprintf(stderr, "  %-10.3f %4dx%3dx%-5d %-10ld %-14.2f %-10.2f %-10.2f\n", run.cell_size_m * 1e3, run.nx,
-                     run.ny, run.nz, run.steps, run.inlet_pressure_pa, run.standard_error_pa, run.drift_pa);
+        std::fprintf(stderr, "  %-10.3f %4dx%3dx%-5d %-10ld %-14.2f %-10.2f %-10.2f %.3f\n", run.cell_size_m * 1e3,
+                     run.nx, run.ny, run.nz, run.steps, run.inlet_pressure_pa, run.standard_error_pa, run.drift_pa,
+                     run.throat_open_fraction);
       std::fprintf(stderr,
                    "  r21 %.3f, r32 %.3f, convergence %s (R = eps21/eps32 = %.3g), observed order p = %.3g,\n"
                    "  extrapolated %.2f Pa, e_a21 %.2f %%, e_ext21 %.2f %%, GCI_fine21 %.2f %%, GCI32 %.2f %%,"

@@ -6,6 +6,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <numbers>
 #include <stdexcept>
 
 #include "demcal/calib/input_error.hpp"
@@ -40,6 +42,8 @@ void Validate(const VesselGciOptions& o) {
     throw OptionError("pressure_solver", "\"" + o.pressure_solver + "\"", "must be amg_cg or ic_cg");
   if (o.turbulence_model != "laminar" && o.turbulence_model != "k_epsilon")
     throw OptionError("turbulence_model", "\"" + o.turbulence_model + "\"", "must be laminar or k_epsilon");
+  if (o.cut_faces != "open" && o.cut_faces != "closed")
+    throw OptionError("cut_faces", "\"" + o.cut_faces + "\"", "must be open or closed");
 }
 
 VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& o, double dx) {
@@ -58,8 +62,25 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
   so.pressure_solver = o.pressure_solver;
   so.turbulence_model = o.turbulence_model;
   so.pressure_tolerance = o.pressure_tolerance;
+  so.cut_faces = o.cut_faces;
   cfd::FlowSolver solver(std::move(grid), so);
   for (std::size_t c = 0; c < solver.grid().cell_count(); ++c) run.open_cells += solver.is_open_cell(c) ? 1 : 0;
+  {
+    // The narrowest z-face layer strictly inside the grid (the throat).
+    const cfd::Grid& g = solver.grid();
+    double r_min = std::numeric_limits<double>::infinity();
+    int k_min = -1;
+    for (int k = 1; k < g.nz(); ++k) {
+      const double z = g.origin().z() + k * dx;
+      if (z <= geo.z_m.front() || z >= geo.z_m.back()) continue;
+      const double r = g.vessel().radius_at(z);
+      if (r < r_min) r_min = r, k_min = k;
+    }
+    if (k_min >= 0) {
+      run.throat_radius_m = r_min;
+      run.throat_open_fraction = solver.open_flow_area_z_m2(k_min) / (std::numbers::pi * r_min * r_min);
+    }
+  }
   const double z_probe = geo.z_m.front() + o.probe_height_above_inlet_m;
   const double head = o.gas_density_kg_m3 * so.gravity_m_s2.z() * (z_out - z_probe);  // < 0
   auto inlet_pressure = [&] { return solver.section_average_pressure(z_probe) - so.outlet_pressure_pa + head; };
@@ -122,13 +143,15 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
 nlohmann::json RunJson(const VesselGridRun& r) {
   return {{"cell_size_m", r.cell_size_m}, {"nx", r.nx}, {"ny", r.ny}, {"nz", r.nz}, {"open_cells", r.open_cells},
           {"steps", r.steps}, {"time_step_s", r.time_step_s}, {"inlet_pressure_pa", r.inlet_pressure_pa},
-          {"standard_error_pa", r.standard_error_pa}, {"drift_pa", r.drift_pa}, {"wall_time_s", r.wall_time_s}};
+          {"standard_error_pa", r.standard_error_pa}, {"drift_pa", r.drift_pa}, {"wall_time_s", r.wall_time_s},
+          {"throat_radius_m", r.throat_radius_m}, {"throat_open_fraction", r.throat_open_fraction}};
 }
 
 nlohmann::json OptionsJson(const VesselGciOptions& o) {
   return {{"inlet_velocity_m_s", o.inlet_velocity_m_s}, {"simulated_time_s", o.simulated_time_s},
           {"average_time_s", o.average_time_s}, {"probe_height_above_inlet_m", o.probe_height_above_inlet_m},
           {"pressure_solver", o.pressure_solver}, {"turbulence_model", o.turbulence_model},
+          {"cut_faces", o.cut_faces},
           {"pick_tolerance", o.pick_tolerance}};
 }
 

@@ -35,8 +35,9 @@ MappingMethod ParseMappingMethod(std::string_view name) {
   if (name == "divided") return MappingMethod::divided;
   if (name == "trilinear") return MappingMethod::trilinear;
   if (name == "gaussian") return MappingMethod::gaussian;
+  if (name == "kernel") return MappingMethod::kernel;
   throw std::invalid_argument("void-fraction mapping '" + std::string(name) +
-                              "': unknown; valid: divided, trilinear, gaussian");
+                              "': unknown; valid: divided, trilinear, gaussian, kernel");
 }
 
 std::string_view ToString(MappingMethod m) {
@@ -44,6 +45,7 @@ std::string_view ToString(MappingMethod m) {
     case MappingMethod::divided: return "divided";
     case MappingMethod::trilinear: return "trilinear";
     case MappingMethod::gaussian: return "gaussian";
+    case MappingMethod::kernel: return "kernel";
   }
   return "?";
 }
@@ -51,6 +53,15 @@ std::string_view ToString(MappingMethod m) {
 bool MappingOptions::IsValid(std::string* error) const {
   if (!(gaussian_sigma_m >= 0.0) || !std::isfinite(gaussian_sigma_m)) {
     if (error) *error = "mapping options: gaussian_sigma_m = " + fmt(gaussian_sigma_m) + "; must be finite and >= 0";
+    return false;
+  }
+  if (!(kernel_length_m >= 0.0) || !std::isfinite(kernel_length_m)) {
+    if (error) *error = "mapping options: kernel_length_m = " + fmt(kernel_length_m) + "; must be finite and >= 0";
+    return false;
+  }
+  if (std::isinf(kernel_reflect_below_m)) {
+    if (error) *error = "mapping options: kernel_reflect_below_m = " + fmt(kernel_reflect_below_m) +
+                        "; must be finite (a plane z) or NaN (none)";
     return false;
   }
   if (!(min_fluid_fraction > 0.0 && min_fluid_fraction < 1.0)) {
@@ -79,8 +90,8 @@ void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
   const double h = g.dx();
   const int n[3] = {g.nx(), g.ny(), g.nz()};
   const auto& kappa = g.cell_open_fraction();
-  std::size_t* cells = &cells_[p * kMaxStencil];
-  double* w = &weights_[p * kMaxStencil];
+  std::size_t* cells = &cells_[p * stride_];
+  double* w = &weights_[p * stride_];
   int m = 0;
   double sum = 0.0;
   if (opt_.ignore_above_top && x.z() >= g.origin().z() + n[2] * h) {
@@ -154,6 +165,68 @@ void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
     double lo_weight[3];
     for (int d = 0; d < 3; ++d) lo_weight[d] = 1.0 - t[d];
     add_corners(i0, lo_weight);
+  } else if (opt_.method == MappingMethod::kernel) {
+    // Biweight product kernel of half-width L: per axis the exact integral
+    // over each cell, C(b) - C(a) with C the kernel's cumulative
+    // distribution, C(s) = 1/2 + 15/16 (s - 2 s^3/3 + s^5/5), s = (t - x)/L
+    // clamped to [-1, 1]. With a reflection plane z0 the image particle at
+    // 2 z0 - x adds its integral and no cell below z0 takes part.
+    const double L = kernel_length_;
+    auto cdf = [L](double t, double centre) {
+      const double u = std::clamp((t - centre) / L, -1.0, 1.0), u2 = u * u;
+      return 0.5 + 15.0 / 16.0 * u * (1.0 - u2 * (2.0 / 3.0 - u2 / 5.0));
+    };
+    const double z0 = opt_.kernel_reflect_below_m;
+    const bool reflect = !std::isnan(z0);
+    const std::size_t cap_axis = static_cast<std::size_t>(std::llround(std::cbrt(static_cast<double>(stride_))));
+    int first[3], count[3];
+    std::vector<double> axis_w[3];
+    for (int d = 0; d < 3; ++d) {
+      double lo = x[d] - L, hi = x[d] + L;
+      const bool mirror = reflect && d == 2;
+      if (mirror) {  // the supports of the particle and its image above z0: the upper one's
+        const double top = std::max(x[d], 2.0 * z0 - x[d]);
+        lo = std::max(top - L, z0);
+        hi = top + L;
+      }
+      const int c0 = std::max(0, static_cast<int>(std::floor((lo - g.origin()[d]) / h)));
+      const int c1 = std::min(n[d] - 1, static_cast<int>(std::floor((hi - g.origin()[d]) / h)));
+      first[d] = c0;
+      count[d] = std::max(0, c1 - c0 + 1);
+      if (static_cast<std::size_t>(count[d]) > cap_axis)
+        throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " kernel spans " +
+                                 std::to_string(count[d]) + " cells along an axis, more than the stencil's " +
+                                 std::to_string(cap_axis) + " (a particle below the reflection plane?)");
+      axis_w[d].assign(count[d], 0.0);
+      for (int q = 0; q < count[d]; ++q) {
+        double a = g.origin()[d] + (c0 + q) * h, b = a + h;
+        if (mirror) {
+          if (b <= z0) continue;
+          a = std::max(a, z0);
+          const double xi = 2.0 * z0 - x[d];
+          axis_w[d][q] = (cdf(b, x[d]) - cdf(a, x[d])) + (cdf(b, xi) - cdf(a, xi));
+        } else {
+          axis_w[d][q] = cdf(b, x[d]) - cdf(a, x[d]);
+        }
+      }
+    }
+    for (int qk = 0; qk < count[2]; ++qk) {
+      if (!(axis_w[2][qk] > 0.0)) continue;
+      for (int qj = 0; qj < count[1]; ++qj) {
+        const double wjk = axis_w[2][qk] * axis_w[1][qj];
+        if (!(wjk > 0.0)) continue;
+        for (int qi = 0; qi < count[0]; ++qi) {
+          const double wt = wjk * axis_w[0][qi];
+          if (!(wt > 0.0)) continue;
+          const std::size_t cc = g.cell(first[0] + qi, first[1] + qj, first[2] + qk);
+          if (!open_[cc]) continue;
+          cells[m] = cc;
+          w[m] = wt * kappa[cc];
+          sum += w[m];
+          ++m;
+        }
+      }
+    }
   } else {
     const double sigma = opt_.gaussian_sigma_m > 0.0 ? opt_.gaussian_sigma_m : 0.5 * h;
     const double inv = 1.0 / (2.0 * sigma * sigma);
@@ -199,8 +272,19 @@ void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
 
 void VoidFractionMap::Build(const dem::ParticleArrays& p) {
   const std::size_t np = p.size();
-  cells_.resize(np * kMaxStencil);
-  weights_.resize(np * kMaxStencil);
+  if (opt_.method == MappingMethod::kernel) {
+    if (!(kernel_length_ > 0.0)) {
+      double dmax = 0.0;
+      for (double r : p.radius_m) dmax = std::max(dmax, 2.0 * r);
+      kernel_length_ = opt_.kernel_length_m > 0.0 ? opt_.kernel_length_m : 2.0 * dmax;
+      if (!(kernel_length_ > 0.0))
+        throw std::invalid_argument("void-fraction map: kernel mapping needs kernel_length_m > 0 or particles");
+    }
+    const std::size_t per_axis = static_cast<std::size_t>(std::floor(2.0 * kernel_length_ / grid_->dx())) + 2;
+    stride_ = std::max<std::size_t>(per_axis * per_axis * per_axis, 1);
+  }
+  cells_.resize(np * stride_);
+  weights_.resize(np * stride_);
   count_.assign(np, 0);
   radius_ = p.radius_m;
   // Stencils in parallel (independent per particle); the scatter is serial so
@@ -225,7 +309,7 @@ void VoidFractionMap::Build(const dem::ParticleArrays& p) {
   for (std::size_t i = 0; i < np; ++i) {
     const double v = dem::SphereVolume_m3(p.radius_m[i]);
     particle_volume_ += v;
-    for (int s = 0; s < count_[i]; ++s) solid_[cells_[i * kMaxStencil + s]] += weights_[i * kMaxStencil + s] * v;
+    for (int s = 0; s < count_[i]; ++s) solid_[cells_[i * stride_ + s]] += weights_[i * stride_ + s] * v;
   }
   const auto& kappa = grid_->cell_open_fraction();
   const double vc = grid_->cell_volume_m3();
@@ -253,13 +337,13 @@ double VoidFractionMap::mapped_solid_volume_m3() const {
 
 double VoidFractionMap::Interpolate(std::size_t i, const std::vector<double>& f) const {
   double v = 0.0;
-  for (int s = 0; s < count_[i]; ++s) v += weights_[i * kMaxStencil + s] * f[cells_[i * kMaxStencil + s]];
+  for (int s = 0; s < count_[i]; ++s) v += weights_[i * stride_ + s] * f[cells_[i * stride_ + s]];
   return v;
 }
 
 Eigen::Vector3d VoidFractionMap::Interpolate(std::size_t i, const std::vector<Eigen::Vector3d>& f) const {
   Eigen::Vector3d v = Eigen::Vector3d::Zero();
-  for (int s = 0; s < count_[i]; ++s) v += weights_[i * kMaxStencil + s] * f[cells_[i * kMaxStencil + s]];
+  for (int s = 0; s < count_[i]; ++s) v += weights_[i * stride_ + s] * f[cells_[i * stride_ + s]];
   return v;
 }
 

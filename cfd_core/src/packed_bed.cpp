@@ -190,9 +190,20 @@ bool FixedBedOptions::IsValid(std::string* error) const {
   if (!(particle_density_kg_m3 > 0.0)) return bad("particle_density_kg_m3", particle_density_kg_m3, "must be > 0");
   if (!(gas_density_kg_m3 > 0.0)) return bad("gas_density_kg_m3", gas_density_kg_m3, "must be > 0");
   if (!(gas_viscosity_pa_s > 0.0)) return bad("gas_viscosity_pa_s", gas_viscosity_pa_s, "must be > 0");
-  if (cell_size_m != 0.0 && !(cell_size_m >= 3.0 * particle_diameter_m * (1 - 1e-12)))
+  if (mapping == MappingMethod::kernel) {
+    if (cell_size_m != 0.0 && !(cell_size_m >= 0.5 * particle_diameter_m * (1 - 1e-12)))
+      return bad("cell_size_m", cell_size_m, "must be >= half a particle diameter (" + fmt(0.5 * particle_diameter_m) +
+                                                 " m) with the kernel mapping, or 0 for 3 diameters");
+    if (!(kernel_length_m >= 0.0) || !std::isfinite(kernel_length_m))
+      return bad("kernel_length_m", kernel_length_m, "must be finite and >= 0 (0: 2 particle diameters)");
+  } else if (cell_size_m != 0.0 && !(cell_size_m >= 3.0 * particle_diameter_m * (1 - 1e-12))) {
     return bad("cell_size_m", cell_size_m, "must be >= 3 particle diameters (" + fmt(3 * particle_diameter_m) +
                                                " m) for the void-fraction mapping, or 0 for exactly 3");
+  }
+  if (cut_faces != "open" && cut_faces != "closed") {
+    if (error) *error = "cut_faces = \"" + cut_faces + "\": must be open or closed";
+    return false;
+  }
   if (!(steady_tolerance > 0.0)) return bad("steady_tolerance", steady_tolerance, "must be > 0");
   if (max_gas_steps < 1) return bad("max_gas_steps", max_gas_steps, "must be >= 1");
   try {
@@ -219,13 +230,19 @@ std::vector<FixedBedResult> RunFixedBed(const FixedBedOptions& options, const st
     o.superficial_velocity_m_s = u;
     if (!o.IsValid(&err)) throw std::invalid_argument(err);
   }
+  PackedFixedBed bed = PackFixedBed(o);
+  return SolveFixedBed(bed, o, velocities);
+}
+
+PackedFixedBed PackFixedBed(const FixedBedOptions& o) {
+  std::string err;
+  if (!o.IsValid(&err)) throw std::invalid_argument(err);
   const double d = o.particle_diameter_m, radius = 0.5 * o.column_diameter_m;
-  const double dx_min = o.cell_size_m > 0.0 ? o.cell_size_m : 3.0 * d;
   const double area = std::numbers::pi * radius * radius;
   const double vp = std::numbers::pi * d * d * d / 6.0;
-  FixedBedResult res;
-  res.drag_law = o.drag_law;
-
+  PackedFixedBed bed;
+  bed.column_diameter_m = o.column_diameter_m;
+  bed.particle_diameter_m = d;
   // Pour onto a floor at z = 0 (a DEM wall only: the gas passes it).
   const double floor = 0.0;
   PackingOptions po;
@@ -235,16 +252,39 @@ std::vector<FixedBedResult> RunFixedBed(const FixedBedOptions& options, const st
   po.particle_diameter_m = d;
   po.particle_density_kg_m3 = o.particle_density_kg_m3;
   po.seed = o.seed;
-  auto t0 = Clock::now();
-  PackingReport pr;
+  const auto t0 = Clock::now();
   // The DEM wall is the gas vessel's cylinder (same radius, made by
   // MakeRevolutionWall), long enough for the pour lattice.
-  auto sys = PackCylinderBed(RevolutionProfile::cylinder(radius, floor, 1.0), po, &pr);
-  res.pack_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  for (auto& f : sys->particles().frozen) f = 1;
-  for (auto& v : sys->particles().velocity_m_s) v.setZero();
+  bed.system = PackCylinderBed(RevolutionProfile::cylinder(radius, floor, 1.0), po, &bed.packing);
+  bed.pack_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  for (auto& f : bed.system->particles().frozen) f = 1;
+  for (auto& v : bed.system->particles().velocity_m_s) v.setZero();
+  bed.voidage = MeasureBedVoidage(bed.system->particles(), radius, floor);
+  return bed;
+}
+
+std::vector<FixedBedResult> SolveFixedBed(PackedFixedBed& bed, const FixedBedOptions& options,
+                                          const std::vector<double>& velocities) {
+  if (velocities.empty()) throw std::invalid_argument("fixed bed: no superficial velocity given");
+  FixedBedOptions o = options;
+  std::string err;
+  for (double u : velocities) {
+    o.superficial_velocity_m_s = u;
+    if (!o.IsValid(&err)) throw std::invalid_argument(err);
+  }
+  if (!bed.system || bed.column_diameter_m != o.column_diameter_m || bed.particle_diameter_m != o.particle_diameter_m)
+    throw std::invalid_argument("fixed bed: the packing's column or particle diameter differs from the options'");
+  const double d = o.particle_diameter_m;
+  const double dx_min = o.cell_size_m > 0.0 ? o.cell_size_m : 3.0 * d;
+  const double area = std::numbers::pi * 0.25 * o.column_diameter_m * o.column_diameter_m;
+  const double floor = 0.0;
+  FixedBedResult res;
+  res.drag_law = o.drag_law;
+  res.pack_time_s = bed.pack_time_s;
+  dem::DemSystem* sys = bed.system.get();
+  const PackingReport& pr = bed.packing;
   res.particle_count = static_cast<int>(sys->particles().size());
-  const BedVoidage bv = MeasureBedVoidage(sys->particles(), radius, floor);
+  const BedVoidage& bv = bed.voidage;
   res.bed_voidage = bv.voidage;
   res.bed_height_m = bv.bed_height_m;
 
@@ -255,21 +295,36 @@ std::vector<FixedBedResult> RunFixedBed(const FixedBedOptions& options, const st
   const int n_bed = static_cast<int>(std::ceil(bv.bed_height_m / dx));
   res.cell_size_m = dx;
   res.cells_across = static_cast<int>(o.column_diameter_m / dx);
-  Grid grid = CylinderBedGrid(o.column_diameter_m, floor, pr.bed_top_m + 3.0 * dx, dx);
+  // Kernel mapping: the smoothed bed reaches L above its top; the grid and
+  // the upper section move up by whole layers to stay clear of it.
+  const bool kernel = o.mapping == MappingMethod::kernel;
+  const double kernel_l = kernel ? (o.kernel_length_m > 0.0 ? o.kernel_length_m : 2.0 * d) : 0.0;
+  const int extra = kernel ? static_cast<int>(std::ceil(kernel_l / dx)) : 0;
+  res.kernel_length_m = kernel_l;
+  Grid grid = CylinderBedGrid(o.column_diameter_m, floor, pr.bed_top_m + (3.0 + extra) * dx, dx);
   SolverOptions so;
   so.density_kg_m3 = o.gas_density_kg_m3;
   so.viscosity_pa_s = o.gas_viscosity_pa_s;
   so.inlet_velocity_m_s = velocities.front();
   so.cfl = 0.5;
   so.turbulence_model = o.turbulence_model;
+  so.cut_faces = o.cut_faces;
   FlowSolver solver(std::move(grid), so);
+  {
+    const int k_mid = 2 + std::max(0, n_bed / 2);  // a z-face layer inside the bed
+    res.open_area_fraction = solver.open_flow_area_z_m2(std::min(k_mid, solver.grid().nz())) / area;
+  }
   CouplingOptions co;
   co.drag_law = o.drag_law;
   co.mapping.method = o.mapping;
+  if (kernel) {
+    co.mapping.kernel_length_m = kernel_l;
+    co.mapping.kernel_reflect_below_m = floor;
+  }
   // Sections: the middle of the plenum's upper layer and one layer above the
   // bed's top (drag of the divided mapping stays within the bed's layers).
   res.section_low_m = floor - 0.5 * dx;
-  res.section_high_m = floor + (n_bed + 1.5) * dx;
+  res.section_high_m = floor + (n_bed + 1.5 + extra) * dx;
   co.drop_low_m = res.section_low_m;
   co.drop_high_m = res.section_high_m;
   CfdDemCoupling coupling(std::move(solver), *sys, co);
@@ -280,7 +335,7 @@ std::vector<FixedBedResult> RunFixedBed(const FixedBedOptions& options, const st
   for (double u : velocities) {
     FixedBedResult r = res;
     coupling.solver().set_inlet_velocity(u);
-    t0 = Clock::now();
+    const auto t0 = Clock::now();
     const SteadyReport st = coupling.SolveGasWithParticlesFixed(o.steady_tolerance, o.max_gas_steps);
     r.gas_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
     r.converged = st.converged;

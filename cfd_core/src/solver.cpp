@@ -131,6 +131,10 @@ bool SolverOptions::IsValid(std::string* error) const {
     return bad("inlet_turbulence_length_m", inlet_turbulence_length_m,
                "must be finite and >= 0 (0: 0.07 x inlet hydraulic diameter)");
   if (!(max_eddy_viscosity_ratio > 0.0)) return bad("max_eddy_viscosity_ratio", max_eddy_viscosity_ratio, "must be > 0");
+  if (cut_faces != "open" && cut_faces != "closed") {
+    if (error) *error = "solver options: cut_faces = \"" + cut_faces + "\"; must be \"open\" or \"closed\"";
+    return false;
+  }
   if (error) error->clear();
   return true;
 }
@@ -158,6 +162,7 @@ void FlowSolver::classify() {
   std::vector<char> open(g.cell_count());
   for (std::size_t c = 0; c < open.size(); ++c) open[c] = kappa[c] >= opt_.min_open_fraction;
   const int n[3] = {nx, ny, nz};
+  const bool closed_cut_faces = opt_.cut_faces == "closed";
 
   for (int pass = 0; pass < 4; ++pass) {
     for (int a = 0; a < 3; ++a) {
@@ -170,7 +175,12 @@ void FlowSolver::classify() {
           for (int i = 0; i < ni; ++i) {
             const std::size_t f = g.face(ax, i, j, k);
             if (!(ap[f] > 0.0)) continue;
-            if (!g.vessel().contains(g.face_centre(ax, i, j, k))) continue;
+            if (closed_cut_faces) {
+              // Before issue 13: a face whose centre lies outside the vessel is closed.
+              if (!g.vessel().contains(g.face_centre(ax, i, j, k))) continue;
+            } else if (ap[f] < opt_.min_open_fraction) {
+              continue;  // sliver faces count as wall, like sliver cells
+            }
             int idx[3] = {i, j, k};
             const int along = idx[a];
             int lo[3] = {i, j, k};
@@ -248,6 +258,13 @@ void FlowSolver::classify() {
           const std::size_t f = g.face(ax, i, j, k);
           if (type_[a][f] != FaceType::interior) continue;
           const Eigen::Vector3d pc = g.face_centre(ax, i, j, k);
+          // A cut face whose centre lies outside the vessel (open since issue
+          // 13): its velocity is the mean over the open part, whose centroid
+          // lies about half the open width (0.5 a h) from the wall, so the wall
+          // distance of such a node is floored there instead of at 0.02 h.
+          const double wall_floor =
+              g.vessel().contains(pc) ? kMinWallFraction * h
+                                      : std::max(kMinWallFraction * h, 0.5 * g.face_open_fraction(ax)[f] * h);
           for (int dir = 0; dir < 6; ++dir) {
             const int d = dir / 2, s = (dir % 2) ? 1 : -1;
             int q[3] = {i, j, k};
@@ -291,7 +308,7 @@ void FlowSolver::classify() {
                     wall_cos = std::abs(slope) / std::sqrt(1.0 + slope * slope);
                   }
                 }
-                nbr = {-1, std::clamp(t, kMinWallFraction * h, h), true, wall_cos};
+                nbr = {-1, std::clamp(t, wall_floor, h), true, wall_cos};
               }
             }
             nb_[a][f][dir] = nbr;
@@ -958,6 +975,19 @@ double FlowSolver::volume_flow_rate(int kf) const {
       q += face_eps(Axis::z, f, i, j, kf) * ap[f] * g.dx() * g.dx() * vel_[2][f];
     }
   return q;
+}
+
+double FlowSolver::open_flow_area_z_m2(int kf) const {
+  const Grid& g = grid_;
+  if (kf < 0 || kf > g.nz()) throw std::out_of_range("flow solver: z-face layer k = " + std::to_string(kf));
+  const auto& ap = g.face_open_fraction(Axis::z);
+  double a = 0.0;
+  for (int j = 0; j < g.ny(); ++j)
+    for (int i = 0; i < g.nx(); ++i) {
+      const std::size_t f = g.face(Axis::z, i, j, kf);
+      if (type_[2][f] != FaceType::blocked) a += ap[f];
+    }
+  return a * g.dx() * g.dx();
 }
 
 std::pair<double, double> FlowSolver::divergence() const {

@@ -43,6 +43,7 @@ struct VesselGciOptions {
   double gas_viscosity_pa_s = 1.81e-5;
   std::string pressure_solver = "amg_cg";
   std::string turbulence_model = "laminar";
+  std::string cut_faces = "closed";  // cfd::SolverOptions::cut_faces: closed (default) | open (issue 13)
   double pressure_tolerance = 1e-6;
   double pick_tolerance = 0.05;
   std::function<void(const std::string&)> log;  // progress lines (optional)
@@ -60,6 +61,10 @@ struct VesselGridRun {
   double standard_error_pa = 0;  // from 10 block means
   double drift_pa = 0;           // second half mean - first half mean
   double wall_time_s = 0;
+  // Open z-face area over the exact circle pi r(z)^2 at the z-face layer of
+  // the narrowest section (the Venturi throat), and that layer's radius.
+  double throat_open_fraction = 0;
+  double throat_radius_m = 0;
 };
 
 struct VesselGciResult {

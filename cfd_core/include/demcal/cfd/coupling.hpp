@@ -66,14 +66,37 @@ namespace demcal::cfd {
 // particle diameters: the mapping smooths over about one cell, and with
 // smaller cells single particles make eps jump between 0.3 and 1.
 // All three: weights of closed cells are dropped and the rest renormalised.
-enum class MappingMethod { divided, trilinear, gaussian };
-// "divided", "trilinear" or "gaussian"; throws std::invalid_argument.
+// kernel (issue 13): a smoothing kernel of its own length L
+//   (kernel_length_m), independent of the cell: the product over the axes of
+//   the 1-D biweight K(s) = 15/(16 L) (1 - (s/L)^2)^2, |s| < L (standard
+//   deviation L/sqrt(7) per axis). A particle's weight in a cell is the
+//   kernel's exact integral over the cell (closed-form antiderivative per
+//   axis), times the cell's open fraction kappa for cut cells (the kernel
+//   taken as uniform across one cell's open part), normalised to sum 1 over
+//   the open cells. So the mapped solid volume is conserved to round-off,
+//   and away from walls the mapped field is the cell average of one
+//   continuous field sum_p V_p K(x - x_p) whatever the cell: refining the
+//   grid changes the field's sampling, not the field (the grid independence
+//   that Lethe's quadrature-centred method with its L2 smoothing length
+//   gives; Geitani, Golshan & Blais 2023, Ind. Eng. Chem. Res. 62, 5394,
+//   cited from memory). Cells may be smaller than a particle. Optional
+//   reflection plane (kernel_reflect_below_m): kernel mass below it is
+//   mirrored above it (method of images: the smoothed field does not leak
+//   through a distributor plane the gas crosses but the particles do not).
+enum class MappingMethod { divided, trilinear, gaussian, kernel };
+// "divided", "trilinear", "gaussian" or "kernel"; throws std::invalid_argument.
 MappingMethod ParseMappingMethod(std::string_view name);
 std::string_view ToString(MappingMethod m);
 
 struct MappingOptions {
   MappingMethod method = MappingMethod::trilinear;
   double gaussian_sigma_m = 0.0;    // 0: half a cell
+  // kernel mapping: half-width L of the biweight kernel [m]; 0: 2 x the
+  // largest particle diameter of the first Build.
+  double kernel_length_m = 0.0;
+  // kernel mapping: a horizontal plane (z [m]) the kernel is reflected at,
+  // e.g. a fixed bed's floor; NaN: none.
+  double kernel_reflect_below_m = std::numeric_limits<double>::quiet_NaN();
   // Clamp rule: eps below this (under-resolved clusters, tiny cut cells) is
   // raised to it. 0.3 lies below random close packing (0.36) so a resolved
   // packed bed is never clamped.
@@ -89,7 +112,7 @@ struct MappingOptions {
 
 class VoidFractionMap {
  public:
-  static constexpr int kMaxStencil = 27;
+  static constexpr int kMaxStencil = 27;  // divided, trilinear, gaussian (kernel: stencil_capacity())
   // `open[c]` says whether cell c takes part (the solver's pressure cells).
   VoidFractionMap(const Grid& grid, std::vector<char> open, MappingOptions options);
 
@@ -107,8 +130,10 @@ class VoidFractionMap {
 
   // Stencil of particle i: cells and weights (sum 1).
   int stencil_size(std::size_t i) const { return count_[i]; }
-  const std::size_t* stencil_cells(std::size_t i) const { return &cells_[i * kMaxStencil]; }
-  const double* stencil_weights(std::size_t i) const { return &weights_[i * kMaxStencil]; }
+  const std::size_t* stencil_cells(std::size_t i) const { return &cells_[i * stride_]; }
+  const double* stencil_weights(std::size_t i) const { return &weights_[i * stride_]; }
+  int stencil_capacity() const { return static_cast<int>(stride_); }
+  double kernel_length_m() const { return kernel_length_; }
   // sum_c w_ic f_c for a cell-centred field.
   double Interpolate(std::size_t i, const std::vector<double>& f) const;
   Eigen::Vector3d Interpolate(std::size_t i, const std::vector<Eigen::Vector3d>& f) const;
@@ -124,6 +149,8 @@ class VoidFractionMap {
   std::vector<double> weights_;
   std::vector<int> count_;
   std::vector<double> radius_;
+  std::size_t stride_ = kMaxStencil;  // stencil slots per particle
+  double kernel_length_ = 0.0;       // kernel mapping: L in use
   std::vector<double> solid_, eps_;
   double particle_volume_ = 0.0;
   int clamped_ = 0;

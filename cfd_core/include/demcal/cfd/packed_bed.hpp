@@ -123,7 +123,11 @@ struct FixedBedOptions {
   std::string drag_law = "gidaspow";
   MappingMethod mapping = MappingMethod::trilinear;
   std::string turbulence_model = "laminar";  // SolverOptions::turbulence_model: laminar | k_epsilon
-  double cell_size_m = 0.0;              // 0: 3 particle diameters; must be >= 3 d
+  double cell_size_m = 0.0;              // 0: 3 particle diameters; must be >= 3 d (kernel mapping: >= d / 2)
+  // kernel mapping only: half-width of the smoothing kernel [m] (0: 2 d);
+  // the kernel is reflected at the bed's floor.
+  double kernel_length_m = 0.0;
+  std::string cut_faces = "closed";      // SolverOptions::cut_faces: closed (default) | open (issue 13)
   std::uint32_t seed = 2026;
   double steady_tolerance = 1e-6;
   int max_gas_steps = 5000;
@@ -143,6 +147,10 @@ struct FixedBedResult {
   double section_low_m = 0.0, section_high_m = 0.0;
   double cell_size_m = 0.0;
   int cells_across = 0;            // column diameter / cell size, rounded down
+  double kernel_length_m = 0.0;    // kernel mapping: the L used (0 otherwise)
+  // Open z-face area of the middle bed layer over the column's cross-section
+  // (1 with open cut faces up to the sliver faces; < 1 with closed ones).
+  double open_area_fraction = 0.0;
   int particle_count = 0;
   int clamped_cells = 0;
   double mapped_solid_volume_relative_error = 0.0;
@@ -162,5 +170,21 @@ FixedBedResult RunFixedBed(const FixedBedOptions& options);
 // superficial_velocity_m_s is ignored. Fields (if asked) are written once per
 // velocity into the same series.
 std::vector<FixedBedResult> RunFixedBed(const FixedBedOptions& options, const std::vector<double>& velocities_m_s);
+
+// The two halves of RunFixedBed, so that one packing serves several grids,
+// mappings or solver options (bench/fixed_bed_table.cpp): PackFixedBed pours
+// and freezes the bed of `options` (column, height, particles, seed);
+// SolveFixedBed solves the gas through it with `options`' gas, grid and
+// mapping (its column, particle and seed fields must be the packing's).
+struct PackedFixedBed {
+  std::unique_ptr<dem::DemSystem> system;
+  PackingReport packing;
+  BedVoidage voidage;
+  double pack_time_s = 0.0;
+  double column_diameter_m = 0.0, particle_diameter_m = 0.0;
+};
+PackedFixedBed PackFixedBed(const FixedBedOptions& options);
+std::vector<FixedBedResult> SolveFixedBed(PackedFixedBed& bed, const FixedBedOptions& options,
+                                          const std::vector<double>& velocities_m_s);
 
 }  // namespace demcal::cfd

@@ -18,7 +18,11 @@
 // the no-slip wall enters the viscous term through the distance from the
 // velocity node to the wall along each grid line (Shortley-Weller), and cells
 // with open fraction below `min_open_fraction` are solid. A face carries
-// velocity only if its centre lies inside the vessel and both cells are open.
+// velocity only if both cells are open and, with `cut_faces = "closed"` (the
+// default), its centre lies inside the vessel; with `cut_faces = "open"`
+// (issue 13) every face of aperture >= `min_open_fraction` passes the volume
+// flux eps_f a_f dx^2 u_f through its open part, u_f the mean velocity over
+// that part (the FAVOR porosity method, Hirt & Sicilian 1985).
 // Time stepping: Chorin projection. The predictor treats convection (first
 // order upwind) and the off-diagonal viscous terms explicitly and the viscous
 // diagonal and the drag beta implicitly (unconditionally stable in the wall
@@ -91,7 +95,15 @@ struct SolverOptions {
   double cfl = 0.5;                 // dt <= cfl dx / max(|u|+|v|+|w|)
   double viscous_number = 0.5;      // dt <= viscous_number rho dx^2 / (6 mu)
   double max_time_step_s = std::numeric_limits<double>::infinity();
-  double min_open_fraction = 1e-3;  // cells below are solid
+  double min_open_fraction = 1e-3;  // cells (and, cut_faces = "open", faces) below are solid
+  // Cut faces (faces the vessel wall crosses): "closed" (default, the method
+  // so far: a face whose centre lies outside the vessel is closed) or "open"
+  // (issue 13: every face of aperture >= min_open_fraction between two open
+  // cells carries its open area's flux, FAVOR-style). "open" is not the
+  // default yet: in a packed bed it opens the near-wall cut cells, whose
+  // voidage is the loose wall layer's, as a bypass with no wall friction
+  // (the fixed bed's drop falls 25-31 % below Ergun; docs/cfd.md).
+  std::string cut_faces = "closed";
   double pressure_tolerance = 1e-10;  // CG relative residual
   int pressure_max_iterations = 5000;
   // Pressure solver: "ic_cg" (default: Eigen ConjugateGradient with
@@ -242,6 +254,9 @@ class FlowSolver {
   double pressure_drop(double z_low_m, double z_high_m) const;
   // Volume flow of the gas through z-face layer k: sum eps a dx^2 w [m3/s].
   double volume_flow_rate(int k_face) const;
+  // Open flow area [m2] of z-face layer k_face: sum of a_f dx^2 over the
+  // faces that carry flow (all cut faces with cut_faces = "open").
+  double open_flow_area_z_m2(int k_face) const;
   // Divergence measures of the current velocity (see StepReport).
   std::pair<double, double> divergence() const;
 
