@@ -21,6 +21,8 @@ bad small_cells cell_size_m --column-diameter-m 0.03 --bed-height-m 0.03 --super
 bad unknown_drag stokes --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --drag stokes
 bad unknown_mapping nearest --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --mapping nearest
 bad missing_option bed-height --column-diameter-m 0.03 --superficial-velocity-m-s 0.3
+bad cut_faces cut_faces --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --cut-faces half
+bad kernel_cells cell_size_m --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --mapping kernel --cell-size-m 0.001
 
 "$DEMCAL" fixed-bed --column-diameter-m 0.03 --bed-height-m 0.05 --superficial-velocity-m-s 0.4 --json \
   --fields "$TMP/fields" > "$TMP/out.json" 2>"$TMP/err"
