@@ -176,7 +176,7 @@ void FlowSolver::classify() {
             const std::size_t f = g.face(ax, i, j, k);
             if (!(ap[f] > 0.0)) continue;
             if (closed_cut_faces) {
-              // Before issue 13: a face whose centre lies outside the vessel is closed.
+              // closed (default): a face whose centre lies outside the vessel carries no flow.
               if (!g.vessel().contains(g.face_centre(ax, i, j, k))) continue;
             } else if (ap[f] < opt_.min_open_fraction) {
               continue;  // sliver faces count as wall, like sliver cells
@@ -258,8 +258,8 @@ void FlowSolver::classify() {
           const std::size_t f = g.face(ax, i, j, k);
           if (type_[a][f] != FaceType::interior) continue;
           const Eigen::Vector3d pc = g.face_centre(ax, i, j, k);
-          // A cut face whose centre lies outside the vessel (open since issue
-          // 13): its velocity is the mean over the open part, whose centroid
+          // A cut face whose centre lies outside the vessel (cut_faces =
+          // "open" only): its velocity is the mean over the open part, whose centroid
           // lies about half the open width (0.5 a h) from the wall, so the wall
           // distance of such a node is floored there instead of at 0.02 h.
           const double wall_floor =
