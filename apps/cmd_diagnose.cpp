@@ -72,13 +72,16 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--folds", a->folds, "cross-validation folds (default 5; fold of row i = i mod folds)");
   sub->add_option("--slide-threshold-m", a->slide_threshold_m,
                   "inclined plane: onset when the body has slipped this far on the plate (m, default 0.5e-3); set it to how the lab detects motion");
-  sub->add_option("--dem-verify-rows", a->dem_verify_rows,
-                  "re-simulate the named model and the baseline with the full DEM on this many held-out rows (those "
-                  "carrying most of the surrogate's gain) before naming a cause (default 16; 0: off)");
+  CLI::Option* dem_verify_opt = sub->add_option(
+      "--dem-verify-rows", a->dem_verify_rows,
+      "re-simulate the named model and the baseline with the full DEM on this many held-out rows (those carrying "
+      "most of the surrogate's gain) before naming a cause (default 16 on the drop and the incline, off on the "
+      "launch ramp, whose DEM distance jitters by 2-4 % on a V-groove; giving N turns it on for any test; 0: off)");
   sub->add_flag("--no-plots", a->no_plots, "do not call scripts/plot_residuals.py");
   sub->add_flag("--no-dem-check", a->no_dem_check, "skip the full-DEM re-simulation of the fitted models");
-  sub->callback([&runner, &common, a] {
-    runner = [&common, a] {
+  sub->callback([&runner, &common, a, dem_verify_opt] {
+    const bool dem_verify_given = dem_verify_opt->count() > 0;
+    runner = [&common, a, dem_verify_given] {
       using namespace demcal::calib;
       const BenchTest test = ParseBenchTest(a->test);
       const std::string base_path = a->params.empty() ? DefaultBaseParameterSetPath() : a->params;
@@ -113,7 +116,10 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
       const DiagnosisSurrogate sur(d, base, so);
       std::fprintf(stderr, "demcal diagnose: %s, %zu rows; surrogate from %d DEM runs (%.1f s)\n",
                    std::string(ToString(test)).c_str(), d.RowCount(), sur.simulations(), sur.build_time_s());
-      if (a->dem_verify_rows > 0) o.dem_verifier = DemExtendedPredictor(so.virtual_options);
+      // The DEM check: on by default where DemCheckByDefault says so; an
+      // explicit --dem-verify-rows N > 0 turns it on for any test, 0 off.
+      const bool verify = a->dem_verify_rows > 0 && (dem_verify_given || calib::DemCheckByDefault(test));
+      if (verify) o.dem_verifier = DemExtendedPredictor(so.virtual_options);
       const Diagnosis dg = Diagnose(d, base, sur.Predictor(), o);
       nlohmann::json j = nlohmann::json::parse(DiagnosisToJson(dg, d));
       j["params"] = base_path;

@@ -1231,4 +1231,6 @@ std::string ResidualCsv(const Diagnosis& d, const Dataset& ds) {
   return os.str();
 }
 
+bool DemCheckByDefault(BenchTest test) { return test != BenchTest::launch_ramp; }
+
 }  // namespace demcal::calib

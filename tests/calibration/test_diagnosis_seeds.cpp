@@ -13,7 +13,8 @@
 // which are DEM runs at those very rows, so the surrogate's accuracy is the
 // same on every drawn design). Like the CLI, it checks a named cause with the
 // full DEM on the held-out rows (DiagnoseOptions::dem_verifier) before
-// naming it. Results are appended to DEMCAL_BINARY_DIR/diagnosis_confusion.csv
+// naming it, on the drop and the incline; not on the launch ramp, where the
+// CLI does not either by default (DemCheckByDefault, docs/diagnosis.md). Results are appended to DEMCAL_BINARY_DIR/diagnosis_confusion.csv
 // for scripts/diagnosis_confusion.sh.
 //
 // Rates stated before the runs (k of 10 seeds; issue 14, "harder tests"):
@@ -203,7 +204,7 @@ Diagnosis DiagnoseSeed(BenchTest t, const std::vector<double>& truth, unsigned s
   const std::vector<std::size_t> idx = DrawDesign(t, seed);
   const Dataset d = Noisy(b.pool, idx, truth, seed);
   DiagnoseOptions o;
-  o.dem_verifier = DemExtendedPredictor();
+  if (DemCheckByDefault(t)) o.dem_verifier = DemExtendedPredictor();
   const Diagnosis dg = Diagnose(d, CliStart(t, d, b.truth), OnDesign(b.surrogate->Predictor(), &b.pool, idx), o);
   if (data) *data = d;
   return dg;

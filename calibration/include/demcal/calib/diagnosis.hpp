@@ -164,11 +164,23 @@ struct DiagnoseOptions {
   // no cause is named and a "surrogate_structure" finding says so.
   ExtendedPredictor dem_verifier;
   int dem_verify_rows = 16;
+  // (demcal diagnose sets dem_verifier by default where DemCheckByDefault(test).)
   double dem_verify_min_gain_fraction = 0.5;
   LeastSquaresOptions solver{.optimizer = Optimizer::ceres, .relative_step = 1e-3, .max_iterations = 30,
                              .threads = 1, .compute_uncertainty = true};
+
   bool IsValid(std::string* error) const;
 };
+
+// Whether `demcal diagnose` checks a named cause with the full DEM by
+// default: on the drop and the incline, yes; on the launch ramp, no. The
+// ramp's DEM distance on the V-groove jumps by 2-4 % between coefficient
+// values 0.2 % apart (measured, docs/calibration.md), as much as the gains
+// the check would confirm: in the acceptance test (10 seeds, drawn designs)
+// the check rejected 8 of 9 true viscous-rolling and 6 of 10 true
+// joint-loss causes that the surrogate had named. `--dem-verify-rows N`
+// turns it on for the ramp.
+bool DemCheckByDefault(BenchTest test);
 
 ModelFit FitModel(const Dataset& dataset, const ParameterSet& base, const std::vector<std::string>& mechanisms,
                   const ExtendedPredictor& predictor, const DiagnoseOptions& options,
