@@ -120,6 +120,15 @@ std::string MaterialBlock(const ParameterSet& set, const LiggghtsPairCoefficient
           ? "fix coefficientRollingFriction all property/global coefficientRollingFriction peratomtypepair 2 "
             "${mu_r_pp} ${mu_r_pw} ${mu_r_pw} ${mu_r_pw}\n"
           : PropertyMatrix("coefficientRollingFriction", pp.rolling_friction, pw.rolling_friction);
+  // The lines after the coefficients, the same for every normal model.
+  auto pair_lines = [&]() {
+    o << rolling_line;
+    if (set.contact.rolling_model == "C")
+      o << PropertyMatrix("coefficientRollingViscousDamping", kEpsdDampingRatio, kEpsdDampingRatio);
+    o << "pair_style gran " << ModelLine(set) << " " << ModelSettings(set) << "\n"
+      << "pair_coeff * *\n";
+    return o.str();
+  };
   if (IsHertz(set)) {
     o << "# Contact model (docs/export.md): demcal Hertz with Tsuji damping + Cundall-Strack + rolling model "
       << set.contact.rolling_model << ".\n"
@@ -132,12 +141,8 @@ std::string MaterialBlock(const ParameterSet& set, const LiggghtsPairCoefficient
     o << PropertyVector("youngsModulus", pp.young_modulus_pa, pw.young_modulus_pa)
       << PropertyVector("poissonsRatio", pp.poisson_ratio, pw.poisson_ratio)
       << PropertyMatrix("coefficientRestitution", pp.liggghts_restitution, pw.liggghts_restitution)
-      << PropertyMatrix("coefficientFriction", pp.static_friction, pw.static_friction) << rolling_line;
-    if (set.contact.rolling_model == "C")
-      o << PropertyMatrix("coefficientRollingViscousDamping", kEpsdDampingRatio, kEpsdDampingRatio);
-    o << "pair_style gran " << ModelLine(set) << " " << ModelSettings(set) << "\n"
-      << "pair_coeff * *\n";
-    return o.str();
+      << PropertyMatrix("coefficientFriction", pp.static_friction, pw.static_friction);
+    return pair_lines();
   }
   o << "# Contact model (docs/export.md): demcal linear spring-dashpot + Cundall-Strack + rolling model "
     << set.contact.rolling_model << ".\n"
@@ -149,12 +154,8 @@ std::string MaterialBlock(const ParameterSet& set, const LiggghtsPairCoefficient
   o << PropertyMatrix("kn", pp.kn_n_m, pw.kn_n_m) << PropertyMatrix("kt", pp.kt_n_m, pw.kt_n_m)
     << PropertyMatrix("gamman_abs", pp.gamman_abs_kg_s, pw.gamman_abs_kg_s)
     << PropertyMatrix("gammat_abs", pp.gammat_abs_kg_s, pw.gammat_abs_kg_s)
-    << PropertyMatrix("coefficientFriction", pp.static_friction, pw.static_friction) << rolling_line;
-  if (set.contact.rolling_model == "C")
-    o << PropertyMatrix("coefficientRollingViscousDamping", kEpsdDampingRatio, kEpsdDampingRatio);
-  o << "pair_style gran " << ModelLine(set) << " " << ModelSettings(set) << "\n"
-    << "pair_coeff * *\n";
-  return o.str();
+    << PropertyMatrix("coefficientFriction", pp.static_friction, pw.static_friction);
+  return pair_lines();
 }
 
 std::string Header(const ParameterSet& set, const std::string& what, const std::vector<std::string>& notes) {

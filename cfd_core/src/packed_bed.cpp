@@ -221,16 +221,22 @@ bool FixedBedOptions::IsValid(std::string* error) const {
   return true;
 }
 
-FixedBedResult RunFixedBed(const FixedBedOptions& o) { return RunFixedBed(o, {o.superficial_velocity_m_s}).front(); }
-
-std::vector<FixedBedResult> RunFixedBed(const FixedBedOptions& options, const std::vector<double>& velocities) {
+// The options checked at every requested velocity (before the pour, so a bad
+// input costs nothing); o.superficial_velocity_m_s is left at the last one.
+static void ValidateAtEachVelocity(FixedBedOptions& o, const std::vector<double>& velocities) {
   if (velocities.empty()) throw std::invalid_argument("fixed bed: no superficial velocity given");
-  FixedBedOptions o = options;
   std::string err;
   for (double u : velocities) {
     o.superficial_velocity_m_s = u;
     if (!o.IsValid(&err)) throw std::invalid_argument(err);
   }
+}
+
+FixedBedResult RunFixedBed(const FixedBedOptions& o) { return RunFixedBed(o, {o.superficial_velocity_m_s}).front(); }
+
+std::vector<FixedBedResult> RunFixedBed(const FixedBedOptions& options, const std::vector<double>& velocities) {
+  FixedBedOptions o = options;
+  ValidateAtEachVelocity(o, velocities);
   PackedFixedBed bed = PackFixedBed(o);
   return SolveFixedBed(bed, o, velocities);
 }
@@ -266,13 +272,8 @@ PackedFixedBed PackFixedBed(const FixedBedOptions& o) {
 
 std::vector<FixedBedResult> SolveFixedBed(PackedFixedBed& bed, const FixedBedOptions& options,
                                           const std::vector<double>& velocities) {
-  if (velocities.empty()) throw std::invalid_argument("fixed bed: no superficial velocity given");
   FixedBedOptions o = options;
-  std::string err;
-  for (double u : velocities) {
-    o.superficial_velocity_m_s = u;
-    if (!o.IsValid(&err)) throw std::invalid_argument(err);
-  }
+  ValidateAtEachVelocity(o, velocities);
   if (!bed.system || bed.column_diameter_m != o.column_diameter_m || bed.particle_diameter_m != o.particle_diameter_m)
     throw std::invalid_argument("fixed bed: the packing's column or particle diameter differs from the options'");
   const double d = o.particle_diameter_m;
