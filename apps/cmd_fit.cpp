@@ -15,18 +15,18 @@ namespace {
 nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 }  // namespace
 
-void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
-  struct Args {
-    std::string test, data, params, optimizer = "ceres", out, loss = "squared", surrogate = "automatic";
-    double loss_scale = 0, outlier_threshold = 3.5;
-    int bootstrap = 0;
-    unsigned seed = 1;
-    bool air = false;
-    double slide_threshold_m = 0.5e-3;
-    double rel_step = 0;
-  };
-  auto a = std::make_shared<Args>();
-  CLI::App* sub = app.add_subcommand("fit", "fit contact coefficients to bench data with the DEM virtual tests");
+namespace {
+struct FitArgs {
+  std::string test, data, params, optimizer = "ceres", out, loss = "squared", surrogate = "automatic";
+  double loss_scale = 0, outlier_threshold = 3.5;
+  int bootstrap = 0;
+  unsigned seed = 1;
+  bool air = false;
+  double slide_threshold_m = 0.5e-3;
+  double rel_step = 0;
+};
+
+void AddFitOptions(CLI::App* sub, FitArgs* a) {
   sub->add_option("--test", a->test, "free_fall | inclined_plane | launch_ramp")->required();
   sub->add_option("--data", a->data, "data CSV (or folder) with the measured column")->required();
   sub->add_option("--params", a->params,
@@ -49,149 +49,188 @@ void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--outlier-threshold", a->outlier_threshold,
                   "report rows whose |residual| / (1.4826 MAD) exceeds this (default 3.5)");
   sub->add_option("--out", a->out, "write the fitted parameter set (TOML, with [std]) here");
-  sub->callback([&runner, &common, a] {
-    runner = [&common, a] {
-      using namespace demcal::calib;
-      const BenchTest test = ParseBenchTest(a->test);
-      const Optimizer opt = ParseOptimizer(a->optimizer);
-      const FitOptions::Surrogate surrogate = ParseFitSurrogate(a->surrogate);
-      const std::string base_path = a->params.empty() ? DefaultBaseParameterSetPath() : a->params;
-      const ParameterSet base = LoadParameterSet(base_path);
-      const Dataset d = LoadDataset(test, a->data);
-      if (a->bootstrap < 0) throw InputError::Key("", 0, "bootstrap", std::to_string(a->bootstrap), "must be >= 0");
-      FitOptions o;
-      o.solver.optimizer = opt;
-      o.solver.bootstrap_samples = a->bootstrap;
-      o.solver.bootstrap_seed = a->seed;
-      o.solver.relative_step = a->rel_step;
-      o.virtual_options.air = a->air;
-      o.virtual_options.slide_threshold_m = a->slide_threshold_m;
-      o.solver.loss = ParseLoss(a->loss);
-      o.solver.loss_scale = a->loss_scale;
-      if (!(a->loss_scale >= 0))
-        throw InputError::Key("", 0, "loss-scale", FormatNumberForMessage(a->loss_scale), "must be >= 0");
-      if (!(a->outlier_threshold > 0))
-        throw InputError::Key("", 0, "outlier-threshold", FormatNumberForMessage(a->outlier_threshold), "must be > 0");
-      o.outlier_threshold = a->outlier_threshold;
-      o.surrogate = surrogate;
-      std::string err;
-      if (!o.IsValid(&err)) throw InputError::Key("", 0, "fit", "", err);
-      for (const auto& s : d.defaulted) std::fprintf(stderr, "demcal fit: defaulted %s\n", s.c_str());
-      // SIGINT/SIGTERM: the fit stops simulating at once. Cut short in the
-      // fit itself, nothing is written (no half-fitted set); cut short in
-      // the bootstrap, the fit is written with the interval of the refits
-      // done so far. Both exit 128 + signal.
-      InstallStopHandlers();
-      const FitResult r = FitDataset(d, base, o);
-      if (r.interrupted) {
-        std::fprintf(stderr,
-                     "demcal fit: interrupted by signal %d during the fit after %ld simulations: nothing written "
-                     "(rerun to fit)\n",
-                     dem::StopSignal(), r.evaluations);
-        EmitJson(common, {{"test", std::string(ToString(test))}, {"complete", false},
-                          {"interrupted_by_signal", dem::StopSignal()}, {"simulations", r.evaluations}});
-        return InterruptedExitCode();
-      }
-      std::fprintf(stderr, "demcal fit: %s, %s, model %s, base '%s' (%s), %d rows, %ld simulations (%ld failed), %.1f s\n",
-                   std::string(ToString(test)).c_str(), std::string(ToString(opt)).c_str(), r.model.c_str(),
-                   base.name.c_str(), base_path.c_str(), r.n, r.evaluations, r.failed_evaluations, r.wall_time_s);
-      std::fprintf(stderr, "  %s\n", r.termination.c_str());
-      nlohmann::json params = nlohmann::json::object(), stdj = nlohmann::json::object(), ci = nlohmann::json::object(),
-                     closed = nlohmann::json::object(), boot = nlohmann::json::object();
-      for (const auto& c : r.coefficients) {
-        const std::string p(ToString(c.pair));
-        params[p][c.coefficient] = c.value;
-        stdj[p][c.coefficient] = Num(c.std_error);
-        ci[p][c.coefficient] = {Num(c.ci_low), Num(c.ci_high)};
-        closed[p][c.coefficient] = {{"value", c.closed_form},
+}
+
+calib::FitOptions MakeFitOptions(const FitArgs& a) {
+  using namespace demcal::calib;
+  if (a.bootstrap < 0) throw InputError::Key("", 0, "bootstrap", std::to_string(a.bootstrap), "must be >= 0");
+  FitOptions o;
+  o.solver.optimizer = ParseOptimizer(a.optimizer);
+  o.solver.bootstrap_samples = a.bootstrap;
+  o.solver.bootstrap_seed = a.seed;
+  o.solver.relative_step = a.rel_step;
+  o.virtual_options.air = a.air;
+  o.virtual_options.slide_threshold_m = a.slide_threshold_m;
+  o.solver.loss = ParseLoss(a.loss);
+  o.solver.loss_scale = a.loss_scale;
+  if (!(a.loss_scale >= 0))
+    throw InputError::Key("", 0, "loss-scale", FormatNumberForMessage(a.loss_scale), "must be >= 0");
+  if (!(a.outlier_threshold > 0))
+    throw InputError::Key("", 0, "outlier-threshold", FormatNumberForMessage(a.outlier_threshold), "must be > 0");
+  o.outlier_threshold = a.outlier_threshold;
+  o.surrogate = ParseFitSurrogate(a.surrogate);
+  std::string err;
+  if (!o.IsValid(&err)) throw InputError::Key("", 0, "fit", "", err);
+  return o;
+}
+
+// The fitted coefficients (human lines) and their JSON blocks.
+struct CoefficientJson {
+  nlohmann::json params = nlohmann::json::object(), std = nlohmann::json::object(), ci = nlohmann::json::object(),
+                 closed = nlohmann::json::object(), boot = nlohmann::json::object();
+};
+
+CoefficientJson ReportCoefficients(const calib::FitResult& r) {
+  CoefficientJson out;
+  for (const auto& c : r.coefficients) {
+    const std::string p(calib::ToString(c.pair));
+    out.params[p][c.coefficient] = c.value;
+    out.std[p][c.coefficient] = Num(c.std_error);
+    out.ci[p][c.coefficient] = {Num(c.ci_low), Num(c.ci_high)};
+    out.closed[p][c.coefficient] = {{"value", c.closed_form},
                                     {"difference", c.difference},
                                     {"relative_difference", c.relative_difference}};
-        if (c.has_bootstrap) boot[p][c.coefficient] = {Num(c.bootstrap_low), Num(c.bootstrap_high)};
-        std::fprintf(stderr, "  %s.%s = %.6g +- %.2g (95 %% CI [%.6g, %.6g]; %zu rows)", p.c_str(), c.coefficient.c_str(),
-                     c.value, c.std_error, c.ci_low, c.ci_high, c.rows);
-        if (c.has_bootstrap) std::fprintf(stderr, "; bootstrap 95 %% [%.6g, %.6g]", c.bootstrap_low, c.bootstrap_high);
-        std::fprintf(stderr, "\n    closed form %.6g: simulation-based value differs by %+.4g (%+.2f %%)\n", c.closed_form,
-                     c.difference, 100.0 * c.relative_difference);
-      }
-      const std::string unit(d.Unit());
-      std::fprintf(stderr, "  rmse %.4g %s (relative %.2f %%), loss %s\n", r.rmse, unit.c_str(), 100.0 * r.relative_rmse,
-                   std::string(ToString(r.loss)).c_str());
-      auto row_json = [&](std::size_t i) {
-        nlohmann::json j = {{"row", i + 1},
-                            {"line", RowSourceLine(d, i)},
-                            {"pair", std::string(ToString(RowPair(d, i)))},
-                            {"measured", r.measured[i]},
-                            {"predicted", Num(r.predicted[i])},
-                            {"residual", Num(r.residual[i])},
-                            {"standardized_residual", Num(r.standardized_residual[i])}};
-        if (test == BenchTest::free_fall && d.bounce_train) {
-          j["bounce"] = d.free_fall[i].bounce;
-          j["trial"] = d.free_fall[i].trial.value_or(0);
-        }
-        return j;
-      };
-      nlohmann::json rows = nlohmann::json::array(), outliers = nlohmann::json::array();
-      for (std::size_t i = 0; i < r.measured.size(); ++i) rows.push_back(row_json(i));
-      std::fprintf(stderr, "  outliers (|residual| > %.3g x robust scale %.3g): %zu\n", r.outlier_threshold, r.robust_scale,
-                   r.outliers.size());
-      for (const auto& ol : r.outliers) {
-        outliers.push_back(row_json(ol.row));
-        std::fprintf(stderr, "    %s:%zu: measured %.6g, predicted %.6g, standardized residual %+.2f\n", d.csv_path.c_str(),
-                     ol.source_line, ol.measured, ol.predicted, ol.standardized);
-      }
-      if (!a->out.empty()) {
-        try {
-          dem::WriteFileAtomically(a->out, ToToml(r.fitted));
-        } catch (const std::runtime_error& e) {
-          throw InputError::File(a->out, 0, std::string("cannot write the fitted parameter set: ") + e.what());
-        }
-        std::fprintf(stderr, "  wrote the fitted set to %s\n", a->out.c_str());
-      }
-      EmitJson(common, {{"test", std::string(ToString(test))},
-                        {"model", r.model},
-                        {"optimizer", std::string(ToString(opt))},
-                        {"base_params", base_path},
-                        {"params", params},
-                        {"std", stdj},
-                        {"ci95", ci},
-                        {"bootstrap_ci95", boot},
-                        {"closed_form", closed},
-                        {"rmse", Num(r.rmse)},
-                        {"unit", unit},
-                        {"loss", {{"name", std::string(ToString(r.loss))}, {"scale", Num(r.loss_scale)}}},
-                        {"robust_scale", Num(r.robust_scale)},
-                        {"outlier_threshold", r.outlier_threshold},
-                        {"outliers", outliers},
-                        {"defaulted", d.defaulted},
-                        {"relative_rmse", Num(r.relative_rmse)},
-                        {"n", r.n},
-                        {"simulations", r.evaluations},
-                        {"failed_simulations", r.failed_evaluations},
-                        {"termination", r.termination},
-                        {"surrogate",
-                         {{"mode", std::string(ToString(o.surrogate))},
-                          {"used", r.surrogate_used},
-                          {"rounds", r.surrogate_rounds},
-                          {"check_simulations", r.surrogate_check_simulations},
-                          {"check_max_relative_difference",
-                           r.surrogate_used ? Num(r.surrogate_check_max_relative_difference) : nlohmann::json(nullptr)}}},
-                        {"rows", rows},
-                        {"bootstrap",
-                         {{"requested", r.bootstrap_requested},
-                          {"done", r.bootstrap_done},
-                          {"interrupted_by_signal", r.bootstrap_interrupted ? nlohmann::json(dem::StopSignal())
-                                                                            : nlohmann::json(nullptr)}}}});
-      if (r.bootstrap_interrupted) {
-        std::fprintf(stderr,
-                     "demcal fit: bootstrap interrupted by signal %d after %d of %d refits; the fit is complete and "
-                     "written, its bootstrap interval rests on the %d refits%s\n",
-                     dem::StopSignal(), r.bootstrap_done, r.bootstrap_requested, r.bootstrap_done,
-                     r.bootstrap_done < 2 ? " (fewer than 2: no bootstrap interval)" : "");
-        return InterruptedExitCode();
-      }
-      return 0;
-    };
-  });
+    if (c.has_bootstrap) out.boot[p][c.coefficient] = {Num(c.bootstrap_low), Num(c.bootstrap_high)};
+    std::fprintf(stderr, "  %s.%s = %.6g +- %.2g (95 %% CI [%.6g, %.6g]; %zu rows)", p.c_str(), c.coefficient.c_str(),
+                 c.value, c.std_error, c.ci_low, c.ci_high, c.rows);
+    if (c.has_bootstrap) std::fprintf(stderr, "; bootstrap 95 %% [%.6g, %.6g]", c.bootstrap_low, c.bootstrap_high);
+    std::fprintf(stderr, "\n    closed form %.6g: simulation-based value differs by %+.4g (%+.2f %%)\n", c.closed_form,
+                 c.difference, 100.0 * c.relative_difference);
+  }
+  return out;
+}
+
+nlohmann::json RowJson(const calib::Dataset& d, const calib::FitResult& r, std::size_t i) {
+  nlohmann::json j = {{"row", i + 1},
+                      {"line", calib::RowSourceLine(d, i)},
+                      {"pair", std::string(calib::ToString(calib::RowPair(d, i)))},
+                      {"measured", r.measured[i]},
+                      {"predicted", Num(r.predicted[i])},
+                      {"residual", Num(r.residual[i])},
+                      {"standardized_residual", Num(r.standardized_residual[i])}};
+  if (d.test == calib::BenchTest::free_fall && d.bounce_train) {
+    j["bounce"] = d.free_fall[i].bounce;
+    j["trial"] = d.free_fall[i].trial.value_or(0);
+  }
+  return j;
+}
+
+// Every row, and the flagged ones (printed with their file line).
+void ReportRows(const calib::Dataset& d, const calib::FitResult& r, nlohmann::json* rows, nlohmann::json* outliers) {
+  *rows = nlohmann::json::array();
+  *outliers = nlohmann::json::array();
+  for (std::size_t i = 0; i < r.measured.size(); ++i) rows->push_back(RowJson(d, r, i));
+  std::fprintf(stderr, "  outliers (|residual| > %.3g x robust scale %.3g): %zu\n", r.outlier_threshold, r.robust_scale,
+               r.outliers.size());
+  for (const auto& ol : r.outliers) {
+    outliers->push_back(RowJson(d, r, ol.row));
+    std::fprintf(stderr, "    %s:%zu: measured %.6g, predicted %.6g, standardized residual %+.2f\n", d.csv_path.c_str(),
+                 ol.source_line, ol.measured, ol.predicted, ol.standardized);
+  }
+}
+
+nlohmann::json FitJson(const FitArgs& a, const std::string& base_path, const calib::Dataset& d,
+                       const calib::FitOptions& o, const calib::FitResult& r) {
+  const CoefficientJson c = ReportCoefficients(r);
+  nlohmann::json rows, outliers;
+  const std::string unit(d.Unit());
+  std::fprintf(stderr, "  rmse %.4g %s (relative %.2f %%), loss %s\n", r.rmse, unit.c_str(), 100.0 * r.relative_rmse,
+               std::string(calib::ToString(r.loss)).c_str());
+  ReportRows(d, r, &rows, &outliers);
+  const nlohmann::json surrogate = {
+      {"mode", std::string(calib::ToString(o.surrogate))},
+      {"used", r.surrogate_used},
+      {"rounds", r.surrogate_rounds},
+      {"check_simulations", r.surrogate_check_simulations},
+      {"check_max_relative_difference",
+       r.surrogate_used ? Num(r.surrogate_check_max_relative_difference) : nlohmann::json(nullptr)}};
+  const nlohmann::json bootstrap = {
+      {"requested", r.bootstrap_requested},
+      {"done", r.bootstrap_done},
+      {"interrupted_by_signal", r.bootstrap_interrupted ? nlohmann::json(dem::StopSignal()) : nlohmann::json(nullptr)}};
+  return {{"test", std::string(calib::ToString(d.test))},
+          {"model", r.model},
+          {"optimizer", std::string(calib::ToString(o.solver.optimizer))},
+          {"base_params", base_path},
+          {"params", c.params},
+          {"std", c.std},
+          {"ci95", c.ci},
+          {"bootstrap_ci95", c.boot},
+          {"closed_form", c.closed},
+          {"rmse", Num(r.rmse)},
+          {"unit", unit},
+          {"loss", {{"name", std::string(calib::ToString(r.loss))}, {"scale", Num(r.loss_scale)}}},
+          {"robust_scale", Num(r.robust_scale)},
+          {"outlier_threshold", r.outlier_threshold},
+          {"outliers", outliers},
+          {"defaulted", d.defaulted},
+          {"relative_rmse", Num(r.relative_rmse)},
+          {"n", r.n},
+          {"simulations", r.evaluations},
+          {"failed_simulations", r.failed_evaluations},
+          {"termination", r.termination},
+          {"surrogate", surrogate},
+          {"rows", rows},
+          {"bootstrap", bootstrap}};
+}
+
+void WriteFittedSet(const std::string& path, const calib::FitResult& r) {
+  try {
+    dem::WriteFileAtomically(path, calib::ToToml(r.fitted));
+  } catch (const std::runtime_error& e) {
+    throw InputError::File(path, 0, std::string("cannot write the fitted parameter set: ") + e.what());
+  }
+  std::fprintf(stderr, "  wrote the fitted set to %s\n", path.c_str());
+}
+
+int RunFit(const Common& common, const FitArgs& a) {
+  using namespace demcal::calib;
+  const BenchTest test = ParseBenchTest(a.test);
+  const FitOptions o = MakeFitOptions(a);  // bad options are reported before the files are read
+  const std::string base_path = a.params.empty() ? DefaultBaseParameterSetPath() : a.params;
+  const ParameterSet base = LoadParameterSet(base_path);
+  const Dataset d = LoadDataset(test, a.data);
+  for (const auto& s : d.defaulted) std::fprintf(stderr, "demcal fit: defaulted %s\n", s.c_str());
+  // SIGINT/SIGTERM: the fit stops simulating at once. Cut short in the
+  // fit itself, nothing is written (no half-fitted set); cut short in
+  // the bootstrap, the fit is written with the interval of the refits
+  // done so far. Both exit 128 + signal.
+  InstallStopHandlers();
+  const FitResult r = FitDataset(d, base, o);
+  if (r.interrupted) {
+    std::fprintf(stderr,
+                 "demcal fit: interrupted by signal %d during the fit after %ld simulations: nothing written "
+                 "(rerun to fit)\n",
+                 dem::StopSignal(), r.evaluations);
+    EmitJson(common, {{"test", std::string(ToString(test))}, {"complete", false},
+                      {"interrupted_by_signal", dem::StopSignal()}, {"simulations", r.evaluations}});
+    return InterruptedExitCode();
+  }
+  std::fprintf(stderr, "demcal fit: %s, %s, model %s, base '%s' (%s), %d rows, %ld simulations (%ld failed), %.1f s\n",
+               std::string(ToString(test)).c_str(), std::string(ToString(o.solver.optimizer)).c_str(),
+               r.model.c_str(), base.name.c_str(), base_path.c_str(), r.n, r.evaluations, r.failed_evaluations,
+               r.wall_time_s);
+  std::fprintf(stderr, "  %s\n", r.termination.c_str());
+  const nlohmann::json j = FitJson(a, base_path, d, o, r);
+  if (!a.out.empty()) WriteFittedSet(a.out, r);
+  EmitJson(common, j);
+  if (r.bootstrap_interrupted) {
+    std::fprintf(stderr,
+                 "demcal fit: bootstrap interrupted by signal %d after %d of %d refits; the fit is complete and "
+                 "written, its bootstrap interval rests on the %d refits%s\n",
+                 dem::StopSignal(), r.bootstrap_done, r.bootstrap_requested, r.bootstrap_done,
+                 r.bootstrap_done < 2 ? " (fewer than 2: no bootstrap interval)" : "");
+    return InterruptedExitCode();
+  }
+  return 0;
+}
+}  // namespace
+
+void RegisterFit(CLI::App& app, Common& common, Runner& runner) {
+  auto a = std::make_shared<FitArgs>();
+  CLI::App* sub = app.add_subcommand("fit", "fit contact coefficients to bench data with the DEM virtual tests");
+  AddFitOptions(sub, a.get());
+  sub->callback([&runner, &common, a] { runner = [&common, a] { return RunFit(common, *a); }; });
 }
 
 }  // namespace demcal::app

@@ -230,4 +230,14 @@ const ReferenceCase& DefaultReferenceCase() {
   return ref;
 }
 
+double ReferencePerLoad(const ReferenceCase& ref, std::string_view key, int load_g) {
+  const std::vector<double>& loads_kg = ref.Array("bed.solid_load");
+  const std::vector<double>& values = ref.Array(key);
+  for (std::size_t i = 0; i < loads_kg.size() && i < values.size(); ++i)
+    if (std::lround(loads_kg[i] * 1000.0) == load_g) return values[i];
+  throw InputError(ref.source_path(), 0, InputError::FieldKind::key, std::string(key), std::to_string(load_g) + " g",
+                   "no value for this solid load (the reference case has one per load of bed.solid_load)");
+}
+
+
 }  // namespace demcal::calib

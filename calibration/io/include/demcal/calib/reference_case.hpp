@@ -73,4 +73,9 @@ std::string DefaultReferenceCasePath();
 // Loaded once from DefaultReferenceCasePath(); throws InputError if absent.
 const ReferenceCase& DefaultReferenceCase();
 
+// The value of a per-load array entry (e.g. "spouting.u_ms_measured") for a
+// solid load in grams, matched against "bed.solid_load" (kg). Throws
+// InputError for a load the reference case has no value for.
+double ReferencePerLoad(const ReferenceCase& ref, std::string_view key, int load_g);
+
 }  // namespace demcal::calib
