@@ -29,7 +29,7 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--kernel-length-m", o->kernel_length_m,
                   "kernel mapping: half-width of the smoothing kernel (default 2 particle diameters)");
   sub->add_option("--cut-faces", o->cut_faces,
-                  "cut faces of the gas grid: closed (default) | open (issue 13, FAVOR-style)");
+                  "cut faces of the gas grid: closed (default) | open (FAVOR-style area fractions; docs/cfd.md)");
   sub->add_option("--turbulence", o->turbulence_model,
                   "gas turbulence model: laminar (default) | k_epsilon (standard k-epsilon, log-law wall functions)");
   sub->add_option("--cell-size-m", o->cell_size_m,

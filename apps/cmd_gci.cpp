@@ -32,7 +32,7 @@ void RegisterGci(CLI::App& app, Common& common, Runner& runner) {
                   "inlet pressure section, height above the Venturi entrance (default 0.01)");
   sub->add_option("--pressure-solver", a->o.pressure_solver, "amg_cg (default) | ic_cg");
   sub->add_option("--turbulence", a->o.turbulence_model, "laminar (default) | k_epsilon");
-  sub->add_option("--cut-faces", a->o.cut_faces, "cut faces of the gas grid: closed (default) | open (issue 13, FAVOR-style)");
+  sub->add_option("--cut-faces", a->o.cut_faces, "cut faces of the gas grid: closed (default) | open (FAVOR-style area fractions; docs/cfd.md)");
   sub->add_option("--pick-tolerance", a->o.pick_tolerance,
                   "pick the coarsest grid within this fraction of the extrapolated value (default 0.05)");
   sub->add_option("--out", a->out, "write the JSON result to this file (also after each grid, partial)");
