@@ -30,25 +30,6 @@ std::string PlotScript() {
   return (ref.parent_path().parent_path() / "scripts" / "plot_residuals.py").string();
 }
 
-// Centre of the surrogate tables: the closed-form estimate corrected by the
-// known bias of the baseline test (docs/calibration.md: tilt lag +2.6 %,
-// launch ramp h/d about +35 %).
-double Centre(calib::BenchTest t, double closed_form) {
-  switch (t) {
-    case calib::BenchTest::free_fall: return closed_form;
-    case calib::BenchTest::inclined_plane: return closed_form / 1.026;
-    default: return closed_form / 1.35;
-  }
-}
-
-std::vector<double> Nodes(calib::BenchTest t) {
-  switch (t) {
-    case calib::BenchTest::free_fall: return {0.88, 0.94, 1.0, 1.06, 1.12};
-    case calib::BenchTest::inclined_plane: return {0.8, 0.9, 1.0, 1.1, 1.2};
-    default: return {0.55, 0.75, 1.0, 1.3, 1.6};
-  }
-}
-
 }  // namespace
 
 void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
@@ -102,17 +83,7 @@ void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner) {
       so.virtual_options.slide_threshold_m = a->slide_threshold_m;
       std::string verr;
       if (!so.virtual_options.IsValid(&verr)) throw InputError::Key("", 0, "slide-threshold-m", FormatNumberForMessage(a->slide_threshold_m), verr);
-      for (const auto& [pair, cf] : ClosedFormEstimates(d)) {
-        so.centres[pair] = Centre(test, cf);
-        CoefficientOf(base, pair, test) = Centre(test, cf);  // fits start at the table centre
-      }
-      so.coefficient_nodes = Nodes(test);
-      if (test == BenchTest::free_fall) {  // restitution <= 1: shift the nodes down if needed
-        double top = 0;
-        for (const auto& [p, c] : so.centres) top = std::max(top, c * so.coefficient_nodes.back());
-        if (top > 0.999)
-          for (auto& [p, c] : so.centres) c *= 0.999 / top;
-      }
+      CentreAtClosedFormEstimate(d, &base, &so);  // table centres and the fits' start (the seed tests' too)
       const DiagnosisSurrogate sur(d, base, so);
       std::fprintf(stderr, "demcal diagnose: %s, %zu rows; surrogate from %d DEM runs (%.1f s)\n",
                    std::string(ToString(test)).c_str(), d.RowCount(), sur.simulations(), sur.build_time_s());

@@ -7,15 +7,17 @@
 // effect is simulated on the whole pool with the full DEM virtual test
 // (demcal synth's SynthesizeDataset, noise 0); each seed adds its own 2 %
 // multiplicative Gaussian noise to its rows. The diagnosis, which is not
-// told the effect, starts where `demcal diagnose` starts (the closed-form
-// estimate) and runs on a DiagnosisSurrogate built from DEM runs once per
-// test on the pool (per-row tables: a drawn design uses its rows' tables,
-// which are DEM runs at those very rows, so the surrogate's accuracy is the
-// same on every drawn design). Like the CLI, it checks a named cause with the
-// full DEM on the held-out rows (DiagnoseOptions::dem_verifier) before
-// naming it, on the drop and the incline; not on the launch ramp, where the
-// CLI does not either by default (DemCheckByDefault, docs/diagnosis.md). Results are appended to DEMCAL_BINARY_DIR/diagnosis_confusion.csv
-// for scripts/diagnosis_confusion.sh.
+// told the effect, starts exactly where `demcal diagnose` starts: each seed
+// builds its own DiagnosisSurrogate from DEM runs on its own drawn rows,
+// centred (tables and the fits' start) by CentreAtClosedFormEstimate, the
+// function the CLI calls (the closed-form estimate of the seed's data
+// corrected by the baseline's known bias, the CLI's nodes); since session 8
+// (issue 14), before that the surrogate was built once on the pool, centred at
+// the truth. Like the CLI, it checks a named cause with the full DEM on the
+// held-out rows (DiagnoseOptions::dem_verifier) before naming it, on the
+// drop and the incline; not on the launch ramp, where the CLI does not either
+// by default (DemCheckByDefault, docs/diagnosis.md). Results are appended to
+// DEMCAL_BINARY_DIR/diagnosis_confusion.csv for scripts/diagnosis_confusion.sh.
 //
 // Rates stated before the runs (k of 10 seeds; issue 14, "harder tests"):
 //   free fall:      none >= 9; air drag >= 9; KK >= 9; air drag + KK both
@@ -42,6 +44,7 @@
 #include <memory>
 #include <numeric>
 #include <random>
+#include <sstream>
 #include <tuple>
 
 #include "bench_fixtures.hpp"
@@ -73,7 +76,6 @@ ParameterSet Truth(BenchTest t) {
 struct TestBench {
   Dataset pool;
   ParameterSet truth;
-  std::unique_ptr<DiagnosisSurrogate> surrogate;
 };
 
 SynthOptions PoolOptions(BenchTest t) {
@@ -97,12 +99,6 @@ TestBench& Bench(BenchTest t) {
     b = std::make_unique<TestBench>();
     b->truth = Truth(t);
     b->pool = SynthesizeDesign(PoolOptions(t), Conditions());
-    DiagnosisSurrogateOptions o;
-    b->surrogate = std::make_unique<DiagnosisSurrogate>(b->pool, b->truth, o);
-    std::printf("[diagnosis] %s surrogate on a pool of %zu rows: %d DEM runs, %.1f s\n",
-                std::string(ToString(t)).c_str(), b->pool.RowCount(), b->surrogate->simulations(),
-                b->surrogate->build_time_s());
-    std::fflush(stdout);
   }
   return *b;
 }
@@ -117,15 +113,6 @@ std::vector<std::size_t> DrawDesign(BenchTest t, unsigned seed) {
   idx.resize(Rows(t));
   std::sort(idx.begin(), idx.end());
   return idx;
-}
-
-// The surrogate's predictor on a drawn design: row i is pool row idx[i].
-ExtendedPredictor OnDesign(const ExtendedPredictor& pool_predictor, const Dataset* pool,
-                           const std::vector<std::size_t>& idx) {
-  return [pool_predictor, pool, idx](const Dataset&, std::size_t i, const ParameterSet& s,
-                                     const std::vector<std::string>& m, const std::map<std::string, double>& p) {
-    return pool_predictor(*pool, idx[i], s, m, p);
-  };
 }
 
 // Noiseless truth of a hidden effect on the pool from the full DEM, and the
@@ -144,12 +131,10 @@ std::pair<std::vector<double>, double> TruthWith(BenchTest t, const std::string&
   const auto t0 = std::chrono::steady_clock::now();
   Dataset d = SynthesizeDataset(b.truth, so, Conditions(), "test");
   std::vector<double> v;
-  const ExtendedPredictor base = b.surrogate->Predictor();  // the table's centre node = the DEM at the truth
+  for (std::size_t i = 0; i < d.RowCount(); ++i) v.push_back(RowMeasured(d, i));
+  const std::vector<double> none = effect == "none" ? v : TruthWith(t, "none").first;  // the DEM at the truth
   double top = 0;
-  for (std::size_t i = 0; i < d.RowCount(); ++i) {
-    v.push_back(RowMeasured(d, i));
-    top = std::max(top, std::abs(v.back() / base(b.pool, i, b.truth, {}, {}) - 1));
-  }
+  for (std::size_t i = 0; i < v.size(); ++i) top = std::max(top, std::abs(v[i] / none[i] - 1));
   std::printf("[diagnosis] %s truth '%s': %.1f s of DEM; largest effect %.1f %% = %.1f x the noise\n",
               std::string(ToString(t)).c_str(), effect.c_str(),
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 100 * top, top / kNoise);
@@ -187,27 +172,30 @@ Dataset Noisy(const Dataset& pool, const std::vector<std::size_t>& idx, const st
   return d;
 }
 
-// The fits start where `demcal diagnose` starts them (apps/cmd_diagnose.cpp):
-// at the closed-form estimate corrected by the baseline's known bias (free
-// fall none, inclined plane / 1.026, launch ramp / 1.35), not at the truth.
-ParameterSet CliStart(BenchTest t, const Dataset& d, const ParameterSet& truth) {
-  ParameterSet s = truth;
-  const double cf = ClosedFormEstimates(d).at(Pair::pw);
-  CoefficientOf(s, Pair::pw, t) = t == BenchTest::free_fall ? cf : t == BenchTest::inclined_plane ? cf / 1.026 : cf / 1.35;
-  return s;
-}
+// Surrogate DEM runs and build time of a scenario's seeds.
+struct SurrogateCost {
+  int dem_runs = 0;
+  double seconds = 0;
+};
 
-// One seed's diagnosis as demcal diagnose makes it: a drawn design, the
-// surrogate, the full-DEM check of a named cause.
-Diagnosis DiagnoseSeed(BenchTest t, const std::vector<double>& truth, unsigned seed, Dataset* data = nullptr) {
+// One seed's diagnosis as `demcal diagnose` makes it (apps/cmd_diagnose.cpp):
+// a drawn design; the surrogate built on the seed's own rows and centred,
+// like the fits' start, by CentreAtClosedFormEstimate (the CLI's code: the
+// closed-form estimate of these data corrected by the baseline's known bias,
+// the CLI's nodes), not at the truth; the full-DEM check of a named cause
+// where DemCheckByDefault.
+Diagnosis DiagnoseSeed(BenchTest t, const std::vector<double>& truth, unsigned seed, SurrogateCost* cost = nullptr) {
   TestBench& b = Bench(t);
   const std::vector<std::size_t> idx = DrawDesign(t, seed);
   const Dataset d = Noisy(b.pool, idx, truth, seed);
+  ParameterSet base = b.truth;  // the CLI's --params (its pw coefficient is replaced by the centre)
+  DiagnosisSurrogateOptions so;
+  CentreAtClosedFormEstimate(d, &base, &so);
+  const DiagnosisSurrogate sur(d, base, so);
+  if (cost) cost->dem_runs += sur.simulations(), cost->seconds += sur.build_time_s();
   DiagnoseOptions o;
-  if (DemCheckByDefault(t)) o.dem_verifier = DemExtendedPredictor();
-  const Diagnosis dg = Diagnose(d, CliStart(t, d, b.truth), OnDesign(b.surrogate->Predictor(), &b.pool, idx), o);
-  if (data) *data = d;
-  return dg;
+  if (DemCheckByDefault(t)) o.dem_verifier = DemExtendedPredictor(so.virtual_options);
+  return Diagnose(d, base, sur.Predictor(), o);
 }
 
 double Tolerance(BenchTest t, double truth) {
@@ -229,20 +217,14 @@ struct Tally {
 Tally RunSeeds(BenchTest t, const std::string& effect, const std::function<bool(const Diagnosis&)>& accept,
                bool check_extension, std::vector<double> truth = {}) {
   TestBench& b = Bench(t);
-  if (truth.empty()) {
-    if (effect == "none") {
-      const ExtendedPredictor base = b.surrogate->Predictor();  // the table's centre node = the DEM at the truth
-      for (std::size_t i = 0; i < b.pool.RowCount(); ++i) truth.push_back(base(b.pool, i, b.truth, {}, {}));
-    } else {
-      truth = TruthValues(t, effect);
-    }
-  }
+  if (truth.empty()) truth = TruthValues(t, effect);
   Tally tally;
+  SurrogateCost cost;
   const auto t0 = std::chrono::steady_clock::now();
   std::ofstream csv(std::string(DEMCAL_BINARY_DIR) + "/diagnosis_confusion.csv", std::ios::app);
   const double c_truth = CoefficientOf(b.truth, Pair::pw, t);
   for (int seed = 1; seed <= kSeeds; ++seed) {
-    const Diagnosis dg = DiagnoseSeed(t, truth, seed);
+    const Diagnosis dg = DiagnoseSeed(t, truth, seed, &cost);
     tally.named[dg.cause]++;
     const bool ok = accept(dg);
     tally.correct += ok;
@@ -275,9 +257,10 @@ Tally RunSeeds(BenchTest t, const std::string& effect, const std::function<bool(
   std::printf("[diagnosis] %s '%s': correct %d/%d; named:", std::string(ToString(t)).c_str(), effect.c_str(),
               tally.correct, kSeeds);
   for (const auto& [k, v] : tally.named) std::printf(" %s=%d", k.c_str(), v);
-  std::printf("; held-out better %d, coefficient within tolerance %d; DEM checks %d (rejected %d) (%.1f s)\n",
-              tally.heldout_better, tally.within_tolerance, tally.dem_checked, tally.dem_rejected,
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  std::printf("; held-out better %d, coefficient within tolerance %d; DEM checks %d (rejected %d); surrogates %d DEM "
+              "runs, %.1f s (%.1f s)\n",
+              tally.heldout_better, tally.within_tolerance, tally.dem_checked, tally.dem_rejected, cost.dem_runs,
+              cost.seconds, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   std::fflush(stdout);
   if (check_extension) {
     EXPECT_EQ(tally.heldout_better, tally.correct) << effect;
@@ -305,95 +288,117 @@ void ExpectMechanism(BenchTest t, const std::string& id, int at_least = 9) {
   EXPECT_GE(r.correct, at_least) << id;
 }
 
+// DEMCAL_DIAG_ONLY=a,b (developer knob, like DEMCAL_POWER_TEST): run only
+// the scenarios whose name contains one of the comma-separated items (e.g.
+// "near_clean", or "none,drift"); the others are skipped, reported as
+// skipped and not asserted. Unset: every scenario (the suite).
+bool ScenarioWanted(BenchTest t, const std::string& name) {
+  const char* only = std::getenv("DEMCAL_DIAG_ONLY");
+  if (!only || !*only) return true;
+  std::stringstream ss(only);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty() && name.find(item) != std::string::npos) return true;
+  std::printf("[diagnosis] %s '%s': skipped (DEMCAL_DIAG_ONLY=%s)\n", std::string(ToString(t)).c_str(), name.c_str(), only);
+  return false;
+}
+
 // One test per bench test: ctest runs each TEST in its own process, and the
-// DEM surrogate of a bench test's pool is cached per process, so every
-// scenario of one bench test shares one build. Each scenario's assertion
+// pool's DEM truths are cached per process (a seed's surrogate is its own). Each scenario's assertion
 // names it. Rates: the file's head comment (stated before the runs).
 TEST(DiagnosisSlow, FreeFallNamesEachHiddenEffectAndNothingWhereThereIsNone) {
-  EXPECT_GE(RunSeeds(BenchTest::free_fall, "none", NamesNone(), false).correct, 9) << "free fall, no effect";
-  ExpectMechanism(BenchTest::free_fall, "air_drag");
-  ExpectMechanism(BenchTest::free_fall, "velocity_dependent_restitution");
+  const BenchTest ff = BenchTest::free_fall;
+  if (ScenarioWanted(ff, "none")) {
+    EXPECT_GE(RunSeeds(ff, "none", NamesNone(), false).correct, 9) << "free fall, no effect";
+  }
+  if (ScenarioWanted(ff, "air_drag")) ExpectMechanism(ff, "air_drag");
+  if (ScenarioWanted(ff, "velocity_dependent_restitution")) ExpectMechanism(ff, "velocity_dependent_restitution");
   // Two mechanisms at once: both names, and the coefficient within 0.005
   // (neither mechanism has a free parameter: the restitution is the one
   // coefficient there is).
-  const Tally both = RunSeeds(BenchTest::free_fall, "air_drag+velocity_dependent_restitution", [](const Diagnosis& d) {
-    return d.causes.size() == 2 && Has(d.causes, "air_drag") && Has(d.causes, "velocity_dependent_restitution");
-  }, false);
-  EXPECT_GE(both.correct, 8) << "free fall, two mechanisms at once";
-  EXPECT_GE(both.within_tolerance, 8) << "free fall, two mechanisms: coefficient within tolerance";
-  const Tally drift = RunSeeds(BenchTest::free_fall, "restitution_drift", [](const Diagnosis& d) {
-    return d.cause == "unexplained" || (d.causes.empty() && !d.findings.empty());
-  }, false);
-  EXPECT_GE(drift.correct, 9) << "free fall, restitution drifting with trial order (outside the catalog)";
+  if (ScenarioWanted(ff, "air_drag+velocity_dependent_restitution")) {
+    const Tally both = RunSeeds(ff, "air_drag+velocity_dependent_restitution", [](const Diagnosis& d) {
+      return d.causes.size() == 2 && Has(d.causes, "air_drag") && Has(d.causes, "velocity_dependent_restitution");
+    }, false);
+    EXPECT_GE(both.correct, 8) << "free fall, two mechanisms at once";
+    EXPECT_GE(both.within_tolerance, 8) << "free fall, two mechanisms: coefficient within tolerance";
+  }
+  if (ScenarioWanted(ff, "restitution_drift")) {
+    const Tally drift = RunSeeds(ff, "restitution_drift", [](const Diagnosis& d) {
+      return d.cause == "unexplained" || (d.causes.empty() && !d.findings.empty());
+    }, false);
+    EXPECT_GE(drift.correct, 9) << "free fall, restitution drifting with trial order (outside the catalog)";
+  }
 }
 
 TEST(DiagnosisSlow, InclinedPlaneNamesEachHiddenEffectAndNothingWhereThereIsNone) {
-  EXPECT_GE(RunSeeds(BenchTest::inclined_plane, "none", NamesNone(), false).correct, 9) << "inclined plane, no effect";
+  const BenchTest ip = BenchTest::inclined_plane;
+  if (ScenarioWanted(ip, "none")) {
+    EXPECT_GE(RunSeeds(ip, "none", NamesNone(), false).correct, 9) << "inclined plane, no effect";
+  }
   // Made per contact in dem_core (PoolOptions): the body-level law the
   // diagnosis fits is only an approximation of it.
-  ExpectMechanism(BenchTest::inclined_plane, "load_dependent_friction", 8);
-  ExpectMechanism(BenchTest::inclined_plane, "tilt_rate_lag");
+  if (ScenarioWanted(ip, "load_dependent_friction")) ExpectMechanism(ip, "load_dependent_friction", 8);
+  if (ScenarioWanted(ip, "tilt_rate_lag")) ExpectMechanism(ip, "tilt_rate_lag");
   // Two mechanisms at once: both names, mu_s within 0.01, and both
   // mechanism parameters within 3 of their standard errors of the truth
   // (n = 0.03, tau = 0.25 s, the synth defaults).
-  int both_values = 0;
-  const Tally both = RunSeeds(BenchTest::inclined_plane, "load_dependent_friction+tilt_rate_lag", [&](const Diagnosis& d) {
-    const bool names = d.causes.size() == 2 && Has(d.causes, "load_dependent_friction") && Has(d.causes, "tilt_rate_lag");
-    if (names) {
-      const ModelFit& f = *d.extended;
-      const double n = f.parameters.at(kMechLoadFrictionExponent), sn = f.parameter_std.at(kMechLoadFrictionExponent);
-      const double tau = f.parameters.at(kMechTiltReactionTime), st = f.parameter_std.at(kMechTiltReactionTime);
-      const bool ok = std::abs(f.coefficient.at(Pair::pw) - Truth(BenchTest::inclined_plane).pw.static_friction) <= 0.01 &&
-                      std::abs(n - 0.03) <= 3 * sn && std::abs(tau - 0.25) <= 3 * st;
-      std::printf("[diagnosis] load+lag: mu_s %.4f, n %.4f +- %.4f, tau %.4f +- %.4f s%s\n", f.coefficient.at(Pair::pw), n,
-                  sn, tau, st, ok ? "" : " (outside)");
-      both_values += ok;
-    }
-    return names;
-  }, false);
-  EXPECT_GE(both.correct, 7) << "inclined plane, two mechanisms at once: both names";
-  EXPECT_GE(both_values, 7) << "inclined plane, two mechanisms: mu_s, n and tau within tolerance";
+  if (ScenarioWanted(ip, "load_dependent_friction+tilt_rate_lag")) {
+    int both_values = 0;
+    const Tally both = RunSeeds(ip, "load_dependent_friction+tilt_rate_lag", [&](const Diagnosis& d) {
+      const bool names = d.causes.size() == 2 && Has(d.causes, "load_dependent_friction") && Has(d.causes, "tilt_rate_lag");
+      if (names) {
+        const ModelFit& f = *d.extended;
+        const double n = f.parameters.at(kMechLoadFrictionExponent), sn = f.parameter_std.at(kMechLoadFrictionExponent);
+        const double tau = f.parameters.at(kMechTiltReactionTime), st = f.parameter_std.at(kMechTiltReactionTime);
+        const bool ok = std::abs(f.coefficient.at(Pair::pw) - Truth(ip).pw.static_friction) <= 0.01 &&
+                        std::abs(n - 0.03) <= 3 * sn && std::abs(tau - 0.25) <= 3 * st;
+        std::printf("[diagnosis] load+lag: mu_s %.4f, n %.4f +- %.4f, tau %.4f +- %.4f s%s\n", f.coefficient.at(Pair::pw),
+                    n, sn, tau, st, ok ? "" : " (outside)");
+        both_values += ok;
+      }
+      return names;
+    }, false);
+    EXPECT_GE(both.correct, 7) << "inclined plane, two mechanisms at once: both names";
+    EXPECT_GE(both_values, 7) << "inclined plane, two mechanisms: mu_s, n and tau within tolerance";
+  }
   // Outside the catalog: static friction drifting with trial order must come
   // out without a catalog cause.
-  const Tally drift = RunSeeds(BenchTest::inclined_plane, "friction_drift", NoCatalogCause(), false);
-  EXPECT_GE(drift.correct, 9) << "inclined plane, friction drifting with trial order (outside the catalog)";
-}
-
-// DEMCAL_DIAG_ONLY=near_clean (developer knob, like DEMCAL_POWER_TEST):
-// run only the launch ramp's near-clean case; the other scenarios are then
-// skipped, reported as skipped and not asserted.
-bool RampScenarioWanted(const std::string& name) {
-  const char* only = std::getenv("DEMCAL_DIAG_ONLY");
-  const bool wanted = !only || !*only || name.find(only) != std::string::npos;
-  if (!wanted) std::printf("[diagnosis] launch_ramp '%s': skipped (DEMCAL_DIAG_ONLY=%s)\n", name.c_str(), only);
-  return wanted;
+  if (ScenarioWanted(ip, "friction_drift")) {
+    const Tally drift = RunSeeds(ip, "friction_drift", NoCatalogCause(), false);
+    EXPECT_GE(drift.correct, 9) << "inclined plane, friction drifting with trial order (outside the catalog)";
+  }
 }
 
 TEST(DiagnosisSlow, LaunchRampNamesEachHiddenEffectAndNothingWhereThereIsNone) {
-  if (RampScenarioWanted("none"))
-    EXPECT_GE(RunSeeds(BenchTest::launch_ramp, "none", NamesNone(), false).correct, 9) << "launch ramp, no effect";
-  if (RampScenarioWanted("air_drag")) ExpectMechanism(BenchTest::launch_ramp, "air_drag");
-  if (RampScenarioWanted("viscous_rolling_resistance")) ExpectMechanism(BenchTest::launch_ramp, "viscous_rolling_resistance");
-  if (RampScenarioWanted("ramp_transition_loss")) ExpectMechanism(BenchTest::launch_ramp, "ramp_transition_loss", 8);
+  const BenchTest lr = BenchTest::launch_ramp;
+  if (ScenarioWanted(lr, "none")) {
+    EXPECT_GE(RunSeeds(lr, "none", NamesNone(), false).correct, 9) << "launch ramp, no effect";
+  }
+  if (ScenarioWanted(lr, "air_drag")) ExpectMechanism(lr, "air_drag");
+  if (ScenarioWanted(lr, "viscous_rolling_resistance")) ExpectMechanism(lr, "viscous_rolling_resistance");
+  if (ScenarioWanted(lr, "ramp_transition_loss")) ExpectMechanism(lr, "ramp_transition_loss", 8);
   // Outside the catalog: rolling friction drifting with trial order (the
   // speed-independent loss model B does not have), at its default size.
-  if (RampScenarioWanted("rolling_friction_drift")) {
-    const Tally drift = RunSeeds(BenchTest::launch_ramp, "rolling_friction_drift", NoCatalogCause(), false);
+  if (ScenarioWanted(lr, "rolling_friction_drift")) {
+    const Tally drift = RunSeeds(lr, "rolling_friction_drift", NoCatalogCause(), false);
     EXPECT_GE(drift.correct, 9) << "launch ramp, rolling friction drifting with trial order (outside the catalog)";
   }
   // Near-clean full-DEM data: the drift scaled to 1x the noise at its
   // largest. The truth comes from the DEM, the diagnosis runs on the
   // surrogate, and their difference between table nodes (up to ~9 % on a
   // few rows) once got viscous rolling named 7 of 10 (power table,
-  // 2026-12-15). The full-DEM check must leave it without a named cause.
-  if (RampScenarioWanted("near_clean")) {
-    const double k_default = TruthWith(BenchTest::launch_ramp, "rolling_friction_drift").second;
+  // 2026-12-15, the surrogate centred at the truth). It must come out
+  // without a named cause (the DEM check is off on the ramp by default, as
+  // in the CLI: DemCheckByDefault).
+  if (ScenarioWanted(lr, "near_clean")) {
+    const double k_default = TruthWith(lr, "rolling_friction_drift").second;
     const std::vector<double> near_clean =
-        TruthWith(BenchTest::launch_ramp, "rolling_friction_drift",
+        TruthWith(lr, "rolling_friction_drift",
                   {{"rolling_friction_drift", kDefaultRestitutionDrift / k_default}})
             .first;
     const Tally clean =
-        RunSeeds(BenchTest::launch_ramp, "rolling_friction_drift@1x (near_clean)", NoCatalogCause(), false, near_clean);
+        RunSeeds(lr, "rolling_friction_drift@1x (near_clean)", NoCatalogCause(), false, near_clean);
     EXPECT_GE(clean.correct, 8) << "launch ramp, near-clean full-DEM data (drift at 1x the noise): no named cause";
   }
 }

@@ -284,6 +284,33 @@ ExtendedPredictor DiagnosisSurrogate::Predictor() const {
 int DiagnosisSurrogate::simulations() const { return impl_->sims; }
 double DiagnosisSurrogate::build_time_s() const { return impl_->seconds; }
 
+void CentreAtClosedFormEstimate(const Dataset& d, ParameterSet* base, DiagnosisSurrogateOptions* so) {
+  // The closed-form estimate's known bias per test (docs/calibration.md:
+  // tilt lag +2.6 %, launch ramp h/d about +35 %).
+  auto centre = [&](double closed_form) {
+    switch (d.test) {
+      case BenchTest::free_fall: return closed_form;
+      case BenchTest::inclined_plane: return closed_form / 1.026;
+      default: return closed_form / 1.35;
+    }
+  };
+  for (const auto& [pair, cf] : ClosedFormEstimates(d)) {
+    so->centres[pair] = centre(cf);
+    CoefficientOf(*base, pair, d.test) = centre(cf);  // fits start at the table centre
+  }
+  switch (d.test) {
+    case BenchTest::free_fall: so->coefficient_nodes = {0.88, 0.94, 1.0, 1.06, 1.12}; break;
+    case BenchTest::inclined_plane: so->coefficient_nodes = {0.8, 0.9, 1.0, 1.1, 1.2}; break;
+    default: so->coefficient_nodes = {0.55, 0.75, 1.0, 1.3, 1.6}; break;
+  }
+  if (d.test == BenchTest::free_fall) {  // restitution <= 1: shift the nodes down if needed
+    double top = 0;
+    for (const auto& [p, c] : so->centres) top = std::max(top, c * so->coefficient_nodes.back());
+    if (top > 0.999)
+      for (auto& [p, c] : so->centres) c *= 0.999 / top;
+  }
+}
+
 // ---------------------------------------------------------------- statistics
 
 namespace {

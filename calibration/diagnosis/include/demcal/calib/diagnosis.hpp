@@ -79,6 +79,19 @@ class DiagnosisSurrogate {
   std::shared_ptr<const Impl> impl_;
 };
 
+// Where `demcal diagnose` starts (docs/diagnosis.md, "Where the fits
+// start"): per pair of `data`, the surrogate's table centre and the fits'
+// start is the closed-form estimate corrected by the baseline's known bias
+// (free fall: none; inclined plane: / 1.026, the onset criterion's lag;
+// launch ramp: / 1.35, the roll's h/d; docs/calibration.md), on the CLI's
+// relative nodes (free fall 0.88-1.12, inclined plane 0.8-1.2, launch ramp
+// 0.55-1.6). Free fall: when the top node of a centre would exceed a
+// restitution of 0.999, all centres are lowered by one factor (the fits'
+// start is not). Sets `options->centres`, `options->coefficient_nodes` and
+// the fitted coefficient of every pair in `base`. The CLI and the seed tests
+// (DiagnosisSlow.*) call it, so the tests start where the CLI starts.
+void CentreAtClosedFormEstimate(const Dataset& data, ParameterSet* base, DiagnosisSurrogateOptions* options);
+
 // ---- statistics ----
 
 struct TrendTest {
