@@ -35,10 +35,6 @@ std::string VariantKey(const std::vector<std::string>& mechanisms) {
   return JoinMechanismList(v);
 }
 
-double Param(const std::map<std::string, double>& p, const std::string& name, double fallback) {
-  const auto it = p.find(name);
-  return it == p.end() ? fallback : it->second;
-}
 
 bool Has(const std::vector<std::string>& v, const std::string& id) { return std::find(v.begin(), v.end(), id) != v.end(); }
 
@@ -69,28 +65,6 @@ double Unreduce(const Dataset& d, std::size_t i, double c, double y) {
   }
 }
 
-double BodyWeight_n(const ParameterSet& set, const DatasetConditions& cond, const InclinedPlaneRow& r, double g) {
-  const double dia = cond.particle_diameter_m > 0 ? cond.particle_diameter_m : set.particle.diameter_m;
-  const double rho = cond.particle_density_kg_m3 > 0 ? cond.particle_density_kg_m3 : set.particle.density_kg_m3;
-  return (r.body_spheres * rho * dem::kPi / 6.0 * dia * dia * dia + r.added_mass_kg) * g;
-}
-
-// Flat roll from speed v0 with deceleration 5/7 g (mu_r + mu_v v): distance.
-double FlatRollDistance(double v0, double mu_r, double mu_v, double g) {
-  const double x = mu_v * v0 / mu_r;
-  if (std::abs(x) < 1e-4) return 7.0 / (5.0 * g) * (v0 * v0 / (2 * mu_r) - mu_v * v0 * v0 * v0 / (3 * mu_r * mu_r));
-  return 7.0 / (5.0 * g) * (v0 / mu_v - mu_r / (mu_v * mu_v) * std::log1p(x));
-}
-
-// d_AB / d_A of a flat roll whose model-A distance is d.
-double ViscousRatio(double d, double mu_r, double mu_v, double g) {
-  const double v0 = std::sqrt(std::max(d, 0.0) * 10.0 * g * mu_r / 7.0);
-  return d > 0 ? FlatRollDistance(v0, mu_r, mu_v, g) / d : 1.0;
-}
-
-constexpr double kCalibrationJointLoss = 0.5;     // k of the per-row calibration run
-constexpr double kCalibrationViscous_s_m = 0.004;  // mu_v of the per-row calibration run
-
 }  // namespace
 
 ExtendedPredictor DemExtendedPredictor(const VirtualTestOptions& options) {
@@ -110,11 +84,34 @@ struct DiagnosisSurrogate::Impl {
   ParameterSet base;
   VirtualTestOptions vo;
   std::map<std::string, std::vector<Spline>> tables;  // variant -> per row
-  // Launch ramp: per-row DEM calibration of the plate-roll scalings (1 = the
-  // plain energy balance): joint loss effectiveness beta, viscous factor gamma.
-  std::vector<double> beta, gamma;
+  // The design's mechanisms with surrogate hooks: coefficient hooks in
+  // catalog order, observable hooks by SurrogateHooks::order (then catalog order).
+  std::vector<const Mechanism*> coefficient_hooks, observable_hooks;
+  // Per-row DEM calibration factor of each mechanism that has one (1 = the
+  // closed form as it is; launch ramp: joint loss effectiveness, viscous factor).
+  std::map<std::string, std::vector<double>> calibration;
   int sims = 0;
   double seconds = 0;
+
+  SurrogateRow Row(const Mechanism* m, std::size_t i) const {
+    const auto it = calibration.find(m->id);
+    return {design, i, base, vo.gravity_m_s2, it == calibration.end() ? 1.0 : it->second[i]};
+  }
+  double Centre(const DiagnosisSurrogateOptions& o, Pair p) const;  // the table centre of a pair
+  void BuildTables(const DiagnosisSurrogateOptions& o, const std::vector<std::vector<std::string>>& variants);
+  void Calibrate(const DiagnosisSurrogateOptions& o, const std::vector<const Mechanism*>& calibrated);
+  // Fills the hook lists; returns the mechanisms with a per-row calibration run (catalog order).
+  std::vector<const Mechanism*> CollectHooks() {
+    std::vector<const Mechanism*> calibrated;
+    for (const Mechanism* m : MechanismsFor(design.test)) {
+      if (m->surrogate.coefficient) coefficient_hooks.push_back(m);
+      if (m->surrogate.observable) observable_hooks.push_back(m);
+      if (m->surrogate.calibrate) calibrated.push_back(m);
+    }
+    std::stable_sort(observable_hooks.begin(), observable_hooks.end(),
+                     [](const Mechanism* a, const Mechanism* b) { return a->surrogate.order < b->surrogate.order; });
+    return calibrated;
+  }
 
   double Predict(const Dataset& d, std::size_t i, const ParameterSet& trial, const std::vector<std::string>& mechs,
                  const std::map<std::string, double>& params) const {
@@ -123,48 +120,12 @@ struct DiagnosisSurrogate::Impl {
     if (it == tables.end()) throw VirtualTestError("surrogate: variant " + VariantKey(mechs) + " not tabulated");
     const Pair pair = RowPair(design, i);
     double c = CoefficientOf(trial, pair, design.test);
-    const double g = vo.gravity_m_s2;
-    if (design.test == BenchTest::inclined_plane && Has(mechs, "load_dependent_friction")) {
-      const double n = Param(params, kMechLoadFrictionExponent, 0.0);
-      double f_ref = Param(params, kMechLoadFrictionReferenceN, 0.0);
-      if (f_ref <= 0) f_ref = kDefaultLoadFrictionReferenceN;
-      c *= std::pow(BodyWeight_n(base, design.conditions, design.inclined_plane[i], g) / f_ref, -n);
-    }
-    if (design.test == BenchTest::free_fall && Has(mechs, "restitution_power_law")) {
-      // The free-shape law replaces e at each impact by e(v): a drop has one
-      // impact at sqrt(2 g H); a bounce chain is, to the ballistic order, the
-      // constant-e chain at the geometric mean of its impacts' e(v_k).
-      const double alpha = Param(params, kMechRestitutionExponent, 0.0);
-      const double v_ref = base.contact.kk_reference_speed_m_s;
-      const auto& r = design.free_fall[i];
-      if (!r.IsBounce()) {
-        c = PowerLawRestitution(c, std::sqrt(2 * g * r.drop_height_m), v_ref, alpha);
-      } else {
-        double v = 0.5 * g * r.first_interval_s, log_sum = 0;
-        const int k = r.bounce - r.first_bounce;
-        for (int j = 0; j < k; ++j) {
-          const double e = PowerLawRestitution(c, v, v_ref, alpha);
-          log_sum += std::log(e);
-          v *= e;
-        }
-        c = std::exp(log_sum / k);
-      }
-    }
+    // The catalog's surrogate hooks (mechanisms.cpp) of the model's mechanisms.
+    for (const Mechanism* m : coefficient_hooks)
+      if (Has(mechs, m->id)) c = m->surrogate.coefficient(Row(m, i), params, c);
     double obs = Unreduce(design, i, c, it->second[i](c));
-    if (design.test == BenchTest::inclined_plane && Has(mechs, "tilt_rate_lag"))
-      obs += design.inclined_plane[i].tilt_rate_deg_per_s * Param(params, kMechTiltReactionTime, 0.0);
-    if (design.test == BenchTest::launch_ramp) {
-      const auto& r = design.launch_ramp[i];
-      if (Has(mechs, "ramp_transition_loss")) {
-        const double loss = Param(params, kMechRampTransitionLoss, 0.0) * (1 - std::cos(r.ramp_angle_deg * kDeg));
-        if (!(loss < 1)) throw VirtualTestError("surrogate: joint loss >= 1");
-        obs *= (1 - beta[i] * loss);
-      }
-      if (Has(mechs, "viscous_rolling_resistance")) {
-        const double mu_v = Param(params, "viscous_rolling_coefficient", 0.0);
-        obs *= 1 - gamma[i] * (1 - ViscousRatio(obs, c, mu_v, g));
-      }
-    }
+    for (const Mechanism* m : observable_hooks)
+      if (Has(mechs, m->id)) obs = m->surrogate.observable(Row(m, i), params, c, obs);
     return obs;
   }
 };
@@ -177,36 +138,38 @@ std::vector<double> DiagnosisSurrogate::DefaultNodes(BenchTest test) {
   }
 }
 
-DiagnosisSurrogate::DiagnosisSurrogate(const Dataset& design, const ParameterSet& base,
-                                       const DiagnosisSurrogateOptions& o) {
-  const auto t0 = std::chrono::steady_clock::now();
-  auto impl = std::make_shared<Impl>();
-  impl->design = design;
-  impl->base = base;
-  impl->vo = o.virtual_options;
-  std::vector<std::vector<std::string>> variants = o.variants;
-  if (variants.empty()) {
-    // Every combination of the test's DEM-variant mechanisms (catalog order,
-    // by bit mask: {}, {a}, {b}, {a, b}, ...).
-    std::vector<std::string> ids;
-    for (const Mechanism* m : MechanismsFor(design.test))
-      if (m->dem_variant) ids.push_back(m->id);
-    for (unsigned mask = 0; mask < (1u << ids.size()); ++mask) {
-      std::vector<std::string> v;
-      for (std::size_t b = 0; b < ids.size(); ++b)
-        if (mask & (1u << b)) v.push_back(ids[b]);
-      variants.push_back(v);
-    }
+namespace {
+// Every combination of the test's DEM-variant mechanisms (catalog order, by
+// bit mask: {}, {a}, {b}, {a, b}, ...).
+std::vector<std::vector<std::string>> AllDemVariants(BenchTest test) {
+  std::vector<std::string> ids;
+  for (const Mechanism* m : MechanismsFor(test))
+    if (m->dem_variant) ids.push_back(m->id);
+  std::vector<std::vector<std::string>> variants;
+  for (unsigned mask = 0; mask < (1u << ids.size()); ++mask) {
+    std::vector<std::string> v;
+    for (std::size_t b = 0; b < ids.size(); ++b)
+      if (mask & (1u << b)) v.push_back(ids[b]);
+    variants.push_back(v);
   }
+  return variants;
+}
+}  // namespace
+
+double DiagnosisSurrogate::Impl::Centre(const DiagnosisSurrogateOptions& o, Pair p) const {
+  const auto it = o.centres.find(p);
+  return it != o.centres.end() ? it->second : CoefficientOf(base, p, design.test);
+}
+
+// The DEM at every (row, variant, node) (rows in parallel), then one spline
+// of the reduced observable per row and variant.
+void DiagnosisSurrogate::Impl::BuildTables(const DiagnosisSurrogateOptions& o,
+                                           const std::vector<std::vector<std::string>>& variants) {
   const std::vector<double> nodes = o.coefficient_nodes.empty() ? DefaultNodes(design.test) : o.coefficient_nodes;
   const std::size_t n = design.RowCount(), nv = variants.size(), nn = nodes.size();
   std::vector<double> value(n * nv * nn, kNaN);
   std::vector<std::string> err(value.size());
   const ExtendedPredictor dem = DemExtendedPredictor(o.virtual_options);
-  auto centre = [&](Pair p) {
-    const auto it = o.centres.find(p);
-    return it != o.centres.end() ? it->second : CoefficientOf(base, p, design.test);
-  };
   dem::Progress progress("diagnose: surrogate tables", static_cast<double>(value.size()), "DEM runs");
 #pragma omp parallel for schedule(dynamic)
   for (std::size_t k = 0; k < value.size(); ++k) {
@@ -214,7 +177,7 @@ DiagnosisSurrogate::DiagnosisSurrogate(const Dataset& design, const ParameterSet
     try {
       ParameterSet s = base;
       const Pair p = RowPair(design, i);
-      CoefficientOf(s, p, design.test) = centre(p) * nodes[j];
+      CoefficientOf(s, p, design.test) = Centre(o, p) * nodes[j];
       value[k] = dem(design, i, s, variants[v], {});
     } catch (const std::exception& e) {
       err[k] = e.what();
@@ -227,7 +190,7 @@ DiagnosisSurrogate::DiagnosisSurrogate(const Dataset& design, const ParameterSet
   for (std::size_t v = 0; v < nv; ++v) {
     std::vector<Spline> rows(n);
     for (std::size_t i = 0; i < n; ++i) {
-      const double cc = centre(RowPair(design, i));
+      const double cc = Centre(o, RowPair(design, i));
       Spline& s = rows[i];
       for (std::size_t j = 0; j < nn; ++j) {
         const double c = cc * nodes[j];
@@ -237,41 +200,58 @@ DiagnosisSurrogate::DiagnosisSurrogate(const Dataset& design, const ParameterSet
       s.reach = 0.5 * (s.x.back() - s.x.front());
       s.Build();
     }
-    impl->tables[VariantKey(variants[v])] = std::move(rows);
+    tables[VariantKey(variants[v])] = std::move(rows);
   }
-  impl->sims = static_cast<int>(value.size());
-  impl->beta.assign(n, 1.0);
-  impl->gamma.assign(n, 1.0);
-  if (design.test == BenchTest::launch_ramp) {
-    // Per row, two DEM runs at the centre: joint loss k = 0.5 and model B
-    // mu_v = 0.004 s/m; beta, gamma = the DEM's change over the plain energy balance's.
-    const std::vector<Spline>& t0 = impl->tables.at("baseline");
-    std::vector<double> dk(n), dv(n);
+  sims = static_cast<int>(value.size());
+}
+
+// Per row, one DEM run at the centre per calibrated mechanism (launch ramp:
+// joint loss k = 0.5, model B mu_v = 0.004 s/m); the factor = the DEM's
+// change over the plain closed form's (the catalog's `calibrate`).
+void DiagnosisSurrogate::Impl::Calibrate(const DiagnosisSurrogateOptions& o,
+                                         const std::vector<const Mechanism*>& calibrated) {
+  if (calibrated.empty()) return;
+  const ExtendedPredictor dem = DemExtendedPredictor(o.virtual_options);
+  const std::vector<Spline>& t0 = tables.at("baseline");
+  const std::size_t n = design.RowCount(), nc = calibrated.size();
+  std::vector<double> dem_obs(nc * n);
 #pragma omp parallel for schedule(dynamic)
-    for (std::size_t k = 0; k < 2 * n; ++k) {
-      const std::size_t i = k / 2;
-      ParameterSet s = base;
-      const Pair p = RowPair(design, i);
-      CoefficientOf(s, p, design.test) = centre(p);
-      try {
-        if (k % 2 == 0)
-          dk[i] = dem(design, i, s, {"ramp_transition_loss"}, {{kMechRampTransitionLoss, kCalibrationJointLoss}});
-        else
-          dv[i] = dem(design, i, s, {"viscous_rolling_resistance"}, {{"viscous_rolling_coefficient", kCalibrationViscous_s_m}});
-      } catch (const std::exception&) {
-        (k % 2 == 0 ? dk[i] : dv[i]) = kNaN;
-      }
+  for (std::size_t k = 0; k < nc * n; ++k) {
+    const std::size_t i = k / nc;
+    const Mechanism& m = *calibrated[k % nc];
+    ParameterSet s = base;
+    const Pair p = RowPair(design, i);
+    CoefficientOf(s, p, design.test) = Centre(o, p);
+    try {
+      dem_obs[k] = dem(design, i, s, {m.id}, {{m.surrogate.calibration_parameter, m.surrogate.calibration_value}});
+    } catch (const std::exception&) {
+      dem_obs[k] = kNaN;
     }
-    for (std::size_t i = 0; i < n; ++i) {
-      const double c = centre(RowPair(design, i));
-      const double d0 = Unreduce(design, i, c, t0[i](c));
-      const double loss = kCalibrationJointLoss * (1 - std::cos(design.launch_ramp[i].ramp_angle_deg * kDeg));
-      if (std::isfinite(dk[i]) && loss > 0) impl->beta[i] = (1 - dk[i] / d0) / loss;
-      const double ra = ViscousRatio(d0, c, kCalibrationViscous_s_m, o.virtual_options.gravity_m_s2);
-      if (std::isfinite(dv[i]) && ra < 1) impl->gamma[i] = (1 - dv[i] / d0) / (1 - ra);
-    }
-    impl->sims += int(2 * n);
   }
+  for (std::size_t mi = 0; mi < nc; ++mi) {
+    const Mechanism& m = *calibrated[mi];
+    std::vector<double>& factor = calibration[m.id];
+    factor.assign(n, 1.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double c = Centre(o, RowPair(design, i));
+      const double d0 = Unreduce(design, i, c, t0[i](c));
+      const SurrogateRow row{design, i, base, o.virtual_options.gravity_m_s2, 1.0};
+      if (const auto f = m.surrogate.calibrate(row, m.surrogate.calibration_value, c, d0, dem_obs[i * nc + mi]))
+        factor[i] = *f;
+    }
+  }
+  sims += int(nc * n);
+}
+
+DiagnosisSurrogate::DiagnosisSurrogate(const Dataset& design, const ParameterSet& base,
+                                       const DiagnosisSurrogateOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto impl = std::make_shared<Impl>();
+  impl->design = design;
+  impl->base = base;
+  impl->vo = o.virtual_options;
+  impl->BuildTables(o, o.variants.empty() ? AllDemVariants(design.test) : o.variants);
+  impl->Calibrate(o, impl->CollectHooks());
   impl->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   impl_ = impl;
 }
@@ -428,60 +408,55 @@ bool ResidualStructure::StructuredExcept(const std::string& covariate) const {
   return false;
 }
 
-ResidualStructure TestResidualStructure(const Dataset& d, const std::vector<double>& r, int p, double alpha) {
-  ResidualStructure s;
-  std::vector<std::size_t> ok;
-  for (std::size_t i = 0; i < r.size(); ++i)
-    if (std::isfinite(r[i])) ok.push_back(i);
-  const std::size_t n = ok.size();
-  const auto covs = Covariates(d);
-  const double level = alpha / double(covs.size() + 1);
-  std::vector<double> rr;
-  for (auto i : ok) rr.push_back(r[i]);
-  const double mean = n ? std::accumulate(rr.begin(), rr.end(), 0.0) / n : 0.0;
-  double ss0 = 0;
-  for (double v : rr) ss0 += (v - mean) * (v - mean);
-  for (const auto& c : covs) {
-    TrendTest t;
-    t.covariate = c;
-    std::vector<double> x;
-    for (auto i : ok) x.push_back(CovariateValue(d, i, c));
-    if (n >= 6) {
-      const double mx = std::accumulate(x.begin(), x.end(), 0.0) / n;
-      double sd = 0;
-      for (double v : x) sd += (v - mx) * (v - mx);
-      sd = std::sqrt(sd / n);
-      if (sd > 0) {
-        Eigen::MatrixXd A(n, 3);
-        Eigen::VectorXd b(n);
-        for (std::size_t k = 0; k < n; ++k) {
-          const double z = (x[k] - mx) / sd;
-          A(k, 0) = 1;
-          A(k, 1) = z;
-          A(k, 2) = z * z;
-          b(k) = rr[k];
-        }
-        const Eigen::VectorXd beta = A.colPivHouseholderQr().solve(b);
-        const double ss2 = (A * beta - b).squaredNorm();
-        const double dof = double(n) - 3.0;
-        t.f = ss2 > 0 ? ((ss0 - ss2) / 2.0) / (ss2 / dof) : 0.0;
-        t.p_value = FDistributionSurvival(t.f, 2.0, dof);
-        double sxy = 0, sxx = 0;
-        for (std::size_t k = 0; k < n; ++k) {
-          sxy += (x[k] - mx) * (rr[k] - mean);
-          sxx += (x[k] - mx) * (x[k] - mx);
-        }
-        t.slope = sxy / sxx;
-        t.spearman = Correlation(Ranks(x), Ranks(rr));
+namespace {
+// Trend of the residuals rr in one covariate x: F test of a quadratic in the
+// standardised covariate against the mean (2 dof), the slope and Spearman's
+// rank correlation. `mean` and `ss0`: the residuals' mean and sum of squares
+// about it.
+TrendTest TrendOf(const std::string& covariate, const std::vector<double>& x, const std::vector<double>& rr,
+                  double mean, double ss0, double level) {
+  TrendTest t;
+  t.covariate = covariate;
+  const std::size_t n = rr.size();
+  if (n >= 6) {
+    const double mx = std::accumulate(x.begin(), x.end(), 0.0) / n;
+    double sd = 0;
+    for (double v : x) sd += (v - mx) * (v - mx);
+    sd = std::sqrt(sd / n);
+    if (sd > 0) {
+      Eigen::MatrixXd A(n, 3);
+      Eigen::VectorXd b(n);
+      for (std::size_t k = 0; k < n; ++k) {
+        const double z = (x[k] - mx) / sd;
+        A(k, 0) = 1;
+        A(k, 1) = z;
+        A(k, 2) = z * z;
+        b(k) = rr[k];
       }
+      const Eigen::VectorXd beta = A.colPivHouseholderQr().solve(b);
+      const double ss2 = (A * beta - b).squaredNorm();
+      const double dof = double(n) - 3.0;
+      t.f = ss2 > 0 ? ((ss0 - ss2) / 2.0) / (ss2 / dof) : 0.0;
+      t.p_value = FDistributionSurvival(t.f, 2.0, dof);
+      double sxy = 0, sxx = 0;
+      for (std::size_t k = 0; k < n; ++k) {
+        sxy += (x[k] - mx) * (rr[k] - mean);
+        sxx += (x[k] - mx) * (x[k] - mx);
+      }
+      t.slope = sxy / sxx;
+      t.spearman = Correlation(Ranks(x), Ranks(rr));
     }
-    t.significant = t.p_value < level;
-    s.trends.push_back(t);
   }
-  // Lack of fit: exact replicates (equal pair and settings) when they give
-  // enough pure-error dof, else near replicates: rows sorted by pair and the
-  // first covariate... grouped in fours (a one-way ANOVA of the residuals).
-  LackOfFitTest& l = s.lack_of_fit;
+  t.significant = t.p_value < level;
+  return t;
+}
+
+// The groups of the lack-of-fit test: exact replicates (equal pair and
+// settings) when they give enough pure-error dof, else near replicates: rows
+// sorted by pair and the first covariate, grouped in fours. Indices into `ok`.
+std::vector<std::vector<std::size_t>> LackOfFitGroups(const Dataset& d, const std::vector<std::size_t>& ok,
+                                                      const std::vector<std::string>& covs, LackOfFitTest* l) {
+  const std::size_t n = ok.size();
   std::map<std::string, std::vector<std::size_t>> groups;
   for (std::size_t k = 0; k < n; ++k) {
     std::ostringstream key;
@@ -495,25 +470,33 @@ ResidualStructure TestResidualStructure(const Dataset& d, const std::vector<doub
   for (const auto& [key, g] : groups) pe_dof += int(g.size()) - 1;
   std::vector<std::vector<std::size_t>> gl;
   if (pe_dof >= 5) {
-    l.grouping = "replicates";
+    l->grouping = "replicates";
     for (auto& [key, g] : groups) gl.push_back(g);
-  } else {
-    l.grouping = "near_replicates";
-    std::vector<std::size_t> order(n);
-    std::iota(order.begin(), order.end(), 0);
-    const auto primary = covs.front();
-    // Order by pair, then by the covariates (lexicographic on the first two).
-    std::sort(order.begin(), order.end(), [&](auto a, auto b) {
-      const Pair pa = RowPair(d, ok[a]), pb = RowPair(d, ok[b]);
-      if (pa != pb) return pa < pb;
-      return CovariateValue(d, ok[a], primary) < CovariateValue(d, ok[b], primary);
-    });
-    for (std::size_t k = 0; k < n; k += 4) {
-      std::vector<std::size_t> g(order.begin() + k, order.begin() + std::min(n, k + 4));
-      if (g.size() == 1 && !gl.empty()) gl.back().push_back(g[0]);
-      else gl.push_back(g);
-    }
+    return gl;
   }
+  l->grouping = "near_replicates";
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  const auto primary = covs.front();
+  // Order by pair, then by the covariates (lexicographic on the first two).
+  std::sort(order.begin(), order.end(), [&](auto a, auto b) {
+    const Pair pa = RowPair(d, ok[a]), pb = RowPair(d, ok[b]);
+    if (pa != pb) return pa < pb;
+    return CovariateValue(d, ok[a], primary) < CovariateValue(d, ok[b], primary);
+  });
+  for (std::size_t k = 0; k < n; k += 4) {
+    std::vector<std::size_t> g(order.begin() + k, order.begin() + std::min(n, k + 4));
+    if (g.size() == 1 && !gl.empty()) gl.back().push_back(g[0]);
+    else gl.push_back(g);
+  }
+  return gl;
+}
+
+// Lack of fit: a one-way ANOVA of the residuals over LackOfFitGroups.
+LackOfFitTest LackOfFit(const Dataset& d, const std::vector<std::size_t>& ok, const std::vector<double>& rr,
+                        const std::vector<std::string>& covs, double mean, int p, double level) {
+  LackOfFitTest l;
+  const std::vector<std::vector<std::size_t>> gl = LackOfFitGroups(d, ok, covs, &l);
   double ss_pe = 0, ss_lof = 0;
   int groups_used = 0, dof_pe = 0;
   for (const auto& g : gl) {
@@ -534,7 +517,30 @@ ResidualStructure TestResidualStructure(const Dataset& d, const std::vector<doub
     l.p_value = FDistributionSurvival(l.f, l.lack_of_fit_dof, dof_pe);
     l.significant = l.p_value < level;
   }
-  s.structured = l.significant;
+  return l;
+}
+}  // namespace
+
+ResidualStructure TestResidualStructure(const Dataset& d, const std::vector<double>& r, int p, double alpha) {
+  ResidualStructure s;
+  std::vector<std::size_t> ok;
+  for (std::size_t i = 0; i < r.size(); ++i)
+    if (std::isfinite(r[i])) ok.push_back(i);
+  const std::size_t n = ok.size();
+  const auto covs = Covariates(d);
+  const double level = alpha / double(covs.size() + 1);
+  std::vector<double> rr;
+  for (auto i : ok) rr.push_back(r[i]);
+  const double mean = n ? std::accumulate(rr.begin(), rr.end(), 0.0) / n : 0.0;
+  double ss0 = 0;
+  for (double v : rr) ss0 += (v - mean) * (v - mean);
+  for (const auto& c : covs) {
+    std::vector<double> x;
+    for (auto i : ok) x.push_back(CovariateValue(d, i, c));
+    s.trends.push_back(TrendOf(c, x, rr, mean, ss0, level));
+  }
+  s.lack_of_fit = LackOfFit(d, ok, rr, covs, mean, p, level);
+  s.structured = s.lack_of_fit.significant;
   for (const auto& t : s.trends) s.structured = s.structured || t.significant;
   return s;
 }
@@ -616,36 +622,40 @@ LeastSquaresResult Solve(const Dataset& d, const ParameterSet& base, const std::
 
 }  // namespace
 
-ModelFit FitModel(const Dataset& d, const ParameterSet& base, const std::vector<std::string>& mechs,
-                  const ExtendedPredictor& predictor, const DiagnoseOptions& o, const ModelFit* start) {
-  ModelFit f;
-  f.mechanisms = mechs;
-  f.model = base.contact.normal_model + "+" + base.contact.rolling_model;
-  for (const auto& m : mechs) f.model += "+" + m;
+namespace {
+
+// The fit's unknowns (pairs, then the mechanisms' parameters) and their
+// start: the base set's coefficients and the parameters' start values, or
+// those of `start` where it has them.
+Layout StartLayout(const Dataset& d, const ParameterSet& base, const std::vector<std::string>& mechs,
+                   const ModelFit* start, std::vector<double>* x0) {
   Layout lay;
   for (const auto& [pair, v] : ClosedFormEstimates(d)) lay.pairs.push_back(pair);
-  std::vector<double> x0;
   for (Pair p : lay.pairs) {
     double v = CoefficientOf(base, p, d.test);
     if (start && start->coefficient.count(p)) v = start->coefficient.at(p);
-    x0.push_back(v);
+    x0->push_back(v);
   }
   for (const auto& m : mechs)
     for (const auto& q : RequireMechanism(m, d.test).parameters) {
       lay.params.push_back(q.name);
-      x0.push_back(start && start->parameters.count(q.name) ? start->parameters.at(q.name) : q.start);
+      x0->push_back(start && start->parameters.count(q.name) ? start->parameters.at(q.name) : q.start);
     }
-  const std::size_t n = d.RowCount();
-  const LeastSquaresResult r = Solve(d, base, mechs, predictor, o, lay, x0, {}, o.solver.compute_uncertainty);
-  f.termination = r.termination;
+  return lay;
+}
+
+// The fitted values and standard errors into `f`; a parameter within 1e-3
+// of its range of a bound is pinned.
+void RecordValues(const Dataset& d, const std::vector<std::string>& mechs, const Layout& lay,
+                  const LeastSquaresResult& r, ModelFit* f) {
   for (std::size_t k = 0; k < lay.pairs.size(); ++k) {
-    f.coefficient[lay.pairs[k]] = r.x[k];
-    f.coefficient_std[lay.pairs[k]] = r.std_error.size() > k ? r.std_error[k] : kNaN;
+    f->coefficient[lay.pairs[k]] = r.x[k];
+    f->coefficient_std[lay.pairs[k]] = r.std_error.size() > k ? r.std_error[k] : kNaN;
   }
   for (std::size_t k = 0; k < lay.params.size(); ++k) {
     const std::size_t j = lay.pairs.size() + k;
-    f.parameters[lay.params[k]] = r.x[j];
-    f.parameter_std[lay.params[k]] = r.std_error.size() > j ? r.std_error[j] : kNaN;
+    f->parameters[lay.params[k]] = r.x[j];
+    f->parameter_std[lay.params[k]] = r.std_error.size() > j ? r.std_error[j] : kNaN;
     for (const auto& m : mechs)
       for (const auto& q : RequireMechanism(m, d.test).parameters) {
         if (q.name != lay.params[k]) continue;
@@ -653,54 +663,68 @@ ModelFit FitModel(const Dataset& d, const ParameterSet& base, const std::vector<
         std::ostringstream os;
         if (r.x[j] <= q.lower + tol) os << q.name << "=" << q.lower;
         else if (r.x[j] >= q.upper - tol) os << q.name << "=" << q.upper;
-        if (!os.str().empty()) f.pinned.push_back(os.str());
+        if (!os.str().empty()) f->pinned.push_back(os.str());
       }
   }
+}
+
+// Residuals, RMSEs and BIC of the full fit into `f`.
+void RecordResiduals(const Dataset& d, const LeastSquaresResult& r, ModelFit* f) {
   const std::map<Pair, double> cf = ClosedFormEstimates(d);
-  f.predicted = r.predicted;
-  f.residual.assign(n, kNaN);
-  f.relative_residual.assign(n, kNaN);
+  const std::size_t n = d.RowCount();
+  f->predicted = r.predicted;
+  f->residual.assign(n, kNaN);
+  f->relative_residual.assign(n, kNaN);
   double ss_abs = 0, ss_rel = 0;
   int used = 0;
   for (std::size_t i = 0; i < n; ++i) {
     if (!std::isfinite(r.predicted[i])) continue;
     const double m = RowMeasured(d, i);
-    f.residual[i] = r.predicted[i] - m;
-    f.relative_residual[i] = f.residual[i] / RowScale(d, i, cf);
-    ss_abs += f.residual[i] * f.residual[i];
-    ss_rel += f.relative_residual[i] * f.relative_residual[i];
+    f->residual[i] = r.predicted[i] - m;
+    f->relative_residual[i] = f->residual[i] / RowScale(d, i, cf);
+    ss_abs += f->residual[i] * f->residual[i];
+    ss_rel += f->relative_residual[i] * f->relative_residual[i];
     ++used;
   }
-  f.n = used;
-  f.k = int(r.x.size());
-  f.ssr = ss_rel;
-  f.ok = used > f.k + 1;
-  f.rmse = used ? std::sqrt(ss_abs / used) : kNaN;
-  f.relative_rmse = used ? std::sqrt(ss_rel / used) : kNaN;
-  f.bic = used ? used * std::log(std::max(ss_rel, 1e-300) / used) + f.k * std::log(double(used)) : kNaN;
-  // k-fold cross-validation: fold of row i = i mod folds, refit from the full fit.
+  f->n = used;
+  f->k = int(r.x.size());
+  f->ssr = ss_rel;
+  f->ok = used > f->k + 1;
+  f->rmse = used ? std::sqrt(ss_abs / used) : kNaN;
+  f->relative_rmse = used ? std::sqrt(ss_rel / used) : kNaN;
+  f->bic = used ? used * std::log(std::max(ss_rel, 1e-300) / used) + f->k * std::log(double(used)) : kNaN;
+}
+
+// k-fold cross-validation: fold of row i = i mod folds, each refit from the
+// full fit's values x; held-out predictions, each fold's values and the
+// held-out RMSEs into `f`.
+void CrossValidate(const Dataset& d, const ParameterSet& base, const std::vector<std::string>& mechs,
+                   const ExtendedPredictor& predictor, const DiagnoseOptions& o, const Layout& lay,
+                   const std::vector<double>& x, ModelFit* f) {
+  const std::map<Pair, double> cf = ClosedFormEstimates(d);
+  const std::size_t n = d.RowCount();
   double ho_abs = 0, ho_rel = 0;
   int ho_n = 0;
-  f.heldout_predicted.assign(n, kNaN);
-  f.fold_coefficient.assign(o.folds, {});
-  f.fold_parameters.assign(o.folds, {});
+  f->heldout_predicted.assign(n, kNaN);
+  f->fold_coefficient.assign(o.folds, {});
+  f->fold_parameters.assign(o.folds, {});
   for (int fold = 0; fold < o.folds; ++fold) {
     std::vector<std::size_t> train, test;
     for (std::size_t i = 0; i < n; ++i) (int(i % o.folds) == fold ? test : train).push_back(i);
     if (test.empty()) continue;
-    const LeastSquaresResult rf = Solve(d, base, mechs, predictor, o, lay, r.x, train, false);
+    const LeastSquaresResult rf = Solve(d, base, mechs, predictor, o, lay, x, train, false);
     ParameterSet s = base;
     for (std::size_t k = 0; k < lay.pairs.size(); ++k) {
       CoefficientOf(s, lay.pairs[k], d.test) = rf.x[k];
-      f.fold_coefficient[fold][lay.pairs[k]] = rf.x[k];
+      f->fold_coefficient[fold][lay.pairs[k]] = rf.x[k];
     }
     std::map<std::string, double> mp;
     for (std::size_t k = 0; k < lay.params.size(); ++k) mp[lay.params[k]] = rf.x[lay.pairs.size() + k];
-    f.fold_parameters[fold] = mp;
+    f->fold_parameters[fold] = mp;
     for (auto i : test) {
       try {
         const double pred = predictor(d, i, s, mechs, mp);
-        f.heldout_predicted[i] = pred;
+        f->heldout_predicted[i] = pred;
         const double e = pred - RowMeasured(d, i);
         ho_abs += e * e;
         ho_rel += std::pow(e / RowScale(d, i, cf), 2);
@@ -709,8 +733,25 @@ ModelFit FitModel(const Dataset& d, const ParameterSet& base, const std::vector<
       }
     }
   }
-  f.heldout_rmse = ho_n ? std::sqrt(ho_abs / ho_n) : kNaN;
-  f.heldout_relative_rmse = ho_n ? std::sqrt(ho_rel / ho_n) : kNaN;
+  f->heldout_rmse = ho_n ? std::sqrt(ho_abs / ho_n) : kNaN;
+  f->heldout_relative_rmse = ho_n ? std::sqrt(ho_rel / ho_n) : kNaN;
+}
+
+}  // namespace
+
+ModelFit FitModel(const Dataset& d, const ParameterSet& base, const std::vector<std::string>& mechs,
+                  const ExtendedPredictor& predictor, const DiagnoseOptions& o, const ModelFit* start) {
+  ModelFit f;
+  f.mechanisms = mechs;
+  f.model = base.contact.normal_model + "+" + base.contact.rolling_model;
+  for (const auto& m : mechs) f.model += "+" + m;
+  std::vector<double> x0;
+  const Layout lay = StartLayout(d, base, mechs, start, &x0);
+  const LeastSquaresResult r = Solve(d, base, mechs, predictor, o, lay, x0, {}, o.solver.compute_uncertainty);
+  f.termination = r.termination;
+  RecordValues(d, mechs, lay, r, &f);
+  RecordResiduals(d, r, &f);
+  CrossValidate(d, base, mechs, predictor, o, lay, r.x, &f);
   f.structure = TestResidualStructure(d, f.relative_residual, f.k, o.alpha);
   return f;
 }
@@ -725,31 +766,10 @@ int FreeParameters(const std::vector<std::string>& mechs, BenchTest test) {
   return k;
 }
 
+// The catalog rows' experiments that tell two mechanisms apart, else a generic one.
 std::string NextExperiment(const std::string& a, const std::string& b) {
-  auto is = [&](const char* x, const char* y) { return (a == x && b == y) || (a == y && b == x); };
-  if (is("air_drag", "velocity_dependent_restitution"))
-    return "drop in a vacuum chamber, or drop a denser sphere of the same surface (e.g. a steel-cored ABS sphere of "
-           "the same diameter): drag scales with 1/(rho_p d) and vanishes in vacuum, Kuwabara-Kono restitution does not; "
-           "or film the impact speed (drag lowers it before the impact, restitution only after)";
-  if (is("velocity_dependent_restitution", "restitution_power_law"))
-    return "drops over a wider range of impact speeds (a factor >= 4, e.g. 0.05 to 1 m drops, or long bounce trains "
-           "down to slow impacts): the free exponent is then pinned down and either contains 1/5 (Kuwabara-Kono) or not";
-  if (is("air_drag", "restitution_power_law"))
-    return "drop in a vacuum chamber, or drop a denser sphere of the same surface: drag vanishes or scales with "
-           "1/(rho_p d), a speed-dependent restitution does not";
-  if (is("air_drag", "viscous_rolling_resistance"))
-    return "launch-ramp runs in vacuum or with a denser sphere of the same surface and diameter: air drag falls with "
-           "the density (and vanishes in vacuum), viscous rolling resistance does not";
-  if (is("air_drag", "ramp_transition_loss"))
-    return "rolling at two release heights with different ramp angles: the joint loss grows with the ramp angle at equal "
-           "release height, air drag only with the speed (release height)";
-  if (is("viscous_rolling_resistance", "ramp_transition_loss"))
-    return "release from equal heights on ramps of 10 and 40 deg: the joint loss grows with the angle, viscous rolling "
-           "resistance only with the speed";
-  if (is("load_dependent_friction", "tilt_rate_lag"))
-    return "one tilt rate with added masses 0-20 g, and one added mass with tilt rates 0.5-5 deg/s (or record the onset "
-           "on video): load-dependent friction moves the angle with the mass only, the reaction lag with the rate only";
-  return "vary each covariate on its own at fixed values of the others";
+  const std::string text = TellApartExperiment(a, b);
+  return text.empty() ? "vary each covariate on its own at fixed values of the others" : text;
 }
 
 // Full-DEM check of the named model `ext` against the baseline `b` on the
@@ -887,14 +907,8 @@ class Diagnoser {
         f.mechanism = c.mechanism;
         f.size = std::stod(pin.substr(pin.find('=') + 1));
         f.p_value = kNaN;
-        std::string next = "check the baseline's own assumptions on this covariate";
-        if (c.mechanism == "tilt_rate_lag")
-          next = "the slide angles sit below the baseline's prediction at high tilt rates: the baseline's own onset "
-                 "criterion (slide_threshold_m, 0.5 mm of slip) lags more than the lab's; set it to how the lab detects "
-                 "motion (demcal fit/diagnose --slide-threshold-m) and refit";
-        if (c.mechanism == "load_dependent_friction")
-          next = "the load trend lies outside contact mechanics' range 0 <= n <= 1/3: check the added masses and the "
-                 "body's contact (rocking on three spheres?)";
+        std::string next = RequireMechanism(c.mechanism, d_.test).pinned_next_step;
+        if (next.empty()) next = "check the baseline's own assumptions on this covariate";
         f.text = c.mechanism + ": the best fit puts " + pin.substr(0, pin.find('=')) + " at its physical bound " +
                  pin.substr(pin.find('=') + 1) + " (delta BIC " + std::to_string(c.delta_bic) +
                  "; the baseline's residuals are structured): a best fit past a physical bound is a finding about the "
@@ -1197,6 +1211,83 @@ nlohmann::json FitJson(const ModelFit& f, BenchTest test) {
 }
 }  // namespace
 
+namespace {
+nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+nlohmann::json FindingsJson(const Diagnosis& d) {
+  nlohmann::json findings = nlohmann::json::array();
+  for (const auto& f : d.finding_details)
+    findings.push_back({{"kind", f.kind}, {"covariate", f.covariate}, {"size", Num(f.size)},
+                        {"size_relative", Num(f.size_relative)}, {"p_value", Num(f.p_value)},
+                        {"mechanism", f.mechanism}, {"text", f.text}});
+  return findings;
+}
+
+// The named model's gain over the baseline (null without a named model).
+nlohmann::json GainJson(const Diagnosis& d) {
+  if (!d.extended) return nullptr;
+  nlohmann::json change;
+  for (const auto& [p, v] : d.extended->coefficient)
+    change[std::string(ToString(p))] = {{"baseline", d.baseline.coefficient.at(p)},
+                                        {"extended", v},
+                                        {"change", v - d.baseline.coefficient.at(p)}};
+  return {{"rmse_ratio", d.extended->rmse / d.baseline.rmse},
+          {"delta_bic", d.extended->bic - d.baseline.bic},
+          {"heldout_rmse_ratio", d.extended->heldout_relative_rmse / d.baseline.heldout_relative_rmse},
+          {"heldout_abs_rmse_ratio", d.extended->heldout_rmse / d.baseline.heldout_rmse},
+          {"coefficient_change", change}};
+}
+
+nlohmann::json CandidatesJson(const Diagnosis& d) {
+  nlohmann::json c = nlohmann::json::array();
+  for (const auto& k : d.candidates)
+    c.push_back({{"mechanism", k.mechanism}, {"delta_bic", k.delta_bic}, {"heldout_rmse", k.heldout_rmse},
+                 {"heldout_relative_rmse", k.fit.heldout_relative_rmse},
+                 {"rmse", k.rmse}, {"removes_structure", k.removes_structure}, {"pinned_at_bound", k.fit.pinned},
+                 {"params", FitJson(k.fit, d.test)["params"]}});
+  return c;
+}
+
+// The free-shape law's exponent with its interval, and whether the
+// viscoelastic 1/5 lies inside it (the last restitution_power_law candidate;
+// nullopt when there is none).
+std::optional<nlohmann::json> RestitutionExponentJson(const Diagnosis& d) {
+  std::optional<nlohmann::json> out;
+  for (const auto& k : d.candidates) {
+    const auto it = k.fit.parameters.find(kMechRestitutionExponent);
+    if (it == k.fit.parameters.end() || k.mechanism != "restitution_power_law") continue;
+    const double sd = k.fit.parameter_std.count(kMechRestitutionExponent) ? k.fit.parameter_std.at(kMechRestitutionExponent)
+                                                                          : kNaN;
+    const double t = StudentTQuantile(0.975, std::max(k.fit.n - k.fit.k, 1));
+    const double lo = it->second - t * sd, hi = it->second + t * sd;
+    out = nlohmann::json{{"value", it->second},
+                         {"std", Num(sd)},
+                         {"ci95", {Num(lo), Num(hi)}},
+                         {"kuwabara_kono_0_2_inside", std::isfinite(sd) && lo <= 0.2 && 0.2 <= hi},
+                         {"pinned_at_bound", !k.fit.pinned.empty()},
+                         {"delta_bic", k.delta_bic}};
+  }
+  return out;
+}
+
+nlohmann::json DemVerificationJson(const Diagnosis& d) {
+  if (!d.dem_verification) return nullptr;
+  const DemVerification& v = *d.dem_verification;
+  std::vector<std::size_t> rows;
+  for (auto i : v.rows) rows.push_back(i + 1);
+  return {{"mechanism", v.mechanism},
+          {"rows", rows},
+          {"dem_runs", v.dem_runs},
+          {"failed_rows", v.failed_runs},
+          {"surrogate_heldout_gain", Num(v.surrogate_gain)},
+          {"dem_heldout_gain", Num(v.dem_gain)},
+          {"surrogate_heldout_rmse_ratio", Num(v.surrogate_ratio)},
+          {"dem_heldout_rmse_ratio", Num(v.dem_ratio)},
+          {"min_gain_fraction", v.min_gain_fraction},
+          {"confirmed", v.confirmed}};
+}
+}  // namespace
+
 std::string DiagnosisToJson(const Diagnosis& d, const Dataset& ds) {
   nlohmann::json j;
   j["test"] = std::string(ToString(d.test));
@@ -1207,71 +1298,13 @@ std::string DiagnosisToJson(const Diagnosis& d, const Dataset& ds) {
   j["cause"] = d.cause;
   j["causes"] = d.causes;
   j["reason"] = d.reason;
-  nlohmann::json findings = nlohmann::json::array();
-  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
-  for (const auto& f : d.finding_details)
-    findings.push_back({{"kind", f.kind}, {"covariate", f.covariate}, {"size", num(f.size)},
-                        {"size_relative", num(f.size_relative)}, {"p_value", num(f.p_value)},
-                        {"mechanism", f.mechanism}, {"text", f.text}});
-  j["findings"] = findings;
+  j["findings"] = FindingsJson(d);
   j["defaulted"] = ds.defaulted;
-  if (d.extended) {
-    j["extended"] = FitJson(*d.extended, d.test);
-    nlohmann::json change;
-    for (const auto& [p, v] : d.extended->coefficient)
-      change[std::string(ToString(p))] = {{"baseline", d.baseline.coefficient.at(p)},
-                                          {"extended", v},
-                                          {"change", v - d.baseline.coefficient.at(p)}};
-    j["gain"] = {{"rmse_ratio", d.extended->rmse / d.baseline.rmse},
-                 {"delta_bic", d.extended->bic - d.baseline.bic},
-                 {"heldout_rmse_ratio", d.extended->heldout_relative_rmse / d.baseline.heldout_relative_rmse},
-                 {"heldout_abs_rmse_ratio", d.extended->heldout_rmse / d.baseline.heldout_rmse},
-                 {"coefficient_change", change}};
-  } else {
-    j["extended"] = nullptr;
-    j["gain"] = nullptr;
-  }
-  nlohmann::json c = nlohmann::json::array();
-  for (const auto& k : d.candidates)
-    c.push_back({{"mechanism", k.mechanism}, {"delta_bic", k.delta_bic}, {"heldout_rmse", k.heldout_rmse},
-                 {"heldout_relative_rmse", k.fit.heldout_relative_rmse},
-                 {"rmse", k.rmse}, {"removes_structure", k.removes_structure}, {"pinned_at_bound", k.fit.pinned},
-                 {"params", FitJson(k.fit, d.test)["params"]}});
-  j["candidates"] = c;
-  // The free-shape law's exponent with its interval, and whether the
-  // viscoelastic 1/5 lies inside it.
-  for (const auto& k : d.candidates) {
-    const auto it = k.fit.parameters.find(kMechRestitutionExponent);
-    if (it == k.fit.parameters.end() || k.mechanism != "restitution_power_law") continue;
-    const double sd = k.fit.parameter_std.count(kMechRestitutionExponent) ? k.fit.parameter_std.at(kMechRestitutionExponent)
-                                                                          : kNaN;
-    const double t = StudentTQuantile(0.975, std::max(k.fit.n - k.fit.k, 1));
-    const double lo = it->second - t * sd, hi = it->second + t * sd;
-    j["restitution_exponent"] = {{"value", it->second},
-                                 {"std", std::isfinite(sd) ? nlohmann::json(sd) : nlohmann::json()},
-                                 {"ci95", {std::isfinite(lo) ? nlohmann::json(lo) : nlohmann::json(),
-                                           std::isfinite(hi) ? nlohmann::json(hi) : nlohmann::json()}},
-                                 {"kuwabara_kono_0_2_inside", std::isfinite(sd) && lo <= 0.2 && 0.2 <= hi},
-                                 {"pinned_at_bound", !k.fit.pinned.empty()},
-                                 {"delta_bic", k.delta_bic}};
-  }
-  if (d.dem_verification) {
-    const DemVerification& v = *d.dem_verification;
-    std::vector<std::size_t> rows;
-    for (auto i : v.rows) rows.push_back(i + 1);
-    j["dem_verification"] = {{"mechanism", v.mechanism},
-                             {"rows", rows},
-                             {"dem_runs", v.dem_runs},
-                             {"failed_rows", v.failed_runs},
-                             {"surrogate_heldout_gain", num(v.surrogate_gain)},
-                             {"dem_heldout_gain", num(v.dem_gain)},
-                             {"surrogate_heldout_rmse_ratio", num(v.surrogate_ratio)},
-                             {"dem_heldout_rmse_ratio", num(v.dem_ratio)},
-                             {"min_gain_fraction", v.min_gain_fraction},
-                             {"confirmed", v.confirmed}};
-  } else {
-    j["dem_verification"] = nullptr;
-  }
+  j["extended"] = d.extended ? FitJson(*d.extended, d.test) : nlohmann::json(nullptr);
+  j["gain"] = GainJson(d);
+  j["candidates"] = CandidatesJson(d);
+  if (const auto e = RestitutionExponentJson(d)) j["restitution_exponent"] = *e;
+  j["dem_verification"] = DemVerificationJson(d);
   if (!d.ambiguous_with.empty()) {
     j["ambiguous_with"] = d.ambiguous_with;
     j["next_experiment"] = d.next_experiment;

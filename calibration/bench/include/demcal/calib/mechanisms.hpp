@@ -18,15 +18,20 @@
 //                                                  free: ramp_transition_loss_k
 //
 // Adding a mechanism: one enumerator in MechanismId (and its name in
-// ToString), one catalog row in mechanisms.cpp with its `apply` hook, and
-// the physics in virtual_tests.cpp when it is not a contact-law option. The
-// diagnosis surrogate's closed-form correction (diagnosis.cpp, Predict) and
-// its pair rules are the remaining places (docs/code_map.md).
+// ToString) and one catalog row in mechanisms.cpp, which carries everything
+// else: its `apply` hook (how it extends the simulated model), its
+// `surrogate` hooks (the diagnosis surrogate's closed-form correction and
+// per-row DEM calibration, when it has free parameters), the next step of a
+// fit pinned at a bound, and the experiments that tell it apart from earlier
+// rows. The physics goes into virtual_tests.cpp when it is not a
+// contact-law option (docs/code_map.md).
 #pragma once
+#include <cstddef>
 #include <map>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "demcal/calib/dataset.hpp"
@@ -46,13 +51,13 @@ struct MechanismParameter {
 
 // The mechanisms, in catalog order.
 enum class MechanismId {
-  air_drag,
-  velocity_dependent_restitution,
-  restitution_power_law,
-  load_dependent_friction,
-  tilt_rate_lag,
-  viscous_rolling_resistance,
-  ramp_transition_loss,
+  kAirDrag,
+  kVelocityDependentRestitution,
+  kRestitutionPowerLaw,
+  kLoadDependentFriction,
+  kTiltRateLag,
+  kViscousRollingResistance,
+  kRampTransitionLoss,
 };
 std::string_view ToString(MechanismId id);                         // "air_drag", ...
 std::optional<MechanismId> TryParseMechanismId(std::string_view text);  // nullopt when unknown
@@ -62,6 +67,39 @@ struct Mechanism;
 // `options` for the parameter values `params` (missing: the start values).
 using MechanismApply = void (*)(const Mechanism& mechanism, const std::map<std::string, double>& params,
                                 ParameterSet* set, VirtualTestOptions* options);
+
+// One row of a diagnosis surrogate as a surrogate hook sees it
+// (DiagnosisSurrogate, calibration/diagnosis).
+struct SurrogateRow {
+  const Dataset& design;
+  std::size_t row;
+  const ParameterSet& base;  // the surrogate's base set
+  double gravity_m_s2;
+  double calibration;  // this mechanism's per-row DEM calibration factor (1: none, or its run failed)
+};
+// How the diagnosis surrogate applies a mechanism that is not a DEM variant:
+// on top of the baseline's DEM table of the row, as the virtual test applies
+// it (docs/diagnosis.md, "Cost: surrogates built from DEM runs"). Parameters
+// missing from `params` count as 0 (the mechanism off).
+struct SurrogateHooks {
+  // The table is read at coefficient(row, params, c) instead of the trial
+  // coefficient c (a mechanism that changes the effective coefficient).
+  double (*coefficient)(const SurrogateRow& row, const std::map<std::string, double>& params, double c) = nullptr;
+  // The table's observable `obs` at coefficient c becomes observable(...);
+  // the hooks of a model run in increasing `order` (then catalog order).
+  double (*observable)(const SurrogateRow& row, const std::map<std::string, double>& params, double c,
+                       double obs) = nullptr;
+  int order = 0;
+  // Per-row DEM calibration (none when `calibrate` is null): one DEM run per
+  // row at the table's centre with the mechanism's parameter
+  // `calibration_parameter` at `calibration_value`; `calibrate` turns the
+  // baseline's and that run's observable into the row's factor
+  // (SurrogateRow::calibration; nullopt: keep 1).
+  const char* calibration_parameter = nullptr;
+  double calibration_value = 0;
+  std::optional<double> (*calibrate)(const SurrogateRow& row, double calibration_value, double centre,
+                                     double baseline_obs, double dem_obs) = nullptr;
+};
 
 struct Mechanism {
   MechanismId kind;
@@ -73,6 +111,12 @@ struct Mechanism {
   // No free parameter: the diagnosis surrogate tabulates the DEM with the
   // mechanism switched on (a variant of the baseline) instead of correcting it.
   bool dem_variant = false;
+  SurrogateHooks surrogate;  // with free parameters: the surrogate's correction
+  // Next step of a `pinned_at_bound` finding (empty: the diagnosis's generic text).
+  std::string pinned_next_step;
+  // Experiments that tell this mechanism apart from an earlier catalog row
+  // (the diagnosis's `next_experiment` of an ambiguous pair).
+  std::vector<std::pair<MechanismId, std::string>> tell_apart;
   std::string id;  // ToString(kind), filled by the catalog
   bool Applies(BenchTest test) const;
   // The value of parameter `p` in `params`, else its start value.
@@ -87,6 +131,9 @@ std::vector<const Mechanism*> MechanismsFor(BenchTest test);
 const Mechanism* FindMechanism(const std::string& id);
 // Throws InputError (key 'mechanism') naming the valid IDs for the test.
 const Mechanism& RequireMechanism(const std::string& id, BenchTest test);
+// The experiment that tells mechanisms `a` and `b` apart (either row's
+// `tell_apart`); empty when neither row has one.
+std::string TellApartExperiment(const std::string& a, const std::string& b);
 
 // Values of the free parameters of `ids` in `params` (missing: start values).
 // Extends `set` and `options` with the mechanisms: the result simulates the
