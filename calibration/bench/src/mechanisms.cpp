@@ -163,6 +163,8 @@ std::optional<double> ViscousRollingCalibration(const SurrogateRow& r, double mu
   return std::nullopt;
 }
 
+// Over 80 lines on purpose: it is the catalog's table (one row per
+// mechanism, data rather than logic); adding a mechanism adds a row here.
 // The rows name only the fields they set (designated initializers); the
 // others keep their defaults by design, which -Wextra's
 // missing-field-initializers would report for every row.
