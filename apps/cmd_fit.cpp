@@ -3,11 +3,15 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <memory>
+#include <optional>
+#include <vector>
 
 #include "command.hpp"
 #include "demcal/dem/durable_file.hpp"
 #include "demcal/calib/fit.hpp"
 #include "demcal/calib/input_error.hpp"
+#include "demcal/calib/text_file.hpp"
 
 namespace demcal::app {
 
@@ -24,6 +28,8 @@ struct FitArgs {
   bool air = false;
   double slide_threshold_m = 0.5e-3;
   double rel_step = 0;
+  std::string checkpoint;  // bootstrap checkpoint file
+  bool resume = false;
 };
 
 void AddFitOptions(CLI::App* sub, FitArgs* a) {
@@ -49,7 +55,76 @@ void AddFitOptions(CLI::App* sub, FitArgs* a) {
   sub->add_option("--outlier-threshold", a->outlier_threshold,
                   "report rows whose |residual| / (1.4826 MAD) exceeds this (default 3.5)");
   sub->add_option("--out", a->out, "write the fitted parameter set (TOML, with [std]) here");
+  sub->add_option("--checkpoint", a->checkpoint,
+                  "bootstrap: write every finished refit to this JSON file, so that a killed or interrupted "
+                  "bootstrap can be resumed");
+  sub->add_flag("--resume", a->resume,
+                "bootstrap: reuse the refits in --checkpoint (same data, set, options and thread count: the "
+                "interval is then the uninterrupted run's) and do the rest");
 }
+
+// The bootstrap checkpoint (--checkpoint): the fit it belongs to and its
+// finished refits, rewritten atomically after each refit.
+constexpr const char* kBootstrapCheckpointFormat = "demcal-fit-bootstrap-checkpoint-1";
+
+class BootstrapCheckpoint {
+ public:
+  BootstrapCheckpoint(const FitArgs& a, const std::string& base_path)
+      : path_(a.checkpoint),
+        header_({{"format", kBootstrapCheckpointFormat},
+                  {"test", a.test},
+                  {"data", a.data},
+                  {"params", base_path},
+                  {"seed", a.seed},
+                  {"bootstrap_samples", a.bootstrap},
+                  {"optimizer", a.optimizer},
+                  {"loss", a.loss},
+                  {"surrogate", a.surrogate}}) {}
+
+  // The refits of the earlier run, checked against this run's fit.
+  std::vector<std::vector<double>> Restore(const std::vector<double>& fit_x) {
+    const std::optional<std::string> text = calib::ReadWholeFile(path_);
+    if (!text) throw InputError::File(path_, 0, "no bootstrap checkpoint to resume from (run once without --resume)");
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(*text);
+      (void)j.at("fit_x").get<std::vector<double>>();
+      (void)j.at("refits").get<std::vector<std::vector<double>>>();
+    } catch (const std::exception& e) {
+      throw InputError::File(path_, 0, std::string("cannot resume from this bootstrap checkpoint: ") + e.what());
+    }
+    for (const auto& [key, value] : header_.items())
+      if (!j.contains(key) || j[key] != value)
+        throw InputError::Key(path_, 0, key, j.contains(key) ? j[key].dump() : "(missing)",
+                              "must be " + value.dump() + " to resume this fit");
+    const std::vector<double> x = j.at("fit_x").get<std::vector<double>>();
+    if (x != fit_x)
+      throw InputError::Key(path_, 0, "fit_x", nlohmann::json(x).dump(),
+                            "differs from this run's fit " + nlohmann::json(fit_x).dump() +
+                                ": resume needs the same data, parameter set, options and OMP thread count");
+    refits_ = j.at("refits").get<std::vector<std::vector<double>>>();
+    fit_x_ = fit_x;
+    std::fprintf(stderr, "demcal fit: resuming the bootstrap from %s: %zu of %d refits done\n", path_.c_str(),
+                 refits_.size(), header_["bootstrap_samples"].get<int>());
+    return refits_;
+  }
+
+  void Record(const std::vector<double>& fit_x, int refit, const std::vector<double>& x) {
+    if (fit_x_ != fit_x) fit_x_ = fit_x, refits_.clear();
+    if (static_cast<std::size_t>(refit) != refits_.size()) return;  // only in order
+    refits_.push_back(x);
+    nlohmann::json j = header_;
+    j["fit_x"] = fit_x_;
+    j["refits"] = refits_;
+    dem::WriteFileAtomically(path_, j.dump() + "\n");
+  }
+
+ private:
+  std::string path_;
+  nlohmann::json header_;
+  std::vector<double> fit_x_;
+  std::vector<std::vector<double>> refits_;
+};
 
 calib::FitOptions MakeFitOptions(const FitArgs& a) {
   using namespace demcal::calib;
@@ -186,7 +261,11 @@ void WriteFittedSet(const std::string& path, const calib::FitResult& r) {
 int RunFit(const Common& common, const FitArgs& a) {
   using namespace demcal::calib;
   const BenchTest test = ParseBenchTest(a.test);
-  const FitOptions o = MakeFitOptions(a);  // bad options are reported before the files are read
+  FitOptions o = MakeFitOptions(a);  // bad options are reported before the files are read
+  if (a.resume && a.checkpoint.empty())
+    throw InputError::Key("", 0, "resume", "", "needs --checkpoint FILE (the bootstrap checkpoint to resume from)");
+  if (!a.checkpoint.empty() && a.bootstrap <= 0)
+    throw InputError::Key("", 0, "checkpoint", a.checkpoint, "needs --bootstrap N > 0 (it checkpoints the bootstrap)");
   const std::string base_path = a.params.empty() ? DefaultBaseParameterSetPath() : a.params;
   const ParameterSet base = LoadParameterSet(base_path);
   const Dataset d = LoadDataset(test, a.data);
@@ -195,6 +274,24 @@ int RunFit(const Common& common, const FitArgs& a) {
   // fit itself, nothing is written (no half-fitted set); cut short in
   // the bootstrap, the fit is written with the interval of the refits
   // done so far. Both exit 128 + signal.
+  std::shared_ptr<BootstrapCheckpoint> checkpoint;
+  if (!a.checkpoint.empty()) {
+    checkpoint = std::make_shared<BootstrapCheckpoint>(a, base_path);
+    auto fit_x = std::make_shared<std::vector<double>>();
+    if (a.resume)
+      o.solver.bootstrap_restore = [checkpoint, fit_x](const std::vector<double>& x) {
+        *fit_x = x;
+        return checkpoint->Restore(x);
+      };
+    else
+      o.solver.bootstrap_restore = [fit_x](const std::vector<double>& x) {
+        *fit_x = x;
+        return std::vector<std::vector<double>>{};
+      };
+    o.solver.bootstrap_record = [checkpoint, fit_x](int b, const std::vector<double>& x) {
+      checkpoint->Record(*fit_x, b, x);
+    };
+  }
   InstallStopHandlers();
   const FitResult r = FitDataset(d, base, o);
   if (r.interrupted) {

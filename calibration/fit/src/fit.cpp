@@ -883,8 +883,17 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSq
     LeastSquaresOptions bo = ro;
     bo.bootstrap_samples = 0;
     bo.compute_uncertainty = false;
+    const std::vector<std::vector<double>> previous =
+        o.bootstrap_restore ? o.bootstrap_restore(res.x) : std::vector<std::vector<double>>{};
     dem::Progress progress("bootstrap", o.bootstrap_samples, "refits");
     for (int b = 0; b < o.bootstrap_samples; ++b) {
+      if (static_cast<std::size_t>(b) < previous.size()) {  // done by the interrupted run: same draws, same x
+        for (std::size_t i = 0; i < p.measured.size(); ++i) pick(rng);
+        for (std::size_t k = 0; k < np; ++k) samples[k].push_back(previous[b].at(k));
+        ++res.bootstrap_done;
+        progress.Add();
+        continue;
+      }
       if (dem::StopRequested()) {
         res.bootstrap_interrupted = true;
         break;
@@ -914,6 +923,7 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSq
       }
       for (std::size_t k = 0; k < np; ++k) samples[k].push_back(xb[k]);
       ++res.bootstrap_done;
+      if (o.bootstrap_record) o.bootstrap_record(b, xb);
       progress.Add();
     }
     const double alpha = 0.5 * (1 - o.confidence);

@@ -88,6 +88,15 @@ struct LeastSquaresOptions {
   int threads = 0;              // rows evaluated in parallel; 0 = OpenMP default
   int bootstrap_samples = 0;
   unsigned bootstrap_seed = 1;
+  // A resumable bootstrap (demcal fit --checkpoint): `bootstrap_restore`,
+  // given the fit's x, returns the refits an earlier, interrupted run of the
+  // same fit finished, in order (it may throw when they belong to another
+  // fit). They are taken as they are and the resampling stream is advanced
+  // past them, so the interval is the one an uninterrupted run gives.
+  // `bootstrap_record` is called after every finished refit with its index
+  // and x (to write a checkpoint).
+  std::function<std::vector<std::vector<double>>(const std::vector<double>& fit_x)> bootstrap_restore;
+  std::function<void(int refit, const std::vector<double>& x)> bootstrap_record;
   bool compute_uncertainty = true;
   Loss loss = Loss::squared;
   double loss_scale = 0;        // a of the robust loss; 0: from the robust scale (see Loss)
