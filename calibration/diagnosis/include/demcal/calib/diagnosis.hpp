@@ -210,9 +210,11 @@ struct Candidate {
 
 // One item of Diagnosis::finding_details (JSON "findings").
 struct Finding {
-  std::string kind;       // remaining_structure | pinned_at_bound | trial_drift | partial_extension | defaults
+  std::string kind;       // remaining_structure | pinned_at_bound | trial_drift | partial_extension | defaults |
+                          // surrogate_structure
   std::string covariate;  // the covariate of a trend (empty otherwise)
-  double size = 0;        // trend: linear slope of the relative residual per unit covariate; pinned: the bound
+  double size = 0;        // trend: linear slope of the relative residual per unit covariate; pinned: the bound;
+                          // surrogate_structure: the fraction of the surrogate's gain the DEM confirmed
   double size_relative = 0;  // trend: slope x covariate range (relative residual change over the data); else 0
   double p_value = 1;
   std::string mechanism;  // the mechanism concerned (pinned, partial)
