@@ -140,24 +140,47 @@ endforeach()
   endforeach()
 endif()
 
+# The fuzz targets link the reader libraries (calibration io + util, the DEM
+# core for the checkpoint); the geometry reader is compiled in on its own, so
+# a fuzz build need not build the CFD core and the spouted-bed driver.
+set(FUZZ_SOURCE_GEOMETRY calibration/spouted_bed/src/spouted_bed_geometry.cpp)
+function(demcal_fuzz_reader_target target fuzz_source)
+  get_filename_component(fname ${fuzz_source} NAME_WE)
+  target_link_libraries(${target} PRIVATE demcal_calib_io demcal_calib_util demcal_dem tomlplusplus::tomlplusplus)
+  target_include_directories(${target} PRIVATE calibration/spouted_bed/include fuzz)
+  if(fname STREQUAL "fuzz_geometry")
+    target_sources(${target} PRIVATE ${FUZZ_SOURCE_GEOMETRY})
+    target_compile_definitions(${target} PRIVATE DEMCAL_SOURCE_TREE="${CMAKE_SOURCE_DIR}")
+  endif()
+endfunction()
+file(GLOB FUZZ_SOURCES CONFIGURE_DEPENDS fuzz/fuzz_*.cpp)
+
 if(DEMCAL_BUILD_FUZZERS)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "DEMCAL_BUILD_FUZZERS needs clang (CMAKE_CXX_COMPILER=clang++)")
   endif()
-  # The readers only (not the whole calibration library): quicker to build
-  # with the sanitizers and coverage instrumentation.
-  add_library(demcal_fuzz_inputs STATIC calibration/io/src/dataset.cpp calibration/io/src/parameter_set.cpp
-    calibration/io/src/reference_case.cpp calibration/spouted_bed/src/spouted_bed_geometry.cpp
-    calibration/io/src/input_error.cpp)
-  target_include_directories(demcal_fuzz_inputs PUBLIC calibration/io/include calibration/spouted_bed/include)
-  target_link_libraries(demcal_fuzz_inputs PUBLIC demcal_dem tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
-  file(GLOB FUZZ_SOURCES CONFIGURE_DEPENDS fuzz/fuzz_*.cpp)
   foreach(f ${FUZZ_SOURCES})
     get_filename_component(name ${f} NAME_WE)
     add_executable(${name} ${f})
     target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
     target_link_options(${name} PRIVATE -fsanitize=fuzzer)
-    target_link_libraries(${name} PRIVATE demcal_fuzz_inputs)
+    demcal_fuzz_reader_target(${name} ${f})
+  endforeach()
+endif()
+
+# The stored fuzz corpus as a regression test in every build (no clang
+# needed): fuzz/replay_main.cpp calls each target's LLVMFuzzerTestOneInput on
+# every file of fuzz/corpus/<target>/, so an input that once crashed a
+# reader (and was kept there after the fix) is replayed by `ctest -L fast`.
+# The live fuzzing is scripts/fuzz.sh (docs/reliability.md "Fuzzing").
+if(DEMCAL_BUILD_TESTS AND NOT DEMCAL_BUILD_FUZZERS)
+  foreach(f ${FUZZ_SOURCES})
+    get_filename_component(name ${f} NAME_WE)
+    add_executable(replay_${name} ${f} fuzz/replay_main.cpp)
+    demcal_fuzz_reader_target(replay_${name} ${f})
+    add_test(NAME fuzz_corpus.${name} COMMAND replay_${name} ${CMAKE_SOURCE_DIR}/fuzz/corpus/${name})
+    set_tests_properties(fuzz_corpus.${name} PROPERTIES LABELS fast TIMEOUT 120
+      ENVIRONMENT "DEMCAL_FUZZ_REFERENCE_CASE=${CMAKE_SOURCE_DIR}/experiments_data/reference_case.toml")
   endforeach()
 endif()
 

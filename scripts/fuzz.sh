@@ -14,7 +14,7 @@ cd "$(dirname "$0")/.."
 command -v clang++ > /dev/null || { echo "fuzz.sh: clang++ not found (bash scripts/install_deps.sh --fuzz)" >&2; exit 2; }
 SECONDS_EACH=${FUZZ_SECONDS:-60}
 TARGETS=("$@")
-[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(fuzz_dataset_csv fuzz_parameter_set fuzz_sidecar fuzz_geometry fuzz_reference_case)
+[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(fuzz_dataset_csv fuzz_parameter_set fuzz_sidecar fuzz_geometry fuzz_reference_case fuzz_dem_checkpoint)
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
   -DDEMCAL_SANITIZE=address,undefined -DDEMCAL_BUILD_FUZZERS=ON -DDEMCAL_BUILD_TESTS=OFF -DDEMCAL_BUILD_BENCH=OFF \
   -DDEMCAL_WITH_MPI=OFF ${CMAKE_CXX_COMPILER_LAUNCHER:+-DCMAKE_CXX_COMPILER_LAUNCHER=$CMAKE_CXX_COMPILER_LAUNCHER}
@@ -24,8 +24,11 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leak
 rc=0
 for t in "${TARGETS[@]}"; do
   mkdir -p "build-fuzz/corpus/$t"
-  echo "== $t: ${SECONDS_EACH} s =="
-  if ! (cd build-fuzz && "./$t" -max_total_time="$SECONDS_EACH" -max_len=4096 -timeout=10 -print_final_stats=1 \
+  # Inputs up to 4 KiB, or the largest seed (the HDF5 checkpoint seed is ~30 KB).
+  max_len=$(find "fuzz/corpus/$t" -type f -printf '%s\n' | sort -n | tail -n 1)
+  (( ${max_len:-0} > 4096 )) || max_len=4096
+  echo "== $t: ${SECONDS_EACH} s, inputs up to $max_len bytes =="
+  if ! (cd build-fuzz && "./$t" -max_total_time="$SECONDS_EACH" -max_len="$max_len" -timeout=10 -print_final_stats=1 \
           -artifact_prefix="$PWD/crash-$t-" "corpus/$t" "../fuzz/corpus/$t" 2>&1 | tail -n 25); then
     echo "== $t: FINDING (input in build-fuzz/crash-$t-*)"; rc=1
   fi

@@ -3,7 +3,9 @@
 
 #include <hdf5.h>
 
+#include <cmath>
 #include <cstdio>
+#include <type_traits>
 #include <fstream>
 #include <sstream>
 
@@ -49,27 +51,65 @@ void WriteInts(hid_t loc, const std::string& name, const std::vector<T>& v) {
     throw SimulationError("HDF5: write " + name + " failed");
 }
 
-hsize_t DatasetSize(hid_t loc, const std::string& name) {
-  H5Handle set(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose);
-  if (set < 0) throw SimulationError("checkpoint: dataset '" + name + "' missing");
-  H5Handle space(H5Dget_space(set), H5Sclose);
-  return static_cast<hsize_t>(H5Sget_simple_extent_npoints(space));
+// Readers of a checkpoint validate what libhdf5 returns before using it:
+// a damaged or foreign file must end in a SimulationError naming the
+// dataset, never in a huge allocation or an out-of-range index (issue 15,
+// fuzz/fuzz_dem_checkpoint.cpp).
+hsize_t FileSizeOf(hid_t obj) {
+  const hid_t file = H5Iget_file_id(obj);
+  hsize_t size = 0;
+  if (file >= 0) {
+    if (H5Fget_filesize(file, &size) < 0) size = 0;
+    H5Fclose(file);
+  }
+  return size;
 }
 
-std::vector<double> ReadDoubles(hid_t loc, const std::string& name) {
-  std::vector<double> v(DatasetSize(loc, name));
+// The number of values of a dataset of the given width (1: a vector; else
+// rows x cols); the values must fit in the file (checkpoints are written
+// contiguous and uncompressed, so a valid one always holds its data).
+hsize_t DatasetSize(hid_t set, const std::string& name, hsize_t cols) {
+  H5Handle space(H5Dget_space(set), H5Sclose);
+  if (space < 0) throw SimulationError("checkpoint: dataset '" + name + "' has no dataspace");
+  const int rank = H5Sget_simple_extent_ndims(space);
+  hsize_t dims[2] = {0, 0};
+  if (rank != (cols == 1 ? 1 : 2) || H5Sget_simple_extent_dims(space, dims, nullptr) != rank ||
+      (rank == 2 && dims[1] != cols))
+    throw SimulationError("checkpoint: dataset '" + name + "' has rank " + std::to_string(rank) +
+                          (rank == 2 ? " and " + std::to_string(dims[1]) + " columns" : std::string()) + "; want " +
+                          (cols == 1 ? std::string("a vector") : "rows x " + std::to_string(cols)));
+  const hsize_t n = rank == 1 ? dims[0] : dims[0] * cols;
+  if (dims[0] > FileSizeOf(set) / (8 * cols))
+    throw SimulationError("checkpoint: dataset '" + name + "' claims " + std::to_string(n) +
+                          " values, more than the file holds");
+  return n;
+}
+
+// Reads a dataset (missing, wrong shape or too large: SimulationError); every
+// value must be finite (a diverged state is never checkpointed: the
+// divergence guard stops the run first).
+template <class T>
+std::vector<T> ReadArray(hid_t loc, const std::string& name, hsize_t cols, hid_t mem_type) {
   H5Handle set(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose);
-  if (!v.empty() && H5Dread(set, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
+  if (set < 0) throw SimulationError("checkpoint: dataset '" + name + "' missing");
+  std::vector<T> v(DatasetSize(set, name, cols));
+  if (!v.empty() && H5Dread(set, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
     throw SimulationError("checkpoint: read " + name + " failed");
+  if constexpr (std::is_floating_point_v<T>) {
+    for (std::size_t k = 0; k < v.size(); ++k)
+      if (!std::isfinite(v[k]))
+        throw SimulationError("checkpoint: dataset '" + name + "' row " + std::to_string(k / cols) +
+                              " is not finite");
+  }
   return v;
+}
+
+std::vector<double> ReadDoubles(hid_t loc, const std::string& name, hsize_t cols) {
+  return ReadArray<double>(loc, name, cols, H5T_NATIVE_DOUBLE);
 }
 
 std::vector<long long> ReadInts(hid_t loc, const std::string& name) {
-  std::vector<long long> v(DatasetSize(loc, name));
-  H5Handle set(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose);
-  if (!v.empty() && H5Dread(set, H5T_NATIVE_LLONG, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
-    throw SimulationError("checkpoint: read " + name + " failed");
-  return v;
+  return ReadArray<long long>(loc, name, 1, H5T_NATIVE_LLONG);
 }
 
 void WriteStringAttr(hid_t loc, const std::string& name, const std::string& value) {
@@ -85,10 +125,15 @@ std::string ReadStringAttr(hid_t loc, const std::string& name) {
   H5Handle attr(H5Aopen(loc, name.c_str(), H5P_DEFAULT), H5Aclose);
   if (attr < 0) throw SimulationError("checkpoint: attribute '" + name + "' missing");
   H5Handle type(H5Aget_type(attr), H5Tclose);
-  std::string s(H5Tget_size(type), '\0');
+  H5Handle space(H5Aget_space(attr), H5Sclose);
+  const std::size_t size = type < 0 ? 0 : H5Tget_size(type);
+  if (type < 0 || H5Tget_class(type) != H5T_STRING || H5Tis_variable_str(type) != 0 || size == 0 ||
+      size > (1u << 20) || space < 0 || H5Sget_simple_extent_npoints(space) != 1)
+    throw SimulationError("checkpoint: attribute '" + name + "' is not one fixed-length string");
+  std::string s(size, '\0');
   H5Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
   H5Tset_size(mem, s.size());
-  H5Aread(attr, mem, s.data());
+  if (H5Aread(attr, mem, s.data()) < 0) throw SimulationError("checkpoint: read attribute '" + name + "' failed");
   while (!s.empty() && s.back() == '\0') s.pop_back();
   return s;
 }
@@ -101,11 +146,14 @@ void WriteDoubleAttr(hid_t loc, const std::string& name, double value) {
 double ReadDoubleAttr(hid_t loc, const std::string& name) {
   H5Handle attr(H5Aopen(loc, name.c_str(), H5P_DEFAULT), H5Aclose);
   if (attr < 0) throw SimulationError("checkpoint: attribute '" + name + "' missing");
+  H5Handle space(H5Aget_space(attr), H5Sclose);
+  H5Handle type(H5Aget_type(attr), H5Tclose);
   double v = 0;
-  H5Aread(attr, H5T_NATIVE_DOUBLE, &v);
+  if (space < 0 || H5Sget_simple_extent_npoints(space) != 1 || type < 0 || H5Tget_class(type) != H5T_FLOAT ||
+      H5Aread(attr, H5T_NATIVE_DOUBLE, &v) < 0 || !std::isfinite(v))
+    throw SimulationError("checkpoint: attribute '" + name + "' is not one finite number");
   return v;
 }
-
 const double* Flat(const std::vector<Vec3>& v) { return v.empty() ? nullptr : v[0].data(); }
 void Unflat(const std::vector<double>& src, std::vector<Vec3>& dst, const std::string& name) {
   if (src.size() != 3 * dst.size())
@@ -125,7 +173,7 @@ void WriteHistory(hid_t loc, const std::string& name, const std::vector<ContactH
   WriteDoubles(loc, name, buf.data(), h.size(), 6);
 }
 std::vector<ContactHistory> ReadHistory(hid_t loc, const std::string& name) {
-  const std::vector<double> buf = ReadDoubles(loc, name);
+  const std::vector<double> buf = ReadDoubles(loc, name, 6);
   std::vector<ContactHistory> h(buf.size() / 6);
   for (std::size_t k = 0; k < h.size(); ++k)
     for (int d = 0; d < 3; ++d) {
@@ -133,6 +181,28 @@ std::vector<ContactHistory> ReadHistory(hid_t loc, const std::string& name) {
       h[k].rolling_torque_n_m[d] = buf[6 * k + 3 + d];
     }
   return h;
+}
+
+// The neighbour list as NeighborList keeps it (CSR: offset[i] .. offset[i+1]
+// index the partners j > i of particle i, one history per pair); anything
+// else would index out of range at the next step.
+void CheckNeighborList(const std::vector<long long>& off, const std::vector<long long>& nb, std::size_t histories,
+                       std::size_t n, const std::string& path) {
+  const auto bad = [&](const std::string& what) {
+    throw SimulationError("checkpoint " + path + ": neighbour list " + what);
+  };
+  if (off.size() != n + 1) bad("has " + std::to_string(off.size()) + " offsets for " + std::to_string(n) + " particles");
+  if (histories != nb.size())
+    bad("has " + std::to_string(histories) + " contact histories for " + std::to_string(nb.size()) + " pairs");
+  if (off[0] != 0 || off[n] != static_cast<long long>(nb.size()))
+    bad("offsets do not span the " + std::to_string(nb.size()) + " pairs");
+  for (std::size_t i = 0; i < n; ++i) {
+    if (off[i + 1] < off[i]) bad("offsets decrease at particle " + std::to_string(i));
+    for (long long k = off[i]; k < off[i + 1]; ++k)
+      if (nb[k] <= static_cast<long long>(i) || nb[k] >= static_cast<long long>(n))
+        bad("pair " + std::to_string(k) + " names particle " + std::to_string(nb[k]) + " as a partner of " +
+            std::to_string(i));
+  }
 }
 
 }  // namespace
@@ -302,15 +372,15 @@ void ReadCheckpoint(DemSystem& s, const std::string& path) {
   if (ids.size() != p.size())
     throw SetupError("checkpoint " + path + " holds " + std::to_string(ids.size()) + " particles, system has " +
                      std::to_string(p.size()));
-  Unflat(ReadDoubles(f, "position_m"), p.position_m, "position_m");
-  Unflat(ReadDoubles(f, "velocity_m_s"), p.velocity_m_s, "velocity_m_s");
-  Unflat(ReadDoubles(f, "angular_velocity_rad_s"), p.angular_velocity_rad_s, "angular_velocity_rad_s");
-  Unflat(ReadDoubles(f, "force_n"), p.force_n, "force_n");
-  Unflat(ReadDoubles(f, "torque_n_m"), p.torque_n_m, "torque_n_m");
-  Unflat(ReadDoubles(f, "external_force_n"), p.external_force_n, "external_force_n");
-  Unflat(ReadDoubles(f, "external_torque_n_m"), p.external_torque_n_m, "external_torque_n_m");
+  Unflat(ReadDoubles(f, "position_m", 3), p.position_m, "position_m");
+  Unflat(ReadDoubles(f, "velocity_m_s", 3), p.velocity_m_s, "velocity_m_s");
+  Unflat(ReadDoubles(f, "angular_velocity_rad_s", 3), p.angular_velocity_rad_s, "angular_velocity_rad_s");
+  Unflat(ReadDoubles(f, "force_n", 3), p.force_n, "force_n");
+  Unflat(ReadDoubles(f, "torque_n_m", 3), p.torque_n_m, "torque_n_m");
+  Unflat(ReadDoubles(f, "external_force_n", 3), p.external_force_n, "external_force_n");
+  Unflat(ReadDoubles(f, "external_torque_n_m", 3), p.external_torque_n_m, "external_torque_n_m");
   for (std::size_t i = 0; i < p.size(); ++i) p.id[i] = ids[i];
-  const std::vector<double> cbuf = ReadDoubles(f, "clumps");
+  const std::vector<double> cbuf = ReadDoubles(f, "clumps", 19);
   auto& cl = s.clumps();
   if (cbuf.size() != 19 * cl.size()) throw SetupError("checkpoint " + path + ": clump count differs");
   for (std::size_t k = 0; k < cl.size(); ++k) {
@@ -325,16 +395,22 @@ void ReadCheckpoint(DemSystem& s, const std::string& path) {
   NeighborList& nl = s.mutable_neighbor_list();
   const auto off = ReadInts(f, "nl_offset");
   const auto nb = ReadInts(f, "nl_neighbor");
+  auto history = ReadHistory(f, "nl_history");
+  CheckNeighborList(off, nb, history.size(), p.size(), path);
   nl.offset.assign(off.begin(), off.end());
   nl.neighbor.assign(nb.begin(), nb.end());
-  nl.history = ReadHistory(f, "nl_history");
+  nl.history = std::move(history);
   nl.position_at_build_m.assign(p.size(), Vec3::Zero());
-  Unflat(ReadDoubles(f, "nl_position_at_build_m"), nl.position_at_build_m, "nl_position_at_build_m");
+  Unflat(ReadDoubles(f, "nl_position_at_build_m", 3), nl.position_at_build_m, "nl_position_at_build_m");
   nl.skin_m = ReadDoubleAttr(f, "nl_skin_m");
+  if (nl.skin_m < 0) throw SimulationError("checkpoint " + path + ": nl_skin_m is negative");
   auto wh = ReadHistory(f, "wall_history");
   if (wh.size() != s.wall_history().size()) throw SetupError("checkpoint " + path + ": wall count differs");
   s.wall_history() = std::move(wh);
-  s.RestoreTime(ReadDoubleAttr(f, "time_s"), static_cast<long>(ReadDoubleAttr(f, "step")));
+  const double step = ReadDoubleAttr(f, "step");  // a double since the first checkpoints: exact below 2^53
+  if (step < 0 || step > 9007199254740992.0 || step != std::floor(step))
+    throw SimulationError("checkpoint " + path + ": step " + std::to_string(step) + " is not a step count");
+  s.RestoreTime(ReadDoubleAttr(f, "time_s"), static_cast<long>(step));
   s.RebuildFromCheckpoint();
 }
 
