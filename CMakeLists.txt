@@ -141,9 +141,11 @@ endforeach()
 endif()
 
 # The fuzz targets link the reader libraries (calibration io + util, the DEM
-# core for the checkpoint); the geometry reader is compiled in on its own, so
-# a fuzz build need not build the CFD core and the spouted-bed driver.
+# core for the checkpoint); the geometry and hold-record readers are compiled
+# in on their own, so a fuzz build need not build the CFD core and the
+# spouted-bed driver.
 set(FUZZ_SOURCE_GEOMETRY calibration/spouted_bed/src/spouted_bed_geometry.cpp)
+set(FUZZ_SOURCE_HOLD_RECORD calibration/spouted_bed/src/spout_holds.cpp)
 function(demcal_fuzz_reader_target target fuzz_source)
   get_filename_component(fname ${fuzz_source} NAME_WE)
   target_link_libraries(${target} PRIVATE demcal_calib_io demcal_calib_util demcal_dem tomlplusplus::tomlplusplus)
@@ -151,6 +153,9 @@ function(demcal_fuzz_reader_target target fuzz_source)
   if(fname STREQUAL "fuzz_geometry")
     target_sources(${target} PRIVATE ${FUZZ_SOURCE_GEOMETRY})
     target_compile_definitions(${target} PRIVATE DEMCAL_SOURCE_TREE="${CMAKE_SOURCE_DIR}")
+  elseif(fname STREQUAL "fuzz_hold_record")
+    target_sources(${target} PRIVATE ${FUZZ_SOURCE_HOLD_RECORD})
+    target_link_libraries(${target} PRIVATE demcal_calib_sensitivity NLopt::nlopt nlohmann_json::nlohmann_json)
   endif()
 endfunction()
 file(GLOB FUZZ_SOURCES CONFIGURE_DEPENDS fuzz/fuzz_*.cpp)
