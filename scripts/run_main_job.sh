@@ -27,32 +27,103 @@ PARAMS=experiments_data/parameter_sets/measured.toml
 LIT=experiments_data/parameter_sets/literature_xiao2017.toml
 DATA=experiments_data/synthetic
 mkdir -p out
-for t in free_fall inclined_plane launch_ramp; do
-  echo "== virtual $t ($PARAMS on $DATA/$t.csv) =="
-  "$DEMCAL" virtual --test "$t" --params "$PARAMS" --data "$DATA/$t.csv" --json > "out/virtual_$t.json" 2> "out/virtual_$t.log"
-  echo "== fit $t =="
-  "$DEMCAL" fit --test "$t" --params "$PARAMS" --data "$DATA/$t.csv" --out "out/fitted_$t.toml" --json > "out/fit_$t.json" 2> "out/fit_$t.log"
-  grep -E "^\s+(pp|pw)\." "out/fit_$t.log" || true
-done
+# ---- bench part: the steps below are independent of each other (the golf
+# fit without the flagged row needs the golf fit: one step), so they run
+# DEMCAL_MAIN_JOB_JOBS at a time (default 2), each with THREADS OpenMP
+# threads (default: cores / jobs, at least 1), the longest first, so both
+# cores stay busy to the end (one step at a time with 2 threads leaves a core
+# idle in each step's serial parts: Ceres, the plots, start-up, the last rows
+# of a parallel loop). Outputs, names and contents as before; the console
+# summary is printed in the old order once all have ended.
+JOBS=${DEMCAL_MAIN_JOB_JOBS:-2}
+NPROC=$(nproc 2> /dev/null || echo 2)
+THREADS=${DEMCAL_MAIN_JOB_THREADS:-$((NPROC / JOBS > 0 ? NPROC / JOBS : 1))}
+STEP_STATUS=$(mktemp -d)
+trap 'rm -rf "$STEP_STATUS"' EXIT
+STEPS=()
+start_step() {  # start_step NAME FUNCTION ARGS...: in the background, at most JOBS at once
+  local name=$1
+  shift
+  while (($(jobs -rp | wc -l) >= JOBS)); do wait -n || true; done
+  echo "== start: $name =="
+  ( "$@" && rc=0 || rc=$?; echo "$rc" > "$STEP_STATUS/${name// /_}" ) &
+  STEPS+=("$name")
+}
+finish_steps() {  # wait for all; a failed step fails the job (after every step has ended)
+  wait
+  local failed=0 name rc
+  for name in "${STEPS[@]}"; do
+    rc=$(cat "$STEP_STATUS/${name// /_}" 2> /dev/null || echo 1)
+    if [[ $rc != 0 ]]; then
+      echo "main job: step '$name' failed (exit $rc; see its log in out/)" >&2
+      failed=1
+    fi
+  done
+  STEPS=()
+  return $failed
+}
+virtual_step() {
+  "$DEMCAL" virtual --test "$1" --params "$PARAMS" --data "$DATA/$1.csv" --threads "$THREADS" --json \
+    > "out/virtual_$1.json" 2> "out/virtual_$1.log"
+}
+fit_step() {
+  "$DEMCAL" fit --test "$1" --params "$PARAMS" --data "$DATA/$1.csv" --out "out/fitted_$1.toml" --threads "$THREADS" \
+    --json > "out/fit_$1.json" 2> "out/fit_$1.log"
+}
 # Real measured data: golf-ball bounce trains (experiments_data/real/bounce_golf):
 # least squares, Huber, and least squares without the most-flagged row.
 GOLF=experiments_data/real/bounce_golf
+golf_fits_step() {
+  # (set -e does not act inside a function run as `f && ...`: each command says `|| return`)
+  "$DEMCAL" fit --test free_fall --params "$PARAMS" --data "$GOLF" --threads "$THREADS" --json > out/fit_golf.json \
+    2> out/fit_golf.log || return
+  "$DEMCAL" fit --test free_fall --params "$PARAMS" --data "$GOLF" --loss huber --threads "$THREADS" --json \
+    > out/fit_golf_huber.json 2> out/fit_golf_huber.log || return
+  local slip_line
+  slip_line=$(/usr/bin/python3 -c "import json; o = json.load(open('out/fit_golf.json'))['outliers']; print(o[0]['line'] if o else '')") ||
+    return
+  if [[ -n "$slip_line" ]]; then
+    mkdir -p out/golf_without_slip
+    awk -v n="$slip_line" 'NR != n' "$GOLF/free_fall.csv" > out/golf_without_slip/free_fall.csv || return
+    cp "$GOLF/dataset.toml" out/golf_without_slip/ || return
+    "$DEMCAL" fit --test free_fall --params "$PARAMS" --data out/golf_without_slip --threads "$THREADS" --json \
+      2> out/fit_golf_without_slip.log |
+      /usr/bin/python3 -c "import json, sys; j = json.load(sys.stdin); j['dropped_line'] = $slip_line; print(json.dumps(j))" \
+        > out/fit_golf_without_slip.json
+  fi
+}
+diagnose_golf_step() {
+  "$DEMCAL" diagnose --test free_fall --params "$PARAMS" --data "$GOLF" --out-dir out/diagnose_golf --threads "$THREADS" \
+    --json > out/diagnose_golf.json 2> out/diagnose_golf.log || true
+}
+compare_step() {
+  "$DEMCAL" compare --sets "$PARAMS,$LIT" --data "$DATA" --threads "$THREADS" --json > out/compare.json 2> out/compare.log
+}
+diagnose_step() {
+  "$DEMCAL" diagnose --test "$1" --data "$DATA/$1.csv" --out-dir "out/diagnose_$1" --threads "$THREADS" --json \
+    > "out/diagnose_$1.json" 2> "out/diagnose_$1.log"
+}
+echo "== bench part: $JOBS steps at a time, $THREADS thread(s) each =="
+# Longest first (CPU seconds per step: docs/status.md "Session 8: #15").
+start_step "diagnose launch_ramp" diagnose_step launch_ramp
+start_step "diagnose free_fall" diagnose_step free_fall
+start_step "fit launch_ramp" fit_step launch_ramp
+start_step "diagnose inclined_plane" diagnose_step inclined_plane
+start_step "compare measured vs literature" compare_step
+start_step "fit inclined_plane" fit_step inclined_plane
+start_step "fit free_fall" fit_step free_fall
+start_step "diagnose real golf-ball bounce trains" diagnose_golf_step
+start_step "fit real golf-ball bounce trains" golf_fits_step
+for t in launch_ramp inclined_plane free_fall; do start_step "virtual $t" virtual_step "$t"; done
+BENCH_RC=0
+finish_steps || BENCH_RC=1
+for t in free_fall inclined_plane launch_ramp; do
+  echo "== fit $t =="
+  grep -E "^\s+(pp|pw)\." "out/fit_$t.log" || true
+done
 echo "== fit real golf-ball bounce trains ($GOLF) =="
-"$DEMCAL" fit --test free_fall --params "$PARAMS" --data "$GOLF" --json > out/fit_golf.json 2> out/fit_golf.log
-"$DEMCAL" fit --test free_fall --params "$PARAMS" --data "$GOLF" --loss huber --json > out/fit_golf_huber.json 2> out/fit_golf_huber.log
 grep -E "^\s+(pw)\.|outliers|:[0-9]+: measured" out/fit_golf.log || true
-SLIP_LINE=$(/usr/bin/python3 -c "import json; o = json.load(open('out/fit_golf.json'))['outliers']; print(o[0]['line'] if o else '')")
-if [[ -n "$SLIP_LINE" ]]; then
-  mkdir -p out/golf_without_slip
-  awk -v n="$SLIP_LINE" 'NR != n' "$GOLF/free_fall.csv" > out/golf_without_slip/free_fall.csv
-  cp "$GOLF/dataset.toml" out/golf_without_slip/
-  "$DEMCAL" fit --test free_fall --params "$PARAMS" --data out/golf_without_slip --json 2> out/fit_golf_without_slip.log |
-    /usr/bin/python3 -c "import json, sys; j = json.load(sys.stdin); j['dropped_line'] = $SLIP_LINE; print(json.dumps(j))" \
-    > out/fit_golf_without_slip.json
-fi
-echo "== diagnose real golf-ball bounce trains =="
-"$DEMCAL" diagnose --test free_fall --params "$PARAMS" --data "$GOLF" --out-dir out/diagnose_golf --json \
-  > out/diagnose_golf.json 2> out/diagnose_golf.log || true
+(( BENCH_RC == 0 )) || exit 1
 # One set with all six fitted coefficients (each `demcal fit` writes the base
 # set with only its own test's coefficients replaced): the spouted bed uses it.
 echo "== fitted parameter set (all three fits) =="
@@ -67,12 +138,7 @@ else
 fi
 cat out/fitted_set.log
 echo "== compare measured vs literature =="
-"$DEMCAL" compare --sets "$PARAMS,$LIT" --data "$DATA" --json > out/compare.json 2> out/compare.log
 tail -n 12 out/compare.log || true
-for t in free_fall inclined_plane launch_ramp; do
-  echo "== diagnose $t =="
-  "$DEMCAL" diagnose --test "$t" --data "$DATA/$t.csv" --out-dir "out/diagnose_$t" --json > "out/diagnose_$t.json" 2> "out/diagnose_$t.log"
-done
 SPOUT_OUT=out/spout_400g_quick
 SPOUT_RC=0
 if [[ "${DEMCAL_MAIN_JOB_SKIP_SPOUT:-0}" == "1" ]]; then
