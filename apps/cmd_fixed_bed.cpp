@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "command.hpp"
+#include "model_help.hpp"
 #include "demcal/calib/input_error.hpp"
 #include "demcal/cfd/packed_bed.hpp"
 
@@ -24,14 +25,16 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--particle-density-kg-m3", o->particle_density_kg_m3, "sphere density (default: reference ABS 1053)");
   sub->add_option("--gas-density-kg-m3", o->gas_density_kg_m3, "gas density (default: air 1.205)");
   sub->add_option("--gas-viscosity-pa-s", o->gas_viscosity_pa_s, "gas viscosity (default: air 1.81e-5)");
-  sub->add_option("--drag", o->drag_law, "drag law: gidaspow | wen_yu | ergun | di_felice | beetstra | koch_hill");
-  sub->add_option("--mapping", *mapping, "void-fraction mapping: divided | trilinear | gaussian | kernel");
+  sub->add_option("--drag", o->drag_law, "drag law: " + DragLawChoices(o->drag_law));
+  sub->add_option("--mapping", *mapping, "void-fraction mapping: " + OptionChoices(cfd::kMappingMethods, *mapping));
   sub->add_option("--kernel-length-m", o->kernel_length_m,
                   "kernel mapping: half-width of the smoothing kernel (default 2 particle diameters)");
   sub->add_option("--cut-faces", o->cut_faces,
-                  "cut faces of the gas grid: closed (default) | open (FAVOR-style area fractions; docs/cfd.md)");
+                  "cut faces of the gas grid: " + OptionChoices(cfd::kCutFaces, o->cut_faces) +
+                      " (open: FAVOR-style area fractions; docs/cfd.md)");
   sub->add_option("--turbulence", o->turbulence_model,
-                  "gas turbulence model: laminar (default) | k_epsilon (standard k-epsilon, log-law wall functions)");
+                  "gas turbulence model: " + OptionChoices(cfd::kTurbulenceModels, o->turbulence_model) +
+                      " (k_epsilon: standard k-epsilon, log-law wall functions)");
   sub->add_option("--cell-size-m", o->cell_size_m,
                   "gas cell size (default and minimum: 3 particle diameters; kernel mapping: >= d/2)");
   sub->add_option("--seed", o->seed, "seed of the packing jitter");

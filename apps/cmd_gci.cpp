@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "command.hpp"
+#include "model_help.hpp"
 #include "demcal/calib/grid_convergence_run.hpp"
 #include "demcal/calib/input_error.hpp"
 #include "demcal/calib/spouted_bed_geometry.hpp"
@@ -30,9 +31,11 @@ void RegisterGci(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--average-time-s", a->o.average_time_s, "averaging window at the end (default 0.05)");
   sub->add_option("--probe-height-m", a->o.probe_height_above_inlet_m,
                   "inlet pressure section, height above the Venturi entrance (default 0.01)");
-  sub->add_option("--pressure-solver", a->o.pressure_solver, "amg_cg (default) | ic_cg");
-  sub->add_option("--turbulence", a->o.turbulence_model, "laminar (default) | k_epsilon");
-  sub->add_option("--cut-faces", a->o.cut_faces, "cut faces of the gas grid: closed (default) | open (FAVOR-style area fractions; docs/cfd.md)");
+  sub->add_option("--pressure-solver", a->o.pressure_solver, OptionChoices(cfd::kPressureSolvers, a->o.pressure_solver));
+  sub->add_option("--turbulence", a->o.turbulence_model, OptionChoices(cfd::kTurbulenceModels, a->o.turbulence_model));
+  sub->add_option("--cut-faces", a->o.cut_faces,
+                  "cut faces of the gas grid: " + OptionChoices(cfd::kCutFaces, a->o.cut_faces) +
+                      " (open: FAVOR-style area fractions; docs/cfd.md)");
   sub->add_option("--pick-tolerance", a->o.pick_tolerance,
                   "pick the coarsest grid within this fraction of the extrapolated value (default 0.05)");
   sub->add_option("--out", a->out, "write the JSON result to this file (also after each grid, partial)");

@@ -21,6 +21,7 @@
 #include "demcal/calib/spout_holds.hpp"
 #include "demcal/calib/spouted_bed_run.hpp"
 
+#include "model_help.hpp"
 #include "process_group.hpp"
 
 namespace demcal::app {
@@ -407,10 +408,13 @@ void AddCurveOptions(CLI::App* sub, SpoutArgs* a) {
 
 // The gas and DEM models and their numerics.
 void AddModelOptions(CLI::App* sub, SpoutArgs* a) {
-  sub->add_option("--drag-law", a->drag, "gidaspow (default), wen_yu, ergun, di_felice, beetstra, koch_hill");
-  sub->add_option("--pressure-solver", a->pressure_solver, "amg_cg (default) or ic_cg (Eigen CG + incomplete Cholesky)");
-  sub->add_option("--turbulence", a->turbulence, "laminar (default) or k_epsilon (the reference paper's model)");
-  sub->add_option("--mapping", a->mapping, "void-fraction mapping: trilinear (default), divided, gaussian");
+  sub->add_option("--drag-law", a->drag, "drag law: " + DragLawChoices(a->drag));
+  sub->add_option("--pressure-solver", a->pressure_solver,
+                  "pressure solver: " + OptionChoices(cfd::kPressureSolvers, a->pressure_solver));
+  sub->add_option("--turbulence", a->turbulence,
+                  "turbulence model: " + OptionChoices(cfd::kTurbulenceModels, a->turbulence) +
+                      " (k_epsilon: the reference paper's model)");
+  sub->add_option("--mapping", a->mapping, "void-fraction mapping: " + OptionChoices(cfd::kMappingMethods, a->mapping));
   sub->add_option("--coarse-grain", a->cg, "coarse-grain ratio l >= 1 (parcels of l d; n / l^3 of them)");
   sub->add_option("--particles", a->particles, "override the particle (parcel) count");
   sub->add_option("--cell-size-m", a->cell, "gas cell size (default 3 d of the original particle)");
