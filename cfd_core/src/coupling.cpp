@@ -693,6 +693,8 @@ void CfdDemCoupling::ReadCheckpoint(const std::string& prefix) {
     s.turbulent_kinetic_energy_m2_s2 = h5::ReadDoubles(file, "turbulent_kinetic_energy_m2_s2", path);
     s.dissipation_rate_m2_s3 = h5::ReadDoubles(file, "dissipation_rate_m2_s3", path);
   }
+  if (!(sc[3] >= 0 && sc[3] <= 9007199254740992.0 && sc[3] == std::floor(sc[3])))
+    throw std::runtime_error(path + ": 'scalars' step count " + std::to_string(sc[3]) + " is not a step count");
   solver_.restore(s);
   steps_ = static_cast<long>(sc[3]);
   fluid_fraction_initialized_ = true;

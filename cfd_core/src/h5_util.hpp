@@ -36,11 +36,27 @@ inline void WriteDoubles(hid_t loc, const std::string& name, const double* data,
     throw std::runtime_error("HDF5: write " + name + " failed");
 }
 
+// The file's size in bytes (0 when libhdf5 cannot say): no dataset or string
+// of a checkpoint (contiguous, uncompressed) holds more than that.
+inline hsize_t FileSize(hid_t obj) {
+  const hid_t f = H5Iget_file_id(obj);
+  hsize_t size = 0;
+  if (f >= 0) {
+    if (H5Fget_filesize(f, &size) < 0) size = 0;
+    H5Fclose(f);
+  }
+  return size;
+}
+
 inline std::vector<double> ReadDoubles(hid_t loc, const std::string& name, const std::string& file) {
   Handle set(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose);
   if (set < 0) throw std::runtime_error(file + ": dataset '" + name + "' missing");
   Handle space(H5Dget_space(set), H5Sclose);
-  std::vector<double> v(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)));
+  const hssize_t n = space < 0 ? -1 : H5Sget_simple_extent_npoints(space);
+  // A damaged file may declare any size (and store none): check before allocating.
+  if (n < 0 || static_cast<hsize_t>(n) > FileSize(set) / sizeof(double))
+    throw std::runtime_error(file + ": dataset '" + name + "' declares more values than the file holds");
+  std::vector<double> v(static_cast<std::size_t>(n));
   if (!v.empty() && H5Dread(set, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
     throw std::runtime_error(file + ": read '" + name + "' failed");
   return v;
@@ -60,7 +76,11 @@ inline std::string ReadString(hid_t loc, const std::string& name, const std::str
   Handle set(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose);
   if (set < 0) throw std::runtime_error(file + ": dataset '" + name + "' missing");
   Handle type(H5Dget_type(set), H5Tclose);
-  const std::size_t n = H5Tget_size(type);
+  Handle space(H5Dget_space(set), H5Sclose);
+  const std::size_t n = type < 0 ? 0 : H5Tget_size(type);
+  if (type < 0 || H5Tget_class(type) != H5T_STRING || H5Tis_variable_str(type) != 0 || n == 0 || n > FileSize(set) ||
+      space < 0 || H5Sget_simple_extent_npoints(space) != 1)
+    throw std::runtime_error(file + ": '" + name + "' is not one fixed-length string");
   std::string s(n, '\0');
   if (H5Dread(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, s.data()) < 0)
     throw std::runtime_error(file + ": read '" + name + "' failed");
