@@ -40,10 +40,17 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
   }
   double cell = 2.0 * p.MaxRadius_m() + skin;
   Vec3 extent = hi - lo;
+  // A span that is not finite (a NaN, or positions so far apart that their
+  // difference overflows) has no cell grid; Step's divergence guard names the
+  // particle, but the list is built first (fuzz_dem_checkpoint found this).
+  if (!extent.allFinite() || !(cell > 0))
+    throw SimulationError("neighbour list: the particles' bounding box is not finite (a particle position is NaN or "
+                          "beyond 1e300 m)");
+  // Cells per axis capped before the conversion to int (a far-flung particle
+  // would overflow it); the loop below coarsens the grid until it fits.
   auto dims = [&](double c) {
-    return Eigen::Vector3i(std::max(1, static_cast<int>(extent.x() / c) + 1),
-                           std::max(1, static_cast<int>(extent.y() / c) + 1),
-                           std::max(1, static_cast<int>(extent.z() / c) + 1));
+    auto count = [c](double e) { return std::max(1, static_cast<int>(std::min(e / c, 1e6)) + 1); };
+    return Eigen::Vector3i(count(extent.x()), count(extent.y()), count(extent.z()));
   };
   Eigen::Vector3i nc = dims(cell);
   while (static_cast<double>(nc.x()) * nc.y() * nc.z() > 8.0 * n + 4096.0) {
