@@ -33,6 +33,21 @@
 //                   default size) no cause >= 9; the near-clean drift (1x
 //                   the noise, where the surrogate alone named viscous
 //                   rolling 7 of 10) no cause >= 8.
+//
+// Measured with each seed's own surrogate centred as the CLI centres it
+// (session 8, 2026-12-15, one run per test; beside each stated rate):
+//   free fall:      none 10 (>= 9); air drag 10 (>= 9); KK 9 (>= 9; 1
+//                   unexplained); air drag + KK both names 8 (>= 8; 1
+//                   restitution_power_law, 1 air drag alone), restitution
+//                   within 0.005 in 8 (>= 8); restitution drift no cause 10
+//                   (>= 9). 29 named seeds DEM-checked, none rejected.
+//   inclined plane: none 9 (>= 9; 1 unexplained); load friction 10 (>= 8);
+//                   tilt lag 10 (>= 9); load friction + tilt lag both names
+//                   10 (>= 7), mu_s, n, tau within tolerance 10 (>= 7);
+//                   friction drift no cause 10 (>= 9). 30 named seeds
+//                   DEM-checked, none rejected.
+//   launch ramp:    not measured with the CLI's centring (session 8 ran only the
+//                   near-clean case; docs/status.md).
 #include <gtest/gtest.h>
 
 #include <algorithm>
