@@ -92,6 +92,14 @@ template <class T>
 std::vector<T> ReadArray(hid_t loc, const std::string& name, hsize_t cols, hid_t mem_type) {
   H5Handle set(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose);
   if (set < 0) throw SimulationError("checkpoint: dataset '" + name + "' missing");
+  // The stored type must be what the writer stores (a float, an integer) of
+  // at most 8 bytes: libhdf5 converts through a buffer of the stored size,
+  // and a damaged header may declare a type of any size (fuzz_dem_checkpoint).
+  H5Handle type(H5Dget_type(set), H5Tclose);
+  const H5T_class_t want = std::is_floating_point_v<T> ? H5T_FLOAT : H5T_INTEGER;
+  if (type < 0 || H5Tget_class(type) != want || H5Tget_size(type) > 8)
+    throw SimulationError("checkpoint: dataset '" + name + "' is not stored as " +
+                          (std::is_floating_point_v<T> ? "doubles" : "64-bit integers"));
   std::vector<T> v(DatasetSize(set, name, cols));
   if (!v.empty() && H5Dread(set, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
     throw SimulationError("checkpoint: read " + name + " failed");

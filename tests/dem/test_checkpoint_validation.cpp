@@ -124,6 +124,15 @@ TEST(CheckpointValidation, WrongShapeIsRefused) {
                 "'position_m' has rank 1");
 }
 
+TEST(CheckpointValidation, IntegersWhereDoublesBelongAreRefused) {
+  ExpectRefused(WriteDamaged("type",
+                             [](hid_t f) {
+                               const std::vector<int> x(9, 1);
+                               ReplaceDataset(f, "velocity_m_s", {3, 3}, H5T_NATIVE_INT, x.data());
+                             }),
+                "'velocity_m_s' is not stored as doubles");
+}
+
 TEST(CheckpointValidation, ANumberWhereTheSignatureStringBelongsIsRefused) {
   ExpectRefused(WriteDamaged("signature",
                              [](hid_t f) {
