@@ -27,8 +27,14 @@ for t in "${TARGETS[@]}"; do
   # Inputs up to 4 KiB, or the largest seed (the HDF5 checkpoint seed is ~30 KB).
   max_len=$(find "fuzz/corpus/$t" -type f -printf '%s\n' | sort -n | tail -n 1)
   (( ${max_len:-0} > 4096 )) || max_len=4096
+  # The checkpoint target: LeakSanitizer's per-input check reports blocks that
+  # libhdf5 allocates on a damaged file (stack inside libhdf5 only; valgrind on
+  # the same input in its own process finds nothing definitely lost), so
+  # leaks are not checked there (docs/reliability.md "Fuzzing runs").
+  extra=()
+  [[ $t == fuzz_dem_checkpoint ]] && extra=(-detect_leaks=0)
   echo "== $t: ${SECONDS_EACH} s, inputs up to $max_len bytes =="
-  if ! (cd build-fuzz && "./$t" -max_total_time="$SECONDS_EACH" -max_len="$max_len" -timeout=10 -print_final_stats=1 \
+  if ! (cd build-fuzz && "./$t" "${extra[@]}" -max_total_time="$SECONDS_EACH" -max_len="$max_len" -timeout=10 -print_final_stats=1 \
           -artifact_prefix="$PWD/crash-$t-" "corpus/$t" "../fuzz/corpus/$t" 2>&1 | tail -n 25); then
     echo "== $t: FINDING (input in build-fuzz/crash-$t-*)"; rc=1
   fi
