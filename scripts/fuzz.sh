@@ -30,11 +30,14 @@ for t in "${TARGETS[@]}"; do
   # The checkpoint target: LeakSanitizer's per-input check reports blocks that
   # libhdf5 allocates on a damaged file (stack inside libhdf5 only; valgrind on
   # the same input in its own process finds nothing definitely lost), so
-  # leaks are not checked there (docs/reliability.md "Fuzzing runs").
-  extra=()
-  [[ $t == fuzz_dem_checkpoint ]] && extra=(-detect_leaks=0)
+  # leaks are not checked there (docs/reliability.md "Fuzzing runs"); and
+  # libhdf5 allocates (and ASan clears) buffers of the sizes a damaged header
+  # declares inside H5Fopen, before demcal can check anything: 13 s for one
+  # input under ASan on a loaded machine (0.08 s without): a 60 s timeout.
+  extra=(-timeout=10)
+  [[ $t == fuzz_dem_checkpoint ]] && extra=(-detect_leaks=0 -timeout=60)
   echo "== $t: ${SECONDS_EACH} s, inputs up to $max_len bytes =="
-  if ! (cd build-fuzz && "./$t" "${extra[@]}" -max_total_time="$SECONDS_EACH" -max_len="$max_len" -timeout=10 -print_final_stats=1 \
+  if ! (cd build-fuzz && "./$t" "${extra[@]}" -max_total_time="$SECONDS_EACH" -max_len="$max_len" -print_final_stats=1 \
           -artifact_prefix="$PWD/crash-$t-" "corpus/$t" "../fuzz/corpus/$t" 2>&1 | tail -n 25); then
     echo "== $t: FINDING (input in build-fuzz/crash-$t-*)"; rc=1
   fi
