@@ -45,7 +45,7 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
   // particle, but the list is built first (fuzz_dem_checkpoint found this).
   if (!extent.allFinite() || !(cell > 0))
     throw SimulationError("neighbour list: the particles' bounding box is not finite (a particle position is NaN or "
-                          "beyond 1e300 m)");
+                          "beyond 1e300 m) or the cell size is not positive");
   // Cells per axis capped before the conversion to int (a far-flung particle
   // would overflow it); the loop below coarsens the grid until it fits.
   auto dims = [&](double c) {
