@@ -432,98 +432,143 @@ void DecidedHolds(const std::vector<HoldRecord>& done, int criterion, std::vecto
 
 namespace {
 double Round2(double u) { return std::round(u * 100) / 100; }
-}  // namespace
 
-std::vector<HoldPlanItem> PlanNextHolds(const std::vector<HoldRecord>& done, const HoldDesign& d, int n) {
-  std::vector<HoldPlanItem> out;
-  const int remaining = d.max_holds - static_cast<int>(done.size());
-  n = std::min(n, remaining);
-  if (n <= 0) return out;
-  int next = 0;
-  for (const auto& r : done) next = std::max(next, r.index + 1);
-  const int ns = std::max(1, d.n_start_states);
-  auto add = [&](double u, const std::string& phase) {
+// Velocity slack of the planner's comparisons (a velocity on the design's
+// edge counts as on it despite round-off).
+constexpr double kPlanSlack_m_s = 1e-9;
+// Replicates cycle through these offsets from a criterion's fitted U_ms, in
+// transition widths.
+constexpr double kReplicateOffsets[] = {0.0, -1.0, 1.0, -0.5, 0.5};
+constexpr int kReplicateOffsetCount = 5;
+
+// The next round's plan, phase by phase (PlanNextHolds): the items it adds
+// get consecutive indices after the finished holds' and the start states in turn.
+class HoldPlanner {
+ public:
+  HoldPlanner(const std::vector<HoldRecord>& done, const HoldDesign& d, int n) : done_(done), d_(d), n_(n) {
+    for (const auto& r : done) next_ = std::max(next_, r.index + 1);
+    ns_ = std::max(1, d.n_start_states);
+  }
+  std::vector<HoldPlanItem> Plan();
+
+ private:
+  void Add(double u, const std::string& phase) {
     HoldPlanItem it;
-    it.index = next + static_cast<int>(out.size());
-    it.u_m_s = Round2(std::clamp(u, d.u_min_m_s, d.u_max_m_s));
-    it.start_state = it.index % ns;
+    it.index = next_ + static_cast<int>(out_.size());
+    it.u_m_s = Round2(std::clamp(u, d_.u_min_m_s, d_.u_max_m_s));
+    it.start_state = it.index % ns_;
     it.phase = phase;
-    out.push_back(it);
-  };
-  auto evenly = [&](double lo, double hi, const std::string& phase) {  // n points strictly inside (lo, hi)
-    for (int k = 1; k <= n; ++k) add(lo + (hi - lo) * k / (n + 1), phase);
-  };
-  if (done.empty()) {
-    add(d.u_high_m_s, "bracket");
-    if (n > 1) add(d.u_low_m_s, "bracket");
-    for (int k = 1; k <= n - 2; ++k) add(d.u_low_m_s + (d.u_high_m_s - d.u_low_m_s) * k / (n - 1), "bracket");
-    return out;
+    out_.push_back(it);
+  }
+  // The first bracket: u_high, then u_low (when n > 1).
+  void Bracket() {
+    Add(d_.u_high_m_s, "bracket");
+    if (n_ > 1) Add(d_.u_low_m_s, "bracket");
+  }
+  // One side only has decided holds (nothing spouts: up = true): the other
+  // end of the first bracket, then widen by widen_step_m_s.
+  void BracketOrWiden(bool up);
+  // The fitted U_ms and spread of each criterion whose decided holds bracket
+  // a transition, the primary first.
+  std::vector<std::pair<double, double>> TransitionCentres() const;
+  void Replicates(const std::vector<std::pair<double, double>>& centres);
+
+  const std::vector<HoldRecord>& done_;
+  const HoldDesign& d_;
+  const int n_;
+  int next_ = 0, ns_ = 1;
+  std::vector<HoldPlanItem> out_;
+};
+
+std::vector<HoldPlanItem> HoldPlanner::Plan() {
+  if (done_.empty()) {
+    Bracket();
+    for (int k = 1; k <= n_ - 2; ++k) Add(d_.u_low_m_s + (d_.u_high_m_s - d_.u_low_m_s) * k / (n_ - 1), "bracket");
+    return out_;
   }
   // The primary criterion drives the bracket; if it has no decided hold yet,
   // the next criterion that has one.
   std::vector<double> u;
   std::vector<int> y;
-  for (int c = 0; c < 3 && u.empty(); ++c) DecidedHolds(done, (d.primary + c) % 3, &u, &y);
+  for (int c = 0; c < 3 && u.empty(); ++c) DecidedHolds(done_, (d_.primary + c) % 3, &u, &y);
   if (u.empty()) {  // nothing decided at all: the first bracket again, from other start states
-    add(d.u_high_m_s, "bracket");
-    if (n > 1) add(d.u_low_m_s, "bracket");
-    return out;
+    Bracket();
+    return out_;
   }
-  double tried_min = d.u_max_m_s, tried_max = d.u_min_m_s;
-  for (const auto& r : done) tried_min = std::min(tried_min, r.u_m_s), tried_max = std::max(tried_max, r.u_m_s);
   double s_min = kHoldNaN, n_max = kHoldNaN;
   for (std::size_t i = 0; i < u.size(); ++i) {
     if (y[i]) s_min = std::isnan(s_min) ? u[i] : std::min(s_min, u[i]);
     else n_max = std::isnan(n_max) ? u[i] : std::max(n_max, u[i]);
   }
-  if (std::isnan(s_min)) {  // nothing spouts yet: the top of the first bracket, then widen upwards
-    if (tried_max < d.u_high_m_s - 1e-9) {
-      add(d.u_high_m_s, "bracket");
-      return out;
-    }
-    if (tried_max >= d.u_max_m_s - 1e-9) return out;
-    for (int k = 1; k <= n; ++k) add(tried_max + k * d.widen_step_m_s, "widen");
-    return out;
-  }
-  if (std::isnan(n_max)) {  // everything spouts: the bottom of the first bracket, then widen downwards
-    if (tried_min > d.u_low_m_s + 1e-9) {
-      add(d.u_low_m_s, "bracket");
-      return out;
-    }
-    if (tried_min <= d.u_min_m_s + 1e-9) return out;
-    for (int k = 1; k <= n; ++k) add(tried_min - k * d.widen_step_m_s, "widen");
-    return out;
+  if (std::isnan(s_min) || std::isnan(n_max)) {
+    BracketOrWiden(std::isnan(s_min));
+    return out_;
   }
   // Bisection while the classes do not overlap and the gap is wider than the resolution.
-  if (n_max < s_min && s_min - n_max > d.resolution_m_s + 1e-9) {
-    evenly(n_max, s_min, "bisect");
-    return out;
+  if (n_max < s_min && s_min - n_max > d_.resolution_m_s + kPlanSlack_m_s) {
+    for (int k = 1; k <= n_; ++k) Add(n_max + (s_min - n_max) * k / (n_ + 1), "bisect");  // inside (n_max, s_min)
+    return out_;
   }
-  // Replicates near the transition of each criterion that has one, in turn,
-  // at the fitted U_ms and at +- one transition width (at least twice the
-  // resolution), from the start states in turn.
+  Replicates(TransitionCentres());
+  return out_;
+}
+
+void HoldPlanner::BracketOrWiden(bool up) {
+  double tried_min = d_.u_max_m_s, tried_max = d_.u_min_m_s;
+  for (const auto& r : done_) tried_min = std::min(tried_min, r.u_m_s), tried_max = std::max(tried_max, r.u_m_s);
+  if (up) {  // nothing spouts yet: the top of the first bracket, then widen upwards
+    if (tried_max < d_.u_high_m_s - kPlanSlack_m_s) {
+      Add(d_.u_high_m_s, "bracket");
+      return;
+    }
+    if (tried_max >= d_.u_max_m_s - kPlanSlack_m_s) return;
+    for (int k = 1; k <= n_; ++k) Add(tried_max + k * d_.widen_step_m_s, "widen");
+    return;
+  }
+  // everything spouts: the bottom of the first bracket, then widen downwards
+  if (tried_min > d_.u_low_m_s + kPlanSlack_m_s) {
+    Add(d_.u_low_m_s, "bracket");
+    return;
+  }
+  if (tried_min <= d_.u_min_m_s + kPlanSlack_m_s) return;
+  for (int k = 1; k <= n_; ++k) Add(tried_min - k * d_.widen_step_m_s, "widen");
+}
+
+std::vector<std::pair<double, double>> HoldPlanner::TransitionCentres() const {
   std::vector<std::pair<double, double>> centres;  // (u_ms, spread)
   for (int c = 0; c < 3; ++c) {
-    int cc = (d.primary + c) % 3;
+    int cc = (d_.primary + c) % 3;
     std::vector<double> uc;
     std::vector<int> yc;
-    DecidedHolds(done, cc, &uc, &yc);
-    TransitionFitOptions fo = d.fit;
+    DecidedHolds(done_, cc, &uc, &yc);
+    TransitionFitOptions fo = d_.fit;
     fo.grid_step_m_s = std::max(fo.grid_step_m_s, 0.1);  // planning only: a centre and a spread
     fo.firth = false;                                     // (plain ML is convex in b, so cheaper)
     const TransitionFit f = FitTransition(uc, yc, fo);
     if (!f.bracketed) continue;
     const double w = std::isfinite(f.transition_width_m_s) ? f.transition_width_m_s : 0.0;
-    centres.emplace_back(f.u_ms_m_s, std::max(w, 2 * d.resolution_m_s));
+    centres.emplace_back(f.u_ms_m_s, std::max(w, 2 * d_.resolution_m_s));
   }
-  if (centres.empty()) return out;
-  static const double kOffsets[] = {0.0, -1.0, 1.0, -0.5, 0.5};
-  for (int k = 0; k < n; ++k) {
-    const int r = next + k;
+  return centres;
+}
+
+// Replicates near the transition of each criterion that has one, in turn,
+// at the fitted U_ms and at +- one transition width (at least twice the
+// resolution), from the start states in turn.
+void HoldPlanner::Replicates(const std::vector<std::pair<double, double>>& centres) {
+  if (centres.empty()) return;
+  for (int k = 0; k < n_; ++k) {
+    const int r = next_ + k;
     const auto& [c, w] = centres[static_cast<std::size_t>(r) % centres.size()];
-    add(c + kOffsets[(r / static_cast<int>(centres.size())) % 5] * w, "replicate");
+    Add(c + kReplicateOffsets[(r / static_cast<int>(centres.size())) % kReplicateOffsetCount] * w, "replicate");
   }
-  return out;
+}
+}  // namespace
+
+std::vector<HoldPlanItem> PlanNextHolds(const std::vector<HoldRecord>& done, const HoldDesign& d, int n) {
+  n = std::min(n, d.max_holds - static_cast<int>(done.size()));
+  if (n <= 0) return {};
+  return HoldPlanner(done, d, n).Plan();
 }
 
 // ---- study loop

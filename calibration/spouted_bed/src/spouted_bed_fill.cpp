@@ -14,7 +14,7 @@
 
 namespace demcal::calib {
 namespace {
-constexpr double kPi = 3.14159265358979323846;
+using dem::kPi;
 
 // Volume of a sphere (centre zc, radius R) below the plane z = x.
 double SphereBelow(double zc, double R, double x) {
@@ -30,6 +30,7 @@ DemScene MakeSpoutedBedScene(const ParameterSet& set, const SpoutedBedGeometry& 
   so.particle_diameter_m = o.particle_diameter_m;
   so.particle_density_kg_m3 = o.particle_density_kg_m3;
   so.skin_m = o.skin_m;
+  so.gravity_m_s2 = dem::Vec3(0, 0, -kSpoutedBedGravity_m_s2);
   DemScene s = MakeDemScene(set, so);
   s.system->AddWall(MakeVesselWall(g, s.wall_material));
   s.system->AddWall(MakeRetentionScreen(g, s.wall_material));
@@ -63,16 +64,24 @@ DemScene MakeSpoutedBedScene(const ParameterSet& set, const SpoutedBedGeometry& 
   return s;
 }
 
-BedMeasurement MeasureBed(const dem::DemSystem& sys, const SpoutedBedGeometry& g) {
-  const auto& P = sys.particles();
-  BedMeasurement m;
-  if (P.size() == 0) return m;
-  const double r = P.MaxRadius_m(), d = 2 * r, z0 = g.bed_bottom_z_m;
-  double top = 0;
-  for (std::size_t i = 0; i < P.size(); ++i) top = std::max(top, P.position_m[i].z() + P.radius_m[i] - z0);
+namespace {
+
+// Solid fraction of the bed in layers of dz above the screen (sphere volumes
+// cut exactly at the layer planes), raw and smoothed over three layers.
+struct LayerProfile {
+  double dz = 0, top = 0;      // layer height; highest particle top above the screen
+  std::vector<double> phi, sm;  // raw, 3-layer running mean
+};
+
+LayerProfile SolidFractionLayers(const dem::ParticleArrays& P, const SpoutedBedGeometry& g, double d) {
+  const double z0 = g.bed_bottom_z_m;
+  LayerProfile L;
+  for (std::size_t i = 0; i < P.size(); ++i) L.top = std::max(L.top, P.position_m[i].z() + P.radius_m[i] - z0);
   const double dz = d / 4;
-  const int nb = static_cast<int>(std::ceil((top + d) / dz)) + 1;
-  std::vector<double> vs(nb, 0.0), phi(nb, 0.0);
+  L.dz = dz;
+  const int nb = static_cast<int>(std::ceil((L.top + d) / dz)) + 1;
+  std::vector<double> vs(nb, 0.0);
+  L.phi.assign(nb, 0.0);
   for (std::size_t i = 0; i < P.size(); ++i) {
     const double zc = P.position_m[i].z() - z0, R = P.radius_m[i];
     const int b0 = std::max(0, static_cast<int>(std::floor((zc - R) / dz)));
@@ -81,30 +90,39 @@ BedMeasurement MeasureBed(const dem::DemSystem& sys, const SpoutedBedGeometry& g
   }
   for (int b = 0; b < nb; ++b) {
     const double vv = g.VolumeAboveScreen_m3((b + 1) * dz) - g.VolumeAboveScreen_m3(b * dz);
-    phi[b] = vs[b] / vv;
+    L.phi[b] = vs[b] / vv;
   }
-  std::vector<double> sm(nb);
+  L.sm.resize(nb);
   for (int b = 0; b < nb; ++b) {
     double s = 0;
     int c = 0;
-    for (int k = std::max(0, b - 1); k <= std::min(nb - 1, b + 1); ++k) s += phi[k], ++c;
-    sm[b] = s / c;
+    for (int k = std::max(0, b - 1); k <= std::min(nb - 1, b + 1); ++k) s += L.phi[k], ++c;
+    L.sm[b] = s / c;
   }
+  return L;
+}
+
+// Bed height: where the smoothed profile falls below half the bulk solid
+// fraction (the mean of the raw layers from 2 d to 3 d below the surface,
+// iterated 3 times from a first guess of half the top). Sets *bulk.
+double BedHeightFromLayers(const LayerProfile& L, double d, double* bulk) {
+  const int nb = static_cast<int>(L.phi.size());
+  const double dz = L.dz, top = L.top;
   auto mean_phi = [&](double lo, double hi) {
     double s = 0;
     int c = 0;
     for (int b = 0; b < nb; ++b) {
       const double zc = (b + 0.5) * dz;
-      if (zc >= lo && zc <= hi) s += phi[b], ++c;
+      if (zc >= lo && zc <= hi) s += L.phi[b], ++c;
     }
     return c ? s / c : 0.0;
   };
   auto crossing = [&](double half) {
     const int start = static_cast<int>(2 * d / dz);
     for (int b = std::max(start, 1); b < nb; ++b)
-      if (sm[b] < half) {
+      if (L.sm[b] < half) {
         const double za = (b - 0.5) * dz, zb = (b + 0.5) * dz;
-        const double t = (sm[b - 1] - half) / std::max(sm[b - 1] - sm[b], 1e-30);
+        const double t = (L.sm[b - 1] - half) / std::max(L.sm[b - 1] - L.sm[b], 1e-30);
         return za + std::clamp(t, 0.0, 1.0) * (zb - za);
       }
     return top;
@@ -114,31 +132,38 @@ BedMeasurement MeasureBed(const dem::DemSystem& sys, const SpoutedBedGeometry& g
     if (h - 3 * d > 3 * d) phib = mean_phi(2 * d, h - 3 * d);
     h = crossing(0.5 * phib);
   }
-  m.height_m = h;
-  m.bulk_solid_fraction = phib;
-  double vsol = 0, vcore = 0;
-  for (std::size_t i = 0; i < P.size(); ++i) vsol += dem::SphereVolume_m3(P.radius_m[i]);
-  m.voidage = 1.0 - vsol / g.VolumeAboveScreen_m3(h);
-  // Core: r < R(z) - 2 d, 2 d < z < h - 2 d (sphere volumes counted by centre).
+  *bulk = phib;
+  return h;
+}
+
+// Core voidage: r < R(z) - 2 d, 2 d < z < h - 2 d (sphere volumes counted by
+// centre; the region's volume by a 200-slice midpoint sum). 0 when the bed
+// is too low to have a core.
+double CoreVoidage(const dem::ParticleArrays& P, const SpoutedBedGeometry& g, double d, double h) {
+  const double z0 = g.bed_bottom_z_m;
   const double clo = 2 * d, chi = h - 2 * d;
-  if (chi > clo) {
-    for (std::size_t i = 0; i < P.size(); ++i) {
-      const dem::Vec3& x = P.position_m[i];
-      const double zc = x.z() - z0;
-      if (zc > clo && zc < chi && std::hypot(x.x(), x.y()) < g.RadiusAt_m(x.z()) - 2 * d)
-        vcore += dem::SphereVolume_m3(P.radius_m[i]);
-    }
-    double vreg = 0;
-    const int ns = 200;
-    for (int k = 0; k < ns; ++k) {
-      const double zz = clo + (k + 0.5) * (chi - clo) / ns;
-      const double rr = std::max(0.0, g.RadiusAt_m(z0 + zz) - 2 * d);
-      vreg += kPi * rr * rr * (chi - clo) / ns;
-    }
-    m.core_voidage = vreg > 0 ? 1.0 - vcore / vreg : 0.0;
+  if (!(chi > clo)) return 0.0;
+  double vcore = 0;
+  for (std::size_t i = 0; i < P.size(); ++i) {
+    const dem::Vec3& x = P.position_m[i];
+    const double zc = x.z() - z0;
+    if (zc > clo && zc < chi && std::hypot(x.x(), x.y()) < g.RadiusAt_m(x.z()) - 2 * d)
+      vcore += dem::SphereVolume_m3(P.radius_m[i]);
   }
-  // Axis top: particles within one cone-bottom radius of the axis that have
-  // no other particle centre above them within one diameter horizontally.
+  double vreg = 0;
+  const int ns = 200;
+  for (int k = 0; k < ns; ++k) {
+    const double zz = clo + (k + 0.5) * (chi - clo) / ns;
+    const double rr = std::max(0.0, g.RadiusAt_m(z0 + zz) - 2 * d);
+    vreg += kPi * rr * rr * (chi - clo) / ns;
+  }
+  return vreg > 0 ? 1.0 - vcore / vreg : 0.0;
+}
+
+// Axis top: particles within one cone-bottom radius of the axis that have
+// no other particle centre above them within one diameter horizontally.
+double AxisTop(const dem::ParticleArrays& P, const SpoutedBedGeometry& g, double d, double h) {
+  const double z0 = g.bed_bottom_z_m;
   std::vector<std::size_t> ax;
   for (std::size_t i = 0; i < P.size(); ++i)
     if (std::hypot(P.position_m[i].x(), P.position_m[i].y()) < g.cone_bottom_radius_m &&
@@ -156,7 +181,24 @@ BedMeasurement MeasureBed(const dem::DemSystem& sys, const SpoutedBedGeometry& g
     }
     if (exposed) st += xa.z() - z0 + P.radius_m[a], ++ct;
   }
-  m.axis_top_m = ct ? st / ct : 0.0;
+  return ct ? st / ct : 0.0;
+}
+
+}  // namespace
+
+BedMeasurement MeasureBed(const dem::DemSystem& sys, const SpoutedBedGeometry& g) {
+  const auto& P = sys.particles();
+  BedMeasurement m;
+  if (P.size() == 0) return m;
+  const double d = 2 * P.MaxRadius_m();
+  const LayerProfile layers = SolidFractionLayers(P, g, d);
+  const double h = BedHeightFromLayers(layers, d, &m.bulk_solid_fraction);
+  m.height_m = h;
+  double vsol = 0;
+  for (std::size_t i = 0; i < P.size(); ++i) vsol += dem::SphereVolume_m3(P.radius_m[i]);
+  m.voidage = 1.0 - vsol / g.VolumeAboveScreen_m3(h);
+  m.core_voidage = CoreVoidage(P, g, d, h);
+  m.axis_top_m = AxisTop(P, g, d, h);
   return m;
 }
 
@@ -174,7 +216,7 @@ FillResult FillSpoutedBed(const ParameterSet& set, const SpoutedBedGeometry& g, 
   }
   res.predicted_height_m = g.StaticBedHeight_m(res.solid_volume_m3, g.bed_voidage);
   const double m1 = sys.particles().mass_kg[0];
-  const double ke_thr = o.ke_per_particle_factor * m1 * 9.81 * res.particle_diameter_m;
+  const double ke_thr = o.ke_per_particle_factor * m1 * kSpoutedBedGravity_m_s2 * res.particle_diameter_m;
   const long check_steps = std::max(1L, std::lround(o.check_interval_s / o.time_step_s));
   const long max_steps = std::lround(o.max_time_s / o.time_step_s);
   if (o.resume && !o.partial_checkpoint_path.empty() && std::filesystem::exists(o.partial_checkpoint_path)) {

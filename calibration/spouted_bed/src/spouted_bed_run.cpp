@@ -42,12 +42,36 @@ constexpr long kSeriesEveryFluidSteps = 4;
 // The central-plane solid fraction of a bin is sampled every 5th fluid step
 // (a time average; the pressure drop is sampled every step).
 constexpr long kPlaneEveryFluidSteps = 5;
-// Gravity of the bed-weight-per-area figure of result.json (standard
-// gravity to 3 digits; a reporting figure, not used by the simulation).
-constexpr double kBedWeightGravity_m_s2 = 9.81;
 // A closed spout shows a dense plug on the axis in the lowest 12 cm above
 // the screen (the axis_solid_fraction_max of the curve).
 constexpr double kAxisPlugHeight_m = 0.12;
+// Default DEM step when dem_time_step_s is 0: 1e-5 s per unit of the
+// coarse-grain ratio (the parcel's collision time grows with its diameter).
+constexpr double kDefaultDemStepPerCoarseGrain_s = 1e-5;
+// Default gas cell when cell_size_m is 0: 3 original particle diameters.
+constexpr double kDefaultCellDiameters = 3.0;
+// A cell whose open fraction is at most this is left out of the central-plane
+// solid fraction (a sliver cut by the wall: 0 instead of a noisy ratio).
+constexpr double kMinPlaneOpenFraction = 1e-3;
+// The points protocol bins by the exact velocity in mm/s (this many bins per m/s).
+constexpr double kPointBinsPerMetrePerSecond = 1000.0;
+// A ramp velocity on a bin edge goes to the upper bin despite round-off.
+constexpr double kBinEdgeSlack = 1e-9;
+// Smallest dp step between the last stable bin and the jump bin in the
+// interpolation of the pressure criterion's crossing (no division by 0).
+constexpr double kMinDpStep_pa = 1e-12;
+// The falling branch needs this many bins for the criteria; its stable
+// level is the mean of its upper 1 / this (the highest velocities).
+constexpr std::size_t kFallingThirds = 3;
+// The holds' develop run (and one hold) ramps down to at most this fraction
+// of the develop velocity (SpoutRunOptions::u_low_m_s of the falling protocol).
+constexpr double kDevelopLowFraction = 0.5;
+// The start's stationarity test splits its reference window into this many
+// block means (StationarityCheck: first half against second).
+constexpr std::size_t kReferenceBlocks = 6;
+// A hold samples the fountain and plane every this many fluid steps when
+// SpoutHoldOptions::sample_every_s is 0.
+constexpr long kHoldSampleEveryFluidSteps = 4;
 
 InputError OptionError(const std::string& field, const std::string& value, const std::string& rule) {
   return InputError("spout options", 0, InputError::FieldKind::key, field, value, rule);
@@ -69,10 +93,27 @@ std::string Percent(double v) {  // 100 * 0.3 = 30.000000000000004
   return buf;
 }
 
-const char* BranchName(int b) { return b == 0 ? "rising" : b == 1 ? "falling" : b == 2 ? "point" : "hold"; }
+// The branch of the curve a fluid step belongs to. The values are those of
+// the run checkpoint's JSON (bins' "branch") and order the curve's bins.
+enum class Branch : int {
+  kHold = -1,    // held at u_high between rise and fall: not recorded
+  kRising = 0,   // ramp up
+  kFalling = 1,  // ramp down (the branch of the U_ms criteria)
+  kPoint = 2,    // one velocity of the points protocol
+};
 
-// Inlet velocity and branch (0 rising, 1 falling, -1 not recorded) of the
-// ramp / falling protocols at time t since the start of the run.
+const char* BranchName(Branch b) {
+  switch (b) {
+    case Branch::kRising: return "rising";
+    case Branch::kFalling: return "falling";
+    case Branch::kPoint: return "point";
+    case Branch::kHold: break;
+  }
+  return "hold";
+}
+
+// Inlet velocity and branch of the ramp / falling protocols at time t since
+// the start of the run.
 struct Schedule {
   SpoutProtocol protocol;
   double u_low, u_high, rate, hold, start;
@@ -81,13 +122,13 @@ struct Schedule {
     return protocol == SpoutProtocol::ramp ? start + rise_time() + hold : start + hold;
   }
   double end() const { return fall_start() + (u_high - u_low) / rate; }
-  std::pair<double, int> at(double t) const {
+  std::pair<double, Branch> at(double t) const {
     if (protocol == SpoutProtocol::ramp) {
-      if (t < start) return {u_low, 0};
-      if (t < start + rise_time()) return {u_low + rate * (t - start), 0};
+      if (t < start) return {u_low, Branch::kRising};
+      if (t < start + rise_time()) return {u_low + rate * (t - start), Branch::kRising};
     }
-    if (t < fall_start()) return {u_high, -1};
-    return {std::max(u_low, u_high - rate * (t - fall_start())), 1};
+    if (t < fall_start()) return {u_high, Branch::kHold};
+    return {std::max(u_low, u_high - rate * (t - fall_start())), Branch::kFalling};
   }
 };
 
@@ -100,7 +141,7 @@ struct Bin {
 };
 
 struct RunState {
-  std::map<std::pair<int, int>, Bin> bins;  // (branch, bin index)
+  std::map<std::pair<Branch, int>, Bin> bins;  // (branch, bin index)
   std::vector<std::array<double, 3>> series;  // t, u, dp (every record_every steps)
   double time_s = 0;                          // simulated time since the start of the run
   long steps = 0;
@@ -113,7 +154,7 @@ nlohmann::json StateToJson(const RunState& s) {
   j["series"] = s.series;
   nlohmann::json b = nlohmann::json::array();
   for (const auto& [k, v] : s.bins)
-    b.push_back({{"branch", k.first}, {"index", k.second}, {"u_sum", v.u_sum}, {"dp_sum", v.dp_sum},
+    b.push_back({{"branch", static_cast<int>(k.first)}, {"index", k.second}, {"u_sum", v.u_sum}, {"dp_sum", v.dp_sum},
                  {"dp_sq", v.dp_sq}, {"n", v.n}, {"phi_sum", v.phi_sum}, {"phi_n", v.phi_n}});
   j["bins"] = b;
   return j;
@@ -132,7 +173,7 @@ RunState StateFromJson(const nlohmann::json& j) {
     v.n = b.at("n");
     v.phi_sum = b.at("phi_sum").get<std::vector<double>>();
     v.phi_n = b.at("phi_n");
-    s.bins[{b.at("branch").get<int>(), b.at("index").get<int>()}] = std::move(v);
+    s.bins[{static_cast<Branch>(b.at("branch").get<int>()), b.at("index").get<int>()}] = std::move(v);
   }
   return s;
 }
@@ -191,6 +232,10 @@ struct Model {
   int jc0 = 0, jc1 = 0;  // the two cell rows straddling y = 0
   int k_bed0 = 0;        // lowest cell layer with its centre above the screen
 };
+
+// Height of the top cell layer's centres: the upper end of the frictional
+// pressure drop (the gas outlet).
+double TopCellCentreZ_m(const cfd::Grid& g) { return g.origin().z() + (g.nz() - 0.5) * g.dx(); }
 
 }  // namespace
 
@@ -279,7 +324,7 @@ void Validate(const SpoutRunOptions& o) {
 constexpr double kDefaultSkinDiameters = 0.2;
 
 double DemStep(const SpoutRunOptions& o) {
-  return o.dem_time_step_s > 0 ? o.dem_time_step_s : 1e-5 * o.coarse_grain_ratio;
+  return o.dem_time_step_s > 0 ? o.dem_time_step_s : kDefaultDemStepPerCoarseGrain_s * o.coarse_grain_ratio;
 }
 int ParticleCount(const SpoutRunOptions& o) {
   if (o.n_particles > 0) return o.n_particles;
@@ -308,6 +353,7 @@ Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const Spo
   so.pressure_tolerance = o.pressure_tolerance;
   so.pressure_solver = o.pressure_solver;
   so.turbulence_model = o.turbulence_model;
+  so.gravity_m_s2 = Eigen::Vector3d(0.0, 0.0, -kSpoutedBedGravity_m_s2);
   so.inlet_velocity_m_s = o.protocol == SpoutProtocol::points ? o.velocities_m_s.front()
                           : o.protocol == SpoutProtocol::ramp ? o.u_low_m_s
                                                               : o.u_high_m_s;
@@ -338,7 +384,7 @@ void AddPlane(const Model& m, std::vector<double>& acc) {
       for (int j : {m.jc0, m.jc1}) {
         const std::size_t c = g.cell(i, j, k);
         // unclamped solid fraction of the open volume
-        s += kappa[c] > 1e-3 ? std::min(1.0, solid[c] / (kappa[c] * g.cell_volume_m3())) : 0.0;
+        s += kappa[c] > kMinPlaneOpenFraction ? std::min(1.0, solid[c] / (kappa[c] * g.cell_volume_m3())) : 0.0;
       }
       acc[static_cast<std::size_t>(k) * g.nx() + i] += 0.5 * s;
     }
@@ -439,7 +485,7 @@ namespace {
 // SIGINT/SIGTERM (stopped() then tells). The timings of every segment add up.
 class SegmentRunner {
  public:
-  using VelocityBranchAt = std::function<std::pair<double, int>(double)>;  // t -> (U, branch)
+  using VelocityBranchAt = std::function<std::pair<double, Branch>(double)>;  // t -> (U, branch)
 
   SegmentRunner(const SpoutRunOptions& o, const std::string& ckpt, double z_low, RunState* st)
       : o_(o), ckpt_(ckpt), z_low_(z_low), st_(*st) {}
@@ -466,8 +512,8 @@ class SegmentRunner {
   // stays as it is) and rethrows.
   double StepOrReportDivergence(cfd::CfdDemCoupling& cpl, double u, double z_high, double dtf,
                                 cfd::StepReport* rep) const;
-  void AccumulateBin(Model& m, int branch, double u, double dp);
-  void LogProgress(const Model& m, double t_end, double u, double dp, int branch, double dtf, Progress* p) const;
+  void AccumulateBin(Model& m, Branch branch, double u, double dp);
+  void LogProgress(const Model& m, double t_end, double u, double dp, Branch branch, double dtf, Progress* p) const;
   // stop_at_s, a signal or the periodic checkpoint; true: leave the loop.
   bool CheckpointOrStop(const cfd::CfdDemCoupling& cpl, double t_end, double* next_ckpt);
   void AddTimings(const cfd::CouplingTimings& t);
@@ -484,7 +530,7 @@ class SegmentRunner {
 void SegmentRunner::Run(Model& m, double t_end, const VelocityBranchAt& velocity_branch_at, double t_record_from) {
   cfd::CfdDemCoupling& cpl = *m.coupling;
   const cfd::Grid& g = cpl.solver().grid();
-  const double z_high = g.origin().z() + (g.nz() - 0.5) * g.dx();
+  const double z_high = TopCellCentreZ_m(g);
   const double dtf = cpl.fluid_time_step_s();
   double next_ckpt = st_.time_s + o_.checkpoint_every_s;
   Progress p;
@@ -505,7 +551,7 @@ void SegmentRunner::Run(Model& m, double t_end, const VelocityBranchAt& velocity
     st_.time_s += dtf;
     ++st_.steps;
     if (st_.steps % kSeriesEveryFluidSteps == 0) st_.series.push_back({st_.time_s, u, dp});
-    if (branch >= 0 && st_.time_s >= t_record_from) AccumulateBin(m, branch, u, dp);
+    if (branch != Branch::kHold && st_.time_s >= t_record_from) AccumulateBin(m, branch, u, dp);
     if (st_.time_s >= p.next_log - kTimeTolerance_s) LogProgress(m, t_end, u, dp, branch, dtf, &p);
     if (CheckpointOrStop(cpl, t_end, &next_ckpt)) break;
   }
@@ -539,12 +585,12 @@ double SegmentRunner::StepOrReportDivergence(cfd::CfdDemCoupling& cpl, double u,
   }
 }
 
-// Branch 2 (points) bins by the exact velocity in mm/s; the ramp branches by
-// bin_width_m_s from u_low (the 1e-9 keeps a velocity on a bin edge in the
-// upper bin despite round-off).
-void SegmentRunner::AccumulateBin(Model& m, int branch, double u, double dp) {
-  const int idx = branch == 2 ? static_cast<int>(std::lround(u * 1000))
-                              : static_cast<int>(std::floor((u - o_.u_low_m_s) / o_.bin_width_m_s + 1e-9));
+// The points branch bins by the exact velocity in mm/s; the ramp branches by
+// bin_width_m_s from u_low.
+void SegmentRunner::AccumulateBin(Model& m, Branch branch, double u, double dp) {
+  const int idx = branch == Branch::kPoint
+                      ? static_cast<int>(std::lround(u * kPointBinsPerMetrePerSecond))
+                      : static_cast<int>(std::floor((u - o_.u_low_m_s) / o_.bin_width_m_s + kBinEdgeSlack));
   Bin& b = st_.bins[{branch, idx}];
   b.u_sum += u;
   b.dp_sum += dp;
@@ -556,7 +602,7 @@ void SegmentRunner::AccumulateBin(Model& m, int branch, double u, double dp) {
   }
 }
 
-void SegmentRunner::LogProgress(const Model& m, double t_end, double u, double dp, int branch, double dtf,
+void SegmentRunner::LogProgress(const Model& m, double t_end, double u, double dp, Branch branch, double dtf,
                                 Progress* p) const {
   const dem::DemSystem& dem_sys = *m.scene.system;
   const double el = std::chrono::duration<double>(Clock::now() - p->wall0).count();
@@ -668,7 +714,7 @@ void RunPointSegments(const ParameterSet& set, const SpoutedBedGeometry& geo, co
     if (o.log)
       o.log("point " + std::to_string(p + 1) + " of " + std::to_string(o.velocities_m_s.size()) + ": U = " + Num(u) +
             " m/s, " + Num(o.point_time_s) + " s");
-    runner->Run(*model, t_begin + o.point_time_s, [u](double) { return std::pair<double, int>(u, 2); },
+    runner->Run(*model, t_begin + o.point_time_s, [u](double) { return std::pair<double, Branch>(u, Branch::kPoint); },
                 t_begin + o.point_time_s - o.average_time_s);
     if (runner->stopped()) break;
   }
@@ -777,7 +823,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   {
     const double mass = res.n_particles * set.particle.density_kg_m3 * kPi * std::pow(res.particle_diameter_m, 3) / 6;
     res.bed_weight_per_area_pa =
-        mass * kBedWeightGravity_m_s2 / (kPi * geo.cone_bottom_radius_m * geo.cone_bottom_radius_m);
+        mass * kSpoutedBedGravity_m_s2 / (kPi * geo.cone_bottom_radius_m * geo.cone_bottom_radius_m);
   }
 
   // ---- the time loop
@@ -810,6 +856,102 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   return res;
 }
 
+namespace {
+
+// Pressure criterion on the falling branch (sorted by falling velocity, at
+// least kFallingThirds bins): the stable level, and U_ms where dp leaves it
+// by more than dp_jump_fraction. Appends its note.
+void PressureCriterion(const std::vector<SpoutCurvePoint>& falling, double dp_jump_fraction, SpoutCriteria* out,
+                       std::string* notes) {
+  // Stable spouting: the upper third of the falling branch (highest
+  // velocities, well above U_ms by construction of u_high).
+  const std::size_t n3 = std::max<std::size_t>(1, falling.size() / kFallingThirds);
+  double s = 0;
+  for (std::size_t i = 0; i < n3; ++i) s += falling[i].dp_pa;
+  const double stable = s / n3;
+  const double thr = stable * (1 + dp_jump_fraction);
+  std::size_t jump = falling.size();
+  // The collapse must persist: this bin and the next lower one both above
+  // the threshold (a single bin above it is a fluctuation of the spout;
+  // the bins hold 0.1-0.2 s of a signal that oscillates with about that
+  // period). The lowest bin alone cannot show a collapse.
+  for (std::size_t i = n3; i + 1 < falling.size(); ++i)
+    if (falling[i].dp_pa > thr && falling[i + 1].dp_pa > thr) {
+      jump = i;
+      break;
+    }
+  double s2 = 0;
+  for (std::size_t i = 0; i < jump; ++i) s2 += falling[i].dp_pa;
+  out->dp_stable_pa = s2 / std::max<std::size_t>(1, jump);
+  if (jump < falling.size()) {
+    // Interpolate the threshold crossing between the last stable bin and the jump bin.
+    const auto& a = falling[jump - 1];
+    const auto& b = falling[jump];
+    const double thr2 = out->dp_stable_pa * (1 + dp_jump_fraction);
+    const double t = std::clamp((thr2 - a.dp_pa) / std::max(b.dp_pa - a.dp_pa, kMinDpStep_pa), 0.0, 1.0);
+    out->u_ms_pressure_m_s = a.u_m_s + t * (b.u_m_s - a.u_m_s);
+    *notes += "pressure criterion: dp leaves the stable level " + Pressure(out->dp_stable_pa) + " Pa by more than " +
+              Percent(100 * dp_jump_fraction) + " % between " + Speed(a.u_m_s) + " and " + Speed(b.u_m_s) + " m/s. ";
+  } else {
+    *notes += "pressure criterion: no rise of dp on the falling branch down to " + Speed(falling.back().u_m_s) +
+              " m/s (U_ms below the range, or the bed does not collapse). ";
+  }
+}
+
+// Going down the falling branch, the spout has collapsed at the first run of
+// closed-channel bins that is at least `need` long or that reaches the end
+// of the branch (it is never seen to reopen). *last_open: the last open bin
+// above it (falling.size() when the channel is closed at the top).
+bool ChannelCollapse(const std::vector<SpoutCurvePoint>& falling, int need, std::size_t* last_open) {
+  std::size_t lo = falling.size();
+  for (std::size_t i = 0; i < falling.size(); ++i) {
+    if (falling[i].channel) {
+      lo = i;
+      continue;
+    }
+    if (lo == falling.size()) break;  // closed at the top: never spouting
+    std::size_t j = i;
+    while (j < falling.size() && !falling[j].channel) ++j;
+    if (static_cast<int>(j - i) >= need || j == falling.size()) {
+      *last_open = lo;
+      return true;
+    }
+    i = j - 1;
+  }
+  *last_open = lo;
+  return false;
+}
+
+// Solid-fraction criterion. A closed run shorter than channel_closed_bins
+// followed by an open bin is a fluctuation of the pulsating spout (a
+// quick-mode bin of 1 m/s at 15 m/s2 lasts 0.067 s, less than the spout's
+// 0.1 s period). U_ms is the midpoint between the last open bin above the
+// collapse and the first closed one. Also kept: the first closed bin
+// (channel_closed_bins = 1). Appends its note.
+void SolidFractionCriterion(const std::vector<SpoutCurvePoint>& falling, int channel_closed_bins, SpoutCriteria* out,
+                            std::string* notes) {
+  std::size_t lo1 = 0, lo = 0;
+  if (ChannelCollapse(falling, 1, &lo1))
+    out->u_ms_solid_fraction_first_closed_m_s = 0.5 * (falling[lo1].u_m_s + falling[lo1 + 1].u_m_s);
+  const bool found = ChannelCollapse(falling, std::max(1, channel_closed_bins), &lo);
+  if (lo == falling.size()) {
+    *notes += "solid-fraction criterion: no open channel even at " + Speed(falling.front().u_m_s) + " m/s. ";
+  } else if (!found) {
+    *notes += "solid-fraction criterion: channel open down to the lowest bin " + Speed(falling.back().u_m_s) +
+              " m/s (closed runs shorter than " + std::to_string(channel_closed_bins) + " bins ignored). ";
+  } else {
+    out->u_ms_solid_fraction_m_s = 0.5 * (falling[lo].u_m_s + falling[lo + 1].u_m_s);
+    *notes += "solid-fraction criterion: channel open at " + Speed(falling[lo].u_m_s) + " m/s, closed from " +
+              Speed(falling[lo + 1].u_m_s) + " m/s (" + std::to_string(channel_closed_bins) +
+              " closed bins in a row, or to the end of the branch). ";
+    if (std::isfinite(out->u_ms_solid_fraction_first_closed_m_s) &&
+        out->u_ms_solid_fraction_first_closed_m_s != out->u_ms_solid_fraction_m_s)
+      *notes += "First closed bin (single-bin rule): U_ms " + Speed(out->u_ms_solid_fraction_first_closed_m_s) + " m/s. ";
+  }
+}
+
+}  // namespace
+
 SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, double dp_jump_fraction,
                                  int channel_closed_bins) {
   SpoutCriteria out;
@@ -823,91 +965,15 @@ SpoutCriteria ApplySpoutCriteria(const std::vector<SpoutCurvePoint>& curve, doub
   if (!rising.empty()) {
     out.dp_peak_pa = std::max_element(rising.begin(), rising.end(), [](auto& a, auto& b) { return a.dp_pa < b.dp_pa; })->dp_pa;
   }
-  if (falling.size() >= 3) {
-    // Stable spouting: the upper third of the falling branch (highest
-    // velocities, well above U_ms by construction of u_high).
-    const std::size_t n3 = std::max<std::size_t>(1, falling.size() / 3);
-    double s = 0;
-    for (std::size_t i = 0; i < n3; ++i) s += falling[i].dp_pa;
-    const double stable = s / n3;
-    const double thr = stable * (1 + dp_jump_fraction);
-    std::size_t jump = falling.size();
-    // The collapse must persist: this bin and the next lower one both above
-    // the threshold (a single bin above it is a fluctuation of the spout;
-    // the bins hold 0.1-0.2 s of a signal that oscillates with about that
-    // period). The lowest bin alone cannot show a collapse.
-    for (std::size_t i = n3; i + 1 < falling.size(); ++i)
-      if (falling[i].dp_pa > thr && falling[i + 1].dp_pa > thr) {
-        jump = i;
-        break;
-      }
-    double s2 = 0;
-    for (std::size_t i = 0; i < jump; ++i) s2 += falling[i].dp_pa;
-    out.dp_stable_pa = s2 / std::max<std::size_t>(1, jump);
-    if (jump < falling.size()) {
-      // Interpolate the threshold crossing between the last stable bin and the jump bin.
-      const auto& a = falling[jump - 1];
-      const auto& b = falling[jump];
-      const double thr2 = out.dp_stable_pa * (1 + dp_jump_fraction);
-      const double t = std::clamp((thr2 - a.dp_pa) / std::max(b.dp_pa - a.dp_pa, 1e-12), 0.0, 1.0);
-      out.u_ms_pressure_m_s = a.u_m_s + t * (b.u_m_s - a.u_m_s);
-      notes += "pressure criterion: dp leaves the stable level " + Pressure(out.dp_stable_pa) + " Pa by more than " +
-               Percent(100 * dp_jump_fraction) + " % between " + Speed(a.u_m_s) + " and " + Speed(b.u_m_s) + " m/s. ";
-    } else {
-      notes += "pressure criterion: no rise of dp on the falling branch down to " + Speed(falling.back().u_m_s) +
-               " m/s (U_ms below the range, or the bed does not collapse). ";
-    }
-    // Solid-fraction criterion. Going down the falling branch, the spout has
-    // collapsed at the first run of closed-channel bins that is at least
-    // channel_closed_bins long or that reaches the end of the branch (it is
-    // never seen to reopen); a shorter closed run followed by an open bin is
-    // a fluctuation of the pulsating spout (a quick-mode bin of 1 m/s at 15
-    // m/s2 lasts 0.067 s, less than the spout's 0.1 s period). U_ms is the
-    // midpoint between the last open bin above the collapse and the first
-    // closed one. Also kept: the first closed bin (channel_closed_bins = 1).
-    auto collapse = [&](int need, std::size_t* last_open) {
-      std::size_t lo = falling.size();
-      for (std::size_t i = 0; i < falling.size(); ++i) {
-        if (falling[i].channel) {
-          lo = i;
-          continue;
-        }
-        if (lo == falling.size()) break;  // closed at the top: never spouting
-        std::size_t j = i;
-        while (j < falling.size() && !falling[j].channel) ++j;
-        if (static_cast<int>(j - i) >= need || j == falling.size()) {
-          *last_open = lo;
-          return true;
-        }
-        i = j - 1;
-      }
-      *last_open = lo;
-      return false;
-    };
-    std::size_t lo1 = 0, lo = 0;
-    if (collapse(1, &lo1)) out.u_ms_solid_fraction_first_closed_m_s = 0.5 * (falling[lo1].u_m_s + falling[lo1 + 1].u_m_s);
-    const bool found = collapse(std::max(1, channel_closed_bins), &lo);
-    if (lo == falling.size()) {
-      notes += "solid-fraction criterion: no open channel even at " + Speed(falling.front().u_m_s) + " m/s. ";
-    } else if (!found) {
-      notes += "solid-fraction criterion: channel open down to the lowest bin " + Speed(falling.back().u_m_s) +
-               " m/s (closed runs shorter than " + std::to_string(channel_closed_bins) + " bins ignored). ";
-    } else {
-      out.u_ms_solid_fraction_m_s = 0.5 * (falling[lo].u_m_s + falling[lo + 1].u_m_s);
-      notes += "solid-fraction criterion: channel open at " + Speed(falling[lo].u_m_s) + " m/s, closed from " +
-               Speed(falling[lo + 1].u_m_s) + " m/s (" + std::to_string(channel_closed_bins) +
-               " closed bins in a row, or to the end of the branch). ";
-      if (std::isfinite(out.u_ms_solid_fraction_first_closed_m_s) &&
-          out.u_ms_solid_fraction_first_closed_m_s != out.u_ms_solid_fraction_m_s)
-        notes += "First closed bin (single-bin rule): U_ms " + Speed(out.u_ms_solid_fraction_first_closed_m_s) + " m/s. ";
-    }
+  if (falling.size() >= kFallingThirds) {
+    PressureCriterion(falling, dp_jump_fraction, &out, &notes);
+    SolidFractionCriterion(falling, channel_closed_bins, &out, &notes);
   } else if (!falling.empty()) {
     notes += "fewer than 3 falling-branch bins: no criteria. ";
   }
   out.notes = notes;
   return out;
 }
-
 std::vector<SpoutCurvePoint> ReadSpoutCurveCsv(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw InputError::File(path, 0, "cannot open the curve file");
@@ -1056,7 +1122,7 @@ std::string ReanalyseSpoutRun(const std::string& dir, double dp_jump_fraction, i
     throw InputError::File(rpath, 0, std::string("not valid JSON: ") + e.what());
   }
   const std::vector<SpoutCurvePoint> curve = ReadSpoutCurveCsv(dir + "/curve.csv");
-  if (dp_jump_fraction <= 0) dp_jump_fraction = j.value("/criteria/dp_jump_fraction"_json_pointer, 0.10);
+  if (dp_jump_fraction <= 0) dp_jump_fraction = j.value("/criteria/dp_jump_fraction"_json_pointer, SpoutRunOptions{}.dp_jump_fraction);
   if (channel_closed_bins == 0) channel_closed_bins = SpoutRunOptions{}.channel_closed_bins;
   if (channel_closed_bins < 1)
     throw OptionError("channel_closed_bins", std::to_string(channel_closed_bins), "must be >= 1");
@@ -1195,42 +1261,66 @@ bool CapHoldDesignAtCourantLimit(const SpoutStart& start, HoldDesign* d) {
   return true;
 }
 
-SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o0,
-                             const SpoutStartOptions& so) {
-  namespace fs = std::filesystem;
+namespace {
+
+// The falling-protocol options of the holds' develop run and of one hold:
+// the inlet held at the develop velocity (Validate's ramp fields filled in).
+SpoutRunOptions DevelopRunOptions(const SpoutRunOptions& o0, double u_develop_m_s) {
   SpoutRunOptions o = o0;
   o.protocol = SpoutProtocol::falling;
-  o.u_high_m_s = so.u_develop_m_s;
-  o.u_low_m_s = std::min(o.u_low_m_s, 0.5 * so.u_develop_m_s);
-  Validate(o);
+  o.u_high_m_s = u_develop_m_s;
+  o.u_low_m_s = std::min(o.u_low_m_s, kDevelopLowFraction * u_develop_m_s);
+  return o;
+}
+
+// Fluid steps between two progress lines (at least 1).
+long LogEverySteps(const SpoutRunOptions& o, double dtf) { return std::max(1L, std::lround(o.log_every_s / dtf)); }
+
+void ValidateStartOptions(const SpoutStartOptions& so) {
   if (!(so.develop_time_s > 0)) throw OptionError("develop_time_s", Num(so.develop_time_s), "must be > 0");
   if (!(so.reference_average_s > 0 && so.reference_average_s <= so.develop_time_s))
     throw OptionError("reference_average_s", Num(so.reference_average_s), "must be in (0, develop_time_s]");
   if (so.n_start_states < 1) throw OptionError("n_start_states", std::to_string(so.n_start_states), "must be >= 1");
   if (!(so.start_spacing_s > 0)) throw OptionError("start_spacing_s", Num(so.start_spacing_s), "must be > 0");
-  if (o.out_dir.empty()) throw OptionError("out_dir", "\"\"", "the holds need an output folder");
-  const std::string dir = o.out_dir + "/start";
-  fs::create_directories(dir);
-  if (o.resume && fs::exists(dir + "/start.json")) {
-    SpoutStart s = LoadSpoutStart(o.out_dir);
-    bool ok = static_cast<int>(s.checkpoints.size()) == so.n_start_states;
-    for (const auto& c : s.checkpoints) ok = ok && fs::exists(c + ".dem.h5");
-    if (ok) {
-      if (o.log) o.log("developed-spouting start read from " + dir + "/start.json");
-      return s;
-    }
+}
+
+// On resume: the start record of dir if it names n_start_states states that
+// all exist.
+bool ReuseStart(const SpoutRunOptions& o, const SpoutStartOptions& so, const std::string& dir, SpoutStart* out) {
+  namespace fs = std::filesystem;
+  if (!(o.resume && fs::exists(dir + "/start.json"))) return false;
+  SpoutStart s = LoadSpoutStart(o.out_dir);
+  bool ok = static_cast<int>(s.checkpoints.size()) == so.n_start_states;
+  for (const auto& c : s.checkpoints) ok = ok && fs::exists(c + ".dem.h5");
+  if (!ok) return false;
+  if (o.log) o.log("developed-spouting start read from " + dir + "/start.json");
+  *out = std::move(s);
+  return true;
+}
+
+// Is the reference level stationary? kReferenceBlocks block means of the
+// averaging window, first against second half (StationarityCheck).
+bool ReferenceIsStationary(const std::vector<double>& ref_samples) {
+  std::vector<double> blocks;
+  const std::size_t nb = kReferenceBlocks, per = ref_samples.size() / nb;
+  for (std::size_t k = 0; per > 0 && k < nb; ++k) {
+    double b = 0;
+    for (std::size_t i = k * per; i < (k + 1) * per; ++i) b += ref_samples[i];
+    blocks.push_back(b / per);
   }
-  const auto wall0 = Clock::now();
-  const std::string bed = StaticBed(set, geo, o);
-  Model m = BuildModel(set, geo, o);
-  dem::ReadCheckpoint(*m.scene.system, bed);
-  SpoutStart s;
-  s.u_develop_m_s = so.u_develop_m_s;
-  s.static_surface_z_m = geo.bed_bottom_z_m + MeasureBed(*m.scene.system, geo).height_m;
-  for (double mk : m.scene.system->particles().mass_kg) s.bed_mass_kg += mk;
+  return StationarityCheck(blocks).stationary;
+}
+
+// The develop run of the start: the inlet at u_develop for develop_time_s
+// (dp and the Courant number recorded over its last reference_average_s),
+// then n_start_states states start_spacing_s apart, each saved as
+// dir/state_<k>. Fills s's reference level, Courant maximum, checkpoints and
+// simulated time.
+void DevelopStart(Model& m, const SpoutedBedGeometry& geo, const SpoutRunOptions& o, const SpoutStartOptions& so,
+                  const std::string& dir, SpoutStart* s) {
   cfd::CfdDemCoupling& cpl = *m.coupling;
   const cfd::Grid& g = cpl.solver().grid();
-  const double z_high = g.origin().z() + (g.nz() - 0.5) * g.dx();
+  const double z_high = TopCellCentreZ_m(g);
   const double dtf = cpl.fluid_time_step_s();
   const long n_dev = std::lround(so.develop_time_s / dtf), n_ref = std::lround(so.reference_average_s / dtf);
   const long n_space = std::max(1L, std::lround(so.start_spacing_s / dtf));
@@ -1242,8 +1332,8 @@ SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& 
     char name[32];
     std::snprintf(name, sizeof name, "/state_%d", k);
     cpl.WriteCheckpoint(dir + name);
-    s.checkpoints.push_back(dir + name);
-    s.times_s.push_back(step * dtf);
+    s->checkpoints.push_back(dir + name);
+    s->times_s.push_back(step * dtf);
   };
   const long n_total = n_dev + (so.n_start_states - 1) * n_space;
   cpl.solver().set_inlet_velocity(so.u_develop_m_s);
@@ -1256,39 +1346,50 @@ SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& 
     if (step > n_dev - n_ref && step <= n_dev) {
       sum += dp, sq += dp * dp, ++n, ref_samples.push_back(dp);
       const double c = cpl.solver().courant_number(dtf);
-      s.courant_max = std::isfinite(s.courant_max) ? std::max(s.courant_max, c) : c;
+      s->courant_max = std::isfinite(s->courant_max) ? std::max(s->courant_max, c) : c;
     }
     if (step >= n_dev && (step - n_dev) % n_space == 0) save(static_cast<int>((step - n_dev) / n_space));
-    if (o.log && step % std::max(1L, std::lround(o.log_every_s / dtf)) == 0) {
+    if (o.log && step % LogEverySteps(o, dtf) == 0) {
       char buf[160];
       std::snprintf(buf, sizeof buf, "start: t = %.3f of %.3f s at %.2f m/s, dp = %.1f Pa", step * dtf, n_total * dtf,
                     so.u_develop_m_s, dp);
       o.log(buf);
     }
   }
-  s.dp_reference_pa = sum / std::max(1L, n);
-  s.dp_reference_sd_pa = std::sqrt(std::max(0.0, sq / std::max(1L, n) - s.dp_reference_pa * s.dp_reference_pa));
-  {
-    // Is the reference level stationary? 6 block means of the averaging
-    // window, first against second half (StationarityCheck).
-    std::vector<double> blocks;
-    const std::size_t nb = 6, per = ref_samples.size() / nb;
-    for (std::size_t k = 0; per > 0 && k < nb; ++k) {
-      double b = 0;
-      for (std::size_t i = k * per; i < (k + 1) * per; ++i) b += ref_samples[i];
-      blocks.push_back(b / per);
-    }
-    s.dp_reference_stationary = StationarityCheck(blocks).stationary;
-  }
-  s.simulated_time_s = n_total * dtf;
+  s->dp_reference_pa = sum / std::max(1L, n);
+  s->dp_reference_sd_pa = std::sqrt(std::max(0.0, sq / std::max(1L, n) - s->dp_reference_pa * s->dp_reference_pa));
+  s->dp_reference_stationary = ReferenceIsStationary(ref_samples);
+  s->simulated_time_s = n_total * dtf;
+}
+
+}  // namespace
+
+SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o0,
+                             const SpoutStartOptions& so) {
+  const SpoutRunOptions o = DevelopRunOptions(o0, so.u_develop_m_s);
+  Validate(o);
+  ValidateStartOptions(so);
+  if (o.out_dir.empty()) throw OptionError("out_dir", "\"\"", "the holds need an output folder");
+  const std::string dir = o.out_dir + "/start";
+  std::filesystem::create_directories(dir);
+  SpoutStart s;
+  if (ReuseStart(o, so, dir, &s)) return s;
+  const auto wall0 = Clock::now();
+  const std::string bed = StaticBed(set, geo, o);
+  Model m = BuildModel(set, geo, o);
+  dem::ReadCheckpoint(*m.scene.system, bed);
+  s.u_develop_m_s = so.u_develop_m_s;
+  s.static_surface_z_m = geo.bed_bottom_z_m + MeasureBed(*m.scene.system, geo).height_m;
+  for (double mk : m.scene.system->particles().mass_kg) s.bed_mass_kg += mk;
+  DevelopStart(m, geo, o, so, dir, &s);
   s.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
   WriteFileAtomically(dir + "/start.json", StartToJson(s).dump(1) + "\n");
   return s;
 }
 
-HoldRecord RunSpoutHold(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o0,
-                        const SpoutStart& start, const SpoutHoldOptions& ho, const HoldPlanItem& it) {
-  namespace fs = std::filesystem;
+namespace {
+
+void ValidateHold(const SpoutStart& start, const SpoutHoldOptions& ho, const HoldPlanItem& it) {
   if (!(ho.period_s > 0)) throw OptionError("period_s", Num(ho.period_s), "must be > 0");
   if (!(ho.settle_s >= 0)) throw OptionError("settle_s", Num(ho.settle_s), "must be >= 0");
   if (ho.window_blocks < 4) throw OptionError("window_blocks", std::to_string(ho.window_blocks), "must be >= 4");
@@ -1298,127 +1399,193 @@ HoldRecord RunSpoutHold(const ParameterSet& set, const SpoutedBedGeometry& geo, 
     throw OptionError("start_state", std::to_string(it.start_state),
                       "must be below the number of start states (" + std::to_string(start.checkpoints.size()) + ")");
   if (!(it.u_m_s > 0)) throw OptionError("u_m_s", Num(it.u_m_s), "must be > 0");
-  const auto wall0 = Clock::now();
-  SpoutRunOptions o = o0;
-  o.protocol = SpoutProtocol::falling;
-  o.u_high_m_s = start.u_develop_m_s;
-  o.u_low_m_s = std::min(o.u_low_m_s, 0.5 * start.u_develop_m_s);
-  Model m = BuildModel(set, geo, o);
-  m.coupling->ReadCheckpoint(start.checkpoints[static_cast<std::size_t>(it.start_state)]);
-  cfd::CfdDemCoupling& cpl = *m.coupling;
-  const cfd::Grid& g = cpl.solver().grid();
-  const int nx = g.nx(), nz = g.nz();
-  const std::vector<char> inside = PlaneInside(g, geo);
-  const double z_high = g.origin().z() + (g.nz() - 0.5) * g.dx();
-  const double dtf = cpl.fluid_time_step_s();
-  const long settle_steps = std::lround(ho.settle_s / dtf);
-  const long block_steps = std::max(1L, std::lround(ho.period_s / dtf));
-  const long sample_every = ho.sample_every_s > 0 ? std::max(1L, std::lround(ho.sample_every_s / dtf)) : 4;
-  const double radius = ho.spout_region_radius_m > 0 ? ho.spout_region_radius_m : geo.cone_bottom_radius_m;
-  const double top_mass = ho.fountain_mass_fraction * start.bed_mass_kg;
-  HoldThresholds th = ho.thresholds;
-  th.dp_reference_pa = start.dp_reference_pa;
+}
 
-  HoldRecord r;
-  r.index = it.index;
-  r.u_m_s = it.u_m_s;
-  r.start_state = it.start_state;
-  r.settle_s = settle_steps * dtf;
-  r.block_s = block_steps * dtf;
-  r.window_blocks = ho.window_blocks;
+// One hold as stages: the constructor prepares (model from the start state,
+// step counts, the record's fixed fields); Run advances fluid step by step,
+// Sample accumulates the fountain and plane samples, CloseBlock turns them
+// into a block and classifies the window, Finish writes the series.
+class HoldRunner {
+ public:
+  HoldRunner(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o0, const SpoutStart& start,
+             const SpoutHoldOptions& ho, const HoldPlanItem& it);
+  void Run();
+  HoldRecord Finish();
 
+ private:
+  // Sums of the samples of the block being recorded.
   struct Acc {
     double dp = 0, h = 0, mf = 0;
     long n_dp = 0, n_f = 0;
     std::vector<double> phi;
     int n_phi = 0;
-  } acc;
-  std::vector<std::vector<double>> block_planes;
-  std::ostringstream series;
-  series << "time_s,u_m_s,dp_pa,fountain_height_m,fountain_mass_kg,channel_solid_fraction\n";
-  series.precision(8);
-  int target = ho.window_blocks;
-  std::array<HoldCriterionResult, 3> cls;
-  std::vector<double> window_phi;
+  };
+  void Sample(double t, double dp, bool recording);
+  // true: the hold is finished (stationary window or no extension left).
+  bool CloseBlock(double t);
+  double Bottleneck(const std::vector<double>& phi) const {
+    return ChannelBottleneck(phi, g_.nx(), g_.nz(), m_.k_bed0, inside_);
+  }
+
+  const SpoutedBedGeometry& geo_;
+  const SpoutRunOptions o_;
+  const SpoutStart& start_;
+  const SpoutHoldOptions& ho_;
+  const HoldPlanItem& it_;
+  Model m_;
+  const cfd::Grid& g_;
+  const std::vector<char> inside_;
+  const double z_high_, dtf_;
+  const long settle_steps_, block_steps_, sample_every_;
+  const double radius_, top_mass_;
+  HoldThresholds th_;
+  HoldRecord r_;
+  Acc acc_;
+  std::vector<std::vector<double>> block_planes_;
+  std::ostringstream series_;
+  int target_;
+  std::array<HoldCriterionResult, 3> cls_;
+  std::vector<double> window_phi_;
+};
+
+Model HoldModel(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o,
+                const SpoutStart& start, const HoldPlanItem& it) {
+  Model m = BuildModel(set, geo, o);
+  m.coupling->ReadCheckpoint(start.checkpoints[static_cast<std::size_t>(it.start_state)]);
+  return m;
+}
+
+HoldRunner::HoldRunner(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o0,
+                       const SpoutStart& start, const SpoutHoldOptions& ho, const HoldPlanItem& it)
+    : geo_(geo),
+      o_(DevelopRunOptions(o0, start.u_develop_m_s)),
+      start_(start),
+      ho_(ho),
+      it_(it),
+      m_(HoldModel(set, geo, o_, start, it)),
+      g_(m_.coupling->solver().grid()),
+      inside_(PlaneInside(g_, geo)),
+      z_high_(TopCellCentreZ_m(g_)),
+      dtf_(m_.coupling->fluid_time_step_s()),
+      settle_steps_(std::lround(ho.settle_s / dtf_)),
+      block_steps_(std::max(1L, std::lround(ho.period_s / dtf_))),
+      sample_every_(ho.sample_every_s > 0 ? std::max(1L, std::lround(ho.sample_every_s / dtf_))
+                                          : kHoldSampleEveryFluidSteps),
+      radius_(ho.spout_region_radius_m > 0 ? ho.spout_region_radius_m : geo.cone_bottom_radius_m),
+      top_mass_(ho.fountain_mass_fraction * start.bed_mass_kg),
+      th_(ho.thresholds),
+      target_(ho.window_blocks) {
+  th_.dp_reference_pa = start.dp_reference_pa;
+  r_.index = it.index;
+  r_.u_m_s = it.u_m_s;
+  r_.start_state = it.start_state;
+  r_.settle_s = settle_steps_ * dtf_;
+  r_.block_s = block_steps_ * dtf_;
+  r_.window_blocks = ho.window_blocks;
+  series_ << "time_s,u_m_s,dp_pa,fountain_height_m,fountain_mass_kg,channel_solid_fraction\n";
+  series_.precision(8);
+}
+
+void HoldRunner::Run() {
+  cfd::CfdDemCoupling& cpl = *m_.coupling;
   // The hold's length grows with its extension blocks: the total shown is the current target.
-  dem::Progress progress("hold " + std::to_string(it.index) + " at " + Num(it.u_m_s) + " m/s",
-                         ho.settle_s + (ho.window_blocks + ho.max_extension_blocks) * ho.period_s, "s simulated (at most)");
+  dem::Progress progress("hold " + std::to_string(it_.index) + " at " + Num(it_.u_m_s) + " m/s",
+                         ho_.settle_s + (ho_.window_blocks + ho_.max_extension_blocks) * ho_.period_s,
+                         "s simulated (at most)");
   for (long step = 1;; ++step) {
-    cpl.solver().set_inlet_velocity(it.u_m_s);
+    cpl.solver().set_inlet_velocity(it_.u_m_s);
     cpl.Step();
-    const double t = step * dtf;
+    const double t = step * dtf_;
     progress.Set(t);
-    const double dp = cpl.FrictionalPressureDrop(geo.pressure_section_z_m, z_high);
+    const double dp = cpl.FrictionalPressureDrop(geo_.pressure_section_z_m, z_high_);
     if (!std::isfinite(dp)) throw std::runtime_error("spout hold: pressure drop not finite at t = " + Num(t));
-    const bool recording = step > settle_steps;
-    if (recording) acc.dp += dp, ++acc.n_dp;
-    if (step % sample_every == 0) {
-      double h = 0, mf = 0;
-      FountainSample(m.scene.system->particles(), start.static_surface_z_m, radius, th.fountain_height_m, top_mass, &h,
-                     &mf);
-      std::vector<double> plane;
-      AddPlane(m, plane);
-      const double bottleneck = ChannelBottleneck(plane, nx, nz, m.k_bed0, inside);
-      series << t << ',' << it.u_m_s << ',' << dp << ',' << h << ',' << mf << ','
-             << (std::isfinite(bottleneck) ? bottleneck : 1.0) << '\n';
-      if (recording) {
-        acc.h += h, acc.mf += mf, ++acc.n_f;
-        if (acc.phi.empty()) acc.phi.assign(plane.size(), 0.0);
-        for (std::size_t c = 0; c < plane.size(); ++c) acc.phi[c] += plane[c];
-        ++acc.n_phi;
-      }
-    }
-    if (recording && (step - settle_steps) % block_steps == 0) {
-      HoldBlock b;
-      b.t_end_s = t;
-      b.dp_pa = acc.dp / std::max(1L, acc.n_dp);
-      b.fountain_height_m = acc.h / std::max(1L, acc.n_f);
-      b.fountain_mass_kg = acc.mf / std::max(1L, acc.n_f);
-      std::vector<double> phi = acc.phi;
-      for (double& v : phi) v /= std::max(1, acc.n_phi);
-      b.channel_solid_fraction = phi.empty() ? kHoldNaN : std::min(1.0, ChannelBottleneck(phi, nx, nz, m.k_bed0, inside));
-      r.blocks.push_back(b);
-      block_planes.push_back(std::move(phi));
-      acc = Acc{};
-      if (static_cast<int>(r.blocks.size()) >= target) {
-        window_phi.assign(block_planes.back().size(), 0.0);
-        for (std::size_t k = block_planes.size() - ho.window_blocks; k < block_planes.size(); ++k)
-          for (std::size_t c = 0; c < window_phi.size(); ++c) window_phi[c] += block_planes[k][c] / ho.window_blocks;
-        const double wb = window_phi.empty() ? kHoldNaN : std::min(1.0, ChannelBottleneck(window_phi, nx, nz, m.k_bed0, inside));
-        cls = ClassifyHold(r.blocks, ho.window_blocks, wb, th);
-        r.channel_solid_fraction = wb;
-        const bool all_stationary =
-            cls[0].stationarity.stationary && cls[1].stationarity.stationary && cls[2].stationarity.stationary;
-        if (all_stationary || r.extension_blocks >= ho.max_extension_blocks) {
-          r.duration_s = t;
-          break;
-        }
-        ++target;
-        ++r.extension_blocks;
-      }
-    }
-    if (o.log && step % std::max(1L, std::lround(o.log_every_s / dtf)) == 0) {
+    const bool recording = step > settle_steps_;
+    if (recording) acc_.dp += dp, ++acc_.n_dp;
+    if (step % sample_every_ == 0) Sample(t, dp, recording);
+    if (recording && (step - settle_steps_) % block_steps_ == 0 && CloseBlock(t)) break;
+    if (o_.log && step % LogEverySteps(o_, dtf_) == 0) {
       char buf[200];
-      std::snprintf(buf, sizeof buf, "hold %d: t = %.3f s at %.2f m/s, dp = %.1f Pa, %zu of %d blocks", it.index, t,
-                    it.u_m_s, dp, r.blocks.size(), target);
-      o.log(buf);
+      std::snprintf(buf, sizeof buf, "hold %d: t = %.3f s at %.2f m/s, dp = %.1f Pa, %zu of %d blocks", it_.index, t,
+                    it_.u_m_s, dp, r_.blocks.size(), target_);
+      o_.log(buf);
     }
   }
-  r.criteria = cls;
-  r.fountain_height_m = cls[0].value;
-  r.dp_mean_pa = cls[2].value;
-  {
-    double mf = 0;
-    for (std::size_t k = r.blocks.size() - ho.window_blocks; k < r.blocks.size(); ++k) mf += r.blocks[k].fountain_mass_kg;
-    r.fountain_mass_kg = mf / ho.window_blocks;
+}
+
+void HoldRunner::Sample(double t, double dp, bool recording) {
+  double h = 0, mf = 0;
+  FountainSample(m_.scene.system->particles(), start_.static_surface_z_m, radius_, th_.fountain_height_m, top_mass_, &h,
+                 &mf);
+  std::vector<double> plane;
+  AddPlane(m_, plane);
+  const double bottleneck = Bottleneck(plane);
+  series_ << t << ',' << it_.u_m_s << ',' << dp << ',' << h << ',' << mf << ','
+          << (std::isfinite(bottleneck) ? bottleneck : 1.0) << '\n';
+  if (recording) {
+    acc_.h += h, acc_.mf += mf, ++acc_.n_f;
+    if (acc_.phi.empty()) acc_.phi.assign(plane.size(), 0.0);
+    for (std::size_t c = 0; c < plane.size(); ++c) acc_.phi[c] += plane[c];
+    ++acc_.n_phi;
   }
-  if (!o.out_dir.empty()) {
+}
+
+bool HoldRunner::CloseBlock(double t) {
+  HoldBlock b;
+  b.t_end_s = t;
+  b.dp_pa = acc_.dp / std::max(1L, acc_.n_dp);
+  b.fountain_height_m = acc_.h / std::max(1L, acc_.n_f);
+  b.fountain_mass_kg = acc_.mf / std::max(1L, acc_.n_f);
+  std::vector<double> phi = acc_.phi;
+  for (double& v : phi) v /= std::max(1, acc_.n_phi);
+  b.channel_solid_fraction = phi.empty() ? kHoldNaN : std::min(1.0, Bottleneck(phi));
+  r_.blocks.push_back(b);
+  block_planes_.push_back(std::move(phi));
+  acc_ = Acc{};
+  if (static_cast<int>(r_.blocks.size()) < target_) return false;
+  window_phi_.assign(block_planes_.back().size(), 0.0);
+  for (std::size_t k = block_planes_.size() - ho_.window_blocks; k < block_planes_.size(); ++k)
+    for (std::size_t c = 0; c < window_phi_.size(); ++c) window_phi_[c] += block_planes_[k][c] / ho_.window_blocks;
+  const double wb = window_phi_.empty() ? kHoldNaN : std::min(1.0, Bottleneck(window_phi_));
+  cls_ = ClassifyHold(r_.blocks, ho_.window_blocks, wb, th_);
+  r_.channel_solid_fraction = wb;
+  const bool all_stationary =
+      cls_[0].stationarity.stationary && cls_[1].stationarity.stationary && cls_[2].stationarity.stationary;
+  if (all_stationary || r_.extension_blocks >= ho_.max_extension_blocks) {
+    r_.duration_s = t;
+    return true;
+  }
+  ++target_;
+  ++r_.extension_blocks;
+  return false;
+}
+
+HoldRecord HoldRunner::Finish() {
+  r_.criteria = cls_;
+  r_.fountain_height_m = cls_[0].value;
+  r_.dp_mean_pa = cls_[2].value;
+  double mf = 0;
+  for (std::size_t k = r_.blocks.size() - ho_.window_blocks; k < r_.blocks.size(); ++k)
+    mf += r_.blocks[k].fountain_mass_kg;
+  r_.fountain_mass_kg = mf / ho_.window_blocks;
+  if (!o_.out_dir.empty()) {
     char name[48];
-    std::snprintf(name, sizeof name, "holds/hold_%04d_series.csv", it.index);
-    fs::create_directories(o.out_dir + "/holds");
-    WriteFileAtomically(o.out_dir + "/" + name, series.str());
-    r.series_csv = name;
+    std::snprintf(name, sizeof name, "holds/hold_%04d_series.csv", it_.index);
+    std::filesystem::create_directories(o_.out_dir + "/holds");
+    WriteFileAtomically(o_.out_dir + "/" + name, series_.str());
+    r_.series_csv = name;
   }
+  return r_;
+}
+
+}  // namespace
+
+HoldRecord RunSpoutHold(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o0,
+                        const SpoutStart& start, const SpoutHoldOptions& ho, const HoldPlanItem& it) {
+  ValidateHold(start, ho, it);
+  const auto wall0 = Clock::now();
+  HoldRunner hold(set, geo, o0, start, ho, it);
+  hold.Run();
+  HoldRecord r = hold.Finish();
   r.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
   return r;
 }

@@ -27,6 +27,11 @@
 
 namespace demcal::calib {
 
+// Gravity of the spouted-bed model (standard gravity to 3 digits): the DEM
+// scene, the gas solvers, the fill's settling threshold and result.json's
+// bed weight per area all take this one value.
+inline constexpr double kSpoutedBedGravity_m_s2 = 9.81;
+
 // One named dimension of the geometry file with its provenance.
 struct GeometryDimension {
   std::string key;      // e.g. "cone_half_angle"
