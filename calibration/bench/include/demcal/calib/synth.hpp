@@ -54,7 +54,7 @@ struct SynthOptions {
   // "air_drag_multiplier", "restitution_drift") override the defaults.
   std::map<std::string, double> effect_parameters;
   VirtualTestOptions virtual_options;
-  // Free fall in the bounce-train form (design.md 6a): per trial a first
+  // Free fall in the bounce-train form (docs/calibration.md): per trial a first
   // interval drawn uniformly in [first_interval_min_s, first_interval_max_s]
   // (the initial state), then bounces 2..bounces predicted by the chain; the
   // noise (noise_rel x interval) is on every interval, the first included.

@@ -116,7 +116,7 @@ double MechanismValue(const VirtualTestOptions& options, const std::string& name
 double SimulateFreeFall(const ParameterSet& set, Pair pair, double drop_height_m, const DatasetConditions& conditions,
                         const VirtualTestOptions& options = {});
 
-// Bounce train (design.md 6a; docs/calibration.md "Bounce trains"): the
+// Bounce train (docs/calibration.md "Bounce trains"): the
 // sphere leaves the plate upwards with the speed u_1 whose flight lasts the
 // trial's first interval (minus the contact duration of the next impact, the
 // first impact's own contact being unseen), with the same air physics as the

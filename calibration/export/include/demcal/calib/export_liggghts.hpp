@@ -4,7 +4,7 @@
 // coefficients in LIGGGHTS' conventions. docs/export.md has the convention
 // table and the cross-code verification.
 //
-// Contract (design.md section 6a): for the bench cases, DIR/in.<case> run
+// Contract (../shared/design.md 6a; docs/contracts.md): for the bench cases, DIR/in.<case> run
 // from DIR as `liggghts -in in.<case>` simulates every data row and writes
 // DIR/predicted.csv with columns `row,predicted` (1-based data row; rebound
 // height of the sphere's bottom in m, or rolling distance from the joint in

@@ -1,11 +1,11 @@
-// Bench-test datasets: the three CSV contracts of design.md section 5, an
+// Bench-test datasets: the three CSV contracts (../shared/design.md 5), an
 // optional sidecar dataset.toml, readers (with InputError naming file, line
 // and column) and writers (used by `demcal synth`).
 //
 // CSV: `#` comment lines at the top (kept: the header records e.g. the synth
 // command), then a header line, then data rows, comma separated. Columns:
 //   free_fall       pair,drop_height_m,rebound_height_m          [+ trial]
-//     or (bounce train, design.md 6a) pair,bounce,interval_s,trial [+ nominal_drop_height_m]
+//     or (bounce train, docs/calibration.md "Bounce trains") pair,bounce,interval_s,trial [+ nominal_drop_height_m]
 //   inclined_plane  pair,body_spheres,added_mass_kg,tilt_rate_deg_per_s,slide_angle_deg [+ trial]
 //   launch_ramp     pair,ramp_angle_deg,release_height_m,rolling_distance_m [+ trial]
 // Column order is free. The measured column (last of each list) may be

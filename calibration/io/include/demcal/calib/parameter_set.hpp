@@ -1,6 +1,6 @@
 // Parameter sets: the contact coefficients (and the particle they belong to)
 // that a virtual bench test or a spouted-bed run uses. File format: TOML, as
-// in design.md section 5; see docs/data.md for every key and its default.
+// in ../shared/design.md 5; see docs/data.md for every key and its default.
 //
 // Required keys (a missing one throws InputError naming it; never defaulted):
 //   name, provenance,
