@@ -79,8 +79,8 @@ if(DEMCAL_BUILD_TESTS)
   set(TEST_LIB_dem demcal_dem)
   set(TEST_LIB_cfd demcal_cfd)
   set(TEST_LIB_calibration demcal_calib)
-  # ctest labels: every test is `fast` (TIMEOUT 120 s) or `slow` (more than
-  # about 20 s; TIMEOUT 900 s). `ctest -L fast` runs the quick ones only.
+  # ctest labels: every test is `fast` (TIMEOUT 120 s), `slow` (more than
+  # about 20 s; TIMEOUT 900 s) or `acceptance` (below). `ctest -L fast` runs the quick ones only.
   # Slow GoogleTest cases per module, as a gtest filter (':'-separated
   # patterns); the rest of each module is fast. Each binary is discovered
   # twice, once with the filter and once with its negation, so the two label
@@ -89,7 +89,16 @@ if(DEMCAL_BUILD_TESTS)
   # under 1 s); PipeFlow 22 s, FitRecovery rolling 17 and 35 s.
   set(SLOW_TESTS_dem "PourIntoCone.*")
   set(SLOW_TESTS_cfd "MinimumFluidization.*:KEpsilon.*TurbulentPipe*:PipeFlow.*")
-  set(SLOW_TESTS_calibration "SpoutOnset.*:SpoutHoldsBed.*:SpoutedBedFill.*:DiagnosisSlow.*:FitCoverageSlow.*:FitRecovery.RecoversRollingFriction*")
+  set(SLOW_TESTS_calibration "SpoutOnset.*:SpoutHoldsBed.*:SpoutedBedFill.*:FitCoverageSlow.*:FitRecovery.RecoversRollingFriction*")
+  # Acceptance tests (label `acceptance`, TIMEOUT 7200 s): the diagnosis seed
+  # tests with a surrogate per seed, centred where the CLI centres (session 8):
+  # about 15 + 10 + 55 min on 2 idle cores, too long for the CI suite (kept
+  # well under 20 min), so the README's test command leaves them out
+  # (`-LE acceptance`) and `scripts/run_acceptance.sh` runs them. Their
+  # measured rates: docs/diagnosis.md.
+  set(ACCEPTANCE_TESTS_dem "")
+  set(ACCEPTANCE_TESTS_cfd "")
+  set(ACCEPTANCE_TESTS_calibration "DiagnosisSlow.*")
   # Slow command-line tests (names after cli.).
   set(SLOW_CLI_TESTS spout_contract spout_holds_bed diagnose_contract export_liggghts export_liggghts_match spout_interrupt tutorial)
   set(TEST_ENV "OMP_NUM_THREADS=2;OMP_WAIT_POLICY=passive")
@@ -103,16 +112,25 @@ if(DEMCAL_BUILD_TESTS)
         DEMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" DEMCAL_BINARY_DIR="${CMAKE_BINARY_DIR}")
       gtest_discover_tests(test_${mod} DISCOVERY_TIMEOUT 60
         TEST_FILTER "${SLOW_TESTS_${mod}}" TEST_LIST test_${mod}_slow)
+      if(ACCEPTANCE_TESTS_${mod})
+        gtest_discover_tests(test_${mod} DISCOVERY_TIMEOUT 60
+          TEST_FILTER "${ACCEPTANCE_TESTS_${mod}}" TEST_LIST test_${mod}_acceptance)
+        set(not_fast "${SLOW_TESTS_${mod}}:${ACCEPTANCE_TESTS_${mod}}")
+      else()
+        set(not_fast "${SLOW_TESTS_${mod}}")
+      endif()
       gtest_discover_tests(test_${mod} DISCOVERY_TIMEOUT 60
-        TEST_FILTER "-${SLOW_TESTS_${mod}}" TEST_LIST test_${mod}_fast)
+        TEST_FILTER "-${not_fast}" TEST_LIST test_${mod}_fast)
       # Properties are set by a ctest include read after the discovered lists:
       # gtest_discover_tests(PROPERTIES) splits a ';' list such as ENVIRONMENT
       # into separate property names (the later properties then shift).
       set(labels_file "${CMAKE_CURRENT_BINARY_DIR}/test_${mod}_labels.cmake")
       file(WRITE "${labels_file}"
-"foreach(speed slow fast)
+"foreach(speed slow fast acceptance)
   if(speed STREQUAL \"slow\")
     set(timeout 900)
+  elseif(speed STREQUAL \"acceptance\")
+    set(timeout 7200)
   else()
     set(timeout 120)
   endif()
