@@ -204,8 +204,12 @@ void CheckNeighborList(const std::vector<long long>& off, const std::vector<long
     bad("has " + std::to_string(histories) + " contact histories for " + std::to_string(nb.size()) + " pairs");
   if (off[0] != 0 || off[n] != static_cast<long long>(nb.size()))
     bad("offsets do not span the " + std::to_string(nb.size()) + " pairs");
-  for (std::size_t i = 0; i < n; ++i) {
+  // All offsets first: with them non-decreasing from 0 to the pair count,
+  // every off[i] .. off[i + 1] lies inside the pairs (fuzz_dem_checkpoint
+  // found the one-pass version reading past them).
+  for (std::size_t i = 0; i < n; ++i)
     if (off[i + 1] < off[i]) bad("offsets decrease at particle " + std::to_string(i));
+  for (std::size_t i = 0; i < n; ++i) {
     for (long long k = off[i]; k < off[i + 1]; ++k)
       if (nb[k] <= static_cast<long long>(i) || nb[k] >= static_cast<long long>(n))
         bad("pair " + std::to_string(k) + " names particle " + std::to_string(nb[k]) + " as a partner of " +

@@ -94,6 +94,17 @@ TEST(CheckpointValidation, DecreasingOffsetsAreRefused) {
                 "offsets decrease at particle 1");
 }
 
+TEST(CheckpointValidation, AnOffsetPastThePairsIsRefusedBeforeThePairsAreRead) {
+  // off[1] = 1000 > the 2 pairs; it decreases after, so only a check of all
+  // offsets before the partners avoids reading nb[2 .. 999].
+  ExpectRefused(WriteDamaged("offset_past",
+                             [](hid_t f) {
+                               const long long off[4] = {0, 1000, 1, 2};
+                               ReplaceDataset(f, "nl_offset", {4}, H5T_NATIVE_LLONG, off);
+                             }),
+                "offsets decrease at particle 1");
+}
+
 TEST(CheckpointValidation, NonFinitePositionIsRefused) {
   ExpectRefused(WriteDamaged("nan",
                              [](hid_t f) {
