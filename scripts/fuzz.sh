@@ -24,7 +24,7 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leak
 rc=0
 for t in "${TARGETS[@]}"; do
   mkdir -p "build-fuzz/corpus/$t"
-  # Inputs up to 4 KiB, or the largest seed (the HDF5 checkpoint seed is ~30 KB).
+  # Inputs up to 4 KiB, or the largest seed (the HDF5 checkpoint seed is 9 KB, the reference case 22 KB).
   max_len=$(find "fuzz/corpus/$t" -type f -printf '%s\n' | sort -n | tail -n 1)
   (( ${max_len:-0} > 4096 )) || max_len=4096
   # The checkpoint target: LeakSanitizer's per-input check reports blocks that
@@ -33,11 +33,14 @@ for t in "${TARGETS[@]}"; do
   # leaks are not checked there (docs/reliability.md "Fuzzing runs"); and
   # libhdf5 allocates (and ASan clears) buffers of the sizes a damaged header
   # declares inside H5Fopen, before demcal can check anything: 13 s for one
-  # input under ASan on a loaded machine (0.08 s without): a 60 s timeout.
+  # input under ASan on a loaded machine (0.08 s without): a 60 s timeout; a
+  # declared size beyond what malloc can give fails there as it does without
+  # ASan (allocator_may_return_null=1: libhdf5 then reports an error).
   extra=(-timeout=10)
-  [[ $t == fuzz_dem_checkpoint ]] && extra=(-detect_leaks=0 -timeout=60)
+  asan=$ASAN_OPTIONS
+  [[ $t == fuzz_dem_checkpoint ]] && extra=(-detect_leaks=0 -timeout=60) && asan=$ASAN_OPTIONS:allocator_may_return_null=1
   echo "== $t: ${SECONDS_EACH} s, inputs up to $max_len bytes =="
-  if ! (cd build-fuzz && "./$t" "${extra[@]}" -max_total_time="$SECONDS_EACH" -max_len="$max_len" -print_final_stats=1 \
+  if ! (cd build-fuzz && ASAN_OPTIONS=$asan "./$t" "${extra[@]}" -max_total_time="$SECONDS_EACH" -max_len="$max_len" -print_final_stats=1 \
           -artifact_prefix="$PWD/crash-$t-" "corpus/$t" "../fuzz/corpus/$t" 2>&1 | tail -n 25); then
     echo "== $t: FINDING (input in build-fuzz/crash-$t-*)"; rc=1
   fi
