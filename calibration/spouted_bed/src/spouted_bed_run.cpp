@@ -345,7 +345,7 @@ Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const Spo
   m.scene = MakeSpoutedBedScene(set, g, ParticleCount(o), FillOptionsFor(set, o));
   std::vector<std::pair<double, double>> zr;
   for (std::size_t i = 0; i < g.z_m.size(); ++i) zr.emplace_back(g.z_m[i], g.r_m[i]);
-  const double dx = o.cell_size_m > 0 ? o.cell_size_m : 3.0 * set.particle.diameter_m;
+  const double dx = o.cell_size_m > 0 ? o.cell_size_m : kDefaultCellDiameters * set.particle.diameter_m;
   cfd::Grid grid = cfd::Grid::covering(cfd::RevolutionProfile(zr), dx, 1);
   cfd::SolverOptions so;
   so.density_kg_m3 = o.gas_density_kg_m3;
