@@ -46,70 +46,37 @@ void Validate(const VesselGciOptions& o) {
   RequireNamedOption("gci options", "cut_faces", o.cut_faces, cfd::kCutFaces);
 }
 
-VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& o, double dx) {
-  const auto w0 = std::chrono::steady_clock::now();
-  std::vector<std::pair<double, double>> zr;
-  for (std::size_t i = 0; i < geo.z_m.size(); ++i) zr.emplace_back(geo.z_m[i], geo.r_m[i]);
-  cfd::Grid grid = cfd::Grid::covering(cfd::RevolutionProfile(zr), dx, 1);
-  VesselGridRun run;
-  run.cell_size_m = dx;
-  run.nx = grid.nx(), run.ny = grid.ny(), run.nz = grid.nz();
-  const double z_out = grid.origin().z() + grid.nz() * dx;
-  cfd::SolverOptions so;
-  so.density_kg_m3 = o.gas_density_kg_m3;
-  so.viscosity_pa_s = o.gas_viscosity_pa_s;
-  so.inlet_velocity_m_s = o.inlet_velocity_m_s;
-  so.pressure_solver = o.pressure_solver;
-  so.turbulence_model = o.turbulence_model;
-  so.pressure_tolerance = o.pressure_tolerance;
-  so.cut_faces = o.cut_faces;
-  cfd::FlowSolver solver(std::move(grid), so);
-  for (std::size_t c = 0; c < solver.grid().cell_count(); ++c) run.open_cells += solver.is_open_cell(c) ? 1 : 0;
-  {
-    // The narrowest z-face layer strictly inside the grid (the throat).
-    const cfd::Grid& g = solver.grid();
-    double r_min = std::numeric_limits<double>::infinity();
-    int k_min = -1;
-    for (int k = 1; k < g.nz(); ++k) {
-      const double z = g.origin().z() + k * dx;
-      if (z <= geo.z_m.front() || z >= geo.z_m.back()) continue;
-      const double r = g.vessel().radius_at(z);
-      if (r < r_min) r_min = r, k_min = k;
-    }
-    if (k_min >= 0) {
-      run.throat_radius_m = r_min;
-      run.throat_open_fraction = solver.open_flow_area_z_m2(k_min) / (std::numbers::pi * r_min * r_min);
-    }
+// Simulated times are compared with this slack (a sum of steps does not
+// land exactly on the window's edges).
+constexpr double kTimeTolerance_s = 1e-12;
+// The time step follows the stable limit when the limit falls below it or
+// rises above this multiple of it (fewer changes of a step that is close).
+constexpr double kStepRaiseFactor = 1.5;
+// Progress lines per grid run.
+constexpr double kLogLinesPerRun = 10;
+
+// The narrowest z-face layer strictly inside the grid (the throat): its
+// radius and the open fraction of its faces.
+void MeasureThroat(const cfd::FlowSolver& solver, const SpoutedBedGeometry& geo, double dx, VesselGridRun* run) {
+  const cfd::Grid& g = solver.grid();
+  double r_min = std::numeric_limits<double>::infinity();
+  int k_min = -1;
+  for (int k = 1; k < g.nz(); ++k) {
+    const double z = g.origin().z() + k * dx;
+    if (z <= geo.z_m.front() || z >= geo.z_m.back()) continue;
+    const double r = g.vessel().radius_at(z);
+    if (r < r_min) r_min = r, k_min = k;
   }
-  const double z_probe = geo.z_m.front() + o.probe_height_above_inlet_m;
-  const double head = o.gas_density_kg_m3 * so.gravity_m_s2.z() * (z_out - z_probe);  // < 0
-  auto inlet_pressure = [&] { return solver.section_average_pressure(z_probe) - so.outlet_pressure_pa + head; };
-  const double t_avg0 = o.simulated_time_s - o.average_time_s;
-  std::vector<std::pair<double, double>> samples;  // (dt, p) in the window
-  double dt = solver.stable_time_step();
-  double next_log = 0;
-  dem::Progress progress("gci grid dx = " + Num(dx * 1e3) + " mm", o.simulated_time_s, "s simulated");
-  while (solver.time_s() < o.simulated_time_s - 1e-12) {
-    progress.Set(solver.time_s());
-    const double lim = solver.stable_time_step();
-    if (lim < dt || lim > 1.5 * dt) dt = lim;
-    const double step = std::min(dt, o.simulated_time_s - solver.time_s());
-    const cfd::StepReport rep = solver.step(step);
-    ++run.steps;
-    run.time_step_s = step;
-    const double p = inlet_pressure();
-    if (!std::isfinite(p)) throw std::runtime_error("gci: inlet pressure not finite at t = " + Num(solver.time_s()) + " s");
-    if (solver.time_s() > t_avg0 + 1e-12) samples.emplace_back(step, p);
-    if (o.log && solver.time_s() >= next_log) {
-      char buf[256];
-      std::snprintf(buf, sizeof buf, "  dx %.3g mm: t = %.4f s of %.3g, p_in = %.2f Pa, CG %d it, %.0f s wall", dx * 1e3,
-                    solver.time_s(), o.simulated_time_s, p, rep.pressure_iterations,
-                    std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count());
-      o.log(buf);
-      next_log += o.simulated_time_s / 10;
-    }
+  if (k_min >= 0) {
+    run->throat_radius_m = r_min;
+    run->throat_open_fraction = solver.open_flow_area_z_m2(k_min) / (std::numbers::pi * r_min * r_min);
   }
-  // Time mean, block standard error (10 blocks of equal time), drift.
+}
+
+// Of the (dt, p) samples of the averaging window: time mean, block standard
+// error (10 blocks of equal time), drift (second half minus first).
+void WindowStatistics(const std::vector<std::pair<double, double>>& samples, VesselGridRun* out) {
+  VesselGridRun& run = *out;
   double tw = 0, pw = 0;
   for (auto [w, p] : samples) tw += w, pw += w * p;
   run.inlet_pressure_pa = pw / tw;
@@ -138,6 +105,57 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
     acc += w;
   }
   run.drift_pa = (ts > 0 && tf > 0) ? second / ts - first / tf : 0.0;
+}
+
+VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& o, double dx) {
+  const auto w0 = std::chrono::steady_clock::now();
+  std::vector<std::pair<double, double>> zr;
+  for (std::size_t i = 0; i < geo.z_m.size(); ++i) zr.emplace_back(geo.z_m[i], geo.r_m[i]);
+  cfd::Grid grid = cfd::Grid::covering(cfd::RevolutionProfile(zr), dx, 1);
+  VesselGridRun run;
+  run.cell_size_m = dx;
+  run.nx = grid.nx(), run.ny = grid.ny(), run.nz = grid.nz();
+  const double z_out = grid.origin().z() + grid.nz() * dx;
+  cfd::SolverOptions so;
+  so.density_kg_m3 = o.gas_density_kg_m3;
+  so.viscosity_pa_s = o.gas_viscosity_pa_s;
+  so.inlet_velocity_m_s = o.inlet_velocity_m_s;
+  so.pressure_solver = o.pressure_solver;
+  so.turbulence_model = o.turbulence_model;
+  so.pressure_tolerance = o.pressure_tolerance;
+  so.cut_faces = o.cut_faces;
+  cfd::FlowSolver solver(std::move(grid), so);
+  for (std::size_t c = 0; c < solver.grid().cell_count(); ++c) run.open_cells += solver.is_open_cell(c) ? 1 : 0;
+  MeasureThroat(solver, geo, dx, &run);
+  const double z_probe = geo.z_m.front() + o.probe_height_above_inlet_m;
+  const double head = o.gas_density_kg_m3 * so.gravity_m_s2.z() * (z_out - z_probe);  // < 0
+  auto inlet_pressure = [&] { return solver.section_average_pressure(z_probe) - so.outlet_pressure_pa + head; };
+  const double t_avg0 = o.simulated_time_s - o.average_time_s;
+  std::vector<std::pair<double, double>> samples;  // (dt, p) in the window
+  double dt = solver.stable_time_step();
+  double next_log = 0;
+  dem::Progress progress("gci grid dx = " + Num(dx * 1e3) + " mm", o.simulated_time_s, "s simulated");
+  while (solver.time_s() < o.simulated_time_s - kTimeTolerance_s) {
+    progress.Set(solver.time_s());
+    const double lim = solver.stable_time_step();
+    if (lim < dt || lim > kStepRaiseFactor * dt) dt = lim;
+    const double step = std::min(dt, o.simulated_time_s - solver.time_s());
+    const cfd::StepReport rep = solver.step(step);
+    ++run.steps;
+    run.time_step_s = step;
+    const double p = inlet_pressure();
+    if (!std::isfinite(p)) throw std::runtime_error("gci: inlet pressure not finite at t = " + Num(solver.time_s()) + " s");
+    if (solver.time_s() > t_avg0 + kTimeTolerance_s) samples.emplace_back(step, p);
+    if (o.log && solver.time_s() >= next_log) {
+      char buf[256];
+      std::snprintf(buf, sizeof buf, "  dx %.3g mm: t = %.4f s of %.3g, p_in = %.2f Pa, CG %d it, %.0f s wall", dx * 1e3,
+                    solver.time_s(), o.simulated_time_s, p, rep.pressure_iterations,
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count());
+      o.log(buf);
+      next_log += o.simulated_time_s / kLogLinesPerRun;
+    }
+  }
+  WindowStatistics(samples, &run);
   run.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   return run;
 }
