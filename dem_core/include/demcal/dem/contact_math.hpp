@@ -1,5 +1,5 @@
 // Formulas shared by the contact law, its set-up, the energy diagnostics and
-// the gas side: one copy each (issue 16, point 4).
+// the gas side: one copy each.
 #pragma once
 #include <cmath>
 

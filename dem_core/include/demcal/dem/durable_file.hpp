@@ -1,4 +1,4 @@
-// Durable, atomic file writes and the process-wide stop request (issue 15).
+// Durable, atomic file writes and the process-wide stop request.
 //
 // Every result and checkpoint file of demcal is written through these: the
 // content goes to a temporary name in the same folder, is flushed to disk

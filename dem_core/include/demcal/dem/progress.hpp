@@ -1,4 +1,4 @@
-// Progress of a long run on stderr (issue 15): one line, rewritten in place,
+// Progress of a long run on stderr: one line, rewritten in place,
 // with the percentage, the rate and the time left, e.g.
 //   fit launch_ramp: table 1: 41 % (123 of 300 DEM runs, 38.2 /s, 5 s left)
 // Off unless the application enables it: apps/ enables it when stderr is a

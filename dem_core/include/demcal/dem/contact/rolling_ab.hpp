@@ -1,6 +1,6 @@
 // Rolling model A plus model B torques, applied in that order (the
 // `viscous_rolling_resistance` mechanism; ParameterSet contact.rolling_model
-// = "B" maps here, calibration/src/dem_setup.cpp).
+// = "B" maps here, calibration/bench/src/dem_setup.cpp).
 #pragma once
 #include <array>
 #include <string_view>
