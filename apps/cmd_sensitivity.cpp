@@ -155,7 +155,7 @@ calib::StudyDesign DesignFromArgs(const SensitivityArgs& a) {
   d.levels = a.levels;
   d.seed = a.seed;
 
-  const std::vector<std::string> known = cfd::drag_law_names();
+  const std::vector<std::string> known = cfd::DragLawNames();
   d.drag_laws = SplitList(a.drag_laws);
   if (d.drag_laws.empty()) throw BadOption("--drag-laws", "\"\"", "give at least one drag law");
   for (const auto& l : d.drag_laws)

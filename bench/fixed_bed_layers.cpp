@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
     PackingOptions po;
     po.column_diameter_m = D;
     po.particle_count = static_cast<int>(std::lround(0.6 * area * H / vp));
-    sys = PackCylinderBed(RevolutionProfile::cylinder(R, 0.0, 1.0), po);
+    sys = PackCylinderBed(RevolutionProfile::Cylinder(R, 0.0, 1.0), po);
     std::ofstream out(bedfile.empty() ? "/dev/null" : bedfile);
     out.precision(17);
     for (auto& p : sys->particles().position_m) out << p.x() << "," << p.y() << "," << p.z() << "\n";
@@ -127,14 +127,14 @@ int main(int argc, char** argv) {
     for (int j = 0; j < g.ny(); ++j)
       for (int i = 0; i < g.nx(); ++i) {
         const std::size_t c = g.cell(i, j, k);
-        if (!cpl.solver().is_open_cell(c)) continue;
+        if (!cpl.solver().IsOpenCell(c)) continue;
         vs += solid[c];
         vo += kap[c] * g.cell_volume_m3();
         ew += kap[c] * eps[c];
       }
     const double slab = SolidVolumeInSlab_m3(P, z0, z1);
     const double zc = 0.5 * (z0 + z1);
-    const double grad = (cpl.solver().section_average_pressure(zc - 0.5 * dx) - cpl.solver().section_average_pressure(zc + 0.5 * dx)) / dx - 1.205 * 9.81;
+    const double grad = (cpl.solver().SectionAveragePressure(zc - 0.5 * dx) - cpl.solver().SectionAveragePressure(zc + 0.5 * dx)) / dx - 1.205 * 9.81;
     const double e_true = 1 - slab / (area * dx);
     std::printf("k %2d z %.4f mapped_eps %.4f true_eps %.4f grad %.1f ergun(true) %.1f ratio %.3f\n", k, zc,
                 1 - vs / vo, e_true, grad, ErgunPressureGradient_pa_m(e_true, d, 1.205, 1.81e-5, U),
@@ -146,8 +146,8 @@ int main(int argc, char** argv) {
   for (int j = 0; j < g.ny(); ++j) {
     for (int i = 0; i < g.nx(); ++i) {
       const std::size_t c = g.cell(i, j, km);
-      if (!cpl.solver().is_open_cell(c)) { std::printf("   ----------    "); continue; }
-      const double w = cpl.solver().velocity(Axis::z)[g.face(Axis::z, i, j, km)];
+      if (!cpl.solver().IsOpenCell(c)) { std::printf("   ----------    "); continue; }
+      const double w = cpl.solver().velocity(Axis::kZ)[g.face(Axis::kZ, i, j, km)];
       std::printf(" %.2f/%.3f/%5.2f", kap[c], eps[c], w);
     }
     std::printf("\n");

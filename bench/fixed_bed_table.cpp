@@ -61,14 +61,14 @@ static double SolveWithCellVoidage(const ProbeSetup& ps, const std::vector<doubl
                                    const std::vector<double>& solid, double d, bool superficial_speed, int* steps,
                                    std::vector<double>* layer_grad, std::vector<double>* ring_u, const std::vector<int>& ring) {
   FlowSolver s(ps.grid, ps.so);
-  s.initialize_fluid_fraction(eps);
-  auto law = make_drag_law("gidaspow");
+  s.InitializeFluidFraction(eps);
+  auto law = MakeDragLaw("gidaspow");
   const Grid& g = s.grid();
   std::vector<Eigen::Vector3d> vp(g.cell_count(), Eigen::Vector3d::Zero());
-  double dt = s.stable_time_step();
+  double dt = s.StableTimeStep();
   int n = 0;
   for (; n < 8000; ++n) {
-    auto uc = s.cell_velocity();
+    auto uc = s.CellVelocity();
     if (superficial_speed) {
       // the cell's interstitial velocity from the mean of its faces' superficial velocities
       const auto& fe = s.fluid_fraction();
@@ -98,19 +98,19 @@ static double SolveWithCellVoidage(const ProbeSetup& ps, const std::vector<doubl
     }
     std::vector<double> beta(g.cell_count(), 0.0);
     for (std::size_t c = 0; c < beta.size(); ++c) {
-      if (!(solid[c] > 0.0) || !s.is_open_cell(c)) continue;
+      if (!(solid[c] > 0.0) || !s.IsOpenCell(c)) continue;
       DragInput in;
       in.fluid_fraction = eps[c];
       in.diameter_m = d;
       in.fluid_density_kg_m3 = ps.so.density_kg_m3;
       in.fluid_viscosity_pa_s = ps.so.viscosity_pa_s;
       in.slip_speed_m_s = uc[c].norm();
-      beta[c] = law->coefficient_per_volume(in);
+      beta[c] = law->CoefficientPerVolume(in);
     }
     s.set_particle_drag(std::move(beta), vp);
-    const double lim = s.stable_time_step();
+    const double lim = s.StableTimeStep();
     if (lim < dt || lim > 1.5 * dt) dt = lim;
-    const StepReport r = s.step(dt);
+    const StepReport r = s.Step(dt);
     if (r.max_velocity_change_m_s <= 1e-6 * r.max_speed_m_s) break;
   }
   *steps = n + 1;
@@ -119,7 +119,7 @@ static double SolveWithCellVoidage(const ProbeSetup& ps, const std::vector<doubl
     layer_grad->assign(g.nz(), 0.0);
     for (int k = 1; k + 1 < g.nz(); ++k) {
       const double zc = g.origin().z() + (k + 0.5) * dx;
-      (*layer_grad)[k] = (s.section_average_pressure(zc - 0.5 * dx) - s.section_average_pressure(zc + 0.5 * dx)) / dx +
+      (*layer_grad)[k] = (s.SectionAveragePressure(zc - 0.5 * dx) - s.SectionAveragePressure(zc + 0.5 * dx)) / dx +
                          rho * gz;
     }
   }
@@ -127,11 +127,11 @@ static double SolveWithCellVoidage(const ProbeSetup& ps, const std::vector<doubl
     // superficial axial velocity per ring at the middle bed layer's lower z-face
     const int km = 2 + ps.n_bed / 2;
     std::vector<double> q(4, 0.0), a(4, 0.0);
-    const auto& ap = g.face_open_fraction(Axis::z);
-    const auto& w = s.velocity(Axis::z);
+    const auto& ap = g.face_open_fraction(Axis::kZ);
+    const auto& w = s.velocity(Axis::kZ);
     for (int j = 0; j < g.ny(); ++j)
       for (int i = 0; i < g.nx(); ++i) {
-        const std::size_t c = g.cell(i, j, km), cb = g.cell(i, j, km - 1), f = g.face(Axis::z, i, j, km);
+        const std::size_t c = g.cell(i, j, km), cb = g.cell(i, j, km - 1), f = g.face(Axis::kZ, i, j, km);
         if (ring[c] < 0) continue;
         const double area = ap[f] * dx * dx;
         q[ring[c]] += 0.5 * (eps[c] + eps[cb]) * w[f] * area;
@@ -140,7 +140,7 @@ static double SolveWithCellVoidage(const ProbeSetup& ps, const std::vector<doubl
     ring_u->assign(4, 0.0);
     for (int b = 0; b < 4; ++b) (*ring_u)[b] = a[b] > 0 ? q[b] / a[b] : 0.0;
   }
-  return s.pressure_drop(ps.low, ps.high) + rho * gz * (ps.high - ps.low);
+  return s.PressureDrop(ps.low, ps.high) + rho * gz * (ps.high - ps.low);
 }
 
 static int Probe(int argc, char** argv) {
@@ -173,7 +173,7 @@ static int Probe(int argc, char** argv) {
   const std::vector<double> vs = CellSolidVolume_m3(g, P);
   FlowSolver probe_solver(ps.grid, ps.so);
   std::vector<char> open(g.cell_count(), 0);
-  for (std::size_t c = 0; c < open.size(); ++c) open[c] = probe_solver.is_open_cell(c) ? 1 : 0;
+  for (std::size_t c = 0; c < open.size(); ++c) open[c] = probe_solver.IsOpenCell(c) ? 1 : 0;
   const auto& kap = g.cell_open_fraction();
   const double vc = g.cell_volume_m3();
   std::vector<double> e_exact(g.cell_count(), 1.0), e_layer(g.cell_count(), 1.0);
@@ -188,7 +188,7 @@ static int Probe(int argc, char** argv) {
         e_exact[c] = std::clamp(1.0 - vs[c] / (kap[c] * vc), 0.05, 1.0);
         s += vs[c];
         v += kap[c] * vc;
-        const Eigen::Vector3d cc = g.cell_centre(i, j, k);
+        const Eigen::Vector3d cc = g.CellCentre(i, j, k);
         ring[c] = std::min(3, static_cast<int>(std::hypot(cc.x(), cc.y()) / R * 4));
       }
     lay_eps[k] = v > 0 ? 1.0 - s / v : 1.0;
@@ -197,7 +197,7 @@ static int Probe(int argc, char** argv) {
         if (open[g.cell(i, j, k)]) e_layer[g.cell(i, j, k)] = lay_eps[k];
   }
   MappingOptions mo;
-  mo.method = MappingMethod::trilinear;
+  mo.method = MappingMethod::kTrilinear;
   VoidFractionMap map(g, open, mo);
   map.Build(P);
   const std::vector<double> e_mapped = map.fluid_fraction();
@@ -241,7 +241,7 @@ static int Probe(int argc, char** argv) {
   for (int k = 2; k < 2 + ps.n_bed; ++k) std::printf(" %.3f", lay_eps[k]);
   std::printf("\n");
   FixedBedOptions oc = o;
-  oc.mapping = MappingMethod::trilinear;
+  oc.mapping = MappingMethod::kTrilinear;
   oc.face_drag = face_drag;
   for (const char* ev : {"particle", "resistance"}) {
     oc.drag_evaluation = ev;

@@ -25,7 +25,7 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 
 std::vector<char> open_cells(const FlowSolver& s) {
   std::vector<char> open(s.grid().cell_count());
-  for (std::size_t c = 0; c < open.size(); ++c) open[c] = s.is_open_cell(c) ? 1 : 0;
+  for (std::size_t c = 0; c < open.size(); ++c) open[c] = s.IsOpenCell(c) ? 1 : 0;
   return open;
 }
 
@@ -74,6 +74,23 @@ VoidFractionMap::VoidFractionMap(const Grid& grid, std::vector<char> open, Mappi
   eps_.assign(grid.cell_count(), 1.0);
 }
 
+// Calls fn(q, cell) for the cells q of the 3 x 3 x 3 block around cell own
+// that lie inside the grid, k outermost, then j, then i (the order the
+// Gaussian weights and the fallback's tie-break depend on).
+namespace {
+template <class Fn>
+inline void ForEachCellAround(const Grid& g, const int own[3], Fn&& fn) {
+  const int n[3] = {g.nx(), g.ny(), g.nz()};
+  for (int dk = -1; dk <= 1; ++dk)
+    for (int dj = -1; dj <= 1; ++dj)
+      for (int di = -1; di <= 1; ++di) {
+        const int q[3] = {own[0] + di, own[1] + dj, own[2] + dk};
+        if (q[0] < 0 || q[0] >= n[0] || q[1] < 0 || q[1] >= n[1] || q[2] < 0 || q[2] >= n[2]) continue;
+        fn(q, g.cell(q[0], q[1], q[2]));
+      }
+}
+}  // namespace
+
 void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
   const Grid& g = *grid_;
   const double h = g.dx();
@@ -118,7 +135,7 @@ void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
       ++m;
     }
   };
-  if (opt_.method == MappingMethod::divided) {
+  if (opt_.method == MappingMethod::kDivided) {
     // Volume fraction of the sphere below a plane at t = (z_plane - z_c) / r:
     // F(t) = (t + 1)^2 (2 - t) / 4 (spherical cap), clamped to [0, 1]. The
     // fraction in a cell is the product of the per-axis fractions (exact when
@@ -143,7 +160,7 @@ void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
       lo_frac[d] = 0.25 * (t + 1.0) * (t + 1.0) * (2.0 - t);
     }
     add_corners(i0, lo_frac);
-  } else if (opt_.method == MappingMethod::trilinear) {
+  } else if (opt_.method == MappingMethod::kTrilinear) {
     int i0[3];
     double t[3];
     for (int d = 0; d < 3; ++d) {
@@ -154,7 +171,7 @@ void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
     double lo_weight[3];
     for (int d = 0; d < 3; ++d) lo_weight[d] = 1.0 - t[d];
     add_corners(i0, lo_weight);
-  } else if (opt_.method == MappingMethod::kernel) {
+  } else if (opt_.method == MappingMethod::kKernel) {
     // Biweight product kernel of half-width L: per axis the exact integral
     // over each cell, C(b) - C(a) with C the kernel's cumulative
     // distribution, C(s) = 1/2 + 15/16 (s - 2 s^3/3 + s^5/5), s = (t - x)/L
@@ -219,37 +236,27 @@ void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
   } else {
     const double sigma = opt_.gaussian_sigma_m > 0.0 ? opt_.gaussian_sigma_m : 0.5 * h;
     const double inv = 1.0 / (2.0 * sigma * sigma);
-    for (int dk = -1; dk <= 1; ++dk)
-      for (int dj = -1; dj <= 1; ++dj)
-        for (int di = -1; di <= 1; ++di) {
-          const int q[3] = {own[0] + di, own[1] + dj, own[2] + dk};
-          if (q[0] < 0 || q[0] >= n[0] || q[1] < 0 || q[1] >= n[1] || q[2] < 0 || q[2] >= n[2]) continue;
-          const std::size_t cc = g.cell(q[0], q[1], q[2]);
-          if (!open_[cc]) continue;
-          const double r2 = (x - g.cell_centre(q[0], q[1], q[2])).squaredNorm();
-          cells[m] = cc;
-          w[m] = std::exp(-r2 * inv);
-          sum += w[m];
-          ++m;
-        }
+    ForEachCellAround(g, own, [&](const int q[3], std::size_t cc) {
+      if (!open_[cc]) return;
+      const double r2 = (x - g.CellCentre(q[0], q[1], q[2])).squaredNorm();
+      cells[m] = cc;
+      w[m] = std::exp(-r2 * inv);
+      sum += w[m];
+      ++m;
+    });
   }
   if (!(sum > 0.0)) {
     // No open cell among the kernel's: take the open cell of largest open
     // fraction among the 27 around the particle's own cell.
     m = 0;
     double best = 0.0;
-    for (int dk = -1; dk <= 1; ++dk)
-      for (int dj = -1; dj <= 1; ++dj)
-        for (int di = -1; di <= 1; ++di) {
-          const int q[3] = {own[0] + di, own[1] + dj, own[2] + dk};
-          if (q[0] < 0 || q[0] >= n[0] || q[1] < 0 || q[1] >= n[1] || q[2] < 0 || q[2] >= n[2]) continue;
-          const std::size_t cc = g.cell(q[0], q[1], q[2]);
-          if (open_[cc] && kappa[cc] > best) {
-            best = kappa[cc];
-            cells[0] = cc;
-            m = 1;
-          }
-        }
+    ForEachCellAround(g, own, [&](const int*, std::size_t cc) {
+      if (open_[cc] && kappa[cc] > best) {
+        best = kappa[cc];
+        cells[0] = cc;
+        m = 1;
+      }
+    });
     if (m == 0)
       throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " at (" + fmt(x.x()) + ", " +
                                fmt(x.y()) + ", " + fmt(x.z()) + ") m has no open gas cell near it");
@@ -261,7 +268,7 @@ void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
 
 void VoidFractionMap::Build(const dem::ParticleArrays& p) {
   const std::size_t np = p.size();
-  if (opt_.method == MappingMethod::kernel) {
+  if (opt_.method == MappingMethod::kKernel) {
     if (!(kernel_length_ > 0.0)) {
       double dmax = 0.0;
       for (double r : p.radius_m) dmax = std::max(dmax, 2.0 * r);
@@ -318,7 +325,7 @@ void VoidFractionMap::Build(const dem::ParticleArrays& p) {
   }
 }
 
-double VoidFractionMap::mapped_solid_volume_m3() const {
+double VoidFractionMap::MappedSolidVolume_m3() const {
   double s = 0.0;
   for (double v : solid_) s += v;
   return s;
@@ -358,7 +365,7 @@ bool CouplingOptions::IsValid(std::string* error) const {
   std::string merr;
   if (!mapping.IsValid(&merr)) return bad(merr);
   try {
-    (void)make_drag_law(drag_law);
+    (void)MakeDragLaw(drag_law);
   } catch (const std::invalid_argument& e) {
     return bad(e.what());
   }
@@ -381,7 +388,7 @@ CfdDemCoupling::CfdDemCoupling(FlowSolver solver, dem::DemSystem& dem, CouplingO
         "(buoyancy is in -V_p grad p), so AmbientAir must be off to avoid counting them twice");
   if (!(dem.config().time_step_s > 0.0))
     throw std::invalid_argument("coupling: DEM time_step_s = " + fmt(dem.config().time_step_s) + "; must be > 0");
-  law_ = make_drag_law(opt_.drag_law);
+  law_ = MakeDragLaw(opt_.drag_law);
   resistance_drag_ = FindOption(kDragEvaluation, opt_.drag_evaluation) == DragEvaluationKind::kResistance;
   // The map points into solver_'s grid: rebuild it now that solver_ is in place.
   map_ = VoidFractionMap(solver_.grid(), open_cells(solver_), opt_.mapping);
@@ -393,7 +400,7 @@ CfdDemCoupling::CfdDemCoupling(FlowSolver solver, dem::DemSystem& dem, CouplingO
       for (int j = 0; j < g.ny(); ++j)
         for (int i = 0; i < g.nx(); ++i) {
           const std::size_t c = g.cell(i, j, k);
-          if (!solver_.is_open_cell(c) || kap[c] >= 1.0 - 1e-12) continue;
+          if (!solver_.IsOpenCell(c) || kap[c] >= 1.0 - 1e-12) continue;
           Eigen::Vector3d n = Eigen::Vector3d::Zero();
           for (int a = 0; a < 3; ++a) {
             const Axis ax = static_cast<Axis>(a);
@@ -412,7 +419,7 @@ void CfdDemCoupling::MapParticles() {
   if (fluid_fraction_initialized_) {
     solver_.set_fluid_fraction(map_.fluid_fraction());
   } else {
-    solver_.initialize_fluid_fraction(map_.fluid_fraction());
+    solver_.InitializeFluidFraction(map_.fluid_fraction());
     fluid_fraction_initialized_ = true;
   }
   timings_.mapping_s += seconds_since(t0);
@@ -429,7 +436,7 @@ void CfdDemCoupling::EvaluateDragCoefficients() {
   beta_p_.resize(np);
   u_at_p_.resize(np);
   const bool resistance = resistance_drag_;
-  const std::vector<Eigen::Vector3d> u_cell = resistance ? solver_.cell_superficial_velocity() : solver_.cell_velocity();
+  const std::vector<Eigen::Vector3d> u_cell = resistance ? solver_.CellSuperficialVelocity() : solver_.CellVelocity();
   const std::vector<double>& eps = map_.fluid_fraction();
   std::vector<double> eps_at_p(resistance ? np : 0);
   bool bad = false;
@@ -448,7 +455,7 @@ void CfdDemCoupling::EvaluateDragCoefficients() {
     in.fluid_density_kg_m3 = so.density_kg_m3;
     in.fluid_viscosity_pa_s = so.viscosity_pa_s;
     in.slip_speed_m_s = (u_at_p_[i] - p.velocity_m_s[i]).norm();
-    const double b = map_.stencil_size(i) == 0 ? 0.0 : cg3 * law_->coefficient_per_particle(in);
+    const double b = map_.stencil_size(i) == 0 ? 0.0 : cg3 * law_->CoefficientPerParticle(in);
     if (!std::isfinite(b)) {
 #pragma omp critical
       {
@@ -483,7 +490,7 @@ void CfdDemCoupling::EvaluateDragCoefficients() {
   }
   if (opt_.wall_drag) {
     // Carman / Mehta & Hawley wall surface (CouplingOptions::wall_drag).
-    const std::vector<Eigen::Vector3d> us = solver_.cell_superficial_velocity();
+    const std::vector<Eigen::Vector3d> us = solver_.CellSuperficialVelocity();
     const double mu = so.viscosity_pa_s, rho = so.density_kg_m3;
     // Sauter-type mean diameter of the particles (volume / surface; one size: d), at the original size.
     double v3 = 0.0, v2 = 0.0;
@@ -510,9 +517,9 @@ void CfdDemCoupling::ComputeParticleForces() {
   auto& p = dem_->particles();
   const std::size_t np = p.size();
   const bool resistance = resistance_drag_;
-  const std::vector<Eigen::Vector3d> u_cell = resistance ? solver_.cell_superficial_velocity() : solver_.cell_velocity();
+  const std::vector<Eigen::Vector3d> u_cell = resistance ? solver_.CellSuperficialVelocity() : solver_.CellVelocity();
   std::vector<Eigen::Vector3d> grad;
-  if (opt_.pressure_gradient_force) grad = solver_.cell_pressure_gradient();
+  if (opt_.pressure_gradient_force) grad = solver_.CellPressureGradient();
   drag_f_.resize(np);
   press_f_.resize(np);
   u_at_p_.resize(np);
@@ -535,13 +542,13 @@ StepReport CfdDemCoupling::Step() {
   MapParticles();
   const double dt = fluid_time_step_s();
   // Convective limit: Courant number (|u|+|v|+|w|) dt / dx must stay <= 1.
-  const double limit = solver_.stable_time_step() / solver_.options().cfl;
+  const double limit = solver_.StableTimeStep() / solver_.options().cfl;
   if (dt > limit)
     throw std::runtime_error("coupling: fluid step " + fmt(dt) + " s = " + std::to_string(opt_.coupling_interval) +
                              " x DEM step exceeds the convective limit " + fmt(limit) +
                              " s (Courant number > 1); lower coupling_interval or the DEM step");
   auto t0 = Clock::now();
-  const StepReport rep = solver_.step(dt);
+  const StepReport rep = solver_.Step(dt);
   timings_.gas_solve_s += seconds_since(t0);
   timings_.gas_predictor_s += rep.predictor_s;
   timings_.gas_matrix_s += rep.matrix_s;
@@ -560,11 +567,11 @@ StepReport CfdDemCoupling::Step() {
 SteadyReport CfdDemCoupling::SolveGasWithParticlesFixed(double tolerance, int max_steps) {
   if (!(tolerance > 0.0)) throw std::invalid_argument("coupling: steady tolerance = " + fmt(tolerance) + "; must be > 0");
   MapParticles();
-  double dt = solver_.stable_time_step();
+  double dt = solver_.StableTimeStep();
   SteadyReport out;
   for (int n = 0; n < max_steps; ++n) {
     // Fixed dt (and factorised matrix) unless the convective limit moved a lot.
-    const double lim = solver_.stable_time_step();
+    const double lim = solver_.StableTimeStep();
     if (lim < dt || lim > 1.5 * dt) dt = lim;
     if (n > 0) {
       const auto t0 = Clock::now();
@@ -572,7 +579,7 @@ SteadyReport CfdDemCoupling::SolveGasWithParticlesFixed(double tolerance, int ma
       timings_.drag_s += seconds_since(t0);
     }
     const auto t0 = Clock::now();
-    out.last = solver_.step(dt);
+    out.last = solver_.Step(dt);
     timings_.gas_solve_s += seconds_since(t0);
     ++timings_.fluid_steps;
     out.steps = n + 1;
@@ -589,15 +596,15 @@ SteadyReport CfdDemCoupling::SolveGasWithParticlesFixed(double tolerance, int ma
 
 double CfdDemCoupling::FrictionalPressureDrop(double z_low, double z_high) const {
   const SolverOptions& so = solver_.options();
-  return solver_.pressure_drop(z_low, z_high) + so.density_kg_m3 * so.gravity_m_s2.z() * (z_high - z_low);
+  return solver_.PressureDrop(z_low, z_high) + so.density_kg_m3 * so.gravity_m_s2.z() * (z_high - z_low);
 }
 
 void CfdDemCoupling::RecordProbes() {
   ProbeSample s;
   s.time_s = solver_.time_s();
   s.inlet_velocity_m_s = solver_.inlet_velocity();
-  for (double z : opt_.probe_heights_m) s.section_pressure_pa.push_back(solver_.section_average_pressure(z));
-  if (!std::isnan(opt_.drop_low_m)) s.pressure_drop_pa = solver_.pressure_drop(opt_.drop_low_m, opt_.drop_high_m);
+  for (double z : opt_.probe_heights_m) s.section_pressure_pa.push_back(solver_.SectionAveragePressure(z));
+  if (!std::isnan(opt_.drop_low_m)) s.pressure_drop_pa = solver_.PressureDrop(opt_.drop_low_m, opt_.drop_high_m);
   samples_.push_back(std::move(s));
 }
 
@@ -637,7 +644,7 @@ void CfdDemCoupling::WriteCheckpoint(const std::string& prefix) const {
   {
     h5::Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
     h5::Check(file, "create " + tmp);
-    const FlowState s = solver_.state();
+    const FlowState s = solver_.State();
     const hsize_t nc = s.pressure_pa.size();
     for (int a = 0; a < 3; ++a)
       h5::WriteDoubles(file, std::string("velocity_") + "xyz"[a], s.velocity_m_s[a].data(), {s.velocity_m_s[a].size()});
@@ -693,7 +700,7 @@ void CfdDemCoupling::ReadCheckpoint(const std::string& prefix) {
     s.turbulent_kinetic_energy_m2_s2 = h5::ReadDoubles(file, "turbulent_kinetic_energy_m2_s2", path);
     s.dissipation_rate_m2_s3 = h5::ReadDoubles(file, "dissipation_rate_m2_s3", path);
   }
-  solver_.restore(s);
+  solver_.Restore(s);
   steps_ = static_cast<long>(sc[3]);
   fluid_fraction_initialized_ = true;
   beta_p_ = h5::ReadDoubles(file, "particle_beta_n_s_m", path);

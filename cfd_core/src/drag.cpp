@@ -35,7 +35,7 @@ double cd_re_schiller_naumann(double re) { return dem::StandardDragCoefficientTi
 
 }  // namespace
 
-void validate(const DragInput& in) {
+void Validate(const DragInput& in) {
   if (!(in.fluid_fraction > 0.0 && in.fluid_fraction <= 1.0))
     fail("fluid_fraction", in.fluid_fraction, "must be in (0, 1]");
   if (!(in.diameter_m > 0.0) || !std::isfinite(in.diameter_m))
@@ -48,24 +48,24 @@ void validate(const DragInput& in) {
     fail("slip_speed_m_s", in.slip_speed_m_s, "must be finite and >= 0");
 }
 
-double particle_reynolds(const DragInput& in) {
+double ParticleReynolds(const DragInput& in) {
   return in.fluid_fraction * in.fluid_density_kg_m3 * in.diameter_m * in.slip_speed_m_s /
          in.fluid_viscosity_pa_s;
 }
 
-double standard_drag_coefficient(double reynolds) {
+double StandardDragCoefficient(double reynolds) {
   if (!(reynolds > 0.0) || !std::isfinite(reynolds))
     fail("reynolds", reynolds, "must be finite and > 0");
   return cd_re_schiller_naumann(reynolds) / reynolds;
 }
 
-double standard_drag_coefficient_times_re(double reynolds) {
+double StandardDragCoefficientTimesRe(double reynolds) {
   if (!(reynolds >= 0.0) || !std::isfinite(reynolds))
     fail("reynolds", reynolds, "must be finite and >= 0");
   return cd_re_schiller_naumann(reynolds);
 }
 
-double terminal_speed_m_s(double d, double rho_p, double rho, double mu, double g) {
+double TerminalSpeed_m_s(double d, double rho_p, double rho, double mu, double g) {
   if (!(d > 0.0)) fail("diameter_m", d, "must be > 0");
   if (!(rho > 0.0)) fail("fluid_density_kg_m3", rho, "must be > 0");
   if (!(mu > 0.0)) fail("fluid_viscosity_pa_s", mu, "must be > 0");
@@ -90,8 +90,8 @@ double terminal_speed_m_s(double d, double rho_p, double rho, double mu, double 
   return 0.5 * (lo + hi);
 }
 
-double beta_p_ergun(const DragInput& in) {
-  validate(in);
+double BetaPErgun(const DragInput& in) {
+  Validate(in);
   const double eps = in.fluid_fraction;
   const double phi = 1.0 - eps;
   const double d = in.diameter_m;
@@ -101,28 +101,28 @@ double beta_p_ergun(const DragInput& in) {
   return per_solid * particle_volume(d);
 }
 
-double beta_p_wen_yu(const DragInput& in) {
-  validate(in);
+double BetaPWenYu(const DragInput& in) {
+  Validate(in);
   const double eps = in.fluid_fraction;
   const double d = in.diameter_m;
-  const double re = particle_reynolds(in);
+  const double re = ParticleReynolds(in);
   // 3/4 Cd eps rho |u-v| / d eps^-2.65 V_p, with rho |u-v| = Re mu / (eps d).
   const double cd_re = cd_re_schiller_naumann(re);
   return 0.75 * cd_re * in.fluid_viscosity_pa_s / (d * d) * std::pow(eps, kWenYuExponent) *
          particle_volume(d);
 }
 
-double beta_p_gidaspow(const DragInput& in) {
-  validate(in);
-  return in.fluid_fraction <= kGidaspowSwitchFluidFraction ? beta_p_ergun(in) : beta_p_wen_yu(in);
+double BetaPGidaspow(const DragInput& in) {
+  Validate(in);
+  return in.fluid_fraction <= kGidaspowSwitchFluidFraction ? BetaPErgun(in) : BetaPWenYu(in);
 }
 
-double beta_p_di_felice(const DragInput& in) {
-  validate(in);
+double BetaPDiFelice(const DragInput& in) {
+  Validate(in);
   const double eps = in.fluid_fraction;
   const double d = in.diameter_m;
   const double mu = in.fluid_viscosity_pa_s;
-  const double re = particle_reynolds(in);
+  const double re = ParticleReynolds(in);
   // chi -> 3.7 as Re -> 0 (exp(-inf) = 0).
   const double chi =
       re > 0.0 ? 3.7 - 0.65 * std::exp(-0.5 * std::pow(1.5 - std::log10(re), 2)) : 3.7;
@@ -132,11 +132,11 @@ double beta_p_di_felice(const DragInput& in) {
   return cd_re * mu / (eps * d) * 0.5 * kPi * d * d / 4.0 * std::pow(eps, 2.0 - chi);
 }
 
-double beta_p_beetstra(const DragInput& in) {
-  validate(in);
+double BetaPBeetstra(const DragInput& in) {
+  Validate(in);
   const double eps = in.fluid_fraction;
   const double phi = 1.0 - eps;
-  const double re = particle_reynolds(in);
+  const double re = ParticleReynolds(in);
   const double eps2 = eps * eps;
   double f = 10.0 * phi / eps2 + eps2 * (1.0 + 1.5 * std::sqrt(phi));
   if (re > 0.0) {
@@ -147,11 +147,11 @@ double beta_p_beetstra(const DragInput& in) {
   return 3.0 * kPi * in.fluid_viscosity_pa_s * in.diameter_m * eps * f;
 }
 
-double beta_p_koch_hill(const DragInput& in) {
-  validate(in);
+double BetaPKochHill(const DragInput& in) {
+  Validate(in);
   const double eps = in.fluid_fraction;
   const double phi = 1.0 - eps;
-  const double re = particle_reynolds(in);
+  const double re = ParticleReynolds(in);
   double f0 = 0.0;
   if (phi < 0.4) {
     const double phi_ln_phi = phi > 0.0 ? phi * std::log(phi) : 0.0;
@@ -165,30 +165,30 @@ double beta_p_koch_hill(const DragInput& in) {
   return 3.0 * kPi * in.fluid_viscosity_pa_s * in.diameter_m * eps * eps * f_total;
 }
 
-double dimensionless_drag(double beta_p, const DragInput& in) {
+double DimensionlessDrag(double beta_p, const DragInput& in) {
   return beta_p / (3.0 * kPi * in.fluid_viscosity_pa_s * in.diameter_m * in.fluid_fraction);
 }
 
-double DragLaw::dimensionless(const DragInput& in) const {
-  return dimensionless_drag(coefficient_per_particle(in), in);
+double DragLaw::Dimensionless(const DragInput& in) const {
+  return DimensionlessDrag(CoefficientPerParticle(in), in);
 }
 
-double DragLaw::coefficient_per_volume(const DragInput& in) const {
-  return coefficient_per_particle(in) * (1.0 - in.fluid_fraction) / particle_volume(in.diameter_m);
+double DragLaw::CoefficientPerVolume(const DragInput& in) const {
+  return CoefficientPerParticle(in) * (1.0 - in.fluid_fraction) / particle_volume(in.diameter_m);
 }
 
 
 // The drag-law registry: one row per law feeds make_drag_law, the name list
 // (help texts, messages) and the reference printed in result files. Adding
-// a law: its beta_p_* function above (cited) and one row here.
+// a law: its BetaP* function above (cited) and one row here.
 const std::vector<DragLawInfo>& DragLawTable() {
   static const std::vector<DragLawInfo> table{
-      {"gidaspow", "Gidaspow (1994), Multiphase Flow and Fluidization: Ergun (eps <= 0.8) + Wen-Yu", beta_p_gidaspow},
-      {"wen_yu", "Wen & Yu (1966), Chem. Eng. Prog. Symp. Ser. 62:100", beta_p_wen_yu},
-      {"ergun", "Ergun (1952), Chem. Eng. Prog. 48:89", beta_p_ergun},
-      {"di_felice", "Di Felice (1994), Int. J. Multiphase Flow 20:153", beta_p_di_felice},
-      {"beetstra", "Beetstra, van der Hoef & Kuipers (2007), AIChE J. 53:489", beta_p_beetstra},
-      {"koch_hill", "Koch & Hill (2001), Annu. Rev. Fluid Mech. 33:619", beta_p_koch_hill},
+      {"gidaspow", "Gidaspow (1994), Multiphase Flow and Fluidization: Ergun (eps <= 0.8) + Wen-Yu", BetaPGidaspow},
+      {"wen_yu", "Wen & Yu (1966), Chem. Eng. Prog. Symp. Ser. 62:100", BetaPWenYu},
+      {"ergun", "Ergun (1952), Chem. Eng. Prog. 48:89", BetaPErgun},
+      {"di_felice", "Di Felice (1994), Int. J. Multiphase Flow 20:153", BetaPDiFelice},
+      {"beetstra", "Beetstra, van der Hoef & Kuipers (2007), AIChE J. 53:489", BetaPBeetstra},
+      {"koch_hill", "Koch & Hill (2001), Annu. Rev. Fluid Mech. 33:619", BetaPKochHill},
   };
   return table;
 }
@@ -199,24 +199,24 @@ class TableLaw final : public DragLaw {
   explicit TableLaw(const DragLawInfo& info) : info_(info) {}
   std::string_view name() const override { return info_.name; }
   std::string_view reference() const override { return info_.reference; }
-  double coefficient_per_particle(const DragInput& in) const override { return info_.beta_p(in); }
+  double CoefficientPerParticle(const DragInput& in) const override { return info_.beta_p(in); }
 
  private:
   const DragLawInfo& info_;
 };
 }  // namespace
 
-std::vector<std::string> drag_law_names() {
+std::vector<std::string> DragLawNames() {
   std::vector<std::string> names;
   for (const auto& d : DragLawTable()) names.emplace_back(d.name);
   return names;
 }
 
-std::unique_ptr<DragLaw> make_drag_law(std::string_view name) {
+std::unique_ptr<DragLaw> MakeDragLaw(std::string_view name) {
   for (const auto& d : DragLawTable())
     if (d.name == name) return std::make_unique<TableLaw>(d);
   std::string valid;
-  for (const auto& n : drag_law_names()) valid += (valid.empty() ? "" : ", ") + n;
+  for (const auto& n : DragLawNames()) valid += (valid.empty() ? "" : ", ") + n;
   throw std::invalid_argument("drag law: name = \"" + std::string(name) +
                               "\"; must be one of: " + valid);
 }

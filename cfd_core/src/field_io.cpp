@@ -37,10 +37,10 @@ void FieldWriter::Write(const FlowSolver& s) {
   h5::WriteDoubles(grp, "fluid_fraction", s.fluid_fraction().data(), dims);
   std::vector<double> p = s.pressure();
   for (std::size_t c = 0; c < p.size(); ++c)
-    if (!s.is_open_cell(c)) p[c] = 0.0;
+    if (!s.IsOpenCell(c)) p[c] = 0.0;
   h5::WriteDoubles(grp, "pressure_pa", p.data(), dims);
   h5::WriteDoubles(grp, "open_fraction", g.cell_open_fraction().data(), dims);
-  const std::vector<Eigen::Vector3d> u = s.cell_velocity();
+  const std::vector<Eigen::Vector3d> u = s.CellVelocity();
   std::vector<double> flat(3 * u.size());
   for (std::size_t c = 0; c < u.size(); ++c)
     for (int d = 0; d < 3; ++d) flat[3 * c + d] = u[c][d];

@@ -25,7 +25,7 @@ constexpr int kZSubintervals = 8;
 // kZSubintervals pieces.
 template <class F>
 double integrate_z(const RevolutionProfile& p, double z0, double z1, F&& f) {
-  std::vector<double> cuts = p.vertices_between(z0, z1);
+  std::vector<double> cuts = p.VerticesBetween(z0, z1);
   cuts.insert(cuts.begin(), z0);
   cuts.push_back(z1);
   double sum = 0.0;
@@ -62,11 +62,11 @@ RevolutionProfile::RevolutionProfile(std::vector<std::pair<double, double>> z_r)
   }
 }
 
-RevolutionProfile RevolutionProfile::cylinder(double radius_m, double z0_m, double z1_m) {
+RevolutionProfile RevolutionProfile::Cylinder(double radius_m, double z0_m, double z1_m) {
   return RevolutionProfile({{z0_m, radius_m}, {z1_m, radius_m}});
 }
 
-RevolutionProfile RevolutionProfile::from_csv(const std::string& path) {
+RevolutionProfile RevolutionProfile::FromCsv(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("vessel profile: cannot open file " + path);
   std::string line;
@@ -120,7 +120,7 @@ RevolutionProfile RevolutionProfile::from_csv(const std::string& path) {
   }
 }
 
-double RevolutionProfile::radius_at(double z) const {
+double RevolutionProfile::RadiusAt(double z) const {
   if (z <= z_.front()) return r_.front();
   if (z >= z_.back()) return r_.back();
   const auto it = std::upper_bound(z_.begin(), z_.end(), z);
@@ -129,29 +129,29 @@ double RevolutionProfile::radius_at(double z) const {
   return r_[n - 1] + t * (r_[n] - r_[n - 1]);
 }
 
-double RevolutionProfile::max_radius_m() const { return *std::max_element(r_.begin(), r_.end()); }
+double RevolutionProfile::MaxRadius_m() const { return *std::max_element(r_.begin(), r_.end()); }
 
-std::vector<double> RevolutionProfile::vertices_between(double z0, double z1) const {
+std::vector<double> RevolutionProfile::VerticesBetween(double z0, double z1) const {
   std::vector<double> out;
   for (double z : z_)
     if (z > z0 && z < z1) out.push_back(z);
   return out;
 }
 
-bool RevolutionProfile::contains(const Eigen::Vector3d& p) const {
-  const double r = radius_at(p.z());
+bool RevolutionProfile::Contains(const Eigen::Vector3d& p) const {
+  const double r = RadiusAt(p.z());
   return p.x() * p.x() + p.y() * p.y() < r * r;
 }
 
 // ---- disc geometry ---------------------------------------------------------------
 
-double disc_chord_overlap(double r, double x, double y0, double y1) {
+double DiscChordOverlap(double r, double x, double y0, double y1) {
   if (!(std::abs(x) < r)) return 0.0;
   const double s = std::sqrt(r * r - x * x);
   return std::max(0.0, std::min(y1, s) - std::max(y0, -s));
 }
 
-double disc_rectangle_area(double r, double x0, double x1, double y0, double y1) {
+double DiscRectangleArea(double r, double x0, double x1, double y0, double y1) {
   if (r <= 0.0) return 0.0;
   const double a = std::max(x0, -r), b = std::min(x1, r);
   if (!(b > a) || !(y1 > y0)) return 0.0;
@@ -195,14 +195,14 @@ Grid::Grid(const GridSpec& spec, RevolutionProfile vessel) : spec_(spec), vessel
   if (spec.nz < 1) throw std::invalid_argument("grid: nz = " + std::to_string(spec.nz) + "; must be >= 1");
   if (!(spec.cell_size_m > 0.0) || !std::isfinite(spec.cell_size_m))
     throw std::invalid_argument("grid: cell_size_m = " + fmt(spec.cell_size_m) + "; must be finite and > 0");
-  compute_open_fractions();
+  ComputeOpenFractions();
 }
 
-Grid Grid::covering(RevolutionProfile vessel, double dx, int margin_cells) {
+Grid Grid::Covering(RevolutionProfile vessel, double dx, int margin_cells) {
   if (!(dx > 0.0)) throw std::invalid_argument("grid: cell_size_m = " + fmt(dx) + "; must be > 0");
   if (margin_cells < 0)
     throw std::invalid_argument("grid: margin_cells = " + std::to_string(margin_cells) + "; must be >= 0");
-  const double r = vessel.max_radius_m();
+  const double r = vessel.MaxRadius_m();
   const int half = static_cast<int>(std::ceil(r / dx - 1e-9)) + margin_cells;
   GridSpec s;
   s.nx = s.ny = 2 * half;
@@ -212,44 +212,44 @@ Grid Grid::covering(RevolutionProfile vessel, double dx, int margin_cells) {
   return Grid(s, std::move(vessel));
 }
 
-Eigen::Vector3d Grid::cell_centre(int i, int j, int k) const {
+Eigen::Vector3d Grid::CellCentre(int i, int j, int k) const {
   return origin() + dx() * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
 }
 
-std::size_t Grid::face_count(Axis a) const {
+std::size_t Grid::FaceCount(Axis a) const {
   const std::size_t nx = spec_.nx, ny = spec_.ny, nz = spec_.nz;
   switch (a) {
-    case Axis::x: return (nx + 1) * ny * nz;
-    case Axis::y: return nx * (ny + 1) * nz;
-    case Axis::z: return nx * ny * (nz + 1);
+    case Axis::kX: return (nx + 1) * ny * nz;
+    case Axis::kY: return nx * (ny + 1) * nz;
+    case Axis::kZ: return nx * ny * (nz + 1);
   }
   return 0;
 }
 
-Eigen::Vector3d Grid::face_centre(Axis a, int i, int j, int k) const {
-  Eigen::Vector3d c = cell_centre(i, j, k);
+Eigen::Vector3d Grid::FaceCentre(Axis a, int i, int j, int k) const {
+  Eigen::Vector3d c = CellCentre(i, j, k);
   c[static_cast<int>(a)] -= 0.5 * dx();
   return c;
 }
 
-void Grid::compute_open_fractions() {
+void Grid::ComputeOpenFractions() {
   const int nx = spec_.nx, ny = spec_.ny, nz = spec_.nz;
   const double h = dx();
   kappa_.assign(cell_count(), 0.0);
   for (auto& ap : aperture_) ap.clear();
-  aperture_[0].assign(face_count(Axis::x), 0.0);
-  aperture_[1].assign(face_count(Axis::y), 0.0);
-  aperture_[2].assign(face_count(Axis::z), 0.0);
+  aperture_[0].assign(FaceCount(Axis::kX), 0.0);
+  aperture_[1].assign(FaceCount(Axis::kY), 0.0);
+  aperture_[2].assign(FaceCount(Axis::kZ), 0.0);
   const RevolutionProfile& v = vessel_;
 
   // Largest and smallest wall radius over a z interval (profile is piecewise
   // linear: extremes at the ends or at vertices).
   auto r_range = [&v](double z0, double z1) {
-    double lo = std::min(v.radius_at(z0), v.radius_at(z1));
-    double hi = std::max(v.radius_at(z0), v.radius_at(z1));
-    for (double z : v.vertices_between(z0, z1)) {
-      lo = std::min(lo, v.radius_at(z));
-      hi = std::max(hi, v.radius_at(z));
+    double lo = std::min(v.RadiusAt(z0), v.RadiusAt(z1));
+    double hi = std::max(v.RadiusAt(z0), v.RadiusAt(z1));
+    for (double z : v.VerticesBetween(z0, z1)) {
+      lo = std::min(lo, v.RadiusAt(z));
+      hi = std::max(hi, v.RadiusAt(z));
     }
     return std::pair{lo, hi};
   };
@@ -274,7 +274,7 @@ void Grid::compute_open_fractions() {
           kap = 1.0;
         } else if (dn < rhi) {
           kap = integrate_z(v, z0, z1, [&](double z) {
-                  return disc_rectangle_area(v.radius_at(z), x0, x1, y0, y1);
+                  return DiscRectangleArea(v.RadiusAt(z), x0, x1, y0, y1);
                 }) / (h * h * h);
         }
         kappa_[cell(i, j, k)] = std::clamp(kap, 0.0, 1.0);
@@ -284,12 +284,12 @@ void Grid::compute_open_fractions() {
   // z-faces: exact area at the face height.
   for (int k = 0; k <= nz; ++k) {
     const double z = origin().z() + k * h;
-    const double r = v.radius_at(z);
+    const double r = v.RadiusAt(z);
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i) {
         const double x0 = origin().x() + i * h, y0 = origin().y() + j * h;
-        aperture_[2][face(Axis::z, i, j, k)] =
-            std::clamp(disc_rectangle_area(r, x0, x0 + h, y0, y0 + h) / (h * h), 0.0, 1.0);
+        aperture_[2][face(Axis::kZ, i, j, k)] =
+            std::clamp(DiscRectangleArea(r, x0, x0 + h, y0, y0 + h) / (h * h), 0.0, 1.0);
       }
   }
   // x- and y-faces: chord overlap integrated over the face height.
@@ -303,9 +303,9 @@ void Grid::compute_open_fractions() {
         double a = 0.0;
         if (df <= rlo) a = 1.0;
         else if (dn < rhi)
-          a = integrate_z(v, z0, z1, [&](double z) { return disc_chord_overlap(v.radius_at(z), x, y0, y1); }) /
+          a = integrate_z(v, z0, z1, [&](double z) { return DiscChordOverlap(v.RadiusAt(z), x, y0, y1); }) /
               (h * h);
-        aperture_[0][face(Axis::x, i, j, k)] = std::clamp(a, 0.0, 1.0);
+        aperture_[0][face(Axis::kX, i, j, k)] = std::clamp(a, 0.0, 1.0);
       }
     for (int j = 0; j <= ny; ++j)
       for (int i = 0; i < nx; ++i) {
@@ -314,22 +314,22 @@ void Grid::compute_open_fractions() {
         double a = 0.0;
         if (df <= rlo) a = 1.0;
         else if (dn < rhi)
-          a = integrate_z(v, z0, z1, [&](double z) { return disc_chord_overlap(v.radius_at(z), y, x0, x1); }) /
+          a = integrate_z(v, z0, z1, [&](double z) { return DiscChordOverlap(v.RadiusAt(z), y, x0, x1); }) /
               (h * h);
-        aperture_[1][face(Axis::y, i, j, k)] = std::clamp(a, 0.0, 1.0);
+        aperture_[1][face(Axis::kY, i, j, k)] = std::clamp(a, 0.0, 1.0);
       }
   }
 }
 
-double Grid::open_area_z_faces_m2(int k) const {
+double Grid::OpenAreaZFaces_m2(int k) const {
   if (k < 0 || k > nz()) throw std::out_of_range("grid: z-face layer k = " + std::to_string(k) + " outside [0, nz]");
   double sum = 0.0;
   for (int j = 0; j < ny(); ++j)
-    for (int i = 0; i < nx(); ++i) sum += aperture_[2][face(Axis::z, i, j, k)];
+    for (int i = 0; i < nx(); ++i) sum += aperture_[2][face(Axis::kZ, i, j, k)];
   return sum * dx() * dx();
 }
 
-double Grid::open_volume_m3() const {
+double Grid::OpenVolume_m3() const {
   double sum = 0.0;
   for (double k : kappa_) sum += k;
   return sum * cell_volume_m3();

@@ -175,7 +175,7 @@ std::vector<double> CellSolidVolume_m3(const Grid& g, const dem::ParticleArrays&
               for (int sg = -1; sg <= 1; sg += 2) {
                 const double z = zm + sg * kX[q] * half, dz = z - c.z();
                 const double rho = std::sqrt(std::max(0.0, r * r - dz * dz));
-                v += kW[q] * half * disc_rectangle_area(rho, x0 - c.x(), x0 + h - c.x(), y0 - c.y(), y0 + h - c.y());
+                v += kW[q] * half * DiscRectangleArea(rho, x0 - c.x(), x0 + h - c.x(), y0 - c.y(), y0 + h - c.y());
               }
           }
           if (v > 0.0) {
@@ -227,7 +227,7 @@ Grid CylinderBedGrid(double diameter, double floor, double top, double dx) {
   spec.nx = spec.ny = static_cast<int>(std::ceil(diameter / dx)) + 2;
   spec.nz = 2 + static_cast<int>(std::ceil((top - floor) / dx));
   spec.origin_m = Eigen::Vector3d(-0.5 * spec.nx * dx, -0.5 * spec.ny * dx, floor - 2.0 * dx);
-  return Grid(spec, RevolutionProfile::cylinder(0.5 * diameter, spec.origin_m.z(), spec.origin_m.z() + spec.nz * dx));
+  return Grid(spec, RevolutionProfile::Cylinder(0.5 * diameter, spec.origin_m.z(), spec.origin_m.z() + spec.nz * dx));
 }
 
 bool FixedBedOptions::IsValid(std::string* error) const {
@@ -246,7 +246,7 @@ bool FixedBedOptions::IsValid(std::string* error) const {
   if (!(particle_density_kg_m3 > 0.0)) return bad("particle_density_kg_m3", particle_density_kg_m3, "must be > 0");
   if (!(gas_density_kg_m3 > 0.0)) return bad("gas_density_kg_m3", gas_density_kg_m3, "must be > 0");
   if (!(gas_viscosity_pa_s > 0.0)) return bad("gas_viscosity_pa_s", gas_viscosity_pa_s, "must be > 0");
-  if (mapping == MappingMethod::kernel) {
+  if (mapping == MappingMethod::kKernel) {
     if (cell_size_m != 0.0 && !(cell_size_m >= 0.5 * particle_diameter_m * (1 - 1e-12)))
       return bad("cell_size_m", cell_size_m, "must be >= half a particle diameter (" + fmt(0.5 * particle_diameter_m) +
                                                  " m) with the kernel mapping, or 0 for 3 diameters");
@@ -272,7 +272,7 @@ bool FixedBedOptions::IsValid(std::string* error) const {
   if (!(steady_tolerance > 0.0)) return bad("steady_tolerance", steady_tolerance, "must be > 0");
   if (max_gas_steps < 1) return bad("max_gas_steps", max_gas_steps, "must be >= 1");
   try {
-    (void)make_drag_law(drag_law);
+    (void)MakeDragLaw(drag_law);
   } catch (const std::invalid_argument& e) {
     if (error) *error = std::string("drag_law: ") + e.what();
     return false;
@@ -327,7 +327,7 @@ PackedFixedBed PackFixedBed(const FixedBedOptions& o) {
   const auto t0 = Clock::now();
   // The DEM wall is the gas vessel's cylinder (same radius, made by
   // MakeRevolutionWall), long enough for the pour lattice.
-  bed.system = PackCylinderBed(RevolutionProfile::cylinder(radius, floor, 1.0), po, &bed.packing);
+  bed.system = PackCylinderBed(RevolutionProfile::Cylinder(radius, floor, 1.0), po, &bed.packing);
   bed.pack_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
   for (auto& f : bed.system->particles().frozen) f = 1;
   for (auto& v : bed.system->particles().velocity_m_s) v.setZero();
@@ -364,7 +364,7 @@ std::vector<FixedBedResult> SolveFixedBed(PackedFixedBed& bed, const FixedBedOpt
   res.cells_across = static_cast<int>(o.column_diameter_m / dx);
   // Kernel mapping: the smoothed bed reaches L above its top; the grid and
   // the upper section move up by whole layers to stay clear of it.
-  const bool kernel = o.mapping == MappingMethod::kernel;
+  const bool kernel = o.mapping == MappingMethod::kKernel;
   const double kernel_l = kernel ? (o.kernel_length_m > 0.0 ? o.kernel_length_m : 2.0 * d) : 0.0;
   const int extra = kernel ? static_cast<int>(std::ceil(kernel_l / dx)) : 0;
   res.kernel_length_m = kernel_l;
@@ -380,7 +380,7 @@ std::vector<FixedBedResult> SolveFixedBed(PackedFixedBed& bed, const FixedBedOpt
   FlowSolver solver(std::move(grid), so);
   {
     const int k_mid = 2 + std::max(0, n_bed / 2);  // a z-face layer inside the bed
-    res.open_area_fraction = solver.open_flow_area_z_m2(std::min(k_mid, solver.grid().nz())) / area;
+    res.open_area_fraction = solver.OpenFlowAreaZ_m2(std::min(k_mid, solver.grid().nz())) / area;
   }
   CouplingOptions co;
   co.drag_law = o.drag_law;
@@ -412,7 +412,7 @@ std::vector<FixedBedResult> SolveFixedBed(PackedFixedBed& bed, const FixedBedOpt
     r.gas_steps = st.steps;
     r.clamped_cells = coupling.map().clamped_cells();
     r.mapped_solid_volume_relative_error =
-        std::abs(coupling.map().mapped_solid_volume_m3() - coupling.map().particle_volume_m3()) /
+        std::abs(coupling.map().MappedSolidVolume_m3() - coupling.map().particle_volume_m3()) /
         coupling.map().particle_volume_m3();
     r.pressure_drop_pa = coupling.FrictionalPressureDrop(r.section_low_m, r.section_high_m);
     r.ergun_pa = ErgunPressureGradient_pa_m(bv.voidage, d, o.gas_density_kg_m3, o.gas_viscosity_pa_s, u) *

@@ -53,7 +53,7 @@ double profile_slope(const RevolutionProfile& p, double z) {
 // constant radius beyond its end points, as RevolutionProfile does.
 double profile_distance(const RevolutionProfile& p, double rho, double z, double* n_rho, double* n_z) {
   std::vector<double> zs = p.z_points_m(), rs = p.r_points_m();
-  const double ext = 1e3 * (1.0 + std::abs(zs.back() - zs.front()) + p.max_radius_m());
+  const double ext = 1e3 * (1.0 + std::abs(zs.back() - zs.front()) + p.MaxRadius_m());
   zs.insert(zs.begin(), zs.front() - ext);
   rs.insert(rs.begin(), rs.front());
   zs.push_back(zs.back() + ext);
@@ -71,7 +71,7 @@ double profile_distance(const RevolutionProfile& p, double rho, double z, double
       *n_z = dr / len;
     }
   }
-  return p.radius_at(z) > rho ? best : -best;
+  return p.RadiusAt(z) > rho ? best : -best;
 }
 
 }  // namespace
@@ -153,19 +153,19 @@ FlowSolver::FlowSolver(Grid grid, SolverOptions options)
   std::string err;
   if (!opt_.IsValid(&err)) throw std::invalid_argument(err);
   const std::size_t nc = grid_.cell_count();
-  for (int a = 0; a < 3; ++a) vel_[a].assign(grid_.face_count(static_cast<Axis>(a)), 0.0);
+  for (int a = 0; a < 3; ++a) vel_[a].assign(grid_.FaceCount(static_cast<Axis>(a)), 0.0);
   p_.assign(nc, opt_.outlet_pressure_pa);
   eps_.assign(nc, 1.0);
   eps_old_ = eps_;
   beta_.assign(nc, 0.0);
   vp_.assign(nc, Eigen::Vector3d::Zero());
-  classify();
-  keps_ = opt_.k_epsilon();
+  Classify();
+  keps_ = opt_.IsKEpsilon();
   amg_pressure_ = FindOption(kPressureSolvers, opt_.pressure_solver) == PressureSolverKind::kAmgCg;
-  if (keps_) setup_turbulence();
+  if (keps_) SetupTurbulence();
 }
 
-void FlowSolver::classify() {
+void FlowSolver::Classify() {
   const Grid& g = grid_;
   const int nx = g.nx(), ny = g.ny(), nz = g.nz();
   const auto& kappa = g.cell_open_fraction();
@@ -177,7 +177,7 @@ void FlowSolver::classify() {
   for (int pass = 0; pass < 4; ++pass) {
     for (int a = 0; a < 3; ++a) {
       const Axis ax = static_cast<Axis>(a);
-      type_[a].assign(g.face_count(ax), FaceType::blocked);
+      type_[a].assign(g.FaceCount(ax), FaceType::kBlocked);
       const auto& ap = g.face_open_fraction(ax);
       const int ni = nx + (a == 0), nj = ny + (a == 1), nk = nz + (a == 2);
       for (int k = 0; k < nk; ++k)
@@ -187,7 +187,7 @@ void FlowSolver::classify() {
             if (!(ap[f] > 0.0)) continue;
             if (closed_cut_faces) {
               // closed (default): a face whose centre lies outside the vessel carries no flow.
-              if (!g.vessel().contains(g.face_centre(ax, i, j, k))) continue;
+              if (!g.vessel().Contains(g.FaceCentre(ax, i, j, k))) continue;
             } else if (ap[f] < opt_.min_open_fraction) {
               continue;  // sliver faces count as wall, like sliver cells
             }
@@ -199,11 +199,11 @@ void FlowSolver::classify() {
             const bool lo_open = has_lo && open[g.cell(lo[0], lo[1], lo[2])];
             const bool hi_open = has_hi && open[g.cell(i, j, k)];
             if (has_lo && has_hi) {
-              if (lo_open && hi_open) type_[a][f] = FaceType::interior;
+              if (lo_open && hi_open) type_[a][f] = FaceType::kInterior;
             } else if (a == 2 && !has_lo && hi_open) {
-              type_[a][f] = FaceType::inlet;
+              type_[a][f] = FaceType::kInlet;
             } else if (a == 2 && !has_hi && lo_open) {
-              type_[a][f] = FaceType::outlet;
+              type_[a][f] = FaceType::kOutlet;
             }
           }
     }
@@ -215,12 +215,12 @@ void FlowSolver::classify() {
         for (int i = 0; i < nx; ++i) {
           const std::size_t c = g.cell(i, j, k);
           if (!open[c]) continue;
-          const bool any = type_[0][g.face(Axis::x, i, j, k)] != FaceType::blocked ||
-                           type_[0][g.face(Axis::x, i + 1, j, k)] != FaceType::blocked ||
-                           type_[1][g.face(Axis::y, i, j, k)] != FaceType::blocked ||
-                           type_[1][g.face(Axis::y, i, j + 1, k)] != FaceType::blocked ||
-                           type_[2][g.face(Axis::z, i, j, k)] != FaceType::blocked ||
-                           type_[2][g.face(Axis::z, i, j, k + 1)] != FaceType::blocked;
+          const bool any = type_[0][g.face(Axis::kX, i, j, k)] != FaceType::kBlocked ||
+                           type_[0][g.face(Axis::kX, i + 1, j, k)] != FaceType::kBlocked ||
+                           type_[1][g.face(Axis::kY, i, j, k)] != FaceType::kBlocked ||
+                           type_[1][g.face(Axis::kY, i, j + 1, k)] != FaceType::kBlocked ||
+                           type_[2][g.face(Axis::kZ, i, j, k)] != FaceType::kBlocked ||
+                           type_[2][g.face(Axis::kZ, i, j, k + 1)] != FaceType::kBlocked;
           if (!any) {
             open[c] = 0;
             changed = true;
@@ -239,41 +239,41 @@ void FlowSolver::classify() {
   double admitted = 0.0, outlet_area = 0.0;
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i) {
-      const std::size_t fb = g.face(Axis::z, i, j, 0), ft = g.face(Axis::z, i, j, nz);
-      if (type_[2][fb] == FaceType::inlet) admitted += g.face_open_fraction(Axis::z)[fb];
-      if (type_[2][ft] == FaceType::outlet) outlet_area += g.face_open_fraction(Axis::z)[ft];
+      const std::size_t fb = g.face(Axis::kZ, i, j, 0), ft = g.face(Axis::kZ, i, j, nz);
+      if (type_[2][fb] == FaceType::kInlet) admitted += g.face_open_fraction(Axis::kZ)[fb];
+      if (type_[2][ft] == FaceType::kOutlet) outlet_area += g.face_open_fraction(Axis::kZ)[ft];
     }
   if (!(outlet_area > 0.0))
     throw std::invalid_argument("flow solver: no open z-max (outlet) face: the vessel must be open at the top");
-  const double bottom_area = g.open_area_z_faces_m2(0) / (g.dx() * g.dx());
+  const double bottom_area = g.OpenAreaZFaces_m2(0) / (g.dx() * g.dx());
   if (opt_.inlet_velocity_m_s != 0.0 && !(admitted > 0.0))
     throw std::invalid_argument("flow solver: inlet_velocity_m_s = " + fmt(opt_.inlet_velocity_m_s) +
                                 "; but no z-min face is open");
   inlet_face_velocity_ = admitted > 0.0 ? opt_.inlet_velocity_m_s * bottom_area / admitted : 0.0;
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i) {
-      const std::size_t fb = g.face(Axis::z, i, j, 0);
-      if (type_[2][fb] == FaceType::inlet) vel_[2][fb] = inlet_face_velocity_;
+      const std::size_t fb = g.face(Axis::kZ, i, j, 0);
+      if (type_[2][fb] == FaceType::kInlet) vel_[2][fb] = inlet_face_velocity_;
     }
 
   // Neighbour stencils of every interior face: same-axis face or wall distance.
   const double h = g.dx();
   for (int a = 0; a < 3; ++a) {
     const Axis ax = static_cast<Axis>(a);
-    nb_[a].assign(g.face_count(ax), {});
+    nb_[a].assign(g.FaceCount(ax), {});
     const int ni = nx + (a == 0), nj = ny + (a == 1), nk = nz + (a == 2);
     for (int k = 0; k < nk; ++k)
       for (int j = 0; j < nj; ++j)
         for (int i = 0; i < ni; ++i) {
           const std::size_t f = g.face(ax, i, j, k);
-          if (type_[a][f] != FaceType::interior) continue;
-          const Eigen::Vector3d pc = g.face_centre(ax, i, j, k);
+          if (type_[a][f] != FaceType::kInterior) continue;
+          const Eigen::Vector3d pc = g.FaceCentre(ax, i, j, k);
           // A cut face whose centre lies outside the vessel (cut_faces =
           // "open" only): its velocity is the mean over the open part, whose centroid
           // lies about half the open width (0.5 a h) from the wall, so the wall
           // distance of such a node is floored there instead of at 0.02 h.
           const double wall_floor =
-              g.vessel().contains(pc) ? kMinWallFraction * h
+              g.vessel().Contains(pc) ? kMinWallFraction * h
                                       : std::max(kMinWallFraction * h, 0.5 * g.face_open_fraction(ax)[f] * h);
           for (int dir = 0; dir < 6; ++dir) {
             const int d = dir / 2, s = (dir % 2) ? 1 : -1;
@@ -291,13 +291,13 @@ void FlowSolver::classify() {
               }
             } else {
               const std::size_t fn = g.face(ax, q[0], q[1], q[2]);
-              if (type_[a][fn] != FaceType::blocked) {
+              if (type_[a][fn] != FaceType::kBlocked) {
                 nbr = {static_cast<long long>(fn), h};
               } else {
                 // Distance from the node to the vessel wall along the grid line.
                 double t = h, wall_cos = 1.0;
                 if (d < 2) {
-                  const double r = g.vessel().radius_at(pc.z());
+                  const double r = g.vessel().RadiusAt(pc.z());
                   const double c = pc[d], o = pc[1 - d];
                   if (r * r > o * o) {
                     t = std::sqrt(r * r - o * o) - s * c;
@@ -306,7 +306,7 @@ void FlowSolver::classify() {
                   }
                 } else {
                   const double rho = std::hypot(pc.x(), pc.y());
-                  auto inside = [&](double tt) { return g.vessel().radius_at(pc.z() + s * tt) > rho; };
+                  auto inside = [&](double tt) { return g.vessel().RadiusAt(pc.z() + s * tt) > rho; };
                   if (!inside(h)) {
                     double lo = 0.0, hi = h;
                     for (int it = 0; it < 60; ++it) {
@@ -356,7 +356,7 @@ void FlowSolver::set_fluid_fraction(std::vector<double> eps) {
   matrix_dirty_ = true;
 }
 
-void FlowSolver::initialize_fluid_fraction(std::vector<double> eps) {
+void FlowSolver::InitializeFluidFraction(std::vector<double> eps) {
   set_fluid_fraction(std::move(eps));
   eps_old_ = eps_;
   eps_changed_ = false;
@@ -376,7 +376,7 @@ void FlowSolver::set_particle_drag(std::vector<double> beta, std::vector<Eigen::
   matrix_dirty_ = true;
 }
 
-inline double FlowSolver::face_eps(Axis ax, std::size_t f, int i, int j, int k) const {
+inline double FlowSolver::FaceEps(Axis ax, std::size_t f, int i, int j, int k) const {
   const int a = static_cast<int>(ax);
   int lo[3] = {i, j, k};
   lo[a] -= 1;
@@ -389,11 +389,11 @@ inline double FlowSolver::face_eps(Axis ax, std::size_t f, int i, int j, int k) 
   return eps_[grid_.cell(lo[0], lo[1], lo[2])];
 }
 
-void FlowSolver::refresh_face_eps() {
+void FlowSolver::RefreshFaceEps() {
   const Grid& g = grid_;
   for (int a = 0; a < 3; ++a) {
     const Axis ax = static_cast<Axis>(a);
-    face_eps_[a].resize(g.face_count(ax));
+    face_eps_[a].resize(g.FaceCount(ax));
     const int ni = g.nx() + (a == 0), nj = g.ny() + (a == 1), nk = g.nz() + (a == 2);
     double* out = face_eps_[a].data();
 #pragma omp parallel for schedule(static) if (g.cell_count() > kParallelCells)
@@ -401,13 +401,13 @@ void FlowSolver::refresh_face_eps() {
       for (int j = 0; j < nj; ++j)
         for (int i = 0; i < ni; ++i) {
           const std::size_t f = g.face(ax, i, j, k);
-          out[f] = face_eps(ax, f, i, j, k);
+          out[f] = FaceEps(ax, f, i, j, k);
         }
   }
   face_eps_stale_ = false;
 }
 
-double FlowSolver::courant_speed_m_s() const {
+double FlowSolver::CourantSpeed_m_s() const {
   double umax[3] = {0, 0, 0};
   for (int a = 0; a < 3; ++a) {
     const double* v = vel_[a].data();
@@ -420,10 +420,10 @@ double FlowSolver::courant_speed_m_s() const {
   return std::max(umax[0] + umax[1] + umax[2], std::abs(inlet_face_velocity_));
 }
 
-double FlowSolver::courant_number(double dt) const { return dt * courant_speed_m_s() / grid_.dx(); }
+double FlowSolver::CourantNumber(double dt) const { return dt * CourantSpeed_m_s() / grid_.dx(); }
 
-double FlowSolver::stable_time_step() const {
-  const double speed = courant_speed_m_s();
+double FlowSolver::StableTimeStep() const {
+  const double speed = CourantSpeed_m_s();
   const double h = grid_.dx();
   double dt = opt_.max_time_step_s;
   if (speed > 0.0) dt = std::min(dt, opt_.cfl * h / speed);
@@ -445,7 +445,7 @@ void for_faces(const Grid& g, int a, Fn&& fn) {
 
 }  // namespace
 
-void FlowSolver::assemble_pressure_matrix(double dt) {
+void FlowSolver::AssemblePressureMatrix(double dt) {
   const Grid& g = grid_;
   const double h = g.dx();
   Impl& m = *impl_;
@@ -469,7 +469,7 @@ void FlowSolver::assemble_pressure_matrix(double dt) {
         for (int i = 0; i < ni; ++i) {
           const std::size_t f = g.face(ax, i, j, k);
           const FaceType t = type_[a][f];
-          if (t == FaceType::interior) {
+          if (t == FaceType::kInterior) {
             int lo[3] = {i, j, k};
             lo[a] -= 1;
             const long long ul = cell_unknown_[g.cell(lo[0], lo[1], lo[2])];
@@ -485,7 +485,7 @@ void FlowSolver::assemble_pressure_matrix(double dt) {
               trip.emplace_back(ur, ul, -tf);
               faces.push_back({ul, ur});
             }
-          } else if (t == FaceType::outlet) {
+          } else if (t == FaceType::kOutlet) {
             const long long ul = cell_unknown_[g.cell(i, j, k - 1)];
             const double tf = face_eps_[a][f] * ap[f] * h * h * m.k_face[a][f] / (0.5 * h);
             diag[ul] += tf;
@@ -541,7 +541,7 @@ void FlowSolver::assemble_pressure_matrix(double dt) {
   matrix_dirty_ = false;
 }
 
-void FlowSolver::divergence_of(const std::array<std::vector<double>, 3>& vel, double dt, std::vector<double>& div,
+void FlowSolver::DivergenceOf(const std::array<std::vector<double>, 3>& vel, double dt, std::vector<double>& div,
                                std::vector<double>& abs_sum, const std::array<std::vector<double>, 3>* feps) const {
   const Grid& g = grid_;
   const double h = g.dx();
@@ -562,15 +562,15 @@ void FlowSolver::divergence_of(const std::array<std::vector<double>, 3>& vel, do
           hi[a] += 1;
           const std::size_t flo = g.face(ax, i, j, k), fhi = g.face(ax, hi[0], hi[1], hi[2]);
           const auto& ap = g.face_open_fraction(ax);
-          const double elo = feps ? (*feps)[a][flo] : face_eps(ax, flo, i, j, k);
-          const double ehi = feps ? (*feps)[a][fhi] : face_eps(ax, fhi, hi[0], hi[1], hi[2]);
+          const double elo = feps ? (*feps)[a][flo] : FaceEps(ax, flo, i, j, k);
+          const double ehi = feps ? (*feps)[a][fhi] : FaceEps(ax, fhi, hi[0], hi[1], hi[2]);
           const double qlo = elo * ap[flo] * h * h * vel[a][flo];
           const double qhi = ehi * ap[fhi] * h * h * vel[a][fhi];
-          if (type_[a][flo] != FaceType::blocked) {
+          if (type_[a][flo] != FaceType::kBlocked) {
             sum -= qlo;
             abs += std::abs(qlo);
           }
-          if (type_[a][fhi] != FaceType::blocked) {
+          if (type_[a][fhi] != FaceType::kBlocked) {
             sum += qhi;
             abs += std::abs(qhi);
           }
@@ -581,52 +581,27 @@ void FlowSolver::divergence_of(const std::array<std::vector<double>, 3>& vel, do
       }
 }
 
-StepReport FlowSolver::step(double dt) {
-  if (!(dt > 0.0) || !std::isfinite(dt))
-    throw std::invalid_argument("flow solver: time step = " + fmt(dt) + " s; must be finite and > 0");
+// Predictor: the momentum equation of every face, implicit in its own
+// diagonal (time, drag, viscous links), explicit in the neighbours; star
+// leaves it as u*. With new_matrix it also leaves K_f = eps_f / diag_f in
+// Impl::k_face for the pressure matrix.
+void FlowSolver::Predict(double dt, bool new_matrix, std::array<std::vector<double>, 3>& star) const {
   const Grid& g = grid_;
   const double h = g.dx(), rho = opt_.density_kg_m3, mu = opt_.viscosity_pa_s;
-  auto stage_start = StageClock::now();
-  StepReport turb;
-  if (keps_) {
-    // mu_t from k^n, e^n: the momentum coefficients (and so the projection
-    // matrix) change every step.
-    update_eddy_viscosity(&turb);
-    matrix_dirty_ = true;
-  }
-  // The projection coefficients K_f = eps_f / diag_f come out of the
-  // predictor below (its own diagonal), so the matrix is assembled after it.
-  const bool new_matrix = matrix_dirty_ || dt != matrix_dt_;
   Impl& m = *impl_;
-  if (new_matrix)
-    for (int a = 0; a < 3; ++a) m.k_face[a].assign(vel_[a].size(), 0.0);
-  const double dt_eps = eps_changed_ ? dt : 0.0;
-
-  // Inlet: superficial velocity fixed, so the face (interstitial) value is
-  // inlet_face_velocity / eps of the cell above.
-  for (int j = 0; j < g.ny(); ++j)
-    for (int i = 0; i < g.nx(); ++i) {
-      const std::size_t fb = g.face(Axis::z, i, j, 0);
-      if (type_[2][fb] == FaceType::inlet) vel_[2][fb] = inlet_face_velocity_ / eps_[g.cell(i, j, 0)];
-    }
-
-  if (face_eps_stale_) refresh_face_eps();
-
-  // ---- predictor ----
   const bool series_drag = FindOption(kFaceDrag, opt_.face_drag) == FaceDragKind::kSeries;
-  std::array<std::vector<double>, 3> star = vel_;
   for (int a = 0; a < 3; ++a) {
     const Axis ax = static_cast<Axis>(a);
     for_faces(g, a, [&](int i, int j, int k, std::size_t f) {
       const FaceType t = type_[a][f];
-      if (t == FaceType::outlet) {
+      if (t == FaceType::kOutlet) {
         // zero-gradient outflow
         const std::size_t fb = g.face(ax, i, j, k - 1);
-        star[a][f] = type_[a][fb] == FaceType::interior ? vel_[a][fb] : vel_[a][f];
+        star[a][f] = type_[a][fb] == FaceType::kInterior ? vel_[a][fb] : vel_[a][f];
         if (new_matrix) m.k_face[a][f] = dt / rho;
         return;
       }
-      if (t != FaceType::interior) return;
+      if (t != FaceType::kInterior) return;
       int lo[3] = {i, j, k};
       lo[a] -= 1;
       const std::size_t cl = g.cell(lo[0], lo[1], lo[2]), cr = g.cell(i, j, k);
@@ -646,7 +621,7 @@ StepReport FlowSolver::step(double dt) {
           const Link& n = lk[2 * d + s];
           if (n.face == -2) continue;
           const double en = n.face >= 0 ? fe[n.face] : ef;
-          const double c = (keps_ ? link_viscosity(a, f, d, nb_[a][f][2 * d + s]) : mu) * 0.5 * (ef + en) * 2.0 /
+          const double c = (keps_ ? LinkViscosity(a, f, d, nb_[a][f][2 * d + s]) : mu) * 0.5 * (ef + en) * 2.0 /
                            n.distance_product_m2;
           cp += c;
           off += c * (s ? upl : um);
@@ -671,15 +646,16 @@ StepReport FlowSolver::step(double dt) {
       if (new_matrix) m.k_face[a][f] = ef / diag;
     });
   }
-  const double predictor_s = seconds_since(stage_start);
-  stage_start = StageClock::now();
-  if (new_matrix) assemble_pressure_matrix(dt);
-  const double matrix_s = seconds_since(stage_start);
-  stage_start = StageClock::now();
+}
 
-  // ---- pressure equation ----
-  std::vector<double> div, abs_sum;
-  divergence_of(star, dt_eps, div, abs_sum, &face_eps_);
+// Pressure equation: the divergence of u* (and d(eps)/dt with dt_eps > 0)
+// as right-hand side, solved by the chosen PCG from the last pressure;
+// writes p_, the iterations and the residual. div and abs_sum are work
+// arrays (DivergenceOf sizes them).
+void FlowSolver::SolvePressure(const std::array<std::vector<double>, 3>& star, double dt_eps,
+                               std::vector<double>& div, std::vector<double>& abs_sum, StepReport* rep) {
+  Impl& m = *impl_;
+  DivergenceOf(star, dt_eps, div, abs_sum, &face_eps_);
   Eigen::VectorXd b = m.rhs_boundary;
   for (std::size_t u = 0; u < n_unknowns_; ++u) b[static_cast<Eigen::Index>(u)] -= div[u];
   Eigen::VectorXd x0(static_cast<Eigen::Index>(n_unknowns_));
@@ -704,24 +680,24 @@ StepReport FlowSolver::step(double dt) {
     cg_ok = m.cg.info() == Eigen::Success;
   }
   Eigen::setNbThreads(eigen_threads);
-  StepReport rep;
-  rep.clipped_eddy_viscosity_cells = turb.clipped_eddy_viscosity_cells;
-  rep.max_eddy_viscosity_ratio = turb.max_eddy_viscosity_ratio;
-  rep.time_step_s = dt;
-  rep.pressure_iterations = cg_iterations;
-  rep.pressure_residual = cg_error;
+  rep->pressure_iterations = cg_iterations;
+  rep->pressure_residual = cg_error;
   if (!cg_ok && !(cg_error <= 10.0 * opt_.pressure_tolerance))
     throw std::runtime_error("flow solver: pressure CG did not converge: residual " + fmt(cg_error) + " after " +
                              std::to_string(cg_iterations) + " iterations (tolerance " +
                              fmt(opt_.pressure_tolerance) + ")");
   for (std::size_t c = 0; c < p_.size(); ++c)
     if (cell_unknown_[c] >= 0) p_[c] = x[cell_unknown_[c]];
-  rep.predictor_s = predictor_s;
-  rep.matrix_s = matrix_s;
-  rep.pressure_solve_s = seconds_since(stage_start);
-  stage_start = StageClock::now();
+}
 
-  // ---- projection ----
+// Projection: u = u* - K_f grad p on interior and outlet faces, then the
+// divergence check of the new velocity; writes the velocity change, the
+// largest speed and the divergence measures into rep.
+void FlowSolver::Project(const std::array<std::vector<double>, 3>& star, double dt_eps, std::vector<double>& div,
+                         std::vector<double>& abs_sum, StepReport* rep) {
+  const Grid& g = grid_;
+  const double h = g.dx();
+  Impl& m = *impl_;
   double change = 0.0, speed = 0.0;
   for (int a = 0; a < 3; ++a) {
     const Axis ax = static_cast<Axis>(a);
@@ -734,12 +710,12 @@ StepReport FlowSolver::step(double dt) {
           const std::size_t f = g.face(ax, i, j, k);
           const FaceType t = type_[a][f];
           double unew = vel_[a][f];
-          if (t == FaceType::interior) {
+          if (t == FaceType::kInterior) {
             int lo[3] = {i, j, k};
             lo[a] -= 1;
             const double pl = p_[g.cell(lo[0], lo[1], lo[2])], pr = p_[g.cell(i, j, k)];
             unew = star[a][f] - m.k_face[a][f] * (pr - pl) / h;
-          } else if (t == FaceType::outlet) {
+          } else if (t == FaceType::kOutlet) {
             const double pl = p_[g.cell(i, j, k - 1)];
             unew = star[a][f] - m.k_face[a][f] * (opt_.outlet_pressure_pa - pl) / (0.5 * h);
           } else {
@@ -752,23 +728,75 @@ StepReport FlowSolver::step(double dt) {
     change = std::max(change, ch);
     speed = std::max(speed, sp);
   }
-  divergence_of(vel_, dt_eps, div, abs_sum, &face_eps_);
+  DivergenceOf(vel_, dt_eps, div, abs_sum, &face_eps_);
   {
     double worst = 0.0, scale = 0.0;
     for (std::size_t u = 0; u < n_unknowns_; ++u) {
       worst = std::max(worst, std::abs(div[u]));
       scale = std::max(scale, abs_sum[u]);
     }
-    rep.max_relative_divergence = scale > 0.0 ? worst / scale : 0.0;
+    rep->max_relative_divergence = scale > 0.0 ? worst / scale : 0.0;
   }
   const auto& kappa = g.cell_open_fraction();
   for (std::size_t c = 0; c < p_.size(); ++c)
     if (cell_unknown_[c] >= 0)
-      rep.max_divergence_per_s =
-          std::max(rep.max_divergence_per_s, std::abs(div[cell_unknown_[c]]) / (kappa[c] * h * h * h));
-  rep.max_velocity_change_m_s = change;
-  rep.max_speed_m_s = speed;
-  if (keps_) advance_turbulence(dt);
+      rep->max_divergence_per_s =
+          std::max(rep->max_divergence_per_s, std::abs(div[cell_unknown_[c]]) / (kappa[c] * h * h * h));
+  rep->max_velocity_change_m_s = change;
+  rep->max_speed_m_s = speed;
+}
+
+StepReport FlowSolver::Step(double dt) {
+  if (!(dt > 0.0) || !std::isfinite(dt))
+    throw std::invalid_argument("flow solver: time step = " + fmt(dt) + " s; must be finite and > 0");
+  const Grid& g = grid_;
+  auto stage_start = StageClock::now();
+  StepReport turb;
+  if (keps_) {
+    // mu_t from k^n, e^n: the momentum coefficients (and so the projection
+    // matrix) change every step.
+    UpdateEddyViscosity(&turb);
+    matrix_dirty_ = true;
+  }
+  // The projection coefficients K_f = eps_f / diag_f come out of the
+  // predictor below (its own diagonal), so the matrix is assembled after it.
+  const bool new_matrix = matrix_dirty_ || dt != matrix_dt_;
+  Impl& m = *impl_;
+  if (new_matrix)
+    for (int a = 0; a < 3; ++a) m.k_face[a].assign(vel_[a].size(), 0.0);
+  const double dt_eps = eps_changed_ ? dt : 0.0;
+
+  // Inlet: superficial velocity fixed, so the face (interstitial) value is
+  // inlet_face_velocity / eps of the cell above.
+  for (int j = 0; j < g.ny(); ++j)
+    for (int i = 0; i < g.nx(); ++i) {
+      const std::size_t fb = g.face(Axis::kZ, i, j, 0);
+      if (type_[2][fb] == FaceType::kInlet) vel_[2][fb] = inlet_face_velocity_ / eps_[g.cell(i, j, 0)];
+    }
+
+  if (face_eps_stale_) RefreshFaceEps();
+
+  std::array<std::vector<double>, 3> star = vel_;
+  Predict(dt, new_matrix, star);
+  const double predictor_s = seconds_since(stage_start);
+  stage_start = StageClock::now();
+  if (new_matrix) AssemblePressureMatrix(dt);
+  const double matrix_s = seconds_since(stage_start);
+  stage_start = StageClock::now();
+
+  StepReport rep;
+  rep.clipped_eddy_viscosity_cells = turb.clipped_eddy_viscosity_cells;
+  rep.max_eddy_viscosity_ratio = turb.max_eddy_viscosity_ratio;
+  rep.time_step_s = dt;
+  std::vector<double> div, abs_sum;
+  SolvePressure(star, dt_eps, div, abs_sum, &rep);
+  rep.predictor_s = predictor_s;
+  rep.matrix_s = matrix_s;
+  rep.pressure_solve_s = seconds_since(stage_start);
+  stage_start = StageClock::now();
+
+  Project(star, dt_eps, div, abs_sum, &rep);
+  if (keps_) AdvanceTurbulence(dt);
   eps_old_ = eps_;
   eps_changed_ = false;
   time_ += dt;
@@ -776,19 +804,19 @@ StepReport FlowSolver::step(double dt) {
   return rep;
 }
 
-SteadyReport FlowSolver::run_to_steady_state(double tolerance, int max_steps, double dt_s) {
+SteadyReport FlowSolver::RunToSteadyState(double tolerance, int max_steps, double dt_s) {
   if (!(tolerance > 0.0)) throw std::invalid_argument("flow solver: steady tolerance = " + fmt(tolerance) + "; must be > 0");
   if (max_steps < 1) throw std::invalid_argument("flow solver: max_steps = " + std::to_string(max_steps) + "; must be >= 1");
   const bool fixed = dt_s > 0.0;
-  double dt = fixed ? dt_s : stable_time_step();
+  double dt = fixed ? dt_s : StableTimeStep();
   SteadyReport out;
   for (int n = 0; n < max_steps; ++n) {
     if (!fixed) {
-      const double lim = stable_time_step();
+      const double lim = StableTimeStep();
       // Keep dt (and the factorised pressure matrix) unless the limit moved a lot.
       if (lim < dt || lim > 1.5 * dt) dt = lim;
     }
-    out.last = step(dt);
+    out.last = Step(dt);
     out.steps = n + 1;
     out.time_s = time_;
     if (out.last.max_velocity_change_m_s <= tolerance * out.last.max_speed_m_s) {
@@ -805,22 +833,22 @@ void FlowSolver::set_inlet_velocity(double u) {
   double admitted = 0.0;
   for (int j = 0; j < g.ny(); ++j)
     for (int i = 0; i < g.nx(); ++i) {
-      const std::size_t fb = g.face(Axis::z, i, j, 0);
-      if (type_[2][fb] == FaceType::inlet) admitted += g.face_open_fraction(Axis::z)[fb];
+      const std::size_t fb = g.face(Axis::kZ, i, j, 0);
+      if (type_[2][fb] == FaceType::kInlet) admitted += g.face_open_fraction(Axis::kZ)[fb];
     }
   if (u != 0.0 && !(admitted > 0.0))
     throw std::invalid_argument("flow solver: inlet_velocity_m_s = " + fmt(u) + "; but no z-min face is open");
-  const double bottom_area = g.open_area_z_faces_m2(0) / (g.dx() * g.dx());
+  const double bottom_area = g.OpenAreaZFaces_m2(0) / (g.dx() * g.dx());
   opt_.inlet_velocity_m_s = u;
   inlet_face_velocity_ = admitted > 0.0 ? u * bottom_area / admitted : 0.0;
   for (int j = 0; j < g.ny(); ++j)
     for (int i = 0; i < g.nx(); ++i) {
-      const std::size_t fb = g.face(Axis::z, i, j, 0);
-      if (type_[2][fb] == FaceType::inlet) vel_[2][fb] = inlet_face_velocity_ / eps_[g.cell(i, j, 0)];
+      const std::size_t fb = g.face(Axis::kZ, i, j, 0);
+      if (type_[2][fb] == FaceType::kInlet) vel_[2][fb] = inlet_face_velocity_ / eps_[g.cell(i, j, 0)];
     }
 }
 
-std::vector<Eigen::Vector3d> FlowSolver::cell_pressure_gradient() const {
+std::vector<Eigen::Vector3d> FlowSolver::CellPressureGradient() const {
   const Grid& g = grid_;
   const double h = g.dx();
   std::vector<Eigen::Vector3d> out(g.cell_count(), Eigen::Vector3d::Zero());
@@ -838,14 +866,14 @@ std::vector<Eigen::Vector3d> FlowSolver::cell_pressure_gradient() const {
           double sum = 0.0;
           int n = 0;
           const std::size_t flo = g.face(ax, i, j, k), fhi = g.face(ax, hi[0], hi[1], hi[2]);
-          if (type_[a][flo] == FaceType::interior) {
+          if (type_[a][flo] == FaceType::kInterior) {
             sum += (p_[c] - p_[g.cell(lo[0], lo[1], lo[2])]) / h;
             ++n;
           }
-          if (type_[a][fhi] == FaceType::interior) {
+          if (type_[a][fhi] == FaceType::kInterior) {
             sum += (p_[g.cell(hi[0], hi[1], hi[2])] - p_[c]) / h;
             ++n;
-          } else if (type_[a][fhi] == FaceType::outlet) {
+          } else if (type_[a][fhi] == FaceType::kOutlet) {
             sum += (opt_.outlet_pressure_pa - p_[c]) / (0.5 * h);
             ++n;
           }
@@ -855,21 +883,21 @@ std::vector<Eigen::Vector3d> FlowSolver::cell_pressure_gradient() const {
   return out;
 }
 
-std::vector<Eigen::Vector3d> FlowSolver::cell_velocity() const {
+std::vector<Eigen::Vector3d> FlowSolver::CellVelocity() const {
   const Grid& g = grid_;
   std::vector<Eigen::Vector3d> out(g.cell_count(), Eigen::Vector3d::Zero());
   for (int k = 0; k < g.nz(); ++k)
     for (int j = 0; j < g.ny(); ++j)
       for (int i = 0; i < g.nx(); ++i) {
         const std::size_t c = g.cell(i, j, k);
-        out[c] = Eigen::Vector3d(0.5 * (vel_[0][g.face(Axis::x, i, j, k)] + vel_[0][g.face(Axis::x, i + 1, j, k)]),
-                                 0.5 * (vel_[1][g.face(Axis::y, i, j, k)] + vel_[1][g.face(Axis::y, i, j + 1, k)]),
-                                 0.5 * (vel_[2][g.face(Axis::z, i, j, k)] + vel_[2][g.face(Axis::z, i, j, k + 1)]));
+        out[c] = Eigen::Vector3d(0.5 * (vel_[0][g.face(Axis::kX, i, j, k)] + vel_[0][g.face(Axis::kX, i + 1, j, k)]),
+                                 0.5 * (vel_[1][g.face(Axis::kY, i, j, k)] + vel_[1][g.face(Axis::kY, i, j + 1, k)]),
+                                 0.5 * (vel_[2][g.face(Axis::kZ, i, j, k)] + vel_[2][g.face(Axis::kZ, i, j, k + 1)]));
       }
   return out;
 }
 
-std::vector<Eigen::Vector3d> FlowSolver::cell_superficial_velocity() const {
+std::vector<Eigen::Vector3d> FlowSolver::CellSuperficialVelocity() const {
   const Grid& g = grid_;
   std::vector<Eigen::Vector3d> out(g.cell_count(), Eigen::Vector3d::Zero());
   for (int k = 0; k < g.nz(); ++k)
@@ -881,13 +909,13 @@ std::vector<Eigen::Vector3d> FlowSolver::cell_superficial_velocity() const {
           int hi[3] = {i, j, k};
           hi[a] += 1;
           const std::size_t f0 = g.face(ax, i, j, k), f1 = g.face(ax, hi[0], hi[1], hi[2]);
-          out[c][a] = 0.5 * (face_eps(ax, f0, i, j, k) * vel_[a][f0] + face_eps(ax, f1, hi[0], hi[1], hi[2]) * vel_[a][f1]);
+          out[c][a] = 0.5 * (FaceEps(ax, f0, i, j, k) * vel_[a][f0] + FaceEps(ax, f1, hi[0], hi[1], hi[2]) * vel_[a][f1]);
         }
       }
   return out;
 }
 
-FlowState FlowSolver::state() const {
+FlowState FlowSolver::State() const {
   FlowState s;
   s.velocity_m_s = vel_;
   s.pressure_pa = p_;
@@ -905,7 +933,7 @@ FlowState FlowSolver::state() const {
   return s;
 }
 
-void FlowSolver::restore(const FlowState& s) {
+void FlowSolver::Restore(const FlowState& s) {
   const std::size_t nc = grid_.cell_count();
   bool ok = s.pressure_pa.size() == nc && s.fluid_fraction.size() == nc && s.fluid_fraction_old.size() == nc &&
             s.beta_n_s_m4.size() == nc && s.particle_velocity_m_s.size() == nc;
@@ -935,7 +963,7 @@ void FlowSolver::restore(const FlowState& s) {
   matrix_dirty_ = true;
 }
 
-Eigen::Vector3d FlowSolver::velocity_at(const Eigen::Vector3d& pt) const {
+Eigen::Vector3d FlowSolver::VelocityAt(const Eigen::Vector3d& pt) const {
   const Grid& g = grid_;
   Eigen::Vector3d out = Eigen::Vector3d::Zero();
   for (int a = 0; a < 3; ++a) {
@@ -966,7 +994,7 @@ Eigen::Vector3d FlowSolver::velocity_at(const Eigen::Vector3d& pt) const {
   return out;
 }
 
-double FlowSolver::section_average_pressure(double z) const {
+double FlowSolver::SectionAveragePressure(double z) const {
   const Grid& g = grid_;
   const auto& kappa = g.cell_open_fraction();
   auto layer = [&](int k) {
@@ -989,39 +1017,39 @@ double FlowSolver::section_average_pressure(double z) const {
   return (1.0 - t) * layer(k0) + t * layer(k1);
 }
 
-double FlowSolver::pressure_drop(double z_low, double z_high) const {
-  return section_average_pressure(z_low) - section_average_pressure(z_high);
+double FlowSolver::PressureDrop(double z_low, double z_high) const {
+  return SectionAveragePressure(z_low) - SectionAveragePressure(z_high);
 }
 
 // Sum of term(f, i, j, open fraction) over the unblocked faces of z-face layer kf.
 template <class Term>
-double FlowSolver::sum_over_open_z_faces(int kf, Term term) const {
+double FlowSolver::SumOverOpenZFaces(int kf, Term term) const {
   const Grid& g = grid_;
   if (kf < 0 || kf > g.nz()) throw std::out_of_range("flow solver: z-face layer k = " + std::to_string(kf));
-  const auto& ap = g.face_open_fraction(Axis::z);
+  const auto& ap = g.face_open_fraction(Axis::kZ);
   double sum = 0.0;
   for (int j = 0; j < g.ny(); ++j)
     for (int i = 0; i < g.nx(); ++i) {
-      const std::size_t f = g.face(Axis::z, i, j, kf);
-      if (type_[2][f] != FaceType::blocked) sum += term(f, i, j, ap[f]);
+      const std::size_t f = g.face(Axis::kZ, i, j, kf);
+      if (type_[2][f] != FaceType::kBlocked) sum += term(f, i, j, ap[f]);
     }
   return sum;
 }
 
-double FlowSolver::volume_flow_rate(int kf) const {
+double FlowSolver::VolumeFlowRate(int kf) const {
   const double dx = grid_.dx();
-  return sum_over_open_z_faces(kf, [&](std::size_t f, int i, int j, double open) {
-    return face_eps(Axis::z, f, i, j, kf) * open * dx * dx * vel_[2][f];  // the same products as before, in order
+  return SumOverOpenZFaces(kf, [&](std::size_t f, int i, int j, double open) {
+    return FaceEps(Axis::kZ, f, i, j, kf) * open * dx * dx * vel_[2][f];  // the same products as before, in order
   });
 }
 
-double FlowSolver::open_flow_area_z_m2(int kf) const {
-  return sum_over_open_z_faces(kf, [](std::size_t, int, int, double open) { return open; }) * grid_.dx() * grid_.dx();
+double FlowSolver::OpenFlowAreaZ_m2(int kf) const {
+  return SumOverOpenZFaces(kf, [](std::size_t, int, int, double open) { return open; }) * grid_.dx() * grid_.dx();
 }
 
-std::pair<double, double> FlowSolver::divergence() const {
+std::pair<double, double> FlowSolver::Divergence() const {
   std::vector<double> div, abs_sum;
-  divergence_of(vel_, 0.0, div, abs_sum);
+  DivergenceOf(vel_, 0.0, div, abs_sum);
   double rel = 0.0, per_s = 0.0, scale = 0.0;
   const auto& kappa = grid_.cell_open_fraction();
   const double v = grid_.cell_volume_m3();
@@ -1038,25 +1066,25 @@ std::pair<double, double> FlowSolver::divergence() const {
 
 // ---- k-epsilon (see solver.hpp and turbulence.hpp) ----------------------------
 
-double FlowSolver::inlet_k() const {
+double FlowSolver::InletK() const {
   return turbulence::InletK(opt_.inlet_turbulence_intensity, opt_.inlet_velocity_m_s);
 }
 
-double FlowSolver::inlet_epsilon() const {
+double FlowSolver::InletEpsilon() const {
   double l = opt_.inlet_turbulence_length_m;
   if (!(l > 0.0)) {
-    const double area = grid_.open_area_z_faces_m2(0);
+    const double area = grid_.OpenAreaZFaces_m2(0);
     l = area > 0.0 ? 0.07 * std::sqrt(4.0 * area / std::numbers::pi) : grid_.dx();
   }
-  return turbulence::InletEpsilon(inlet_k(), l);
+  return turbulence::InletEpsilon(InletK(), l);
 }
 
-void FlowSolver::setup_turbulence() {
+void FlowSolver::SetupTurbulence() {
   const Grid& g = grid_;
   const std::size_t nc = g.cell_count();
   const double h = g.dx();
-  k_.assign(nc, inlet_k());
-  ep_.assign(nc, inlet_epsilon());
+  k_.assign(nc, InletK());
+  ep_.assign(nc, InletEpsilon());
   mut_.assign(nc, 0.0);
   for (int a = 0; a < 3; ++a) {
     mut_face_[a].assign(vel_[a].size(), 0.0);
@@ -1075,11 +1103,11 @@ void FlowSolver::setup_turbulence() {
           int hi[3] = {i, j, k};
           hi[a] += 1;
           const Axis ax = static_cast<Axis>(a);
-          wall = type_[a][g.face(ax, i, j, k)] == FaceType::blocked ||
-                 type_[a][g.face(ax, hi[0], hi[1], hi[2])] == FaceType::blocked;
+          wall = type_[a][g.face(ax, i, j, k)] == FaceType::kBlocked ||
+                 type_[a][g.face(ax, hi[0], hi[1], hi[2])] == FaceType::kBlocked;
         }
         if (!wall) continue;
-        const Eigen::Vector3d x = g.cell_centre(i, j, k);
+        const Eigen::Vector3d x = g.CellCentre(i, j, k);
         const double rho = std::hypot(x.x(), x.y());
         double n_rho = -1.0, n_z = 0.0;
         const double d = profile_distance(g.vessel(), rho, x.z(), &n_rho, &n_z);
@@ -1103,7 +1131,7 @@ void FlowSolver::set_turbulence(std::vector<double> k, std::vector<double> e) {
   ep_ = std::move(e);
 }
 
-std::vector<double> FlowSolver::eddy_viscosity() const {
+std::vector<double> FlowSolver::EddyViscosity() const {
   if (!keps_) return {};
   std::vector<double> out(grid_.cell_count(), 0.0);
   const double rho = opt_.density_kg_m3, cap = opt_.max_eddy_viscosity_ratio * opt_.viscosity_pa_s;
@@ -1112,7 +1140,7 @@ std::vector<double> FlowSolver::eddy_viscosity() const {
   return out;
 }
 
-void FlowSolver::update_eddy_viscosity(StepReport* rep) {
+void FlowSolver::UpdateEddyViscosity(StepReport* rep) {
   const Grid& g = grid_;
   const double rho = opt_.density_kg_m3, mu = opt_.viscosity_pa_s, cap = opt_.max_eddy_viscosity_ratio * mu;
   int clipped = 0;
@@ -1130,13 +1158,13 @@ void FlowSolver::update_eddy_viscosity(StepReport* rep) {
   for (int a = 0; a < 3; ++a) {
     for_faces(g, a, [&](int i, int j, int k, std::size_t f) {
       const FaceType t = type_[a][f];
-      if (t == FaceType::interior) {
+      if (t == FaceType::kInterior) {
         int lo[3] = {i, j, k};
         lo[a] -= 1;
         const std::size_t cl = g.cell(lo[0], lo[1], lo[2]), cr = g.cell(i, j, k);
         mut_face_[a][f] = 0.5 * (mut_[cl] + mut_[cr]);
         k_face_[a][f] = 0.5 * (k_[cl] + k_[cr]);
-      } else if (t == FaceType::outlet) {
+      } else if (t == FaceType::kOutlet) {
         const std::size_t cl = g.cell(i, j, k - 1);
         mut_face_[a][f] = mut_[cl];
         k_face_[a][f] = k_[cl];
@@ -1150,7 +1178,7 @@ void FlowSolver::update_eddy_viscosity(StepReport* rep) {
   rep->max_eddy_viscosity_ratio = ratio;
 }
 
-double FlowSolver::link_viscosity(int a, std::size_t f, int d, const Neighbour& n) const {
+double FlowSolver::LinkViscosity(int a, std::size_t f, int d, const Neighbour& n) const {
   const double mu = opt_.viscosity_pa_s;
   if (n.face >= 0) return mu + 0.5 * (mut_face_[a][f] + mut_face_[a][static_cast<std::size_t>(n.face)]);
   if (n.wall && d != a) {
@@ -1161,13 +1189,13 @@ double FlowSolver::link_viscosity(int a, std::size_t f, int d, const Neighbour& 
   return mu + mut_face_[a][f];
 }
 
-void FlowSolver::advance_turbulence(double dt) {
+void FlowSolver::AdvanceTurbulence(double dt) {
   using namespace turbulence;
   const Grid& g = grid_;
   const double h = g.dx(), rho = opt_.density_kg_m3, mu = opt_.viscosity_pa_s;
   const auto& kappa = g.cell_open_fraction();
-  const std::vector<Eigen::Vector3d> uc = cell_velocity();
-  const double kin = inlet_k(), ein = inlet_epsilon();
+  const std::vector<Eigen::Vector3d> uc = CellVelocity();
+  const double kin = InletK(), ein = InletEpsilon();
   std::vector<double> kn = k_, en = ep_;
   const int nx = g.nx(), ny = g.ny(), nz = g.nz();
   const int n[3] = {nx, ny, nz};
@@ -1192,12 +1220,12 @@ void FlowSolver::advance_turbulence(double dt) {
           for (int side = 0; side < 2; ++side) {
             const std::size_t f = side ? fhi : flo;
             const FaceType t = type_[a][f];
-            if (t == FaceType::blocked) continue;
+            if (t == FaceType::kBlocked) continue;
             const int fi = side ? hi[0] : i, fj = side ? hi[1] : j, fk = side ? hi[2] : k;
-            const double ef = face_eps(ax, f, fi, fj, fk);
+            const double ef = FaceEps(ax, f, fi, fj, fk);
             const double q = ef * ap[f] * h * h * vel_[a][f];
             const double qin = side ? -q : q;  // > 0: gas enters the cell through f
-            if (t == FaceType::interior) {
+            if (t == FaceType::kInterior) {
               int nb[3] = {i, j, k};
               nb[a] += side ? 1 : -1;
               const std::size_t cn = g.cell(nb[0], nb[1], nb[2]);
@@ -1214,7 +1242,7 @@ void FlowSolver::advance_turbulence(double dt) {
               bk += dk * k_[cn];
               ae += de;
               be += de * ep_[cn];
-            } else if (t == FaceType::inlet && qin > 0.0) {
+            } else if (t == FaceType::kInlet && qin > 0.0) {
               ak += rho * qin;
               bk += rho * qin * kin;
               ae += rho * qin;

@@ -31,7 +31,7 @@ Bed MakeBed() {
   po.particle_count = 300;
   po.max_settle_time_s = 0.05;  // a loose, still moving bed is fine here
   Bed b;
-  b.sys = PackCylinderBed(RevolutionProfile::cylinder(0.5 * diameter, 0.0, 1.0), po);
+  b.sys = PackCylinderBed(RevolutionProfile::Cylinder(0.5 * diameter, 0.0, 1.0), po);
   SolverOptions so;
   so.density_kg_m3 = ReferenceAir::density_kg_m3;
   so.viscosity_pa_s = ReferenceAir::viscosity_pa_s;

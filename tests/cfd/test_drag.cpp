@@ -108,48 +108,48 @@ struct Point {
 
 void check_law(const std::string& name, double (*fn)(const DragInput&),
                double (*expected_force)(const DragInput&), std::initializer_list<Point> pts) {
-  const auto law = demcal::cfd::make_drag_law(name);
+  const auto law = demcal::cfd::MakeDragLaw(name);
   EXPECT_EQ(law->name(), name);
   for (const auto& p : pts) {
     SCOPED_TRACE(name + " eps=" + std::to_string(p.eps) + " Re=" + std::to_string(p.re));
     const DragInput in = at(p.eps, p.re);
-    EXPECT_NEAR(demcal::cfd::particle_reynolds(in), p.re, 1e-12 * p.re);
+    EXPECT_NEAR(demcal::cfd::ParticleReynolds(in), p.re, 1e-12 * p.re);
     const double expected = beta_from_force(expected_force(in), in);
     expect_rel(fn(in), expected);
-    expect_rel(law->coefficient_per_particle(in), expected);
+    expect_rel(law->CoefficientPerParticle(in), expected);
     // Dimensionless drag F = F_drag / (3 pi mu d eps |u-v|).
-    expect_rel(law->dimensionless(in),
+    expect_rel(law->Dimensionless(in),
                expected_force(in) / (3 * kPi * kMu * kD * p.eps * in.slip_speed_m_s));
     // Per-volume coefficient beta = beta_p n, n = (1-eps)/V_p.
-    expect_rel(law->coefficient_per_volume(in), expected * (1 - p.eps) / volume());
+    expect_rel(law->CoefficientPerVolume(in), expected * (1 - p.eps) / volume());
   }
 }
 
 TEST(DragLaws, ErgunMatchesPackedBedPressureDrop) {
-  check_law("ergun", demcal::cfd::beta_p_ergun, ergun_force, {{0.40, 5.0}, {0.45, 150.0}, {0.7, 800.0}});
+  check_law("ergun", demcal::cfd::BetaPErgun, ergun_force, {{0.40, 5.0}, {0.45, 150.0}, {0.7, 800.0}});
 }
 
 TEST(DragLaws, WenYuMatchesPublishedCdAndVoidageExponent) {
-  check_law("wen_yu", demcal::cfd::beta_p_wen_yu, wen_yu_force, {{0.85, 0.5}, {0.95, 300.0}, {0.9, 2500.0}});
+  check_law("wen_yu", demcal::cfd::BetaPWenYu, wen_yu_force, {{0.85, 0.5}, {0.95, 300.0}, {0.9, 2500.0}});
 }
 
 TEST(DragLaws, GidaspowIsErgunBelowPointEightAndWenYuAbove) {
-  check_law("gidaspow", demcal::cfd::beta_p_gidaspow, ergun_force, {{0.40, 2.0}, {0.6, 400.0}, {0.8, 50.0}});
-  check_law("gidaspow", demcal::cfd::beta_p_gidaspow, wen_yu_force,
+  check_law("gidaspow", demcal::cfd::BetaPGidaspow, ergun_force, {{0.40, 2.0}, {0.6, 400.0}, {0.8, 50.0}});
+  check_law("gidaspow", demcal::cfd::BetaPGidaspow, wen_yu_force,
             {{0.8000001, 50.0}, {0.9, 600.0}, {0.99, 1500.0}});
 }
 
 TEST(DragLaws, DiFeliceMatchesVoidageFunction) {
-  check_law("di_felice", demcal::cfd::beta_p_di_felice, di_felice_force,
+  check_law("di_felice", demcal::cfd::BetaPDiFelice, di_felice_force,
             {{0.45, 0.3}, {0.7, 31.6}, {0.95, 2000.0}});
 }
 
 TEST(DragLaws, BeetstraMatchesPublishedCorrelation) {
-  check_law("beetstra", demcal::cfd::beta_p_beetstra, beetstra_force, {{0.4, 1.0}, {0.65, 100.0}, {0.9, 1000.0}});
+  check_law("beetstra", demcal::cfd::BetaPBeetstra, beetstra_force, {{0.4, 1.0}, {0.65, 100.0}, {0.9, 1000.0}});
 }
 
 TEST(DragLaws, KochHillMatchesPublishedCorrelation) {
-  check_law("koch_hill", demcal::cfd::beta_p_koch_hill, koch_hill_force,
+  check_law("koch_hill", demcal::cfd::BetaPKochHill, koch_hill_force,
             {{0.45, 10.0}, {0.7, 100.0}, {0.95, 5.0}});
 }
 
@@ -158,76 +158,76 @@ TEST(DragLaws, BeetstraAndKochHillReduceToStokesForASingleSphereAtZeroRe) {
   DragInput in = at(1.0, 1.0);
   in.slip_speed_m_s = 0.0;
   // Beetstra (2007): F(phi = 0, Re -> 0) = 1; Koch-Hill F0(phi -> 0) = 1.
-  EXPECT_NEAR(demcal::cfd::make_drag_law("beetstra")->dimensionless(in), 1.0, 1e-14);
-  EXPECT_NEAR(demcal::cfd::make_drag_law("koch_hill")->dimensionless(in), 1.0, 1e-14);
+  EXPECT_NEAR(demcal::cfd::MakeDragLaw("beetstra")->Dimensionless(in), 1.0, 1e-14);
+  EXPECT_NEAR(demcal::cfd::MakeDragLaw("koch_hill")->Dimensionless(in), 1.0, 1e-14);
   // Wen-Yu and Ergun-free laws at Re -> 0 and eps = 1: Stokes drag 3 pi mu d.
-  EXPECT_NEAR(demcal::cfd::beta_p_wen_yu(in), 3 * kPi * kMu * kD, 1e-12 * 3 * kPi * kMu * kD);
+  EXPECT_NEAR(demcal::cfd::BetaPWenYu(in), 3 * kPi * kMu * kD, 1e-12 * 3 * kPi * kMu * kD);
   // Beetstra's Re term vanishes as Re -> 0: continuity at small Re.
   DragInput small = at(0.6, 1e-9);
   DragInput zero = small;
   zero.slip_speed_m_s = 0.0;
-  const double f_small = demcal::cfd::dimensionless_drag(demcal::cfd::beta_p_beetstra(small), small);
-  const double f_zero = demcal::cfd::dimensionless_drag(demcal::cfd::beta_p_beetstra(zero), zero);
+  const double f_small = demcal::cfd::DimensionlessDrag(demcal::cfd::BetaPBeetstra(small), small);
+  const double f_zero = demcal::cfd::DimensionlessDrag(demcal::cfd::BetaPBeetstra(zero), zero);
   EXPECT_NEAR(f_small, f_zero, 1e-6 * f_zero);
 }
 
 TEST(DragLaws, WenYuAtUnitFluidFractionIsTheStandardDragCurve) {
   for (double re : {0.1, 10.0, 999.0, 5000.0}) {
     const DragInput in = at(1.0, re);
-    const double cd = demcal::cfd::standard_drag_coefficient(re);
+    const double cd = demcal::cfd::StandardDragCoefficient(re);
     const double force = cd * 0.5 * kRho * frontal_area() * in.slip_speed_m_s * in.slip_speed_m_s;
-    expect_rel(demcal::cfd::beta_p_wen_yu(in) * in.slip_speed_m_s, force);
+    expect_rel(demcal::cfd::BetaPWenYu(in) * in.slip_speed_m_s, force);
   }
 }
 
 TEST(StandardDragCurve, SchillerNaumannBelowThousandAndNewtonAbove) {
-  expect_rel(demcal::cfd::standard_drag_coefficient(1.0), 24.0 * 1.15);
-  expect_rel(demcal::cfd::standard_drag_coefficient(100.0), 0.24 * (1 + 0.15 * std::pow(100.0, 0.687)));
-  expect_rel(demcal::cfd::standard_drag_coefficient(2.0e4), 0.44);
-  EXPECT_DOUBLE_EQ(demcal::cfd::standard_drag_coefficient_times_re(0.0), 24.0);
-  EXPECT_THROW(demcal::cfd::standard_drag_coefficient(0.0), std::invalid_argument);
+  expect_rel(demcal::cfd::StandardDragCoefficient(1.0), 24.0 * 1.15);
+  expect_rel(demcal::cfd::StandardDragCoefficient(100.0), 0.24 * (1 + 0.15 * std::pow(100.0, 0.687)));
+  expect_rel(demcal::cfd::StandardDragCoefficient(2.0e4), 0.44);
+  EXPECT_DOUBLE_EQ(demcal::cfd::StandardDragCoefficientTimesRe(0.0), 24.0);
+  EXPECT_THROW(demcal::cfd::StandardDragCoefficient(0.0), std::invalid_argument);
 }
 
 TEST(StandardDragCurve, TerminalSpeedBalancesWeightAndDrag) {
   // ABS sphere, d = 2.93 mm, rho_p = 1053 kg/m3 in air: near 9 m/s (design note).
   const double rho_p = 1053.0;
-  const double w = demcal::cfd::terminal_speed_m_s(kD, rho_p, kRho, kMu, 9.81);
+  const double w = demcal::cfd::TerminalSpeed_m_s(kD, rho_p, kRho, kMu, 9.81);
   const double re = kRho * kD * w / kMu;
-  const double drag = demcal::cfd::standard_drag_coefficient(re) * 0.5 * kRho * frontal_area() * w * w;
+  const double drag = demcal::cfd::StandardDragCoefficient(re) * 0.5 * kRho * frontal_area() * w * w;
   const double net_weight = (rho_p - kRho) * volume() * 9.81;
   EXPECT_NEAR(drag, net_weight, 1e-10 * net_weight);
   EXPECT_GT(w, 8.0);
   EXPECT_LT(w, 10.0);
-  EXPECT_THROW(demcal::cfd::terminal_speed_m_s(kD, 1.0, kRho, kMu), std::invalid_argument);
+  EXPECT_THROW(demcal::cfd::TerminalSpeed_m_s(kD, 1.0, kRho, kMu), std::invalid_argument);
 }
 
 TEST(DragLawFactory, UnknownNameListsTheValidNames) {
   try {
-    (void)demcal::cfd::make_drag_law("syamlal");
+    (void)demcal::cfd::MakeDragLaw("syamlal");
     FAIL() << "no throw";
   } catch (const std::invalid_argument& e) {
     const std::string msg = e.what();
     EXPECT_NE(msg.find("syamlal"), std::string::npos);
-    for (const auto& n : demcal::cfd::drag_law_names()) EXPECT_NE(msg.find(n), std::string::npos) << n;
+    for (const auto& n : demcal::cfd::DragLawNames()) EXPECT_NE(msg.find(n), std::string::npos) << n;
   }
-  for (const auto& n : demcal::cfd::drag_law_names()) EXPECT_EQ(demcal::cfd::make_drag_law(n)->name(), n);
+  for (const auto& n : demcal::cfd::DragLawNames()) EXPECT_EQ(demcal::cfd::MakeDragLaw(n)->name(), n);
 }
 
 TEST(DragLawInput, BadInputThrowsNamingTheField) {
   DragInput in = at(0.5, 10.0);
   in.fluid_fraction = 1.3;
   try {
-    (void)demcal::cfd::beta_p_gidaspow(in);
+    (void)demcal::cfd::BetaPGidaspow(in);
     FAIL() << "no throw";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("fluid_fraction = 1.3"), std::string::npos) << e.what();
   }
   in = at(0.5, 10.0);
   in.fluid_viscosity_pa_s = 0.0;
-  EXPECT_THROW((void)demcal::cfd::beta_p_beetstra(in), std::invalid_argument);
+  EXPECT_THROW((void)demcal::cfd::BetaPBeetstra(in), std::invalid_argument);
   in = at(0.5, 10.0);
   in.slip_speed_m_s = -1.0;
-  EXPECT_THROW((void)demcal::cfd::beta_p_koch_hill(in), std::invalid_argument);
+  EXPECT_THROW((void)demcal::cfd::BetaPKochHill(in), std::invalid_argument);
 }
 
 }  // namespace

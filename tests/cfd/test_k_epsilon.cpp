@@ -40,7 +40,7 @@ Grid pipe_grid(double diameter, int n_across, double dx, int nz) {
   s.nz = nz;
   s.cell_size_m = dx;
   s.origin_m = Eigen::Vector3d(-0.5 * n_across * dx, -0.5 * n_across * dx, 0.0);
-  return Grid(s, RevolutionProfile::cylinder(0.5 * diameter, 0.0, nz * dx));
+  return Grid(s, RevolutionProfile::Cylinder(0.5 * diameter, 0.0, nz * dx));
 }
 
 SolverOptions air_k_epsilon() {
@@ -78,12 +78,12 @@ TEST(KEpsilon, HomogeneousDecayMatchesExactSolution) {
     s.nx = s.ny = s.nz = nc;
     s.cell_size_m = dx;
     s.origin_m = Eigen::Vector3d(-0.5 * nc * dx, -0.5 * nc * dx, 0.0);
-    FlowSolver solver(Grid(s, RevolutionProfile::cylinder(nc * dx, 0.0, nc * dx)), opt);
+    FlowSolver solver(Grid(s, RevolutionProfile::Cylinder(nc * dx, 0.0, nc * dx)), opt);
     const std::size_t cells = solver.grid().cell_count();
     solver.set_turbulence(std::vector<double>(cells, k0), std::vector<double>(cells, e0));
     const double dt = tau / steps_per_tau;
     const int steps = 5 * steps_per_tau;
-    for (int i = 0; i < steps; ++i) (void)solver.step(dt);
+    for (int i = 0; i < steps; ++i) (void)solver.Step(dt);
     const auto exact = turb::HomogeneousDecay(k0, e0, solver.time_s());
     double worst_k = 0.0, worst_e = 0.0;
     const Grid& g = solver.grid();
@@ -91,7 +91,7 @@ TEST(KEpsilon, HomogeneousDecayMatchesExactSolution) {
       for (int j = 2; j < nc - 2; ++j)
         for (int i = 2; i < nc - 2; ++i) {
           const std::size_t c = g.cell(i, j, k);
-          ASSERT_FALSE(solver.is_wall_cell(c));
+          ASSERT_FALSE(solver.IsWallCell(c));
           const double ek = solver.turbulent_kinetic_energy()[c] / exact.k_m2_s2 - 1.0;
           const double ee = solver.dissipation_rate()[c] / exact.epsilon_m2_s3 - 1.0;
           if (std::abs(ek) > std::abs(worst_k)) worst_k = ek;
@@ -145,8 +145,8 @@ TEST(KEpsilon, OptionValidationNamesFieldAndValue) {
   EXPECT_EQ(laminar.turbulence_model(), "laminar");
   EXPECT_TRUE(laminar.turbulent_kinetic_energy().empty());
   FlowSolver keps(pipe_grid(0.03, 13, 3e-3, 4), air_k_epsilon());
-  EXPECT_THROW(laminar.restore(keps.state()), std::invalid_argument);
-  EXPECT_THROW(keps.restore(laminar.state()), std::invalid_argument);
+  EXPECT_THROW(laminar.Restore(keps.State()), std::invalid_argument);
+  EXPECT_THROW(keps.Restore(laminar.State()), std::invalid_argument);
   EXPECT_THROW(laminar.set_turbulence({}, {}), std::invalid_argument);
   std::vector<double> k(keps.grid().cell_count(), 1e-3), e(k.size(), 1e-3);
   e[3] = 0.0;
@@ -160,10 +160,10 @@ TEST(KEpsilon, InletValuesFromIntensityAndLengthScale) {
   const double d = 11 * 3e-3;
   FlowSolver solver(pipe_grid(d, 13, 3e-3, 4), opt);
   const double k = 1.5 * std::pow(0.05 * 10.0, 2);
-  EXPECT_NEAR(solver.inlet_k(), k, 1e-12 * k);
+  EXPECT_NEAR(solver.InletK(), k, 1e-12 * k);
   const double e = std::pow(0.09, 0.75) * std::pow(k, 1.5) / (0.07 * d);
-  EXPECT_NEAR(solver.inlet_epsilon(), e, 1e-6 * e);  // open area exact to 1e-8 (test_grid)
-  for (double v : solver.turbulent_kinetic_energy()) EXPECT_EQ(v, solver.inlet_k());
+  EXPECT_NEAR(solver.InletEpsilon(), e, 1e-6 * e);  // open area exact to 1e-8 (test_grid)
+  for (double v : solver.turbulent_kinetic_energy()) EXPECT_EQ(v, solver.InletK());
 }
 
 // Turbulent pipe flow, Re_D = 3e4 (air, D = 33 mm, U = 13.6 m/s), 11 cells
@@ -189,12 +189,12 @@ void RunTurbulentPipe(int length_d, double z0_d, double z1_d, double tolerance) 
   opt.cfl = 0.9;
   opt.pressure_tolerance = 1e-6;
   FlowSolver solver(pipe_grid(diameter, 13, dx, nz), opt);
-  const auto steady = solver.run_to_steady_state(1e-5, 3000);
+  const auto steady = solver.RunToSteadyState(1e-5, 3000);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_TRUE(steady.converged) << "steps " << steady.steps;
 
   auto friction = [&](double a_d, double b_d) {
-    const double dpdz = solver.pressure_drop(a_d * diameter, b_d * diameter) / ((b_d - a_d) * diameter);
+    const double dpdz = solver.PressureDrop(a_d * diameter, b_d * diameter) / ((b_d - a_d) * diameter);
     return dpdz * diameter / (0.5 * kRho * u_mean * u_mean);
   };
   const double f_blasius = 0.316 * std::pow(re, -0.25);
@@ -203,7 +203,7 @@ void RunTurbulentPipe(int length_d, double z0_d, double z1_d, double tolerance) 
     std::printf("[ measured ] pipe Re=3e4, %d D long: f(%d D..%d D) / Blasius = %.4f\n", length_d, z, z + 2,
                 friction(z, z + 2) / f_blasius);
   const double f = friction(z0_d, z1_d);
-  const double w_centre = solver.velocity_at(Eigen::Vector3d(0, 0, z1_d * diameter)).z();
+  const double w_centre = solver.VelocityAt(Eigen::Vector3d(0, 0, z1_d * diameter)).z();
   std::printf("[ measured ] pipe Re=3e4, D = 11 dx, %d D long: f(%.0f D..%.0f D) = %.5f, Blasius %.5f (%+.1f %%), "
               "laminar 64/Re %.5f; centreline w/U at %.0f D = %.3f; max mu_t/mu %.0f, clipped cells %d\n",
               length_d, z0_d, z1_d, f, f_blasius, 100 * (f / f_blasius - 1), f_laminar, z1_d, w_centre / u_mean,
@@ -214,7 +214,7 @@ void RunTurbulentPipe(int length_d, double z0_d, double z1_d, double tolerance) 
   EXPECT_GT(f / f_laminar, 5.0);
   EXPECT_EQ(steady.last.clipped_eddy_viscosity_cells, 0);
   const double q_exact = u_mean * kPi * diameter * diameter / 4;
-  EXPECT_NEAR(solver.volume_flow_rate(nz / 2), q_exact, 1e-5 * q_exact);
+  EXPECT_NEAR(solver.VolumeFlowRate(nz / 2), q_exact, 1e-5 * q_exact);
 }
 
 TEST(KEpsilon, TurbulentPipeFrictionFactorNearBlasius) { RunTurbulentPipe(12, 8, 11, 0.15); }
@@ -238,7 +238,7 @@ KepsBed MakeKepsBed(const std::string& model) {
   po.particle_count = 200;
   po.max_settle_time_s = 0.05;
   KepsBed b;
-  b.sys = PackCylinderBed(RevolutionProfile::cylinder(0.5 * diameter, 0.0, 1.0), po);
+  b.sys = PackCylinderBed(RevolutionProfile::Cylinder(0.5 * diameter, 0.0, 1.0), po);
   SolverOptions so;
   so.density_kg_m3 = ReferenceAir::density_kg_m3;
   so.viscosity_pa_s = ReferenceAir::viscosity_pa_s;
@@ -271,10 +271,10 @@ TEST(KEpsilon, CoupledCheckpointRestartIsBitForBit) {
   EXPECT_EQ(a.sys->particles().position_m, b.sys->particles().position_m);
   // k moved away from its uniform initial value (the model is active).
   const auto& k = sa.turbulent_kinetic_energy();
-  const double kin = sa.inlet_k();
+  const double kin = sa.InletK();
   double dev = 0.0;
   for (std::size_t c = 0; c < k.size(); ++c)
-    if (sa.is_open_cell(c)) dev = std::max(dev, std::abs(k[c] / kin - 1.0));
+    if (sa.IsOpenCell(c)) dev = std::max(dev, std::abs(k[c] / kin - 1.0));
   EXPECT_GT(dev, 0.01);
   const std::string csv = (dir / "probes.csv").string();
   a.coupling->WriteProbesCsv(csv);

@@ -108,7 +108,7 @@ TEST(MinimumFluidization, PressureDropLevelsOffAtBedWeightNearErgunBalanceVeloci
   po.column_diameter_m = diameter;
   po.particle_count = 1200;
   PackingReport pr;
-  auto sys = PackCylinderBed(RevolutionProfile::cylinder(radius, 0.0, 1.0), po, &pr);
+  auto sys = PackCylinderBed(RevolutionProfile::Cylinder(radius, 0.0, 1.0), po, &pr);
   const BedVoidage bv = MeasureBedVoidage(sys->particles(), radius, 0.0);
   // Walls: 0 column, 1 floor (PackCylinderBed), 2 lid. Freeboard: the gas grid
   // reaches 4 bed heights; the DEM lid at its top keeps slugs inside.
@@ -138,15 +138,15 @@ TEST(MinimumFluidization, PressureDropLevelsOffAtBedWeightNearErgunBalanceVeloci
   double a_faces = 0.0;
   for (int j = 0; j < grid.ny(); ++j)
     for (int i = 0; i < grid.nx(); ++i) {
-      const Eigen::Vector3d fc = grid.face_centre(Axis::z, i, j, 3);
+      const Eigen::Vector3d fc = grid.FaceCentre(Axis::kZ, i, j, 3);
       if (fc.x() * fc.x() + fc.y() * fc.y() < radius * radius)
-        a_faces += grid.face_open_fraction(Axis::z, i, j, 3) * dx * dx;
+        a_faces += grid.face_open_fraction(Axis::kZ, i, j, 3) * dx * dx;
     }
   FlowSolver solver(std::move(grid), so);
   CouplingOptions co;
   co.drag_law = "gidaspow";
   co.coupling_interval = 10;
-  co.mapping.method = MappingMethod::divided;
+  co.mapping.method = MappingMethod::kDivided;
   co.drop_low_m = z_low;
   co.drop_high_m = z_high;
   CfdDemCoupling coupling(std::move(solver), *sys, co);

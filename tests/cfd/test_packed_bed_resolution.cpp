@@ -33,7 +33,7 @@ Grid BoxGrid(int nx, int nz, double dx) {
   spec.origin_m = Eigen::Vector3d(-0.5 * nx * dx, -0.5 * nx * dx, 0.0);
   // A vessel wider than the box: every cell fully open (the box sides are
   // the grid's boundary walls).
-  return Grid(spec, RevolutionProfile::cylinder(nx * dx, -1.0, nz * dx + 1.0));
+  return Grid(spec, RevolutionProfile::Cylinder(nx * dx, -1.0, nz * dx + 1.0));
 }
 
 TEST(CellSolidVolume, SpheresCutByCellPlanesMatchClosedForm) {
@@ -83,7 +83,7 @@ double ColumnDrop(const std::vector<double>& layer_eps, double U, const std::str
   FlowSolver s(BoxGrid(nx, nz, dx), so);
   const Grid& g = s.grid();
   std::vector<double> eps(g.cell_count()), beta(g.cell_count(), 0.0);
-  auto law = make_drag_law("gidaspow");
+  auto law = MakeDragLaw("gidaspow");
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < nx; ++j)
       for (int i = 0; i < nx; ++i) {
@@ -96,15 +96,15 @@ double ColumnDrop(const std::vector<double>& layer_eps, double U, const std::str
           in.fluid_density_kg_m3 = so.density_kg_m3;
           in.fluid_viscosity_pa_s = so.viscosity_pa_s;
           in.slip_speed_m_s = U / layer_eps[k];  // 1-D: interstitial = superficial / eps
-          beta[c] = law->coefficient_per_volume(in);
+          beta[c] = law->CoefficientPerVolume(in);
         }
       }
-  s.initialize_fluid_fraction(eps);
+  s.InitializeFluidFraction(eps);
   s.set_particle_drag(beta, std::vector<Eigen::Vector3d>(g.cell_count(), Eigen::Vector3d::Zero()));
-  const SteadyReport r = s.run_to_steady_state(1e-9, 20000);
+  const SteadyReport r = s.RunToSteadyState(1e-9, 20000);
   EXPECT_TRUE(r.converged);
   // sections at the centres of the first and last (plenum) layers
-  return s.pressure_drop(0.5 * dx, (nz - 0.5) * dx);
+  return s.PressureDrop(0.5 * dx, (nz - 0.5) * dx);
 }
 
 TEST(FaceDrag, SeriesRuleGivesTheLayersErgunSumAcrossVoidageSteps) {
@@ -145,7 +145,7 @@ TEST(FixedBedRepairs, NarrowColumnWithinFivePercentOfWallCorrectedErgunOnTheFine
   o.column_diameter_m = 0.0234;
   o.bed_height_m = 0.05;
   o.superficial_velocity_m_s = 0.3;
-  o.mapping = MappingMethod::kernel;
+  o.mapping = MappingMethod::kKernel;
   o.cell_size_m = 0.0044;
   o.kernel_length_m = 2.93e-3;
   o.cut_faces = "open";

@@ -36,7 +36,7 @@ Grid pipe_grid(double diameter, int n_across, double dx, int nz) {
   s.nz = nz;
   s.cell_size_m = dx;
   s.origin_m = Eigen::Vector3d(-0.5 * n_across * dx, -0.5 * n_across * dx, 0.0);
-  return Grid(s, RevolutionProfile::cylinder(0.5 * diameter, 0.0, nz * dx));
+  return Grid(s, RevolutionProfile::Cylinder(0.5 * diameter, 0.0, nz * dx));
 }
 
 TEST(PipeFlow, LaminarPoiseuilleAtRe100MatchesHagenPoiseuille) {
@@ -53,18 +53,18 @@ TEST(PipeFlow, LaminarPoiseuilleAtRe100MatchesHagenPoiseuille) {
   opt.inlet_velocity_m_s = u_mean;
   opt.cfl = 0.8;
   FlowSolver solver(pipe_grid(diameter, 13, dx, nz), opt);
-  const auto steady = solver.run_to_steady_state(1e-7, 20000);
+  const auto steady = solver.RunToSteadyState(1e-7, 20000);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_TRUE(steady.converged) << "steps " << steady.steps;
 
   // Flow rate: the inlet delivers U pi R^2 (exact open area of the bottom).
   const double q_exact = u_mean * kPi * diameter * diameter / 4;
-  const double q_mid = solver.volume_flow_rate(nz / 2);
+  const double q_mid = solver.VolumeFlowRate(nz / 2);
   EXPECT_NEAR(q_mid, q_exact, 1e-6 * q_exact);
 
   // Developed region: centreline at 9 D; pressure gradient between 6 D and 10 D.
-  const double w_centre = solver.velocity_at(Eigen::Vector3d(0, 0, 9 * diameter)).z();
-  const double dpdz = solver.pressure_drop(6 * diameter, 10 * diameter) / (4 * diameter);
+  const double w_centre = solver.VelocityAt(Eigen::Vector3d(0, 0, 9 * diameter)).z();
+  const double dpdz = solver.PressureDrop(6 * diameter, 10 * diameter) / (4 * diameter);
   const double dpdz_exact = 32 * kMu * u_mean / (diameter * diameter);
   const double err_w = w_centre / (2 * u_mean) - 1;
   const double err_p = dpdz / dpdz_exact - 1;
@@ -107,7 +107,7 @@ TEST(PorousBed, PressureDropMatchesErgun) {
   in.fluid_density_kg_m3 = kRho;
   in.fluid_viscosity_pa_s = kMu;
   in.slip_speed_m_s = u_sup / eps;  // interstitial slip
-  const double beta_bed = demcal::cfd::make_drag_law("ergun")->coefficient_per_volume(in);
+  const double beta_bed = demcal::cfd::MakeDragLaw("ergun")->CoefficientPerVolume(in);
   for (int k = k_bed0; k < k_bed1; ++k)
     for (int j = 0; j < g.ny(); ++j)
       for (int i = 0; i < g.nx(); ++i) {
@@ -116,7 +116,7 @@ TEST(PorousBed, PressureDropMatchesErgun) {
       }
   solver.set_fluid_fraction(eps_field);
   solver.set_particle_drag(beta, std::vector<Eigen::Vector3d>(g.cell_count(), Eigen::Vector3d::Zero()));
-  const auto steady = solver.run_to_steady_state(1e-8, 20000);
+  const auto steady = solver.RunToSteadyState(1e-8, 20000);
   ASSERT_TRUE(steady.converged) << "steps " << steady.steps;
 
   // Ergun (1952): dp/L = 150 mu (1-eps)^2 U/(eps^3 d^2) + 1.75 rho (1-eps) U^2/(eps^3 d).
@@ -124,9 +124,9 @@ TEST(PorousBed, PressureDropMatchesErgun) {
                        1.75 * kRho * (1 - eps) * u_sup * u_sup / (std::pow(eps, 3) * d_p);
   // Sections inside the bed, away from its entry and exit.
   const double z0 = (k_bed0 + 3) * dx, z1 = (k_bed1 - 3) * dx;
-  const double dpdz = solver.pressure_drop(z0, z1) / (z1 - z0);
+  const double dpdz = solver.PressureDrop(z0, z1) / (z1 - z0);
   // Whole bed, sections one cell outside it.
-  const double dp_bed = solver.pressure_drop((k_bed0 - 1) * dx, (k_bed1 + 1) * dx);
+  const double dp_bed = solver.PressureDrop((k_bed0 - 1) * dx, (k_bed1 + 1) * dx);
   const double err_grad = dpdz / ergun - 1;
   const double err_bed = dp_bed / (ergun * (k_bed1 - k_bed0) * dx) - 1;
   std::printf("[ measured ] porous bed eps=0.4: in-bed dp/dz / Ergun - 1 = %+.4f; whole-bed dp / (Ergun L) - 1 = %+.4f"
@@ -135,8 +135,8 @@ TEST(PorousBed, PressureDropMatchesErgun) {
   EXPECT_NEAR(err_grad, 0.0, 0.05);
   EXPECT_NEAR(err_bed, 0.0, 0.05);
   // Continuity with eps: the superficial flow is the inlet flow everywhere.
-  const double q = u_sup * g.open_area_z_faces_m2(0);
-  EXPECT_NEAR(solver.volume_flow_rate(20), q, 1e-8 * q);
+  const double q = u_sup * g.OpenAreaZFaces_m2(0);
+  EXPECT_NEAR(solver.VolumeFlowRate(20), q, 1e-8 * q);
   EXPECT_LT(steady.last.max_relative_divergence, 1e-8);
 }
 
@@ -157,7 +157,7 @@ TEST(FlowSolverOptions, InvalidOptionsNameTheField) {
   std::vector<double> bad(solver.grid().cell_count(), 1.0);
   bad[5] = 0.0;
   EXPECT_THROW(solver.set_fluid_fraction(bad), std::invalid_argument);
-  EXPECT_THROW((void)solver.step(0.0), std::invalid_argument);
+  EXPECT_THROW((void)solver.Step(0.0), std::invalid_argument);
 }
 
 }  // namespace

@@ -93,8 +93,8 @@ TEST(PressureAmg, FlowSolverGivesTheSameFieldWithEitherPressureSolver) {
     so.viscosity_pa_s = 1.8e-5;
     so.inlet_velocity_m_s = 0.5;
     so.pressure_solver = ps;
-    FlowSolver s(Grid::covering(RevolutionProfile::cylinder(0.02, 0.0, 0.12), 0.004), so);
-    for (int i = 0; i < 30; ++i) s.step(2e-4);
+    FlowSolver s(Grid::Covering(RevolutionProfile::Cylinder(0.02, 0.0, 0.12), 0.004), so);
+    for (int i = 0; i < 30; ++i) s.Step(2e-4);
     return s;
   };
   const FlowSolver a = run("ic_cg"), b = run("amg_cg");
@@ -103,8 +103,8 @@ TEST(PressureAmg, FlowSolverGivesTheSameFieldWithEitherPressureSolver) {
     pr = std::max(pr, std::abs(a.pressure()[c]));
     dp = std::max(dp, std::abs(a.pressure()[c] - b.pressure()[c]));
   }
-  const auto& wa = a.velocity(Axis::z);
-  const auto& wb = b.velocity(Axis::z);
+  const auto& wa = a.velocity(Axis::kZ);
+  const auto& wb = b.velocity(Axis::kZ);
   for (std::size_t f = 0; f < wa.size(); ++f) {
     wr = std::max(wr, std::abs(wa[f]));
     dw = std::max(dw, std::abs(wa[f] - wb[f]));

@@ -40,7 +40,7 @@ Settled SettleOne(double cg) {
   spec.nz = 20;
   spec.cell_size_m = dx;
   spec.origin_m = Eigen::Vector3d(-3.5 * dx, -3.5 * dx, 0.0);
-  Grid grid(spec, RevolutionProfile::cylinder(3.0 * dx, 0.0, spec.nz * dx));
+  Grid grid(spec, RevolutionProfile::Cylinder(3.0 * dx, 0.0, spec.nz * dx));
   SolverOptions so;
   so.density_kg_m3 = kRhoF;
   so.viscosity_pa_s = kMu;
@@ -87,10 +87,10 @@ Settled SettleOne(double cg) {
   double lo = 0.0, hi = 1.0;
   for (int it = 0; it < 200; ++it) {
     in.slip_speed_m_s = 0.5 * (lo + hi);
-    (coupling.drag_law().coefficient_per_particle(in) * in.slip_speed_m_s > net_weight ? hi : lo) = in.slip_speed_m_s;
+    (coupling.drag_law().CoefficientPerParticle(in) * in.slip_speed_m_s > net_weight ? hi : lo) = in.slip_speed_m_s;
   }
   const double w_law = 0.5 * (lo + hi);
-  const double w_std = terminal_speed_m_s(d, rho_p, kRhoF, kMu, kG);
+  const double w_std = TerminalSpeed_m_s(d, rho_p, kRhoF, kMu, kG);
   Settled r;
   r.w_sim = w_sim;
   r.w_before = w_before;
@@ -122,7 +122,7 @@ TEST(SettlingSphere, ReachesTheTerminalSpeedOfItsDragLawWithinThreePercent) {
 // at the faster speed of a real 2 d sphere. Tolerance 3 %, as test 4.
 TEST(SettlingSphere, CoarseGrainedParcelSettlesAtTheOriginalSpheresTerminalSpeed) {
   const Settled s = SettleOne(2.0);
-  const double w_big = terminal_speed_m_s(2 * ReferenceSpheres::diameter_m, ReferenceSpheres::density_kg_m3, kRhoF,
+  const double w_big = TerminalSpeed_m_s(2 * ReferenceSpheres::diameter_m, ReferenceSpheres::density_kg_m3, kRhoF,
                                           kMu, kG);
   const double err = s.w_sim / s.w_law - 1;
   std::printf("[ measured ] coarse-grained parcel (l = 2): w = %.5f m/s, original sphere's drag-law terminal %.5f m/s"
@@ -141,7 +141,7 @@ TEST(Coupling, RefusesAmbientAirInTheDemSystem) {
   SolverOptions so;
   so.density_kg_m3 = 1.2;
   so.viscosity_pa_s = 1.8e-5;
-  FlowSolver solver(Grid(spec, RevolutionProfile::cylinder(0.015, 0.0, 0.03)), so);
+  FlowSolver solver(Grid(spec, RevolutionProfile::Cylinder(0.015, 0.0, 0.03)), so);
   dem::DemConfig cfg;
   cfg.time_step_s = 1e-5;
   cfg.air.enabled = true;

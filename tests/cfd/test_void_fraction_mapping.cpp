@@ -44,14 +44,14 @@ dem::ParticleArrays random_particles_in_cylinder(double radius, double height, i
 
 TEST(VoidFractionMapping, ConservesSolidVolumeToRoundOffForAllThreeMappings) {
   const double radius = 0.015, height = 0.06, dx = 9e-3;
-  const Grid g = Grid::covering(RevolutionProfile::cylinder(radius, 0.0, height), dx, 1);
+  const Grid g = Grid::Covering(RevolutionProfile::Cylinder(radius, 0.0, height), dx, 1);
   const dem::ParticleArrays p = random_particles_in_cylinder(radius, height, 3000, 7);
-  for (MappingMethod m : {MappingMethod::divided, MappingMethod::trilinear, MappingMethod::gaussian}) {
+  for (MappingMethod m : {MappingMethod::kDivided, MappingMethod::kTrilinear, MappingMethod::kGaussian}) {
     MappingOptions o;
     o.method = m;
     VoidFractionMap map(g, all_open_inside(g), o);
     map.Build(p);
-    const double rel = std::abs(map.mapped_solid_volume_m3() - map.particle_volume_m3()) / map.particle_volume_m3();
+    const double rel = std::abs(map.MappedSolidVolume_m3() - map.particle_volume_m3()) / map.particle_volume_m3();
     std::printf("[ measured ] %s mapping: |mapped - particle volume| / particle volume = %.2e, clamped cells %d\n",
                 std::string(ToString(m)).c_str(), rel, map.clamped_cells());
     EXPECT_LT(rel, 1e-10);
@@ -70,13 +70,13 @@ TEST(VoidFractionMapping, ConservesSolidVolumeToRoundOffForAllThreeMappings) {
 TEST(VoidFractionMapping, UniformLatticeGivesItsSolidFractionInInteriorCells) {
   // Box-like domain: a wide cylinder, lattice in its core; cells of 3 d.
   const double d = 3e-3, dx = 9e-3, pitch = 4.5e-3;  // dx / pitch whole: no aliasing
-  const Grid g = Grid::covering(RevolutionProfile::cylinder(0.1, 0.0, 0.09), dx, 1);
+  const Grid g = Grid::Covering(RevolutionProfile::Cylinder(0.1, 0.0, 0.09), dx, 1);
   dem::ParticleArrays p;
   for (double x = -0.05 + 0.5 * pitch; x < 0.05; x += pitch)
     for (double y = -0.05 + 0.5 * pitch; y < 0.05; y += pitch)
       for (double z = 0.5 * pitch; z < 0.09; z += pitch) p.AddSphere(dem::Vec3(x, y, z), 0.5 * d, 1000.0, 0);
   MappingOptions mo;
-  mo.method = MappingMethod::trilinear;
+  mo.method = MappingMethod::kTrilinear;
   VoidFractionMap map(g, all_open_inside(g), mo);
   map.Build(p);
   const double solid = (std::acos(-1.0) * d * d * d / 6) / (pitch * pitch * pitch);
@@ -98,14 +98,14 @@ TEST(VoidFractionMapping, KernelConservesSolidVolumeOnCoarseAndFineCells) {
   // cells of 9 mm (> 2 d) and 1.5 mm (< d of the larger spheres); kernel
   // half-widths 4 mm (0 = default 2 d_max = 8 mm) ; reflection at the floor.
   for (const Case c : {Case{9e-3, 0.0, nan}, Case{1.5e-3, 4e-3, nan}, Case{1.5e-3, 4e-3, 0.0}, Case{3e-3, 6e-3, 0.0}}) {
-    const Grid g = Grid::covering(RevolutionProfile::cylinder(radius, 0.0, height), c.dx, 1);
+    const Grid g = Grid::Covering(RevolutionProfile::Cylinder(radius, 0.0, height), c.dx, 1);
     MappingOptions o;
-    o.method = MappingMethod::kernel;
+    o.method = MappingMethod::kKernel;
     o.kernel_length_m = c.length;
     o.kernel_reflect_below_m = c.reflect;
     VoidFractionMap map(g, all_open_inside(g), o);
     map.Build(p);
-    const double rel = std::abs(map.mapped_solid_volume_m3() - map.particle_volume_m3()) / map.particle_volume_m3();
+    const double rel = std::abs(map.MappedSolidVolume_m3() - map.particle_volume_m3()) / map.particle_volume_m3();
     std::printf("[ measured ] kernel mapping, dx %.1f mm, L %.1f mm, reflect %s: relative volume error %.2e, "
                 "stencil capacity %d, clamped cells %d\n",
                 c.dx * 1e3, map.kernel_length_m() * 1e3, std::isnan(c.reflect) ? "no" : "at z = 0", rel,
@@ -156,7 +156,7 @@ TEST(VoidFractionMapping, KernelFieldIsGridIndependentOnNestedGrids) {
   std::uniform_real_distribution<double> u(-0.015, 0.015);
   const int n = static_cast<int>(0.55 * 0.03 * 0.03 * 0.03 / (std::acos(-1.0) * d * d * d / 6));
   for (int i = 0; i < n; ++i) p.AddSphere(dem::Vec3(u(rng), u(rng), 0.03 + u(rng)), 0.5 * d, 1000.0, 0);
-  const RevolutionProfile vessel = RevolutionProfile::cylinder(0.2, -0.012, 0.072);
+  const RevolutionProfile vessel = RevolutionProfile::Cylinder(0.2, -0.012, 0.072);
   auto grid = [&](double dx) {
     GridSpec s;
     s.cell_size_m = dx;
@@ -166,7 +166,7 @@ TEST(VoidFractionMapping, KernelFieldIsGridIndependentOnNestedGrids) {
     return Grid(s, vessel);
   };
   MappingOptions o;
-  o.method = MappingMethod::kernel;
+  o.method = MappingMethod::kKernel;
   o.kernel_length_m = L;
   const Grid g6 = grid(6e-3), g3 = grid(3e-3), g2 = grid(2e-3);
   VoidFractionMap m6(g6, all_open_inside(g6), o), m3(g3, all_open_inside(g3), o), m2(g2, all_open_inside(g2), o);
@@ -196,7 +196,7 @@ TEST(VoidFractionMapping, KernelFieldIsGridIndependentOnNestedGrids) {
     for (int k = 0; k < g.nz(); ++k)
       for (int j = 0; j < g.ny(); ++j)
         for (int i = 0; i < g.nx(); ++i) {
-          const Eigen::Vector3d c = g.cell_centre(i, j, k);
+          const Eigen::Vector3d c = g.CellCentre(i, j, k);
           if ((c - Eigen::Vector3d(0, 0, 0.03)).cwiseAbs().maxCoeff() > 0.012) continue;  // the bed's core
           const double cell_solid = m.solid_volume_m3()[g.cell(i, j, k)] / g.cell_volume_m3();
           e = std::max(e, std::abs(cell_solid - SmoothedSolidFraction(p, c, L)));
@@ -216,7 +216,7 @@ TEST(VoidFractionMapping, KernelFieldIsGridIndependentOnNestedGrids) {
   // The cell-based mappings are not grid independent: trilinear's centre
   // cell moves with the cell (printed for comparison, not asserted).
   MappingOptions t;
-  t.method = MappingMethod::trilinear;
+  t.method = MappingMethod::kTrilinear;
   VoidFractionMap t6(g6, all_open_inside(g6), t);
   t6.Build(p);
   std::printf("[ measured ] for comparison, trilinear on 6 mm cells: max |cell solid fraction - kernel field| %.4f\n",
@@ -224,7 +224,7 @@ TEST(VoidFractionMapping, KernelFieldIsGridIndependentOnNestedGrids) {
 }
 
 TEST(VoidFractionMapping, RejectsParticleOutsideTheGrid) {
-  const Grid g = Grid::covering(RevolutionProfile::cylinder(0.015, 0.0, 0.03), 9e-3, 1);
+  const Grid g = Grid::Covering(RevolutionProfile::Cylinder(0.015, 0.0, 0.03), 9e-3, 1);
   dem::ParticleArrays p;
   p.AddSphere(dem::Vec3(0, 0, 0.5), 1e-3, 1000.0, 0);
   VoidFractionMap map(g, all_open_inside(g), MappingOptions{});
@@ -247,8 +247,8 @@ TEST(CouplingOptions, IntervalMustBeAPositiveInteger) {
   EXPECT_FALSE(o.IsValid(&err));
   EXPECT_NE(err.find("gidaspow"), std::string::npos) << err;
   EXPECT_THROW(ParseMappingMethod("nearest"), std::invalid_argument);
-  EXPECT_EQ(ParseMappingMethod("divided"), MappingMethod::divided);
-  EXPECT_EQ(ParseMappingMethod("kernel"), MappingMethod::kernel);
+  EXPECT_EQ(ParseMappingMethod("divided"), MappingMethod::kDivided);
+  EXPECT_EQ(ParseMappingMethod("kernel"), MappingMethod::kKernel);
   MappingOptions m;
   m.kernel_length_m = -1e-3;
   EXPECT_FALSE(m.IsValid(&err));

@@ -50,7 +50,7 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
   const auto w0 = std::chrono::steady_clock::now();
   std::vector<std::pair<double, double>> zr;
   for (std::size_t i = 0; i < geo.z_m.size(); ++i) zr.emplace_back(geo.z_m[i], geo.r_m[i]);
-  cfd::Grid grid = cfd::Grid::covering(cfd::RevolutionProfile(zr), dx, 1);
+  cfd::Grid grid = cfd::Grid::Covering(cfd::RevolutionProfile(zr), dx, 1);
   VesselGridRun run;
   run.cell_size_m = dx;
   run.nx = grid.nx(), run.ny = grid.ny(), run.nz = grid.nz();
@@ -64,7 +64,7 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
   so.pressure_tolerance = o.pressure_tolerance;
   so.cut_faces = o.cut_faces;
   cfd::FlowSolver solver(std::move(grid), so);
-  for (std::size_t c = 0; c < solver.grid().cell_count(); ++c) run.open_cells += solver.is_open_cell(c) ? 1 : 0;
+  for (std::size_t c = 0; c < solver.grid().cell_count(); ++c) run.open_cells += solver.IsOpenCell(c) ? 1 : 0;
   {
     // The narrowest z-face layer strictly inside the grid (the throat).
     const cfd::Grid& g = solver.grid();
@@ -73,28 +73,28 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
     for (int k = 1; k < g.nz(); ++k) {
       const double z = g.origin().z() + k * dx;
       if (z <= geo.z_m.front() || z >= geo.z_m.back()) continue;
-      const double r = g.vessel().radius_at(z);
+      const double r = g.vessel().RadiusAt(z);
       if (r < r_min) r_min = r, k_min = k;
     }
     if (k_min >= 0) {
       run.throat_radius_m = r_min;
-      run.throat_open_fraction = solver.open_flow_area_z_m2(k_min) / (std::numbers::pi * r_min * r_min);
+      run.throat_open_fraction = solver.OpenFlowAreaZ_m2(k_min) / (std::numbers::pi * r_min * r_min);
     }
   }
   const double z_probe = geo.z_m.front() + o.probe_height_above_inlet_m;
   const double head = o.gas_density_kg_m3 * so.gravity_m_s2.z() * (z_out - z_probe);  // < 0
-  auto inlet_pressure = [&] { return solver.section_average_pressure(z_probe) - so.outlet_pressure_pa + head; };
+  auto inlet_pressure = [&] { return solver.SectionAveragePressure(z_probe) - so.outlet_pressure_pa + head; };
   const double t_avg0 = o.simulated_time_s - o.average_time_s;
   std::vector<std::pair<double, double>> samples;  // (dt, p) in the window
-  double dt = solver.stable_time_step();
+  double dt = solver.StableTimeStep();
   double next_log = 0;
   dem::Progress progress("gci grid dx = " + Num(dx * 1e3) + " mm", o.simulated_time_s, "s simulated");
   while (solver.time_s() < o.simulated_time_s - 1e-12) {
     progress.Set(solver.time_s());
-    const double lim = solver.stable_time_step();
+    const double lim = solver.StableTimeStep();
     if (lim < dt || lim > 1.5 * dt) dt = lim;
     const double step = std::min(dt, o.simulated_time_s - solver.time_s());
-    const cfd::StepReport rep = solver.step(step);
+    const cfd::StepReport rep = solver.Step(step);
     ++run.steps;
     run.time_step_s = step;
     const double p = inlet_pressure();

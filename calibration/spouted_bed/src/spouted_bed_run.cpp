@@ -259,10 +259,10 @@ void Validate(const SpoutRunOptions& o) {
     throw OptionError("channel_closed_bins", std::to_string(o.channel_closed_bins), "must be >= 1");
   if (!(o.log_every_s > 0)) throw OptionError("log_every_s", Num(o.log_every_s), "must be > 0");
   try {
-    cfd::make_drag_law(o.drag_law);
+    cfd::MakeDragLaw(o.drag_law);
   } catch (const std::invalid_argument&) {
     std::string names;
-    for (const auto& n : cfd::drag_law_names()) names += (names.empty() ? "" : ", ") + n;
+    for (const auto& n : cfd::DragLawNames()) names += (names.empty() ? "" : ", ") + n;
     throw OptionError("drag_law", "\"" + o.drag_law + "\"", "must be one of " + names);
   }
   try {
@@ -301,7 +301,7 @@ Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const Spo
   std::vector<std::pair<double, double>> zr;
   for (std::size_t i = 0; i < g.z_m.size(); ++i) zr.emplace_back(g.z_m[i], g.r_m[i]);
   const double dx = o.cell_size_m > 0 ? o.cell_size_m : 3.0 * set.particle.diameter_m;
-  cfd::Grid grid = cfd::Grid::covering(cfd::RevolutionProfile(zr), dx, 1);
+  cfd::Grid grid = cfd::Grid::Covering(cfd::RevolutionProfile(zr), dx, 1);
   cfd::SolverOptions so;
   so.density_kg_m3 = o.gas_density_kg_m3;
   so.viscosity_pa_s = o.gas_viscosity_pa_s;
@@ -350,7 +350,7 @@ std::vector<char> PlaneInside(const cfd::Grid& g, const SpoutedBedGeometry& geo)
   std::vector<char> inside(static_cast<std::size_t>(nx) * nz, 0);
   for (int k = 0; k < nz; ++k)
     for (int i = 0; i < nx; ++i) {
-      const Eigen::Vector3d c = g.cell_centre(i, g.ny() / 2, k);
+      const Eigen::Vector3d c = g.CellCentre(i, g.ny() / 2, k);
       inside[static_cast<std::size_t>(k) * nx + i] = std::abs(c.x()) < geo.RadiusAt_m(c.z()) && c.z() > geo.bed_bottom_z_m;
     }
   return inside;
@@ -364,7 +364,7 @@ bool OpenChannelOnGrid(const cfd::Grid& g, const SpoutedBedGeometry& geo, const 
   // lowest 12 cm above the screen: a closed spout shows a dense plug there.
   double mx = 0;
   for (int k = k_bed0; k < nz; ++k) {
-    if (g.cell_centre(0, 0, k).z() > geo.bed_bottom_z_m + kAxisPlugHeight_m) break;
+    if (g.CellCentre(0, 0, k).z() > geo.bed_bottom_z_m + kAxisPlugHeight_m) break;
     mx = std::max({mx, phi[static_cast<std::size_t>(k) * nx + nx / 2 - 1], phi[static_cast<std::size_t>(k) * nx + nx / 2]});
   }
   if (axis_max) *axis_max = mx;
@@ -380,13 +380,13 @@ std::string NonFiniteGasReport(const cfd::CfdDemCoupling& cpl, long fluid_step, 
   const cfd::Grid& g = sol.grid();
   const std::vector<double>& p = sol.pressure();
   const std::vector<double>& eps = sol.fluid_fraction();
-  const std::vector<Eigen::Vector3d> u = sol.cell_velocity();
+  const std::vector<Eigen::Vector3d> u = sol.CellVelocity();
   std::string where = "no non-finite cell found (the pressure-drop sections)";
   for (std::size_t c = 0; c < p.size(); ++c)
     if (!std::isfinite(p[c]) || !std::isfinite(eps[c]) || (c < u.size() && !u[c].allFinite())) {
       const int i = static_cast<int>(c % g.nx()), j = static_cast<int>((c / g.nx()) % g.ny()),
                 k = static_cast<int>(c / (static_cast<std::size_t>(g.nx()) * g.ny()));
-      const Eigen::Vector3d x = g.cell_centre(i, j, k);
+      const Eigen::Vector3d x = g.CellCentre(i, j, k);
       where = "gas cell (" + std::to_string(i) + ", " + std::to_string(j) + ", " + std::to_string(k) + ") at (" +
               Num(x.x()) + ", " + Num(x.y()) + ", " + Num(x.z()) + ") m: pressure " + Num(p[c]) + " Pa, fluid fraction " +
               Num(eps[c]);
@@ -567,7 +567,7 @@ void SegmentRunner::LogProgress(const Model& m, double t_end, double u, double d
                 "t = %.3f s of %.3f  U = %.2f m/s  dp = %.1f Pa  [%s]  CG %.0f it/step  Courant %.2f  DEM list "
                 "rebuilt every %.1f steps  %.0f s wall, ~%.0f s left",
                 st_.time_s, t_end, u, dp, BranchName(branch), p->cg_n ? double(p->cg_its) / p->cg_n : 0.0,
-                m.coupling->solver().courant_number(dtf), builds > 0 ? double(dem_steps) / builds : 0.0, el,
+                m.coupling->solver().CourantNumber(dtf), builds > 0 ? double(dem_steps) / builds : 0.0, el,
                 rate * (t_end - st_.time_s));
   p->cg_its = p->cg_n = 0;
   p->builds0 += builds;
@@ -734,7 +734,7 @@ void WriteSpoutFiles(const ParameterSet& set, const SpoutedBedGeometry& geo, con
       if (b.phi_n == 0 || b.n == 0) continue;
       for (int k = 0; k < g.nz(); ++k)
         for (int i = 0; i < g.nx(); ++i) {
-          const Eigen::Vector3d c = g.cell_centre(i, 0, k);
+          const Eigen::Vector3d c = g.CellCentre(i, 0, k);
           if (std::abs(c.x()) > geo.RadiusAt_m(c.z()) + g.dx()) continue;
           f << BranchName(key.first) << ',' << b.u_sum / b.n << ',' << c.x() << ',' << c.z() << ','
             << b.phi_sum[static_cast<std::size_t>(k) * g.nx() + i] / b.phi_n << '\n';
@@ -1255,7 +1255,7 @@ SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& 
     if (!std::isfinite(dp)) throw std::runtime_error("spout start: pressure drop not finite at step " + std::to_string(step));
     if (step > n_dev - n_ref && step <= n_dev) {
       sum += dp, sq += dp * dp, ++n, ref_samples.push_back(dp);
-      const double c = cpl.solver().courant_number(dtf);
+      const double c = cpl.solver().CourantNumber(dtf);
       s.courant_max = std::isfinite(s.courant_max) ? std::max(s.courant_max, c) : c;
     }
     if (step >= n_dev && (step - n_dev) % n_space == 0) save(static_cast<int>((step - n_dev) / n_space));

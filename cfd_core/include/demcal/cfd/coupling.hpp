@@ -68,7 +68,7 @@ namespace demcal::cfd {
 // particle diameters: the mapping smooths over about one cell, and with
 // smaller cells single particles make eps jump between 0.3 and 1.
 // All three: weights of closed cells are dropped and the rest renormalised.
-// kernel (issue 13): a smoothing kernel of its own length L
+// kernel: a smoothing kernel of its own length L
 //   (kernel_length_m), independent of the cell: the product over the axes of
 //   the 1-D biweight K(s) = 15/(16 L) (1 - (s/L)^2)^2, |s| < L (standard
 //   deviation L/sqrt(7) per axis). A particle's weight in a cell is the
@@ -85,21 +85,21 @@ namespace demcal::cfd {
 //   reflection plane (kernel_reflect_below_m): kernel mass below it is
 //   mirrored above it (method of images: the smoothed field does not leak
 //   through a distributor plane the gas crosses but the particles do not).
-enum class MappingMethod { divided, trilinear, gaussian, kernel };
+enum class MappingMethod { kDivided, kTrilinear, kGaussian, kKernel };
 // The registry of the mappings (options.hpp style): names feed the parser,
 // the messages and the help texts.
 inline constexpr std::array<NamedOption<MappingMethod>, 4> kMappingMethods{{
-    {MappingMethod::divided, "divided", "each particle's volume to the cell of its centre"},
-    {MappingMethod::trilinear, "trilinear", "volume shared among the 8 nearest cell centres (default)"},
-    {MappingMethod::gaussian, "gaussian", "Gaussian weights over the 27 cells around the particle (gaussian_sigma_m)"},
-    {MappingMethod::kernel, "kernel", "biweight kernel of its own half-width kernel_length_m (cells may be < d)"},
+    {MappingMethod::kDivided, "divided", "each particle's volume to the cell of its centre"},
+    {MappingMethod::kTrilinear, "trilinear", "volume shared among the 8 nearest cell centres (default)"},
+    {MappingMethod::kGaussian, "gaussian", "Gaussian weights over the 27 cells around the particle (gaussian_sigma_m)"},
+    {MappingMethod::kKernel, "kernel", "biweight kernel of its own half-width kernel_length_m (cells may be < d)"},
 }};
 // "divided", "trilinear", "gaussian" or "kernel"; throws std::invalid_argument.
 MappingMethod ParseMappingMethod(std::string_view name);
 std::string_view ToString(MappingMethod m);
 
 struct MappingOptions {
-  MappingMethod method = MappingMethod::trilinear;
+  MappingMethod method = MappingMethod::kTrilinear;
   double gaussian_sigma_m = 0.0;    // 0: half a cell
   // kernel mapping: half-width L of the biweight kernel [m]; 0: 2 x the
   // largest particle diameter of the first Build.
@@ -134,7 +134,7 @@ class VoidFractionMap {
   // Cell fields (size grid.cell_count()).
   const std::vector<double>& solid_volume_m3() const { return solid_; }
   const std::vector<double>& fluid_fraction() const { return eps_; }  // clamped
-  double mapped_solid_volume_m3() const;  // sum over cells (before clamping)
+  double MappedSolidVolume_m3() const;  // sum over cells (before clamping)
   double particle_volume_m3() const { return particle_volume_; }
   int clamped_cells() const { return clamped_; }
 
@@ -169,7 +169,7 @@ class VoidFractionMap {
 // ---- Coupling ----------------------------------------------------------------
 
 struct CouplingOptions {
-  std::string drag_law = "gidaspow";  // make_drag_law names
+  std::string drag_law = "gidaspow";  // MakeDragLaw names
   int coupling_interval = 5;          // N: dt_fluid = N x dt_DEM, integer >= 1 (reference paper: 5)
   MappingOptions mapping;
   bool pressure_gradient_force = true;  // -V_p grad p (contains buoyancy); off only for tests
@@ -181,7 +181,7 @@ struct CouplingOptions {
   // "coarse grain model"; Bierwisch et al. 2009, J. Mech. Phys. Solids 57, 10).
   // The pressure-gradient force -V_parcel grad p needs no factor. 1: none.
   double coarse_grain_ratio = 1.0;
-  // How the particles' drag becomes the gas's cell drag field (issue 13).
+  // How the particles' drag becomes the gas's cell drag field.
   // "particle" (default, as before): beta_p at the particle's interpolated
   // eps_p and slip u(x_p) - v_p, u from the cell (interstitial) velocities;
   // beta_c = sum w beta_p / (kappa V). "resistance": the slip from the
@@ -196,7 +196,7 @@ struct CouplingOptions {
   // model-A balance eps grad p = beta u (solver.hpp), no coefficient. The
   // particles' own drag force is beta_p (slip) in both.
   std::string drag_evaluation = "particle";
-  // Wall-surface drag in the cut cells of a packed region (issue 13; off by
+  // Wall-surface drag in the cut cells of a packed region (off by
   // default). Carman (1937) and Mehta & Hawley (1969; journal reference
   // Ind. Eng. Chem. Process Des. Dev. 8, 280 cited from memory, not re-read)
   // add the column wall's area to the bed's specific surface, S = 6 (1-eps)/d

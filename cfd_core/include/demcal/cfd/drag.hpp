@@ -40,25 +40,25 @@ struct DragInput {
 };
 
 // Throws std::invalid_argument naming the field, its value and the rule.
-void validate(const DragInput& in);
+void Validate(const DragInput& in);
 
 // Re = eps rho d |u - v| / mu.
-double particle_reynolds(const DragInput& in);
+double ParticleReynolds(const DragInput& in);
 
 // Single-sphere standard drag curve, Schiller & Naumann (1933), VDI Z. 77:318:
 //   Cd = 24/Re (1 + 0.15 Re^0.687) for Re < 1000, Cd = 0.44 for Re >= 1000.
 // Re = rho d |u - v| / mu (no fluid fraction). Throws for Re <= 0.
-double standard_drag_coefficient(double reynolds);
+double StandardDragCoefficient(double reynolds);
 // Cd * Re of the same curve, finite at Re = 0 (= 24). Re >= 0.
-double standard_drag_coefficient_times_re(double reynolds);
+double StandardDragCoefficientTimesRe(double reynolds);
 
 // Terminal settling speed [m/s] of a single sphere in an unbounded quiescent
 // fluid under gravity g [m/s2], from the balance
 //   (rho_p - rho) V_p g = Cd(Re) (rho / 2) (pi d^2 / 4) w^2
-// with Cd from standard_drag_coefficient (Schiller-Naumann / 0.44), solved by
+// with Cd from StandardDragCoefficient (Schiller-Naumann / 0.44), solved by
 // bracketed bisection on w (the curve is continuous to 0.2 % at Re = 1000).
 // Throws if rho_p <= rho or any input is non-positive.
-double terminal_speed_m_s(double diameter_m, double particle_density_kg_m3,
+double TerminalSpeed_m_s(double diameter_m, double particle_density_kg_m3,
                           double fluid_density_kg_m3, double fluid_viscosity_pa_s,
                           double gravity_m_s2 = 9.81);
 
@@ -70,19 +70,19 @@ double terminal_speed_m_s(double diameter_m, double particle_density_kg_m3,
 //   beta_p = beta V_p / (1-eps)
 // With F_pf = beta u in a fixed bed and model A, eps dp/dz = -beta u gives
 // Ergun's pressure drop in superficial velocity U = eps u.
-double beta_p_ergun(const DragInput& in);
+double BetaPErgun(const DragInput& in);
 
 // Wen & Yu (1966), Chem. Eng. Prog. Symp. Ser. 62:100, in the form of
 // Gidaspow (1994):
 //   beta = 3/4 Cd eps (1-eps) rho |u-v| / d * eps^-2.65,
 //   Cd = 24/Re (1 + 0.15 Re^0.687) for Re < 1000, 0.44 for Re >= 1000,
 //   Re = eps rho d |u-v| / mu;   beta_p = beta V_p / (1-eps).
-double beta_p_wen_yu(const DragInput& in);
+double BetaPWenYu(const DragInput& in);
 
 // Gidaspow (1994), as used by the reference paper (Gidaspow, Bezburuah &
 // Ding 1992, Fluidization VII, pp. 75-82): Ergun for eps <= 0.8, Wen-Yu for
 // eps > 0.8 (discontinuous at 0.8, as in the original).
-double beta_p_gidaspow(const DragInput& in);
+double BetaPGidaspow(const DragInput& in);
 
 // Di Felice (1994), Int. J. Multiphase Flow 20:153 (voidage function):
 //   F_drag = Cd (rho/2) (pi d^2/4) eps^2 |u-v| (u-v) eps^-chi,
@@ -90,7 +90,7 @@ double beta_p_gidaspow(const DragInput& in);
 //   chi = 3.7 - 0.65 exp(-(1.5 - log10 Re)^2 / 2),  Re = eps rho d |u-v| / mu.
 //   beta_p = Cd (rho/2) (pi d^2/4) eps^(2-chi) |u-v|.
 // At Re -> 0, chi -> 3.7 and Cd Re -> 4.8^2 (finite beta_p).
-double beta_p_di_felice(const DragInput& in);
+double BetaPDiFelice(const DragInput& in);
 
 // Beetstra, van der Hoef & Kuipers (2007), AIChE J. 53:489, Eq. (16)
 // (monodisperse), phi = 1 - eps, Re = eps rho d |u-v| / mu:
@@ -102,7 +102,7 @@ double beta_p_di_felice(const DragInput& in);
 //                                CFDEMcoupling BeetstraDrag and OpenFOAM's
 //                                Beetstra model, K = 18 mu eps phi F / d^2).
 // At eps = 1 and Re -> 0, F = 1 (Stokes).
-double beta_p_beetstra(const DragInput& in);
+double BetaPBeetstra(const DragInput& in);
 
 // Koch & Hill (2001), Annu. Rev. Fluid Mech. 33:619 (fits of Hill, Koch &
 // Ladd 2001, J. Fluid Mech. 448:213 and 448:243), in the form used by van
@@ -118,10 +118,10 @@ double beta_p_beetstra(const DragInput& in);
 //   beta_p = 3 pi mu d eps^2 F_KH   (MFiX: beta = 18 mu eps^2 phi F_KH / d^2).
 // Defined for phi > 0 (the phi ln phi term); at phi = 0 exactly the limit
 // phi ln phi -> 0 is used (F0 = 1).
-double beta_p_koch_hill(const DragInput& in);
+double BetaPKochHill(const DragInput& in);
 
 // F = beta_p / (3 pi mu d eps).
-double dimensionless_drag(double beta_p, const DragInput& in);
+double DimensionlessDrag(double beta_p, const DragInput& in);
 
 // ---- Runtime selection --------------------------------------------------------
 
@@ -131,12 +131,12 @@ class DragLaw {
   virtual std::string_view name() const = 0;
   virtual std::string_view reference() const = 0;
   // beta_p [N s/m], F_drag = beta_p (u - v). Validates the input.
-  virtual double coefficient_per_particle(const DragInput& in) const = 0;
+  virtual double CoefficientPerParticle(const DragInput& in) const = 0;
   // F = F_drag / (3 pi mu d eps |u - v|).
-  double dimensionless(const DragInput& in) const;
+  double Dimensionless(const DragInput& in) const;
   // Two-fluid coefficient per unit volume beta = beta_p (1 - eps) / V_p
   // [N s/m4].
-  double coefficient_per_volume(const DragInput& in) const;
+  double CoefficientPerVolume(const DragInput& in) const;
 };
 
 // The registry (drag.cpp): one row per law, in the order of the name list.
@@ -149,7 +149,7 @@ const std::vector<DragLawInfo>& DragLawTable();
 // Valid names: the table's ("gidaspow", "wen_yu", "ergun", "di_felice",
 // "beetstra", "koch_hill"). Throws std::invalid_argument listing them on an
 // unknown name.
-std::unique_ptr<DragLaw> make_drag_law(std::string_view name);
-std::vector<std::string> drag_law_names();
+std::unique_ptr<DragLaw> MakeDragLaw(std::string_view name);
+std::vector<std::string> DragLawNames();
 
 }  // namespace demcal::cfd

@@ -33,18 +33,18 @@ class RevolutionProfile {
   // Points (z_m, r_m): z strictly increasing, r >= 0, at least two points.
   explicit RevolutionProfile(std::vector<std::pair<double, double>> z_r_m);
   // A straight cylinder of radius r between z0 and z1.
-  static RevolutionProfile cylinder(double radius_m, double z0_m, double z1_m);
+  static RevolutionProfile Cylinder(double radius_m, double z0_m, double z1_m);
   // CSV with header columns `z_m,r_m` (other columns ignored, `#` comment
   // lines allowed at the top). Throws std::runtime_error naming file and line.
-  static RevolutionProfile from_csv(const std::string& path);
+  static RevolutionProfile FromCsv(const std::string& path);
 
-  double radius_at(double z_m) const;
+  double RadiusAt(double z_m) const;
   double z_min_m() const { return z_.front(); }
   double z_max_m() const { return z_.back(); }
-  double max_radius_m() const;
+  double MaxRadius_m() const;
   // Profile vertex heights strictly inside (z0, z1).
-  std::vector<double> vertices_between(double z0_m, double z1_m) const;
-  bool contains(const Eigen::Vector3d& p) const;
+  std::vector<double> VerticesBetween(double z0_m, double z1_m) const;
+  bool Contains(const Eigen::Vector3d& p) const;
   // The profile points (z strictly increasing, r >= 0).
   const std::vector<double>& z_points_m() const { return z_; }
   const std::vector<double>& r_points_m() const { return r_; }
@@ -62,14 +62,14 @@ struct GridSpec {
   Eigen::Vector3d origin_m = Eigen::Vector3d::Zero();
 };
 
-enum class Axis { x = 0, y = 1, z = 2 };
+enum class Axis { kX = 0, kY = 1, kZ = 2 };
 
 class Grid {
  public:
   Grid(const GridSpec& spec, RevolutionProfile vessel);
   // Grid whose x-y extent covers the largest radius plus `margin_cells` and
   // whose z extent is the profile's [z_min, z_max] rounded up to whole cells.
-  static Grid covering(RevolutionProfile vessel, double cell_size_m, int margin_cells = 1);
+  static Grid Covering(RevolutionProfile vessel, double cell_size_m, int margin_cells = 1);
 
   int nx() const { return spec_.nx; }
   int ny() const { return spec_.ny; }
@@ -83,21 +83,21 @@ class Grid {
   std::size_t cell(int i, int j, int k) const {
     return static_cast<std::size_t>(i) + static_cast<std::size_t>(spec_.nx) * (j + static_cast<std::size_t>(spec_.ny) * k);
   }
-  Eigen::Vector3d cell_centre(int i, int j, int k) const;
+  Eigen::Vector3d CellCentre(int i, int j, int k) const;
   // Number of faces normal to `a` and the face index of face (i, j, k), the
   // face on the low side of cell (i, j, k) (index along `a` runs to n_a).
-  std::size_t face_count(Axis a) const;
+  std::size_t FaceCount(Axis a) const;
   // Inline: the solver's face loops call it several times per face.
   std::size_t face(Axis a, int i, int j, int k) const {
     const std::size_t nx = spec_.nx, ny = spec_.ny;
     switch (a) {
-      case Axis::x: return i + (nx + 1) * (j + ny * static_cast<std::size_t>(k));
-      case Axis::y: return i + nx * (j + (ny + 1) * static_cast<std::size_t>(k));
-      case Axis::z: break;
+      case Axis::kX: return i + (nx + 1) * (j + ny * static_cast<std::size_t>(k));
+      case Axis::kY: return i + nx * (j + (ny + 1) * static_cast<std::size_t>(k));
+      case Axis::kZ: break;
     }
     return i + nx * (j + ny * static_cast<std::size_t>(k));
   }
-  Eigen::Vector3d face_centre(Axis a, int i, int j, int k) const;
+  Eigen::Vector3d FaceCentre(Axis a, int i, int j, int k) const;
 
   const std::vector<double>& cell_open_fraction() const { return kappa_; }
   const std::vector<double>& face_open_fraction(Axis a) const { return aperture_[static_cast<int>(a)]; }
@@ -108,12 +108,12 @@ class Grid {
 
   // Sum of open area [m2] of the z-faces of layer k (k = 0: bottom boundary,
   // k = nz: top boundary).
-  double open_area_z_faces_m2(int k) const;
+  double OpenAreaZFaces_m2(int k) const;
   // Sum of cell open volumes [m3].
-  double open_volume_m3() const;
+  double OpenVolume_m3() const;
 
  private:
-  void compute_open_fractions();
+  void ComputeOpenFractions();
 
   GridSpec spec_;
   RevolutionProfile vessel_;
@@ -123,9 +123,9 @@ class Grid {
 
 // Exact area of the intersection of the disc of radius r (centre 0,0) with
 // the rectangle [x0, x1] x [y0, y1].
-double disc_rectangle_area(double r, double x0, double x1, double y0, double y1);
+double DiscRectangleArea(double r, double x0, double x1, double y0, double y1);
 // Length of the intersection of the chord of the disc at abscissa x with the
 // interval [y0, y1].
-double disc_chord_overlap(double r, double x, double y0, double y1);
+double DiscChordOverlap(double r, double x, double y0, double y1);
 
 }  // namespace demcal::cfd

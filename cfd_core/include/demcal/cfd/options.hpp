@@ -44,8 +44,8 @@ inline constexpr std::array<NamedOption<CutFacesKind>, 2> kCutFaces{{
     {CutFacesKind::kClosed, "closed", "a face whose centre lies outside the vessel is closed (default)"},
 }};
 
-// Drag of a face between two cells (SolverOptions::face_drag; issue 13,
-// docs/cfd.md "Session 7").
+// Drag of a face between two cells (SolverOptions::face_drag;
+// docs/cfd.md).
 enum class FaceDragKind { kMean, kSeries };
 inline constexpr std::array<NamedOption<FaceDragKind>, 2> kFaceDrag{{
     {FaceDragKind::kMean, "mean", "the mean of the two cells' drag coefficients (default)"},

@@ -82,7 +82,7 @@ struct BedVoidage {
 BedVoidage MeasureBedVoidage(const dem::ParticleArrays& particles, double column_radius_m, double floor_height_m);
 
 // Exact solid volume of the particles in every cell of `grid` [m3]
-// (issue 13: the packing's true local voidage, against which a mapping is
+// (the packing's true local voidage, against which a mapping is
 // judged): a sphere's volume in a cell is the integral over z of the area of
 // its cross-section disc cut by the cell's x-y square (closed form,
 // disc_rectangle_area), by 12-point Gauss-Legendre quadrature in z on each
@@ -133,14 +133,14 @@ struct FixedBedOptions {
   double gas_density_kg_m3 = ReferenceAir::density_kg_m3;
   double gas_viscosity_pa_s = ReferenceAir::viscosity_pa_s;
   std::string drag_law = "gidaspow";
-  MappingMethod mapping = MappingMethod::trilinear;
+  MappingMethod mapping = MappingMethod::kTrilinear;
   std::string turbulence_model = "laminar";  // SolverOptions::turbulence_model: laminar | k_epsilon
   double cell_size_m = 0.0;              // 0: 3 particle diameters; must be >= 3 d (kernel mapping: >= d / 2)
   // kernel mapping only: half-width of the smoothing kernel [m] (0: 2 d);
   // the kernel is reflected at the bed's floor.
   double kernel_length_m = 0.0;
-  std::string cut_faces = "closed";      // SolverOptions::cut_faces: closed (default) | open (issue 13)
-  std::string face_drag = "mean";        // SolverOptions::face_drag: mean (default) | series (issue 13)
+  std::string cut_faces = "closed";      // SolverOptions::cut_faces: closed (default) | open
+  std::string face_drag = "mean";        // SolverOptions::face_drag: mean (default) | series
   std::string drag_evaluation = "particle";  // CouplingOptions::drag_evaluation: particle (default) | resistance
   bool wall_drag = false;                    // CouplingOptions::wall_drag (Carman / Mehta & Hawley wall surface)
   std::uint32_t seed = 2026;

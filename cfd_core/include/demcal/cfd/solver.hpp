@@ -20,7 +20,7 @@
 // with open fraction below `min_open_fraction` are solid. A face carries
 // velocity only if both cells are open and, with `cut_faces = "closed"` (the
 // default), its centre lies inside the vessel; with `cut_faces = "open"`
-// (issue 13) every face of aperture >= `min_open_fraction` passes the volume
+// every face of aperture >= `min_open_fraction` passes the volume
 // flux eps_f a_f dx^2 u_f through its open part, u_f the mean velocity over
 // that part (the FAVOR porosity method, Hirt & Sicilian 1985).
 // Time stepping: Chorin projection. The predictor treats convection (first
@@ -99,14 +99,14 @@ struct SolverOptions {
   double min_open_fraction = 1e-3;  // cells (and, cut_faces = "open", faces) below are solid
   // Cut faces (faces the vessel wall crosses): "closed" (default, the method
   // so far: a face whose centre lies outside the vessel is closed) or "open"
-  // (issue 13: every face of aperture >= min_open_fraction between two open
+  // (every face of aperture >= min_open_fraction between two open
   // cells carries its open area's flux, FAVOR-style). "open" is not the
   // default yet: in a packed bed it opens the near-wall cut cells, whose
   // voidage is the loose wall layer's, as a bypass with no wall friction
   // (the fixed bed's drop falls 25-31 % below Ergun; docs/cfd.md).
   std::string cut_faces = "closed";
   // Drag coefficient on a velocity face between two cells of different
-  // fluid fraction (issue 13). "mean" (default, as before): beta_f =
+  // fluid fraction. "mean" (default, as before): beta_f =
   // (beta_l + beta_r)/2 with eps_f = (eps_l + eps_r)/2. "series": beta_f =
   // eps_f^2 (beta_l/eps_l^2 + beta_r/eps_r^2)/2, so that the steady face
   // balance eps_f dp/dx = beta_f u_f with the face's superficial velocity U =
@@ -136,7 +136,7 @@ struct SolverOptions {
   double inlet_turbulence_length_m = 0.0;
   // mu_t is clipped to this multiple of mu (robustness; counted in StepReport).
   double max_eddy_viscosity_ratio = 1e5;
-  bool k_epsilon() const { return FindOption(kTurbulenceModels, turbulence_model) == TurbulenceKind::kKEpsilon; }
+  bool IsKEpsilon() const { return FindOption(kTurbulenceModels, turbulence_model) == TurbulenceKind::kKEpsilon; }
   // Empty when valid; otherwise a message naming field, value and rule.
   bool IsValid(std::string* error) const;
 };
@@ -202,7 +202,7 @@ class FlowSolver {
   void set_fluid_fraction(std::vector<double> eps);
   // The same, as the initial field: no d(eps)/dt in the next continuity
   // equation (the first mapping of a bed is not a change in time).
-  void initialize_fluid_fraction(std::vector<double> eps);
+  void InitializeFluidFraction(std::vector<double> eps);
   // beta [N s/m4] >= 0 (sum of beta_p in the cell / cell volume) and the mean
   // particle velocity v_p [m/s] of each cell.
   void set_particle_drag(std::vector<double> beta_n_s_m4, std::vector<Eigen::Vector3d> particle_velocity_m_s);
@@ -218,71 +218,71 @@ class FlowSolver {
   // Largest time step allowed by the CFL and viscous limits (and max_time_step_s).
   // Courant number dt (max|u| + max|v| + max|w|) / dx of the current
   // velocity (the speed stable_time_step limits).
-  double courant_number(double dt_s) const;
-  double stable_time_step() const;
+  double CourantNumber(double dt_s) const;
+  double StableTimeStep() const;
   // One projection step of size dt_s.
-  StepReport step(double dt_s);
-  // Steps at a fixed dt (stable_time_step() at the start, if dt_s <= 0)
+  StepReport Step(double dt_s);
+  // Steps at a fixed dt (StableTimeStep() at the start, if dt_s <= 0)
   // until max|u^{n+1}-u^n| <= tolerance * max|u| or max_steps.
-  SteadyReport run_to_steady_state(double tolerance, int max_steps, double dt_s = 0.0);
+  SteadyReport RunToSteadyState(double tolerance, int max_steps, double dt_s = 0.0);
 
   // Fields. Face velocity arrays use the Grid's face layout.
   const std::vector<double>& velocity(Axis a) const { return vel_[static_cast<int>(a)]; }
   const std::vector<double>& pressure() const { return p_; }
   double time_s() const { return time_; }
   // Trilinear interpolation of the staggered velocity at a point [m/s].
-  Eigen::Vector3d velocity_at(const Eigen::Vector3d& point_m) const;
+  Eigen::Vector3d VelocityAt(const Eigen::Vector3d& point_m) const;
   // Cell-centred pressure gradient [Pa/m]: per axis, the mean of the
   // gradients on the cell's two faces along that axis that carry velocity
   // (interior: (p_hi - p_lo)/dx; outlet: to the fixed outlet pressure at
   // dx/2); one face if only one does; 0 if none. Closed cells: 0.
-  std::vector<Eigen::Vector3d> cell_pressure_gradient() const;
+  std::vector<Eigen::Vector3d> CellPressureGradient() const;
   // Cell-centred velocity [m/s]: mean of the two face values per axis
   // (blocked faces count as 0, the no-slip value).
-  std::vector<Eigen::Vector3d> cell_velocity() const;
+  std::vector<Eigen::Vector3d> CellVelocity() const;
   // Cell-centred superficial velocity [m/s]: per axis the mean of the two
   // faces' eps_f u_f (blocked faces 0). Divided by the cell's eps it is the
   // interstitial velocity that keeps the volume flux: at a bed's end cell
-  // (eps 0.4 over a plenum of 1.0) cell_velocity() gives 0.78 of it.
-  std::vector<Eigen::Vector3d> cell_superficial_velocity() const;
+  // (eps 0.4 over a plenum of 1.0) CellVelocity() gives 0.78 of it.
+  std::vector<Eigen::Vector3d> CellSuperficialVelocity() const;
   // Turbulence. "laminar" or "k_epsilon".
   const std::string& turbulence_model() const { return opt_.turbulence_model; }
   // Cell-centred k [m2/s2], e [m2/s3] and mu_t [Pa s] (empty when laminar).
   const std::vector<double>& turbulent_kinetic_energy() const { return k_; }
   const std::vector<double>& dissipation_rate() const { return ep_; }
-  std::vector<double> eddy_viscosity() const;
+  std::vector<double> EddyViscosity() const;
   // Sets k and e (k_epsilon only; sizes = cell count, values > 0; throws
   // std::invalid_argument otherwise).
   void set_turbulence(std::vector<double> k_m2_s2, std::vector<double> epsilon_m2_s3);
   // Inlet k and e from the current inlet velocity and the options.
-  double inlet_k() const;
-  double inlet_epsilon() const;
+  double InletK() const;
+  double InletEpsilon() const;
   // Whether open cell c is treated as a wall cell by the wall functions.
-  bool is_wall_cell(std::size_t c) const { return !wall_y_.empty() && wall_y_[c] > 0.0; }
-  // Checkpoint / restart: the full dynamic state; restore() checks sizes.
-  FlowState state() const;
-  void restore(const FlowState& s);
+  bool IsWallCell(std::size_t c) const { return !wall_y_.empty() && wall_y_[c] > 0.0; }
+  // Checkpoint / restart: the full dynamic state; Restore() checks sizes.
+  FlowState State() const;
+  void Restore(const FlowState& s);
 
   // Whether cell c is an open (pressure) cell.
-  bool is_open_cell(std::size_t c) const { return cell_unknown_[c] >= 0; }
+  bool IsOpenCell(std::size_t c) const { return cell_unknown_[c] >= 0; }
 
   // Open-area-weighted mean pressure on the horizontal section at height z
   // [Pa] (linear between cell-centre layers).
-  double section_average_pressure(double z_m) const;
+  double SectionAveragePressure(double z_m) const;
   // p(z_low) - p(z_high) [Pa].
-  double pressure_drop(double z_low_m, double z_high_m) const;
+  double PressureDrop(double z_low_m, double z_high_m) const;
   // Volume flow of the gas through z-face layer k: sum eps a dx^2 w [m3/s].
-  double volume_flow_rate(int k_face) const;
+  double VolumeFlowRate(int k_face) const;
   // Open flow area [m2] of z-face layer k_face: sum of a_f dx^2 over the
   // faces that carry flow (all cut faces with cut_faces = "open").
-  double open_flow_area_z_m2(int k_face) const;
+  double OpenFlowAreaZ_m2(int k_face) const;
   // Divergence measures of the current velocity (see StepReport).
-  std::pair<double, double> divergence() const;
+  std::pair<double, double> Divergence() const;
 
  private:
   template <class Term>
-  double sum_over_open_z_faces(int kf, Term term) const;  // solver.cpp
-  enum class FaceType : unsigned char { blocked, interior, inlet, outlet };
+  double SumOverOpenZFaces(int kf, Term term) const;  // solver.cpp
+  enum class FaceType : unsigned char { kBlocked, kInterior, kInlet, kOutlet };
   struct Neighbour {
     long long face = -1;  // same-axis face index; -1 wall (value 0), -2 zero gradient
     double h = 0.0;       // distance to neighbour node or wall [m]
@@ -292,30 +292,37 @@ class FlowSolver {
 
   // Laminar viscous link of the momentum stencil: the neighbour face (or
   // -1 wall / -2 zero gradient) and the link's distance product
-  // (h_minus + h_plus) * h_link, precomputed from nb_ in classify().
+  // (h_minus + h_plus) * h_link, precomputed from nb_ in Classify().
   struct Link {
     double distance_product_m2 = 0.0;
     int face = -1;
   };
 
-  void classify();
-  double courant_speed_m_s() const;  // max|u| + max|v| + max|w| (at least the inlet's)
+  void Classify();
+  double CourantSpeed_m_s() const;  // max|u| + max|v| + max|w| (at least the inlet's)
   // face_eps of every face into face_eps_ (once per step, before the loops
   // that read it: the predictor, the matrix and the divergence).
-  void refresh_face_eps();
+  void RefreshFaceEps();
   // A and the AMG / IC preconditioner from the projection coefficients
   // K_f = eps_f / diag_f that the predictor leaves in Impl::k_face.
-  void assemble_pressure_matrix(double dt);
-  double face_eps(Axis a, std::size_t f, int i, int j, int k) const;
-  void setup_turbulence();
-  void update_eddy_viscosity(StepReport* rep);
-  void advance_turbulence(double dt);
+  void AssemblePressureMatrix(double dt);
+  // The three stages of Step() (solver.cpp): the momentum predictor u*,
+  // the pressure equation, the projection u = u* - K_f grad p.
+  void Predict(double dt, bool new_matrix, std::array<std::vector<double>, 3>& star) const;
+  void SolvePressure(const std::array<std::vector<double>, 3>& star, double dt_eps, std::vector<double>& div,
+                     std::vector<double>& abs_sum, StepReport* rep);
+  void Project(const std::array<std::vector<double>, 3>& star, double dt_eps, std::vector<double>& div,
+               std::vector<double>& abs_sum, StepReport* rep);
+  double FaceEps(Axis a, std::size_t f, int i, int j, int k) const;
+  void SetupTurbulence();
+  void UpdateEddyViscosity(StepReport* rep);
+  void AdvanceTurbulence(double dt);
   // Viscosity on the stencil link from face f (axis a) to neighbour n along
   // axis d (k-epsilon only).
-  double link_viscosity(int a, std::size_t f, int d, const Neighbour& n) const;
+  double LinkViscosity(int a, std::size_t f, int d, const Neighbour& n) const;
   // With feps (face_eps of every face, as refresh_face_eps) the face
   // values are read, not recomputed.
-  void divergence_of(const std::array<std::vector<double>, 3>& vel, double dt, std::vector<double>& div,
+  void DivergenceOf(const std::array<std::vector<double>, 3>& vel, double dt, std::vector<double>& div,
                      std::vector<double>& abs_sum, const std::array<std::vector<double>, 3>* feps = nullptr) const;
 
   Grid grid_;
@@ -324,7 +331,7 @@ class FlowSolver {
   std::array<std::vector<FaceType>, 3> type_;
   std::array<std::vector<std::array<Neighbour, 6>>, 3> nb_;
   std::array<std::vector<std::array<Link, 6>>, 3> link_;
-  std::array<std::vector<double>, 3> face_eps_;  // see refresh_face_eps
+  std::array<std::vector<double>, 3> face_eps_;  // see RefreshFaceEps
   bool face_eps_stale_ = true;                   // eps_ changed since face_eps_ was filled
   std::vector<double> p_;
   std::vector<double> eps_, eps_old_;
