@@ -165,7 +165,10 @@ FlowSolver::FlowSolver(Grid grid, SolverOptions options)
   if (keps_) SetupTurbulence();
 }
 
-void FlowSolver::Classify() {
+// Face types (blocked, interior, inlet, outlet) from the open cells and the
+// cut-face rule; open cells left with no flow face are closed and the types
+// recomputed (at most 4 passes). Returns the open-cell mask.
+std::vector<char> FlowSolver::ClassifyFaces() {
   const Grid& g = grid_;
   const int nx = g.nx(), ny = g.ny(), nz = g.nz();
   const auto& kappa = g.cell_open_fraction();
@@ -229,12 +232,23 @@ void FlowSolver::Classify() {
     if (!changed) break;
   }
 
+  return open;
+}
+
+// Numbers the open cells: the pressure unknowns.
+void FlowSolver::NumberUnknowns(const std::vector<char>& open) {
+  const Grid& g = grid_;
   cell_unknown_.assign(g.cell_count(), -1);
   n_unknowns_ = 0;
   for (std::size_t c = 0; c < open.size(); ++c)
     if (open[c]) cell_unknown_[c] = static_cast<long long>(n_unknowns_++);
   if (n_unknowns_ == 0) throw std::invalid_argument("flow solver: grid has no open cell inside the vessel");
 
+}
+
+void FlowSolver::SetUpInlet() {
+  const Grid& g = grid_;
+  const int nx = g.nx(), ny = g.ny(), nz = g.nz();
   // Inlet: uniform axial velocity carrying inlet_velocity x open bottom area.
   double admitted = 0.0, outlet_area = 0.0;
   for (int j = 0; j < ny; ++j)
@@ -256,6 +270,12 @@ void FlowSolver::Classify() {
       if (type_[2][fb] == FaceType::kInlet) vel_[2][fb] = inlet_face_velocity_;
     }
 
+}
+
+// Neighbour stencils of every interior face and the laminar links.
+void FlowSolver::BuildStencils() {
+  const Grid& g = grid_;
+  const int nx = g.nx(), ny = g.ny(), nz = g.nz();
   // Neighbour stencils of every interior face: same-axis face or wall distance.
   const double h = g.dx();
   for (int a = 0; a < 3; ++a) {
@@ -325,6 +345,11 @@ void FlowSolver::Classify() {
           }
         }
   }
+  BuildLinks();
+}
+
+void FlowSolver::BuildLinks() {
+  const double h = grid_.dx();
   // The laminar links: the same distances as the stencil loops use.
   for (int a = 0; a < 3; ++a) {
     link_[a].assign(nb_[a].size(), {});
@@ -339,6 +364,13 @@ void FlowSolver::Classify() {
         }
       }
   }
+}
+
+void FlowSolver::Classify() {
+  const std::vector<char> open = ClassifyFaces();
+  NumberUnknowns(open);
+  SetUpInlet();
+  BuildStencils();
   matrix_dirty_ = true;
 }
 

@@ -298,7 +298,13 @@ class FlowSolver {
     int face = -1;
   };
 
+  // Classify(): ClassifyFaces, NumberUnknowns, SetUpInlet, BuildStencils.
   void Classify();
+  std::vector<char> ClassifyFaces();
+  void NumberUnknowns(const std::vector<char>& open);
+  void SetUpInlet();
+  void BuildStencils();
+  void BuildLinks();  // link_ from nb_
   double CourantSpeed_m_s() const;  // max|u| + max|v| + max|w| (at least the inlet's)
   // face_eps of every face into face_eps_ (once per step, before the loops
   // that read it: the predictor, the matrix and the divergence).
