@@ -31,7 +31,7 @@ std::string OptionChoices(const std::array<cfd::NamedOption<Kind>, N>& table, st
 }
 
 inline std::string DragLawChoices(std::string_view default_name) {
-  return ChoiceList(cfd::drag_law_names(), default_name);
+  return ChoiceList(cfd::DragLawNames(), default_name);
 }
 
 }  // namespace demcal::app
