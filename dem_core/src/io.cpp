@@ -101,6 +101,17 @@ std::vector<T> ReadArray(hid_t loc, const std::string& name, hsize_t cols, hid_t
     throw SimulationError("checkpoint: dataset '" + name + "' is not stored as " +
                           (std::is_floating_point_v<T> ? "doubles" : "64-bit integers"));
   std::vector<T> v(DatasetSize(set, name, cols));
+  // The writer stores every dataset contiguous and whole: a damaged header
+  // whose data lie (partly) outside the file made libhdf5 1.10.8 crash in
+  // H5Dread (SEGV in H5D__contig_read, fuzz_dem_checkpoint); check first.
+  if (!v.empty()) {
+    H5Handle plist(H5Dget_create_plist(set), H5Pclose);
+    const haddr_t at = H5Dget_offset(set);
+    const hsize_t stored = H5Dget_storage_size(set);
+    if (plist < 0 || H5Pget_layout(plist) != H5D_CONTIGUOUS || at == HADDR_UNDEF ||
+        stored != v.size() * H5Tget_size(type) || at > FileSizeOf(set) || stored > FileSizeOf(set) - at)
+      throw SimulationError("checkpoint: dataset '" + name + "' is not stored whole inside the file");
+  }
   if (!v.empty() && H5Dread(set, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
     throw SimulationError("checkpoint: read " + name + " failed");
   if constexpr (std::is_floating_point_v<T>) {
