@@ -67,7 +67,7 @@ calib::LiggghtsExportResult ExportMatching(const ExportArgs& a, const calib::Par
 int RunExport(const Common& common, const ExportArgs& a) {
   using namespace demcal::calib;
   if (a.target != "liggghts")
-    throw InputError("command line", 0, InputError::FieldKind::key, "target", "\"" + a.target + "\"",
+    throw InputError("command line", 0, InputError::FieldKind::kKey, "target", "\"" + a.target + "\"",
                      "must be liggghts (the only export target)");
   LiggghtsExportOptions o;
   o.which = ParseLiggghtsCase(a.which);
@@ -78,10 +78,10 @@ int RunExport(const Common& common, const ExportArgs& a) {
   const ParameterSet set = LoadParameterSet(a.params);
   CheckLiggghtsCompatible(set, o.which);  // refuse before reading data
   Dataset d;
-  if (o.which != LiggghtsCase::spouted_bed_fill) {
+  if (o.which != LiggghtsCase::kSpoutedBedFill) {
     if (a.data.empty())
-      throw InputError("command line", 0, InputError::FieldKind::key, "--data", "", "required for --case " + a.which);
-    d = LoadDataset(o.which == LiggghtsCase::free_fall ? BenchTest::free_fall : BenchTest::launch_ramp, a.data);
+      throw InputError("command line", 0, InputError::FieldKind::kKey, "--data", "", "required for --case " + a.which);
+    d = LoadDataset(o.which == LiggghtsCase::kFreeFall ? BenchTest::kFreeFall : BenchTest::kLaunchRamp, a.data);
     o.dataset = &d;
   }
   nlohmann::json match_json = nullptr;

@@ -39,7 +39,7 @@ calib::FillOptions MakeFillOptions(const FillArgs& a) {
   if (a.time_step_s > 0) o.time_step_s = a.time_step_s;
   if (a.seed_given) {
     if (a.seed < 0 || a.seed > kMaxFillSeed)
-      throw InputError("command line", 0, InputError::FieldKind::key, "--seed", std::to_string(a.seed),
+      throw InputError("command line", 0, InputError::FieldKind::kKey, "--seed", std::to_string(a.seed),
                        "must be an integer in [0, 4294967295]");
     o.seed = static_cast<unsigned>(a.seed);
   }

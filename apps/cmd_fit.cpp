@@ -183,7 +183,7 @@ nlohmann::json RowJson(const calib::Dataset& d, const calib::FitResult& r, std::
                       {"predicted", Num(r.predicted[i])},
                       {"residual", Num(r.residual[i])},
                       {"standardized_residual", Num(r.standardized_residual[i])}};
-  if (d.test == calib::BenchTest::free_fall && d.bounce_train) {
+  if (d.test == calib::BenchTest::kFreeFall && d.bounce_train) {
     j["bounce"] = d.free_fall[i].bounce;
     j["trial"] = d.free_fall[i].trial.value_or(0);
   }

@@ -44,7 +44,7 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
       try {
         o->mapping = cfd::ParseMappingMethod(*mapping);
       } catch (const std::invalid_argument& e) {
-        throw InputError("fixed-bed", 0, InputError::FieldKind::none, "--mapping", "\"" + *mapping + "\"", e.what());
+        throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, "--mapping", "\"" + *mapping + "\"", e.what());
       }
       std::string err;
       if (!o->IsValid(&err)) throw InputError::File("fixed-bed", 0, err);

@@ -33,7 +33,7 @@ namespace demcal::app {
 namespace {
 
 InputError BadOption(const std::string& option, const std::string& value, const std::string& rule) {
-  return InputError("command line", 0, InputError::FieldKind::key, option, value, rule);
+  return InputError("command line", 0, InputError::FieldKind::kKey, option, value, rule);
 }
 
 std::vector<std::string> SplitList(const std::string& s) {

@@ -52,7 +52,7 @@ std::string HoldsPlotScript() {
 }
 
 InputError HoldsOption(const std::string& option, const std::string& value, const std::string& rule) {
-  return InputError("command line", 0, InputError::FieldKind::key, option, value, rule);
+  return InputError("command line", 0, InputError::FieldKind::kKey, option, value, rule);
 }
 
 struct HoldsArgs {
@@ -452,10 +452,10 @@ void AddRunOptions(CLI::App* sub, SpoutArgs* a) {
 constexpr double kHoldsBracketLow_m_s = 8.0, kHoldsBracketHigh_m_s = 19.0;
 
 calib::SpoutProtocol ParseProtocol(const std::string& text) {
-  if (text == "ramp") return calib::SpoutProtocol::ramp;
-  if (text == "falling") return calib::SpoutProtocol::falling;
-  if (text == "points") return calib::SpoutProtocol::points;
-  throw InputError("command line", 0, InputError::FieldKind::key, "--protocol", text,
+  if (text == "ramp") return calib::SpoutProtocol::kRamp;
+  if (text == "falling") return calib::SpoutProtocol::kFalling;
+  if (text == "points") return calib::SpoutProtocol::kPoints;
+  throw InputError("command line", 0, InputError::FieldKind::kKey, "--protocol", text,
                    "must be ramp, falling, points or holds");
 }
 
@@ -476,10 +476,10 @@ calib::SpoutRunOptions MakeSpoutOptions(const SpoutArgs& a) {
   } else if (!a.protocol.empty()) {
     o.protocol = ParseProtocol(a.protocol);
   } else if (!a.quick) {
-    o.protocol = calib::SpoutProtocol::ramp;
+    o.protocol = calib::SpoutProtocol::kRamp;
   }
   if (!a.velocities.empty()) o.velocities_m_s = a.velocities;
-  if (o.protocol == calib::SpoutProtocol::points && o.velocities_m_s.empty()) o.velocities_m_s = {10, 12, 14, 16, 18};
+  if (o.protocol == calib::SpoutProtocol::kPoints && o.velocities_m_s.empty()) o.velocities_m_s = {10, 12, 14, 16, 18};
   Override(a.u_low, a.u_low > 0, &o.u_low_m_s);
   Override(a.u_high, a.u_high > 0, &o.u_high_m_s);
   Override(a.rate, a.rate > 0, &o.ramp_rate_m_s2);

@@ -64,9 +64,9 @@ std::map<std::string, double> ParseEffectParams(const std::vector<std::string>& 
 }
 
 std::vector<calib::Pair> ParsePairChoice(const std::string& text) {
-  if (text == "pp") return {calib::Pair::pp};
-  if (text == "pw") return {calib::Pair::pw};
-  if (text == "both") return {calib::Pair::pp, calib::Pair::pw};
+  if (text == "pp") return {calib::Pair::kPp};
+  if (text == "pw") return {calib::Pair::kPw};
+  if (text == "both") return {calib::Pair::kPp, calib::Pair::kPw};
   throw InputError::Key("", 0, "pair", "\"" + text + "\"", "must be pp, pw or both");
 }
 
@@ -119,7 +119,7 @@ int RunSynth(const Common& common, const SynthArgs& a) {
   std::cerr << "demcal synth: wrote " << d.RowCount() << " rows of " << ToString(test) << " to " << path << "\n";
   nlohmann::json truth_j;
   for (Pair p : o.pairs) {
-    const PairCoefficients& c = p == Pair::pp ? truth.pp : truth.pw;
+    const PairCoefficients& c = p == Pair::kPp ? truth.pp : truth.pw;
     truth_j[std::string(ToString(p))] = {{"restitution", c.restitution},
                                          {"static_friction", c.static_friction},
                                          {"rolling_friction", c.rolling_friction}};

@@ -15,7 +15,7 @@ nlohmann::json RowInputs(const calib::Dataset& d, std::size_t i) {
   nlohmann::json j;
   j["pair"] = std::string(ToString(RowPair(d, i)));
   switch (d.test) {
-    case BenchTest::free_fall:
+    case BenchTest::kFreeFall:
       if (d.bounce_train) {
         const auto& r = d.free_fall[i];
         j["bounce"] = r.bounce;
@@ -27,12 +27,12 @@ nlohmann::json RowInputs(const calib::Dataset& d, std::size_t i) {
         j["drop_height_m"] = d.free_fall[i].drop_height_m;
       }
       break;
-    case BenchTest::inclined_plane:
+    case BenchTest::kInclinedPlane:
       j["body_spheres"] = d.inclined_plane[i].body_spheres;
       j["added_mass_kg"] = d.inclined_plane[i].added_mass_kg;
       j["tilt_rate_deg_per_s"] = d.inclined_plane[i].tilt_rate_deg_per_s;
       break;
-    case BenchTest::launch_ramp:
+    case BenchTest::kLaunchRamp:
       j["ramp_angle_deg"] = d.launch_ramp[i].ramp_angle_deg;
       j["release_height_m"] = d.launch_ramp[i].release_height_m;
       break;

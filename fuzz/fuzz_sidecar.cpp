@@ -13,8 +13,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     return demcal::calib::LoadReferenceCase(p ? p : demcal::calib::DefaultReferenceCasePath());
   }();
   if (size < 1) return 0;
-  const demcal::calib::BenchTest tests[3] = {demcal::calib::BenchTest::free_fall, demcal::calib::BenchTest::inclined_plane,
-                                             demcal::calib::BenchTest::launch_ramp};
+  const demcal::calib::BenchTest tests[3] = {demcal::calib::BenchTest::kFreeFall, demcal::calib::BenchTest::kInclinedPlane,
+                                             demcal::calib::BenchTest::kLaunchRamp};
   const auto test = tests[data[0] % 3];
   return demcal::fuzz::Run(data + 1, size - 1, [&](std::string_view t) {
     std::vector<std::string> defaulted;

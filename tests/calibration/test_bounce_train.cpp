@@ -45,7 +45,7 @@ ParameterSet StiffSet() {
 
 std::string ErrorOf(const std::string& csv) {
   try {
-    ParseDatasetCsv(BenchTest::free_fall, csv, "bounces.csv");
+    ParseDatasetCsv(BenchTest::kFreeFall, csv, "bounces.csv");
   } catch (const InputError& e) {
     return e.what();
   }
@@ -69,7 +69,7 @@ std::string AnalyticTrainCsv(double e, int trials, int bounces, double noise_rel
 }
 
 TEST(BounceTrainCsv, ReadsTrialsAndKeepsTheFirstIntervalAsInitialState) {
-  const Dataset d = ParseDatasetCsv(BenchTest::free_fall,
+  const Dataset d = ParseDatasetCsv(BenchTest::kFreeFall,
                                     "# golf\npair,bounce,interval_s,trial,nominal_drop_height_m\n"
                                     "pw,1,0.70,1,0.8\npw,2,0.63,1,0.8\npw,3,0.56,1,0.8\n"
                                     "pw,2,0.55,2,0.6\npw,1,0.61,2,0.6\n",
@@ -87,7 +87,7 @@ TEST(BounceTrainCsv, ReadsTrialsAndKeepsTheFirstIntervalAsInitialState) {
   EXPECT_EQ(d.free_fall[2].first_source_line, 7u);
   EXPECT_DOUBLE_EQ(d.free_fall[2].nominal_drop_height_m, 0.6);
   // Round trip through the writer.
-  const Dataset back = ParseDatasetCsv(BenchTest::free_fall, ToCsv(d), "b2.csv");
+  const Dataset back = ParseDatasetCsv(BenchTest::kFreeFall, ToCsv(d), "b2.csv");
   ASSERT_EQ(back.free_fall.size(), 3u);
   for (std::size_t i = 0; i < 3; ++i) {
     EXPECT_EQ(back.free_fall[i].bounce, d.free_fall[i].bounce);
@@ -98,7 +98,7 @@ TEST(BounceTrainCsv, ReadsTrialsAndKeepsTheFirstIntervalAsInitialState) {
 
 TEST(BounceTrainCsv, LaterIntervalsMayBeAbsentForVirtualPredictions) {
   const Dataset d =
-      ParseDatasetCsv(BenchTest::free_fall, "pair,bounce,interval_s,trial\npw,1,0.7,1\npw,2,,1\npw,3,,1\n", "b.csv");
+      ParseDatasetCsv(BenchTest::kFreeFall, "pair,bounce,interval_s,trial\npw,1,0.7,1\npw,2,,1\npw,3,,1\n", "b.csv");
   EXPECT_FALSE(d.has_measured);
   EXPECT_EQ(d.free_fall.size(), 2u);
 }
@@ -149,7 +149,7 @@ TEST(BounceTrainVirtual, ChainOfALinearContactFollowsTheAnalyticGeometricTrain) 
   set.pw.restitution = 0.85;
   const DatasetConditions c = GolfConditions();
   const double t1 = 0.7;
-  const std::vector<double> t = SimulateBounceTrain(set, Pair::pw, t1, 6, c, {});
+  const std::vector<double> t = SimulateBounceTrain(set, Pair::kPw, t1, 6, c, {});
   ASSERT_EQ(t.size(), 6u);
   for (int n = 1; n < 6; ++n) {
     // Linear spring-dashpot: e exact per impact; the contact time and the
@@ -159,7 +159,7 @@ TEST(BounceTrainVirtual, ChainOfALinearContactFollowsTheAnalyticGeometricTrain) 
 }
 
 TEST(BounceTrainFit, RecoversRestitutionOfAnAnalyticTrainFromTheClosedFormStart) {
-  Dataset d = ParseDatasetCsv(BenchTest::free_fall, AnalyticTrainCsv(0.88, 6, 6, 0.003, 7), "analytic.csv");
+  Dataset d = ParseDatasetCsv(BenchTest::kFreeFall, AnalyticTrainCsv(0.88, 6, 6, 0.003, 7), "analytic.csv");
   d.conditions = GolfConditions();
   FitOptions o;
   o.solver.threads = 2;
@@ -186,7 +186,7 @@ TEST(BounceTrainFit, FlagsAConstructedSlipWithItsLineAndHuberIsNotPulledByIt) {
   lines[16] = "pw,4," + b3 + ",3";
   std::string slipped;
   for (const auto& l : lines) slipped += l + "\n";
-  Dataset d = ParseDatasetCsv(BenchTest::free_fall, slipped, "slip.csv");
+  Dataset d = ParseDatasetCsv(BenchTest::kFreeFall, slipped, "slip.csv");
   d.conditions = GolfConditions();
   FitOptions o;
   o.solver.threads = 2;
@@ -195,7 +195,7 @@ TEST(BounceTrainFit, FlagsAConstructedSlipWithItsLineAndHuberIsNotPulledByIt) {
   EXPECT_EQ(ls.outliers.front().source_line, 17u);  // the slip is the largest
   EXPECT_EQ(ls.outliers.size(), 1u);                 // and the only one (chain from the first interval)
   EXPECT_LT(ls.outliers.front().standardized, -3.5);  // residual = predicted - measured: the slip is too long
-  o.solver.loss = Loss::huber;
+  o.solver.loss = Loss::kHuber;
   const FitResult hu = FitDataset(d, StiffSet(), o);
   ASSERT_FALSE(hu.outliers.empty());
   EXPECT_EQ(hu.outliers.front().source_line, 17u);
@@ -207,7 +207,7 @@ TEST(BounceTrainFit, FlagsAConstructedSlipWithItsLineAndHuberIsNotPulledByIt) {
               hu.coefficients[0].value, hu.loss_scale);
   // Cauchy (redescending: the slip's weight falls as 1 / (1 + (r/a)^2)) is
   // pulled no more than Huber and flags the same row.
-  o.solver.loss = Loss::cauchy;
+  o.solver.loss = Loss::kCauchy;
   const FitResult ca = FitDataset(d, StiffSet(), o);
   ASSERT_FALSE(ca.outliers.empty());
   EXPECT_EQ(ca.outliers.front().source_line, 17u);
@@ -220,7 +220,7 @@ TEST(BounceTrainFit, FlagsAConstructedSlipWithItsLineAndHuberIsNotPulledByIt) {
 // than its standard error.
 TEST(BounceTrainGolf, TheTranscriptionSlipIsFlaggedAndDoesNotPullTheFit) {
   const std::string path = std::string(DEMCAL_SOURCE_DIR) + "/experiments_data/real/bounce_golf";
-  const Dataset d = LoadDataset(BenchTest::free_fall, path);
+  const Dataset d = LoadDataset(BenchTest::kFreeFall, path);
   ASSERT_TRUE(d.bounce_train);
   ASSERT_EQ(d.free_fall.size(), 140u);
   FitOptions o;

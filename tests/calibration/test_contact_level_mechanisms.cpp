@@ -52,7 +52,7 @@ double ReboundRatio(const ParameterSet& set, double v) {
   o.contact_level_mechanisms = true;
   DemScene sc = MakeDemScene(set, o);
   dem::DemSystem& sys = *sc.system;
-  sys.AddWall(std::make_unique<dem::PlaneWall>(sc.PlateMaterial(Pair::pw), dem::Vec3::Zero(), dem::Vec3::UnitZ(), "plate"));
+  sys.AddWall(std::make_unique<dem::PlaneWall>(sc.PlateMaterial(Pair::kPw), dem::Vec3::Zero(), dem::Vec3::UnitZ(), "plate"));
   const double r = sc.particle_radius_m;
   auto& p = sys.particles();
   p.AddSphere(dem::Vec3(0, 0, r + 2e-6 * v), r, sc.particle_density_kg_m3, sc.particle_material);

@@ -25,10 +25,10 @@ TEST(MechanismCatalog, HasTheDesignIdsPerTest) {
     for (const Mechanism* m : MechanismsFor(t)) v.push_back(m->id);
     return v;
   };
-  EXPECT_EQ(ids(BenchTest::free_fall),
+  EXPECT_EQ(ids(BenchTest::kFreeFall),
             (std::vector<std::string>{"air_drag", "velocity_dependent_restitution", "restitution_power_law"}));
-  EXPECT_EQ(ids(BenchTest::inclined_plane), (std::vector<std::string>{"load_dependent_friction", "tilt_rate_lag"}));
-  EXPECT_EQ(ids(BenchTest::launch_ramp),
+  EXPECT_EQ(ids(BenchTest::kInclinedPlane), (std::vector<std::string>{"load_dependent_friction", "tilt_rate_lag"}));
+  EXPECT_EQ(ids(BenchTest::kLaunchRamp),
             (std::vector<std::string>{"air_drag", "viscous_rolling_resistance", "ramp_transition_loss"}));
   for (const Mechanism& m : MechanismCatalog()) {
     EXPECT_FALSE(m.physics.empty()) << m.id;
@@ -38,7 +38,7 @@ TEST(MechanismCatalog, HasTheDesignIdsPerTest) {
 
 TEST(MechanismCatalog, WrongTestIsRejectedWithTheValidIds) {
   try {
-    RequireMechanism("tilt_rate_lag", BenchTest::free_fall);
+    RequireMechanism("tilt_rate_lag", BenchTest::kFreeFall);
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("air_drag"), std::string::npos) << e.what();
@@ -48,12 +48,12 @@ TEST(MechanismCatalog, WrongTestIsRejectedWithTheValidIds) {
 TEST(MechanismCatalog, ApplyExtendsTheContactLawAndTheOptions) {
   ParameterSet s = LoadParameterSet(kSets + "measured.toml");
   VirtualTestOptions o;
-  ApplyMechanisms(BenchTest::free_fall, {"air_drag", "velocity_dependent_restitution"}, {}, &s, &o);
+  ApplyMechanisms(BenchTest::kFreeFall, {"air_drag", "velocity_dependent_restitution"}, {}, &s, &o);
   EXPECT_TRUE(o.air);
   EXPECT_EQ(s.contact.normal_model, "hertz_kuwabara_kono");
   ParameterSet r = LoadParameterSet(kSets + "measured.toml");
   VirtualTestOptions ro;
-  ApplyMechanisms(BenchTest::launch_ramp, {"viscous_rolling_resistance", "ramp_transition_loss"},
+  ApplyMechanisms(BenchTest::kLaunchRamp, {"viscous_rolling_resistance", "ramp_transition_loss"},
                   {{"viscous_rolling_coefficient", 0.002}, {kMechRampTransitionLoss, 0.3}}, &r, &ro);
   EXPECT_EQ(r.contact.rolling_model, "B");
   EXPECT_DOUBLE_EQ(r.contact.viscous_rolling_coefficient, 0.002);
@@ -72,12 +72,12 @@ TEST(Statistics, DistributionTailsMatchTables) {
 
 TEST(Statistics, TrendTestFindsACurveAndIgnoresNoise) {
   Dataset d;
-  d.test = BenchTest::free_fall;
+  d.test = BenchTest::kFreeFall;
   d.has_measured = true;
   std::vector<double> flat, curved;
   for (int i = 0; i < 40; ++i) {
     FreeFallRow r;
-    r.pair = Pair::pw;
+    r.pair = Pair::kPw;
     r.drop_height_m = 0.05 + 0.95 * ((i * 7) % 40) / 39.0;
     r.rebound_height_m = 0.5 * r.drop_height_m;
     d.free_fall.push_back(r);
@@ -94,9 +94,9 @@ TEST(Statistics, TrendTestFindsACurveAndIgnoresNoise) {
 TEST(VirtualTestMechanisms, TiltLagAddsRateTimesReactionTime) {
   const ParameterSet s = LoadParameterSet(kSets + "measured.toml");
   VirtualTestOptions o;
-  const double base = SimulateInclinedPlane(s, Pair::pw, 4, 0.005, 4.0, Conditions(), o);
+  const double base = SimulateInclinedPlane(s, Pair::kPw, 4, 0.005, 4.0, Conditions(), o);
   o.mechanisms[kMechTiltReactionTime] = 0.25;
-  EXPECT_NEAR(SimulateInclinedPlane(s, Pair::pw, 4, 0.005, 4.0, Conditions(), o) - base, 1.0, 1e-9);
+  EXPECT_NEAR(SimulateInclinedPlane(s, Pair::kPw, 4, 0.005, 4.0, Conditions(), o) - base, 1.0, 1e-9);
 }
 
 TEST(VirtualTestMechanisms, LoadDependentFrictionLowersTheAngleUnderLoad) {
@@ -104,10 +104,10 @@ TEST(VirtualTestMechanisms, LoadDependentFrictionLowersTheAngleUnderLoad) {
   VirtualTestOptions o;
   o.mechanisms[kMechLoadFrictionExponent] = 0.1;
   // At F_ref = 0.1 N (10.19 g) nothing changes; at 20 g friction is 2^-0.1 lower.
-  const double at_ref = SimulateInclinedPlane(s, Pair::pw, 4, 0.1 / 9.81 - 4 * 1.3822e-5, 2.0, Conditions(), o);
-  const double base_ref = SimulateInclinedPlane(s, Pair::pw, 4, 0.1 / 9.81 - 4 * 1.3822e-5, 2.0, Conditions(), {});
+  const double at_ref = SimulateInclinedPlane(s, Pair::kPw, 4, 0.1 / 9.81 - 4 * 1.3822e-5, 2.0, Conditions(), o);
+  const double base_ref = SimulateInclinedPlane(s, Pair::kPw, 4, 0.1 / 9.81 - 4 * 1.3822e-5, 2.0, Conditions(), {});
   EXPECT_NEAR(at_ref, base_ref, 0.02);
-  const double heavy = SimulateInclinedPlane(s, Pair::pw, 4, 0.02, 2.0, Conditions(), o);
+  const double heavy = SimulateInclinedPlane(s, Pair::kPw, 4, 0.02, 2.0, Conditions(), o);
   EXPECT_LT(heavy, base_ref - 0.5);
 }
 
@@ -125,9 +125,9 @@ TEST(VirtualTestMechanisms, LoadDependentFrictionPerContactMatchesTheBodyLevelLa
   body.mechanisms[kMechLoadFrictionExponent] = 0.1;
   VirtualTestOptions contact = body;
   contact.contact_level_load_friction = true;
-  const double heavy_body = SimulateInclinedPlane(s, Pair::pw, 4, 0.02, 2.0, Conditions(), body);
-  const double heavy_contact = SimulateInclinedPlane(s, Pair::pw, 4, 0.02, 2.0, Conditions(), contact);
-  const double base = SimulateInclinedPlane(s, Pair::pw, 4, 0.02, 2.0, Conditions(), {});
+  const double heavy_body = SimulateInclinedPlane(s, Pair::kPw, 4, 0.02, 2.0, Conditions(), body);
+  const double heavy_contact = SimulateInclinedPlane(s, Pair::kPw, 4, 0.02, 2.0, Conditions(), contact);
+  const double base = SimulateInclinedPlane(s, Pair::kPw, 4, 0.02, 2.0, Conditions(), {});
   EXPECT_NEAR(heavy_contact, heavy_body, 0.3);
   EXPECT_LT(heavy_contact, base - 0.5);
   std::printf("  20 g, n = 0.1: body-level %.3f deg, per contact %.3f deg, n = 0: %.3f deg\n", heavy_body,
@@ -137,9 +137,9 @@ TEST(VirtualTestMechanisms, LoadDependentFrictionPerContactMatchesTheBodyLevelLa
 TEST(VirtualTestMechanisms, JointLossShortensTheRoll) {
   const ParameterSet s = LoadParameterSet(kSets + "measured.toml");
   VirtualTestOptions o;
-  const double base = SimulateLaunchRamp(s, Pair::pw, 40.0, 0.02, Conditions(), o);
+  const double base = SimulateLaunchRamp(s, Pair::kPw, 40.0, 0.02, Conditions(), o);
   o.mechanisms[kMechRampTransitionLoss] = 0.5;  // loses 0.5 (1 - cos 40) = 11.7 % of the energy
-  const double lossy = SimulateLaunchRamp(s, Pair::pw, 40.0, 0.02, Conditions(), o);
+  const double lossy = SimulateLaunchRamp(s, Pair::kPw, 40.0, 0.02, Conditions(), o);
   // Shorter, by about (but not exactly) the energy lost: the joint's own bounce changes with the speed.
   EXPECT_LT(lossy / base, 0.95);
   EXPECT_GT(lossy / base, 1 - 0.5 * (1 - std::cos(40.0 * dem::kPi / 180)) - 0.03);
@@ -148,13 +148,13 @@ TEST(VirtualTestMechanisms, JointLossShortensTheRoll) {
 TEST(SynthHiddenEffects, NamesParseAndWrongOnesAreRejected) {
   std::vector<std::string> ids;
   std::string err;
-  EXPECT_TRUE(ParseHiddenEffect("air_drag+velocity_dependent_restitution", BenchTest::free_fall, &ids, &err));
+  EXPECT_TRUE(ParseHiddenEffect("air_drag+velocity_dependent_restitution", BenchTest::kFreeFall, &ids, &err));
   EXPECT_EQ(ids.size(), 2u);
-  EXPECT_TRUE(ParseHiddenEffect("restitution_drift", BenchTest::free_fall, &ids, &err));
-  EXPECT_FALSE(ParseHiddenEffect("tilt_rate_lag", BenchTest::launch_ramp, &ids, &err));
+  EXPECT_TRUE(ParseHiddenEffect("restitution_drift", BenchTest::kFreeFall, &ids, &err));
+  EXPECT_FALSE(ParseHiddenEffect("tilt_rate_lag", BenchTest::kLaunchRamp, &ids, &err));
   EXPECT_NE(err.find("ramp_transition_loss"), std::string::npos) << err;
   SynthOptions o;
-  o.test = BenchTest::inclined_plane;
+  o.test = BenchTest::kInclinedPlane;
   o.hidden_effect = "tilt_rate_lag";
   EXPECT_TRUE(o.IsValid(&err)) << err;
   o.hidden_effect = "air_drag";
@@ -164,9 +164,9 @@ TEST(SynthHiddenEffects, NamesParseAndWrongOnesAreRejected) {
 TEST(SynthHiddenEffects, HeaderRecordsTheEffectAndDriftFollowsTrialOrder) {
   const ParameterSet s = LoadParameterSet(kSets + "measured.toml");
   SynthOptions o;
-  o.test = BenchTest::free_fall;
+  o.test = BenchTest::kFreeFall;
   o.trials = 6;
-  o.pairs = {Pair::pw};
+  o.pairs = {Pair::kPw};
   o.noise_rel = 0;
   o.hidden_effect = "restitution_drift";
   o.design_seed = 3;

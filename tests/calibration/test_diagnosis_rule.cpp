@@ -22,7 +22,7 @@ ExtendedPredictor AnalyticPredictor() {
   return [](const Dataset& d, std::size_t i, const ParameterSet& s, const std::vector<std::string>& mechs,
             const std::map<std::string, double>& p) {
     auto has = [&](const char* id) { return std::find(mechs.begin(), mechs.end(), id) != mechs.end(); };
-    if (d.test == BenchTest::inclined_plane) {
+    if (d.test == BenchTest::kInclinedPlane) {
       const auto& r = d.inclined_plane[i];
       double mu = s.pw.static_friction;
       if (has("load_dependent_friction")) mu *= std::pow(1.0 + 50 * r.added_mass_kg, -p.at(kMechLoadFrictionExponent));
@@ -42,14 +42,14 @@ ExtendedPredictor AnalyticPredictor() {
 
 Dataset QuasiStaticSlides(unsigned seed) {
   Dataset d;
-  d.test = BenchTest::inclined_plane;
+  d.test = BenchTest::kInclinedPlane;
   d.has_measured = true;
   d.csv_path = "quasi_static";
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0, 1);
   for (int k = 0; k < 40; ++k) {
     InclinedPlaneRow r;
-    r.pair = Pair::pw;
+    r.pair = Pair::kPw;
     r.added_mass_kg = 0.020 * ((k * 7) % 40) / 39.0;
     r.tilt_rate_deg_per_s = 0.5 + 4.5 * (k % 10) / 9.0;
     // Quasi-static truth: the angle is atan(mu_s) whatever the rate (no lag at all).
@@ -89,14 +89,14 @@ TEST(DiagnosisRule, ReactionTimeBelowZeroIsAFindingAboutTheBaselineNotACause) {
 // with an interval that contains 0.35 and excludes 0.2.
 TEST(DiagnosisRule, FreeExponentRestitutionIsNamedWithItsIntervalAgainstOneFifth) {
   Dataset d;
-  d.test = BenchTest::free_fall;
+  d.test = BenchTest::kFreeFall;
   d.has_measured = true;
   d.csv_path = "power_law";
   std::mt19937_64 rng(5);
   std::normal_distribution<double> noise(0, 1);
   for (int k = 0; k < 60; ++k) {
     FreeFallRow r;
-    r.pair = Pair::pw;
+    r.pair = Pair::kPw;
     r.drop_height_m = 0.05 + 0.95 * ((k * 7) % 60) / 59.0;
     const double e = 1 - 0.1 * std::pow(std::sqrt(2 * 9.81 * r.drop_height_m), 0.35);
     r.rebound_height_m = e * e * r.drop_height_m * (1 + 0.005 * noise(rng));
@@ -110,7 +110,7 @@ TEST(DiagnosisRule, FreeExponentRestitutionIsNamedWithItsIntervalAgainstOneFifth
   const double sd = dg.extended->parameter_std.at(kMechRestitutionExponent);
   EXPECT_NEAR(alpha, 0.35, 3 * sd + 1e-3);
   EXPECT_GT(alpha - 2.1 * sd, 0.2);  // 1/5 outside the 95 % interval
-  EXPECT_NEAR(dg.extended->coefficient.at(Pair::pw), 0.9, 0.003);
+  EXPECT_NEAR(dg.extended->coefficient.at(Pair::kPw), 0.9, 0.003);
 }
 
 // A cause that removes most of the held-out error is named even though
@@ -122,14 +122,14 @@ TEST(DiagnosisRule, FreeExponentRestitutionIsNamedWithItsIntervalAgainstOneFifth
 // and the wiggle is reported as remaining structure.
 TEST(DiagnosisRule, ACauseThatRemovesMostHeldOutErrorIsNamedAndTheRestIsAFinding) {
   Dataset d;
-  d.test = BenchTest::free_fall;
+  d.test = BenchTest::kFreeFall;
   d.has_measured = true;
   d.csv_path = "kk_plus_wiggle";
   std::mt19937_64 rng(9);
   std::normal_distribution<double> noise(0, 1);
   for (int k = 0; k < 80; ++k) {
     FreeFallRow r;
-    r.pair = Pair::pw;
+    r.pair = Pair::kPw;
     r.drop_height_m = 0.05 + 0.95 * ((k * 7) % 80) / 79.0;
     const double v = std::sqrt(2 * 9.81 * r.drop_height_m);
     const double e = 1 - 0.1 * std::pow(v, 0.2);
@@ -147,7 +147,7 @@ TEST(DiagnosisRule, ACauseThatRemovesMostHeldOutErrorIsNamedAndTheRestIsAFinding
   bool remaining = false;
   for (const auto& f : dg.finding_details) remaining = remaining || f.kind == "remaining_structure";
   EXPECT_TRUE(remaining);
-  EXPECT_NEAR(dg.extended->coefficient.at(Pair::pw), 0.9, 0.003);
+  EXPECT_NEAR(dg.extended->coefficient.at(Pair::kPw), 0.9, 0.003);
 }
 
 // Air drag named on data whose sidecar lacked the air: the diagnosis says
@@ -155,7 +155,7 @@ TEST(DiagnosisRule, ACauseThatRemovesMostHeldOutErrorIsNamedAndTheRestIsAFinding
 // AnalyticPredictor (e x (1 - 0.002 H)), 0.01 % noise.
 TEST(DiagnosisRule, AirDragWithDefaultedAirSaysSo) {
   Dataset d;
-  d.test = BenchTest::free_fall;
+  d.test = BenchTest::kFreeFall;
   d.has_measured = true;
   d.csv_path = "air_defaulted";
   d.defaulted = {"air.density_kg_m3 = 1.159 (reference case 'air.density', assumed)"};
@@ -163,7 +163,7 @@ TEST(DiagnosisRule, AirDragWithDefaultedAirSaysSo) {
   std::normal_distribution<double> noise(0, 1);
   for (int k = 0; k < 60; ++k) {
     FreeFallRow r;
-    r.pair = Pair::pw;
+    r.pair = Pair::kPw;
     r.drop_height_m = 0.05 + 0.95 * ((k * 7) % 60) / 59.0;
     const double e = 0.9 * (1 - 0.002 * r.drop_height_m);
     r.rebound_height_m = e * e * r.drop_height_m * (1 + 1e-4 * noise(rng));
@@ -197,14 +197,14 @@ TEST(DiagnosisRule, AirDragWithDefaultedAirSaysSo) {
 // named with tau within 0.01 s of 0.05 s.
 Dataset SlidesWithLag(double extra_lag_s, unsigned seed) {
   Dataset d;
-  d.test = BenchTest::inclined_plane;
+  d.test = BenchTest::kInclinedPlane;
   d.has_measured = true;
   d.csv_path = "lag";
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0, 1);
   for (int k = 0; k < 40; ++k) {
     InclinedPlaneRow r;
-    r.pair = Pair::pw;
+    r.pair = Pair::kPw;
     r.added_mass_kg = 0.020 * ((k * 7) % 40) / 39.0;
     r.tilt_rate_deg_per_s = 0.5 + 4.5 * (k % 10) / 9.0;
     r.slide_angle_deg = (std::atan(0.35) * 180 / M_PI + r.tilt_rate_deg_per_s * (kBaselineLag_s + extra_lag_s)) *

@@ -76,7 +76,7 @@ using test::Measured;
 constexpr double kNoise = 0.02;
 constexpr int kSeeds = 10;
 
-int Rows(BenchTest t) { return t == BenchTest::free_fall ? 36 : 80; }
+int Rows(BenchTest t) { return t == BenchTest::kFreeFall ? 36 : 80; }
 int PoolRows(BenchTest t) { return 2 * Rows(t); }
 
 // Truth: measured.toml; free fall with pw restitution 0.90 at 1 m/s (a hard
@@ -84,7 +84,7 @@ int PoolRows(BenchTest t) { return 2 * Rows(t); }
 // the 2 % noise at the top drop height.
 ParameterSet Truth(BenchTest t) {
   ParameterSet s = LoadParameterSet(kSets + "measured.toml");
-  if (t == BenchTest::free_fall) s.pw.restitution = 0.90;
+  if (t == BenchTest::kFreeFall) s.pw.restitution = 0.90;
   return s;
 }
 
@@ -97,13 +97,13 @@ SynthOptions PoolOptions(BenchTest t) {
   SynthOptions so;
   so.test = t;
   so.trials = PoolRows(t);
-  so.pairs = {Pair::pw};
+  so.pairs = {Pair::kPw};
   so.design_seed = 2025;
   so.noise_rel = 0;
   // Inclined plane: load-dependent friction acts in each of the body's four
   // contacts in dem_core (the onset decided by the DEM from the contacts'
   // own loads), not through the diagnosis's body-level law.
-  so.virtual_options.contact_level_load_friction = t == BenchTest::inclined_plane;
+  so.virtual_options.contact_level_load_friction = t == BenchTest::kInclinedPlane;
   return so;
 }
 
@@ -169,15 +169,15 @@ Dataset Noisy(const Dataset& pool, const std::vector<std::size_t>& idx, const st
   std::normal_distribution<double> normal(0.0, 1.0);
   for (std::size_t i : idx) {
     const double v = truth[i] * (1.0 + kNoise * normal(rng));
-    if (d.test == BenchTest::free_fall) {
+    if (d.test == BenchTest::kFreeFall) {
       d.free_fall.push_back(pool.free_fall[i]);
       d.free_fall.back().rebound_height_m = std::min(v, pool.free_fall[i].drop_height_m);
     }
-    if (d.test == BenchTest::inclined_plane) {
+    if (d.test == BenchTest::kInclinedPlane) {
       d.inclined_plane.push_back(pool.inclined_plane[i]);
       d.inclined_plane.back().slide_angle_deg = v;
     }
-    if (d.test == BenchTest::launch_ramp) {
+    if (d.test == BenchTest::kLaunchRamp) {
       d.launch_ramp.push_back(pool.launch_ramp[i]);
       d.launch_ramp.back().rolling_distance_m = v;
     }
@@ -215,8 +215,8 @@ Diagnosis DiagnoseSeed(BenchTest t, const std::vector<double>& truth, unsigned s
 
 double Tolerance(BenchTest t, double truth) {
   switch (t) {
-    case BenchTest::free_fall: return 0.005;
-    case BenchTest::inclined_plane: return 0.01;
+    case BenchTest::kFreeFall: return 0.005;
+    case BenchTest::kInclinedPlane: return 0.01;
     default: return 0.03 * truth;
   }
 }
@@ -237,7 +237,7 @@ Tally RunSeeds(BenchTest t, const std::string& effect, const std::function<bool(
   SurrogateCost cost;
   const auto t0 = std::chrono::steady_clock::now();
   std::ofstream csv(std::string(DEMCAL_BINARY_DIR) + "/diagnosis_confusion.csv", std::ios::app);
-  const double c_truth = CoefficientOf(b.truth, Pair::pw, t);
+  const double c_truth = CoefficientOf(b.truth, Pair::kPw, t);
   for (int seed = 1; seed <= kSeeds; ++seed) {
     const Diagnosis dg = DiagnoseSeed(t, truth, seed, &cost);
     tally.named[dg.cause]++;
@@ -246,22 +246,22 @@ Tally RunSeeds(BenchTest t, const std::string& effect, const std::function<bool(
     if (dg.dem_verification) tally.dem_checked++, tally.dem_rejected += !dg.dem_verification->confirmed;
     if (dg.extended && ok) {
       tally.heldout_better += dg.extended->heldout_relative_rmse < dg.baseline.heldout_relative_rmse;
-      tally.within_tolerance += std::abs(dg.extended->coefficient.at(Pair::pw) - c_truth) <= Tolerance(t, c_truth);
+      tally.within_tolerance += std::abs(dg.extended->coefficient.at(Pair::kPw) - c_truth) <= Tolerance(t, c_truth);
     }
     csv << ToString(t) << "," << effect << "," << seed << "," << dg.cause << ","
-        << (dg.ambiguous_with.empty() ? "" : dg.ambiguous_with.front()) << "," << dg.baseline.coefficient.at(Pair::pw)
-        << "," << (dg.extended ? dg.extended->coefficient.at(Pair::pw) : NAN) << ","
+        << (dg.ambiguous_with.empty() ? "" : dg.ambiguous_with.front()) << "," << dg.baseline.coefficient.at(Pair::kPw)
+        << "," << (dg.extended ? dg.extended->coefficient.at(Pair::kPw) : NAN) << ","
         << (dg.extended ? dg.extended->heldout_relative_rmse / dg.baseline.heldout_relative_rmse : NAN) << ","
         << (dg.extended ? dg.extended->bic - dg.baseline.bic : NAN) << "\n";
     if (seed <= 2 || !ok) {
       std::printf("[diagnosis] %s '%s' seed %d: cause %s (baseline %s = %.4f, relRMSE %.4f; structured %d)",
                   std::string(ToString(t)).c_str(), effect.c_str(), seed, dg.cause.c_str(),
-                  std::string(FittedCoefficientName(t)).c_str(), dg.baseline.coefficient.at(Pair::pw),
+                  std::string(FittedCoefficientName(t)).c_str(), dg.baseline.coefficient.at(Pair::kPw),
                   dg.baseline.relative_rmse, int(dg.baseline.structure.structured));
       for (const auto& c : dg.candidates)
         std::printf(" | %s dBIC %.1f ho %.3g%s", c.mechanism.c_str(), c.delta_bic, c.heldout_rmse,
                     c.removes_structure ? "" : " (struct)");
-      if (dg.extended) std::printf(" | ext %s = %.4f", std::string(FittedCoefficientName(t)).c_str(), dg.extended->coefficient.at(Pair::pw));
+      if (dg.extended) std::printf(" | ext %s = %.4f", std::string(FittedCoefficientName(t)).c_str(), dg.extended->coefficient.at(Pair::kPw));
       if (dg.dem_verification)
         std::printf(" | DEM check %s: gain %.3g of surrogate %.3g (%s)", dg.dem_verification->mechanism.c_str(),
                     dg.dem_verification->dem_gain, dg.dem_verification->surrogate_gain,
@@ -322,7 +322,7 @@ bool ScenarioWanted(BenchTest t, const std::string& name) {
 // pool's DEM truths are cached per process (a seed's surrogate is its own). Each scenario's assertion
 // names it. Rates: the file's head comment (stated before the runs).
 TEST(DiagnosisSlow, FreeFallNamesEachHiddenEffectAndNothingWhereThereIsNone) {
-  const BenchTest ff = BenchTest::free_fall;
+  const BenchTest ff = BenchTest::kFreeFall;
   if (ScenarioWanted(ff, "none")) {
     EXPECT_GE(RunSeeds(ff, "none", NamesNone(), false).correct, 9) << "free fall, no effect";
   }
@@ -347,7 +347,7 @@ TEST(DiagnosisSlow, FreeFallNamesEachHiddenEffectAndNothingWhereThereIsNone) {
 }
 
 TEST(DiagnosisSlow, InclinedPlaneNamesEachHiddenEffectAndNothingWhereThereIsNone) {
-  const BenchTest ip = BenchTest::inclined_plane;
+  const BenchTest ip = BenchTest::kInclinedPlane;
   if (ScenarioWanted(ip, "none")) {
     EXPECT_GE(RunSeeds(ip, "none", NamesNone(), false).correct, 9) << "inclined plane, no effect";
   }
@@ -366,9 +366,9 @@ TEST(DiagnosisSlow, InclinedPlaneNamesEachHiddenEffectAndNothingWhereThereIsNone
         const ModelFit& f = *d.extended;
         const double n = f.parameters.at(kMechLoadFrictionExponent), sn = f.parameter_std.at(kMechLoadFrictionExponent);
         const double tau = f.parameters.at(kMechTiltReactionTime), st = f.parameter_std.at(kMechTiltReactionTime);
-        const bool ok = std::abs(f.coefficient.at(Pair::pw) - Truth(ip).pw.static_friction) <= 0.01 &&
+        const bool ok = std::abs(f.coefficient.at(Pair::kPw) - Truth(ip).pw.static_friction) <= 0.01 &&
                         std::abs(n - 0.03) <= 3 * sn && std::abs(tau - 0.25) <= 3 * st;
-        std::printf("[diagnosis] load+lag: mu_s %.4f, n %.4f +- %.4f, tau %.4f +- %.4f s%s\n", f.coefficient.at(Pair::pw),
+        std::printf("[diagnosis] load+lag: mu_s %.4f, n %.4f +- %.4f, tau %.4f +- %.4f s%s\n", f.coefficient.at(Pair::kPw),
                     n, sn, tau, st, ok ? "" : " (outside)");
         both_values += ok;
       }
@@ -386,7 +386,7 @@ TEST(DiagnosisSlow, InclinedPlaneNamesEachHiddenEffectAndNothingWhereThereIsNone
 }
 
 TEST(DiagnosisSlow, LaunchRampNamesEachHiddenEffectAndNothingWhereThereIsNone) {
-  const BenchTest lr = BenchTest::launch_ramp;
+  const BenchTest lr = BenchTest::kLaunchRamp;
   if (ScenarioWanted(lr, "none")) {
     EXPECT_GE(RunSeeds(lr, "none", NamesNone(), false).correct, 9) << "launch ramp, no effect";
   }
@@ -438,15 +438,15 @@ struct SweepItem {
 TEST(DiagnosisSlow, DISABLED_PowerSweep) {
   const std::vector<SweepItem> items{
       // air_drag has no free size (the air's own properties): not swept.
-      {BenchTest::free_fall, "restitution_power_law", kMechRestitutionExponent, 0.4},
+      {BenchTest::kFreeFall, "restitution_power_law", kMechRestitutionExponent, 0.4},
       // outside the catalog: detection = no catalog cause named (unexplained or a finding only)
-      {BenchTest::free_fall, "restitution_drift", "restitution_drift", kDefaultRestitutionDrift},
-      {BenchTest::inclined_plane, "load_dependent_friction", kMechLoadFrictionExponent, 0.03},
-      {BenchTest::inclined_plane, "tilt_rate_lag", kMechTiltReactionTime, 0.25},
-      {BenchTest::inclined_plane, "friction_drift", "friction_drift", kDefaultRestitutionDrift},
-      {BenchTest::launch_ramp, "viscous_rolling_resistance", "viscous_rolling_coefficient", 0.003},
-      {BenchTest::launch_ramp, "ramp_transition_loss", kMechRampTransitionLoss, 0.25},
-      {BenchTest::launch_ramp, "rolling_friction_drift", "rolling_friction_drift", kDefaultRestitutionDrift},
+      {BenchTest::kFreeFall, "restitution_drift", "restitution_drift", kDefaultRestitutionDrift},
+      {BenchTest::kInclinedPlane, "load_dependent_friction", kMechLoadFrictionExponent, 0.03},
+      {BenchTest::kInclinedPlane, "tilt_rate_lag", kMechTiltReactionTime, 0.25},
+      {BenchTest::kInclinedPlane, "friction_drift", "friction_drift", kDefaultRestitutionDrift},
+      {BenchTest::kLaunchRamp, "viscous_rolling_resistance", "viscous_rolling_coefficient", 0.003},
+      {BenchTest::kLaunchRamp, "ramp_transition_loss", kMechRampTransitionLoss, 0.25},
+      {BenchTest::kLaunchRamp, "rolling_friction_drift", "rolling_friction_drift", kDefaultRestitutionDrift},
   };
   std::ofstream csv(std::string(DEMCAL_BINARY_DIR) + "/diagnosis_power.csv", std::ios::app);
   const char* only = std::getenv("DEMCAL_POWER_TEST");  // e.g. "free_fall,launch_ramp": sweep those tests only

@@ -49,8 +49,8 @@ TEST(ExportLiggghts, StiffnessIsDemcalsPairStiffnessInTheHookeConvention) {
   const ParameterSet s = Measured();
   const double d = s.particle.diameter_m, rho = s.particle.density_kg_m3, m = SphereMass(d, rho);
   const double y = s.contact.young_modulus_pa, nu = s.contact.poisson_ratio, v = s.contact.characteristic_velocity_m_s;
-  const LiggghtsPairCoefficients pp = LiggghtsPair(s, Pair::pp, d, rho, m, 90.0);
-  const LiggghtsPairCoefficients pw = LiggghtsPair(s, Pair::pw, d, rho, m, 90.0);
+  const LiggghtsPairCoefficients pp = LiggghtsPair(s, Pair::kPp, d, rho, m, 90.0);
+  const LiggghtsPairCoefficients pw = LiggghtsPair(s, Pair::kPw, d, rho, m, 90.0);
   // pp: two spheres (reff = r/2, meff = m/2); pw: sphere on a wall (reff = r, meff = m).
   EXPECT_NEAR(pp.kn_n_m, HookeKn(y, nu, d / 4, m / 2, v), 1e-9 * pp.kn_n_m);
   EXPECT_NEAR(pw.kn_n_m, HookeKn(y, nu, d / 2, m, v), 1e-9 * pw.kn_n_m);
@@ -61,7 +61,7 @@ TEST(ExportLiggghts, GivenStiffnessIsExportedAsIs) {
   ParameterSet s = Measured();
   s.contact.normal_stiffness_n_m = 2500.0;
   const double m = SphereMass(s.particle.diameter_m, s.particle.density_kg_m3);
-  const auto pw = LiggghtsPair(s, Pair::pw, s.particle.diameter_m, s.particle.density_kg_m3, m, 90.0);
+  const auto pw = LiggghtsPair(s, Pair::kPw, s.particle.diameter_m, s.particle.density_kg_m3, m, 90.0);
   EXPECT_DOUBLE_EQ(pw.kn_n_m, 2500.0);
 }
 
@@ -69,8 +69,8 @@ TEST(ExportLiggghts, AbsoluteDampingGivesTheSetsRestitutionForTheContactMass) {
   const ParameterSet s = Measured();
   const double d = s.particle.diameter_m, rho = s.particle.density_kg_m3, m = SphereMass(d, rho);
   for (double mc : {m, 0.5 * m}) {
-    const auto pp = LiggghtsPair(s, Pair::pp, d, rho, mc, 90.0);
-    const auto pw = LiggghtsPair(s, Pair::pw, d, rho, mc, 90.0);
+    const auto pp = LiggghtsPair(s, Pair::kPp, d, rho, mc, 90.0);
+    const auto pw = LiggghtsPair(s, Pair::kPw, d, rho, mc, 90.0);
     EXPECT_NEAR(LinearRestitution(mc, pp.kn_n_m, pp.gamman_abs_kg_s), s.pp.restitution, 1e-12);
     EXPECT_NEAR(LinearRestitution(mc, pw.kn_n_m, pw.gamman_abs_kg_s), s.pw.restitution, 1e-12);
     EXPECT_DOUBLE_EQ(pp.gammat_abs_kg_s, pp.gamman_abs_kg_s);  // demcal tangential_damping_ratio = 1
@@ -81,16 +81,16 @@ TEST(ExportLiggghts, CdtCoefficientOnAVGrooveIsDividedByCosineOfTheFlankTilt) {
   const ParameterSet s = Measured();
   const double d = s.particle.diameter_m, rho = s.particle.density_kg_m3, m = SphereMass(d, rho);
   // Flank tilt b = 90 - psi: demcal's torque about the rolling axis is mu |F_n| R cos b, CDT's mu |F_n| R cos^2 b.
-  EXPECT_NEAR(LiggghtsPair(s, Pair::pp, d, rho, m, 45.0).rolling_friction, s.pp.rolling_friction / std::cos(kPi / 4),
+  EXPECT_NEAR(LiggghtsPair(s, Pair::kPp, d, rho, m, 45.0).rolling_friction, s.pp.rolling_friction / std::cos(kPi / 4),
               1e-15);
-  EXPECT_NEAR(LiggghtsPair(s, Pair::pw, d, rho, m, 60.0).rolling_friction, s.pw.rolling_friction / std::cos(kPi / 6),
+  EXPECT_NEAR(LiggghtsPair(s, Pair::kPw, d, rho, m, 60.0).rolling_friction, s.pw.rolling_friction / std::cos(kPi / 6),
               1e-15);
-  EXPECT_DOUBLE_EQ(LiggghtsPair(s, Pair::pw, d, rho, m, 90.0).rolling_friction, s.pw.rolling_friction);
+  EXPECT_DOUBLE_EQ(LiggghtsPair(s, Pair::kPw, d, rho, m, 90.0).rolling_friction, s.pw.rolling_friction);
 }
 
 std::string RefusalOf(ParameterSet s) {
   try {
-    CheckLiggghtsCompatible(s, LiggghtsCase::free_fall);
+    CheckLiggghtsCompatible(s, LiggghtsCase::kFreeFall);
   } catch (const ExportUnsupportedError& e) {
     return e.what();
   }
@@ -139,8 +139,8 @@ TEST(ExportLiggghts, HertzTsujiRestitutionMapsSoThatLiggghtsHertzReboundsWithThe
 TEST(ExportLiggghts, HertzTsujiIsExportedForTheDropOnly) {
   ParameterSet s = Measured();
   s.contact.normal_model = "hertz_tsuji";
-  EXPECT_NO_THROW(CheckLiggghtsCompatible(s, LiggghtsCase::free_fall));
-  for (LiggghtsCase c : {LiggghtsCase::launch_ramp, LiggghtsCase::spouted_bed_fill}) {
+  EXPECT_NO_THROW(CheckLiggghtsCompatible(s, LiggghtsCase::kFreeFall));
+  for (LiggghtsCase c : {LiggghtsCase::kLaunchRamp, LiggghtsCase::kSpoutedBedFill}) {
     try {
       CheckLiggghtsCompatible(s, c);
       ADD_FAILURE() << "hertz_tsuji exported for " << ToString(c);
@@ -164,7 +164,7 @@ TEST(ExportLiggghts, ModelsWithoutCounterpartAreRefusedNamingTheKey) {
   s = Measured();
   s.mechanisms["load_friction_exponent"] = 0.33;
   try {
-    CheckLiggghtsCompatible(s, LiggghtsCase::spouted_bed_fill);
+    CheckLiggghtsCompatible(s, LiggghtsCase::kSpoutedBedFill);
     ADD_FAILURE() << "load-dependent friction exported";
   } catch (const ExportUnsupportedError& e) {
     EXPECT_NE(std::string(e.what()).find("mechanisms.load_friction_exponent"), std::string::npos);

@@ -23,14 +23,14 @@ using test::Measured;
 // A base set whose fitted coefficients are off, so the fit has to move them.
 ParameterSet Perturbed(const ParameterSet& truth, BenchTest test) {
   ParameterSet s = truth;
-  for (Pair p : {Pair::pp, Pair::pw}) CoefficientOf(s, p, test) *= 0.8;
+  for (Pair p : {Pair::kPp, Pair::kPw}) CoefficientOf(s, p, test) *= 0.8;
   return s;
 }
 
 double Tolerance(BenchTest test, double truth) {
   switch (test) {
-    case BenchTest::free_fall: return 0.005;
-    case BenchTest::inclined_plane: return 0.01;
+    case BenchTest::kFreeFall: return 0.005;
+    case BenchTest::kInclinedPlane: return 0.01;
     default: return 0.03 * truth;
   }
 }
@@ -53,7 +53,7 @@ TEST(LeastSquares, FailedPointsAreSkippedNotFatal) {
     if (x[0] > 2.9 && i == 3) throw VirtualTestError("fails here");
     return x[0] * (i + 1.0);
   };
-  for (Optimizer opt : {Optimizer::ceres, Optimizer::bobyqa, Optimizer::global}) {
+  for (Optimizer opt : {Optimizer::kCeres, Optimizer::kBobyqa, Optimizer::kGlobal}) {
     LeastSquaresOptions o;
     o.optimizer = opt;
     const auto r = SolveLeastSquares(p, o);
@@ -68,7 +68,7 @@ void ExpectRecovery(BenchTest test, Optimizer opt) {
   const ParameterSet truth = Measured();
   SynthOptions so;
   so.test = test;
-  so.trials = test == BenchTest::launch_ramp ? 3 : 4;
+  so.trials = test == BenchTest::kLaunchRamp ? 3 : 4;
   so.seed = 11;
   so.noise_rel = 0.0;
   const Dataset d = SynthesizeDataset(truth, so, Conditions(), "test");
@@ -77,7 +77,7 @@ void ExpectRecovery(BenchTest test, Optimizer opt) {
   const auto t0 = std::chrono::steady_clock::now();
   const FitResult r = FitDataset(d, Perturbed(truth, test), fo);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  for (Pair pair : {Pair::pp, Pair::pw}) {
+  for (Pair pair : {Pair::kPp, Pair::kPw}) {
     const FittedCoefficient* c = r.Find(pair);
     ASSERT_NE(c, nullptr);
     const double t = CoefficientOf(truth, pair, test);
@@ -90,19 +90,19 @@ void ExpectRecovery(BenchTest test, Optimizer opt) {
               std::string(ToString(opt)).c_str(), r.evaluations, secs, r.termination.c_str());
 }
 
-TEST(FitRecovery, RecoversRestitutionFromNoiselessDropsWithCeres) { ExpectRecovery(BenchTest::free_fall, Optimizer::ceres); }
-TEST(FitRecovery, RecoversRestitutionFromNoiselessDropsWithNlopt) { ExpectRecovery(BenchTest::free_fall, Optimizer::bobyqa); }
+TEST(FitRecovery, RecoversRestitutionFromNoiselessDropsWithCeres) { ExpectRecovery(BenchTest::kFreeFall, Optimizer::kCeres); }
+TEST(FitRecovery, RecoversRestitutionFromNoiselessDropsWithNlopt) { ExpectRecovery(BenchTest::kFreeFall, Optimizer::kBobyqa); }
 TEST(FitRecovery, RecoversStaticFrictionFromNoiselessSlidesWithCeres) {
-  ExpectRecovery(BenchTest::inclined_plane, Optimizer::ceres);
+  ExpectRecovery(BenchTest::kInclinedPlane, Optimizer::kCeres);
 }
 TEST(FitRecovery, RecoversStaticFrictionFromNoiselessSlidesWithNlopt) {
-  ExpectRecovery(BenchTest::inclined_plane, Optimizer::bobyqa);
+  ExpectRecovery(BenchTest::kInclinedPlane, Optimizer::kBobyqa);
 }
 TEST(FitRecovery, RecoversRollingFrictionFromNoiselessRollsWithCeres) {
-  ExpectRecovery(BenchTest::launch_ramp, Optimizer::ceres);
+  ExpectRecovery(BenchTest::kLaunchRamp, Optimizer::kCeres);
 }
 TEST(FitRecovery, RecoversRollingFrictionFromNoiselessRollsWithNlopt) {
-  ExpectRecovery(BenchTest::launch_ramp, Optimizer::bobyqa);
+  ExpectRecovery(BenchTest::kLaunchRamp, Optimizer::kBobyqa);
 }
 
 // SLOW (tens of seconds): 20 seeds of noisy data (3 %, 50 trials per pair),
@@ -134,9 +134,9 @@ void ExpectCoverage(BenchTest test, Pair pair) {
     std::normal_distribution<double> normal(0.0, 1.0);
     for (std::size_t i = 0; i < exact.size(); ++i) {
       const double v = exact[i] * (1.0 + 0.03 * normal(rng));
-      if (test == BenchTest::free_fall) d.free_fall[i].rebound_height_m = v;
-      if (test == BenchTest::inclined_plane) d.inclined_plane[i].slide_angle_deg = v;
-      if (test == BenchTest::launch_ramp) d.launch_ramp[i].rolling_distance_m = v;
+      if (test == BenchTest::kFreeFall) d.free_fall[i].rebound_height_m = v;
+      if (test == BenchTest::kInclinedPlane) d.inclined_plane[i].slide_angle_deg = v;
+      if (test == BenchTest::kLaunchRamp) d.launch_ramp[i].rolling_distance_m = v;
     }
     d.has_measured = true;
     FitOptions fo;
@@ -155,10 +155,10 @@ void ExpectCoverage(BenchTest test, Pair pair) {
   EXPECT_GE(covered, 17);
 }
 
-TEST(FitCoverageSlow, RestitutionIntervalCoversTruthPp) { ExpectCoverage(BenchTest::free_fall, Pair::pp); }
-TEST(FitCoverageSlow, RestitutionIntervalCoversTruthPw) { ExpectCoverage(BenchTest::free_fall, Pair::pw); }
-TEST(FitCoverageSlow, StaticFrictionIntervalCoversTruthPw) { ExpectCoverage(BenchTest::inclined_plane, Pair::pw); }
-TEST(FitCoverageSlow, RollingFrictionIntervalCoversTruthPw) { ExpectCoverage(BenchTest::launch_ramp, Pair::pw); }
+TEST(FitCoverageSlow, RestitutionIntervalCoversTruthPp) { ExpectCoverage(BenchTest::kFreeFall, Pair::kPp); }
+TEST(FitCoverageSlow, RestitutionIntervalCoversTruthPw) { ExpectCoverage(BenchTest::kFreeFall, Pair::kPw); }
+TEST(FitCoverageSlow, StaticFrictionIntervalCoversTruthPw) { ExpectCoverage(BenchTest::kInclinedPlane, Pair::kPw); }
+TEST(FitCoverageSlow, RollingFrictionIntervalCoversTruthPw) { ExpectCoverage(BenchTest::kLaunchRamp, Pair::kPw); }
 
 }  // namespace
 }  // namespace demcal::calib

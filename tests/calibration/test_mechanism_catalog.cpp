@@ -34,14 +34,14 @@ TEST(MechanismCatalog, ApplyHooksChangeTheSetAndOptionsAsDocumented) {
   set.contact.normal_model = "linear";
   set.contact.rolling_model = "A";
   VirtualTestOptions o;
-  ApplyMechanisms(BenchTest::free_fall, {"air_drag", "velocity_dependent_restitution"}, {}, &set, &o);
+  ApplyMechanisms(BenchTest::kFreeFall, {"air_drag", "velocity_dependent_restitution"}, {}, &set, &o);
   EXPECT_TRUE(o.air);
   EXPECT_EQ(o.air_drag_multiplier, 1.0);  // no hidden multiplier given
   EXPECT_EQ(set.contact.normal_model, "hertz_kuwabara_kono");
 
   ParameterSet ramp_set;
   VirtualTestOptions ro;
-  ApplyMechanisms(BenchTest::launch_ramp, {"viscous_rolling_resistance", "ramp_transition_loss"},
+  ApplyMechanisms(BenchTest::kLaunchRamp, {"viscous_rolling_resistance", "ramp_transition_loss"},
                   {{"viscous_rolling_coefficient", -0.5}, {kMechRampTransitionLoss, 0.3}}, &ramp_set, &ro);
   EXPECT_EQ(ramp_set.contact.rolling_model, "B");
   EXPECT_EQ(ramp_set.contact.viscous_rolling_coefficient, 0.0);  // a viscous coefficient is never negative
@@ -50,7 +50,7 @@ TEST(MechanismCatalog, ApplyHooksChangeTheSetAndOptionsAsDocumented) {
 
   ParameterSet plane_set;
   VirtualTestOptions po;
-  ApplyMechanisms(BenchTest::inclined_plane, {"tilt_rate_lag"}, {}, &plane_set, &po);
+  ApplyMechanisms(BenchTest::kInclinedPlane, {"tilt_rate_lag"}, {}, &plane_set, &po);
   EXPECT_EQ(po.mechanisms.at(kMechTiltReactionTime), 0.05);  // the catalog's start value
 }
 
@@ -58,7 +58,7 @@ TEST(MechanismCatalog, AMechanismOfAnotherTestIsRefusedNamingTheValidOnes) {
   ParameterSet set;
   VirtualTestOptions o;
   try {
-    ApplyMechanisms(BenchTest::inclined_plane, {"air_drag"}, {}, &set, &o);
+    ApplyMechanisms(BenchTest::kInclinedPlane, {"air_drag"}, {}, &set, &o);
     FAIL() << "no error";
   } catch (const InputError& e) {
     const std::string msg = e.what();

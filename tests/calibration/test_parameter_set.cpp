@@ -234,7 +234,7 @@ TEST(InputErrorFormat, ColumnMessageQuotesTheCell) {
   InputError e = InputError::Column("data/drops.csv", 12, "rebound_height_m", "abc", "not a number");
   EXPECT_STREQ(e.what(), "data/drops.csv:12: column 'rebound_height_m' = \"abc\": not a number");
   EXPECT_EQ(e.line, 12u);
-  EXPECT_EQ(e.kind, InputError::FieldKind::column);
+  EXPECT_EQ(e.kind, InputError::FieldKind::kColumn);
 }
 
 }  // namespace

@@ -37,14 +37,14 @@ TEST(ReferenceCase, EveryEntryHasAProvenance) {
     SCOPED_TRACE(e.key);
     const std::string status(ToString(e.status));
     EXPECT_TRUE(status == "published" || status == "reconstructed" || status == "assumed");
-    if (e.status == Provenance::published) {
+    if (e.status == Provenance::kPublished) {
       ASSERT_FALSE(e.sources.empty());
       for (const auto& s : e.sources) EXPECT_FALSE(s.empty());
     } else {
       EXPECT_FALSE(e.why.empty());
       EXPECT_TRUE(e.sources.empty());
     }
-    if (e.kind != ReferenceEntry::Kind::text) {
+    if (e.kind != ReferenceEntry::Kind::kText) {
       EXPECT_FALSE(e.unit.empty());
     }
   }
@@ -56,7 +56,7 @@ TEST(ReferenceCase, PublishedSourcesOccurLiterallyInThePaperText) {
   ReferenceCase ref = LoadReferenceCase(kReferenceToml);
   int checked = 0;
   for (const auto& e : ref.entries()) {
-    if (e.status != Provenance::published) continue;
+    if (e.status != Provenance::kPublished) continue;
     for (const auto& s : e.sources) {
       EXPECT_NE(paper.find(s), std::string::npos) << e.key << ": sentence not in paper:\n" << s;
       ++checked;
@@ -77,8 +77,8 @@ TEST(ReferenceCase, KeyNumbersOfThePaper) {
   EXPECT_DOUBLE_EQ(ref.Number("spouting.u_ms_simulated_xiao_400g"), 15.3);
   EXPECT_DOUBLE_EQ(ref.Number("numerics.fluid_dt_over_solid_dt"), 5.0);
   EXPECT_EQ(ref.Text("models.drag"), "gidaspow");
-  EXPECT_EQ(ref.Status("geometry.cone_half_angle"), Provenance::reconstructed);
-  EXPECT_EQ(ref.Status("particle.bulk_voidage"), Provenance::assumed);
+  EXPECT_EQ(ref.Status("geometry.cone_half_angle"), Provenance::kReconstructed);
+  EXPECT_EQ(ref.Status("particle.bulk_voidage"), Provenance::kAssumed);
 }
 
 // The published deviations follow from the published velocities.

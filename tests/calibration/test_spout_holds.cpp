@@ -64,35 +64,35 @@ TEST(SpoutHoldsClassify, SpoutingFixedBedAndDriftingHolds) {
   t.dp_reference_pa = 300;
   // Spouting: a 3 cm fountain, open channel (0.12), dp at the reference level.
   auto r = ClassifyHold(Blocks(10, 305, 0.03, 0.12, 0, 0.1), 10, 0.12, t);
-  EXPECT_EQ(r[0].cls, HoldClass::spouting);
-  EXPECT_EQ(r[1].cls, HoldClass::spouting);
-  EXPECT_EQ(r[2].cls, HoldClass::spouting);
+  EXPECT_EQ(r[0].cls, HoldClass::kSpouting);
+  EXPECT_EQ(r[1].cls, HoldClass::kSpouting);
+  EXPECT_EQ(r[2].cls, HoldClass::kSpouting);
   EXPECT_NEAR(r[0].value, 0.03, 1e-12);
   EXPECT_NEAR(r[2].threshold, 330, 1e-9);
   // Fixed bed: no fountain, the averaged plane closed (0.55), dp 20 % above the reference.
   r = ClassifyHold(Blocks(10, 360, 0.0, 0.55, 0, 0.01), 10, 0.55, t);
-  EXPECT_EQ(r[0].cls, HoldClass::not_spouting);
-  EXPECT_EQ(r[1].cls, HoldClass::not_spouting);
-  EXPECT_EQ(r[2].cls, HoldClass::not_spouting);
+  EXPECT_EQ(r[0].cls, HoldClass::kNotSpouting);
+  EXPECT_EQ(r[1].cls, HoldClass::kNotSpouting);
+  EXPECT_EQ(r[2].cls, HoldClass::kNotSpouting);
   // Drifting pressure (still relaxing): undecided for the pressure only.
   r = ClassifyHold(Blocks(10, 300, 0.03, 0.12, 8.0, 0.01), 10, 0.12, t);
-  EXPECT_EQ(r[2].cls, HoldClass::undecided);
+  EXPECT_EQ(r[2].cls, HoldClass::kUndecided);
   EXPECT_FALSE(r[2].stationarity.stationary);
-  EXPECT_EQ(r[0].cls, HoldClass::spouting);
+  EXPECT_EQ(r[0].cls, HoldClass::kSpouting);
   // Drifting but far from its threshold (a fixed bed still creeping: dp
   // 400 -> 436 Pa against 330 Pa): not stationary, and decided.
   r = ClassifyHold(Blocks(10, 400, 0.0, 0.55, 4.0, 0.001), 10, 0.555, t);
   EXPECT_FALSE(r[2].stationarity.stationary);
-  EXPECT_EQ(r[2].cls, HoldClass::not_spouting);
+  EXPECT_EQ(r[2].cls, HoldClass::kNotSpouting);
   // The window is the last blocks: 5 drifting blocks followed by 10 steady ones are decided.
   auto b = Blocks(5, 200, 0.0, 0.6, 30.0, 0.0);
   for (const auto& x : Blocks(10, 360, 0.0, 0.55, 0, 0.01)) b.push_back(x);
   r = ClassifyHold(b, 10, 0.55, t);
-  EXPECT_EQ(r[2].cls, HoldClass::not_spouting);
+  EXPECT_EQ(r[2].cls, HoldClass::kNotSpouting);
   EXPECT_THROW(ClassifyHold(b, 16, 0.55, t), std::invalid_argument);
   // No reference drop: the pressure criterion cannot decide.
   t.dp_reference_pa = kHoldNaN;
-  EXPECT_EQ(ClassifyHold(Blocks(10, 305, 0.03, 0.12, 0, 0.1), 10, 0.12, t)[2].cls, HoldClass::undecided);
+  EXPECT_EQ(ClassifyHold(Blocks(10, 305, 0.03, 0.12, 0, 0.1), 10, 0.12, t)[2].cls, HoldClass::kUndecided);
 }
 
 TEST(SpoutHoldsClassify, RecordRoundTripKeepsTheEvidence) {
@@ -198,7 +198,7 @@ TEST(SpoutHoldsDesign, BracketThenBisectThenReplicates) {
     HoldRecord r;
     r.index = i;
     r.u_m_s = u;
-    for (auto& c : r.criteria) c.cls = spout ? HoldClass::spouting : HoldClass::not_spouting;
+    for (auto& c : r.criteria) c.cls = spout ? HoldClass::kSpouting : HoldClass::kNotSpouting;
     return r;
   };
   auto p = PlanNextHolds(done, d, 2);
@@ -251,7 +251,7 @@ TEST(SpoutHoldsDesign, CourantCapBoundsTheWidening) {
     HoldRecord r;
     r.index = i;
     r.u_m_s = i == 0 ? 19.0 : 8.0;
-    for (auto& c : r.criteria) c.cls = HoldClass::not_spouting;
+    for (auto& c : r.criteria) c.cls = HoldClass::kNotSpouting;
     done.push_back(r);
   }
   auto p = PlanNextHolds(done, d, 2);

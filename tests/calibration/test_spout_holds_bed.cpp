@@ -85,7 +85,7 @@ TEST(SpoutHoldsBed, TinyBedSpoutsWellAboveAndNotWellBelowItsTransition) {
                 u, HoldClassName(r.criteria[0].cls), r.fountain_height_m, r.fountain_mass_kg,
                 HoldClassName(r.criteria[1].cls), r.channel_solid_fraction, HoldClassName(r.criteria[2].cls),
                 r.dp_mean_pa, start.dp_reference_pa, r.extension_blocks, r.wall_s);
-    const HoldClass want = u > 10 ? HoldClass::spouting : HoldClass::not_spouting;
+    const HoldClass want = u > 10 ? HoldClass::kSpouting : HoldClass::kNotSpouting;
     EXPECT_EQ(r.criteria[0].cls, want) << "fountain at " << u << " m/s";
     EXPECT_EQ(r.criteria[1].cls, want) << "channel at " << u << " m/s";
     EXPECT_GE(r.blocks.size(), 10u);

@@ -75,7 +75,7 @@ TEST(SpoutOnset, ReducedBedDoesNotSpoutAtHalfAndSpoutsAtOneAndAHalfTimesUms) {
   o.coarse_grain_ratio = 1.5;
   o.cell_size_m = 3.0 * set.particle.diameter_m;
   o.coupling_interval = 8;
-  o.protocol = SpoutProtocol::points;
+  o.protocol = SpoutProtocol::kPoints;
   o.velocities_m_s = {6.0, 18.0};
   o.point_time_s = 0.3;
   o.average_time_s = 0.1;

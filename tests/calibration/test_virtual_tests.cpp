@@ -31,7 +31,7 @@ TEST(VirtualTestOptions, DefaultOptionsAreValid) {
 TEST(VirtualTestOptions, UnknownMechanismIsRejected) {
   VirtualTestOptions o;
   o.mechanisms["tilt_reaction_tme_s"] = 0.1;
-  EXPECT_THROW(SimulateFreeFall(Measured(), Pair::pp, 0.1, Conditions(), o), dem::SetupError);
+  EXPECT_THROW(SimulateFreeFall(Measured(), Pair::kPp, 0.1, Conditions(), o), dem::SetupError);
 }
 
 TEST(DemSetup, PairsUseTheSetsCoefficientsAndStiffness) {
@@ -49,8 +49,8 @@ TEST(DemSetup, PairsUseTheSetsCoefficientsAndStiffness) {
 
 TEST(FreeFall, ReboundIsNearESquaredTimesDropHeight) {
   const ParameterSet s = Measured();
-  for (Pair pair : {Pair::pp, Pair::pw}) {
-    const double e = pair == Pair::pp ? s.pp.restitution : s.pw.restitution;
+  for (Pair pair : {Pair::kPp, Pair::kPw}) {
+    const double e = pair == Pair::kPp ? s.pp.restitution : s.pw.restitution;
     for (double h : {0.05, 0.5}) {
       const double apex = SimulateFreeFall(s, pair, h, Conditions());
       // Linear law: e exact for the contact; gravity during the soft contact
@@ -65,8 +65,8 @@ TEST(FreeFall, AirDragLowersTheRebound) {
   const ParameterSet s = Measured();
   VirtualTestOptions air;
   air.air = true;
-  const double without = SimulateFreeFall(s, Pair::pw, 1.0, Conditions());
-  const double with = SimulateFreeFall(s, Pair::pw, 1.0, Conditions(), air);
+  const double without = SimulateFreeFall(s, Pair::kPw, 1.0, Conditions());
+  const double with = SimulateFreeFall(s, Pair::kPw, 1.0, Conditions(), air);
   EXPECT_LT(with, 0.97 * without);
   EXPECT_GT(with, 0.7 * without);
 }
@@ -78,7 +78,7 @@ TEST(FreeFall, NoReboundIsAFailureNotACrash) {
   o.max_extra_time_s = 0.05;
   // Tiny restitution: the apex is tiny but the test still returns or throws VirtualTestError.
   try {
-    const double apex = SimulateFreeFall(s, Pair::pw, 0.05, Conditions(), o);
+    const double apex = SimulateFreeFall(s, Pair::kPw, 0.05, Conditions(), o);
     EXPECT_LT(apex, 1e-4);
   } catch (const VirtualTestError&) {
   }
@@ -86,8 +86,8 @@ TEST(FreeFall, NoReboundIsAFailureNotACrash) {
 
 TEST(InclinedPlane, SlideOnsetIsNearAtanStaticFriction) {
   const ParameterSet s = Measured();
-  for (Pair pair : {Pair::pp, Pair::pw}) {
-    const double mu = pair == Pair::pp ? s.pp.static_friction : s.pw.static_friction;
+  for (Pair pair : {Pair::kPp, Pair::kPw}) {
+    const double mu = pair == Pair::kPp ? s.pp.static_friction : s.pw.static_friction;
     const double theta = SimulateInclinedPlane(s, pair, 4, 0.0, 2.0, Conditions());
     const double expected = std::atan(mu) * 180.0 / dem::kPi;
     // Onset lags atan(mu_s) by the time the body needs to move 0.5 mm.
@@ -100,19 +100,19 @@ TEST(InclinedPlane, PretiltedStartMatchesStartFromHorizontal) {
   const ParameterSet s = Measured();
   VirtualTestOptions horizontal;
   horizontal.pretilt_margin_deg = 90.0;
-  const double fast = SimulateInclinedPlane(s, Pair::pw, 4, 0.01, 5.0, Conditions());
-  const double full = SimulateInclinedPlane(s, Pair::pw, 4, 0.01, 5.0, Conditions(), horizontal);
+  const double fast = SimulateInclinedPlane(s, Pair::kPw, 4, 0.01, 5.0, Conditions());
+  const double full = SimulateInclinedPlane(s, Pair::kPw, 4, 0.01, 5.0, Conditions(), horizontal);
   EXPECT_NEAR(fast, full, 0.05);
 }
 
 TEST(InclinedPlane, TooFewSpheresIsASetupError) {
-  EXPECT_THROW(SimulateInclinedPlane(Measured(), Pair::pw, 2, 0.0, 1.0, Conditions()), dem::SetupError);
+  EXPECT_THROW(SimulateInclinedPlane(Measured(), Pair::kPw, 2, 0.0, 1.0, Conditions()), dem::SetupError);
 }
 
 TEST(LaunchRamp, RollingDistanceIsNearReleaseHeightOverRollingFriction) {
   const ParameterSet s = Measured();
-  for (Pair pair : {Pair::pp, Pair::pw}) {
-    const double mu_r = pair == Pair::pp ? s.pp.rolling_friction : s.pw.rolling_friction;
+  for (Pair pair : {Pair::kPp, Pair::kPw}) {
+    const double mu_r = pair == Pair::kPp ? s.pp.rolling_friction : s.pw.rolling_friction;
     const double h = 0.01;
     // Flat track, shallow ramp: the closed form holds to within the ramp-side
     // rolling loss (h / tan(theta) on the incline... ~ mu_r / tan(theta)) and the kink.
@@ -124,8 +124,8 @@ TEST(LaunchRamp, RollingDistanceIsNearReleaseHeightOverRollingFriction) {
 
 TEST(LaunchRamp, SteepRampLosesMoreAtTheKink) {
   const ParameterSet s = Measured();
-  const double shallow = SimulateLaunchRamp(s, Pair::pw, 10.0, 0.01, Conditions());
-  const double steep = SimulateLaunchRamp(s, Pair::pw, 40.0, 0.01, Conditions());
+  const double shallow = SimulateLaunchRamp(s, Pair::kPw, 10.0, 0.01, Conditions());
+  const double steep = SimulateLaunchRamp(s, Pair::kPw, 40.0, 0.01, Conditions());
   EXPECT_LT(steep, shallow);
 }
 

@@ -64,7 +64,7 @@ ComparisonReport CompareParameterSets(const std::vector<ParameterSet>& sets, con
   rep.data_dir = dir;
   std::vector<Dataset> data;
   if (!fs::is_directory(dir)) throw InputError::File(dir, 0, "not a folder (give the folder holding the bench CSVs)");
-  for (BenchTest t : {BenchTest::free_fall, BenchTest::inclined_plane, BenchTest::launch_ramp}) {
+  for (BenchTest t : {BenchTest::kFreeFall, BenchTest::kInclinedPlane, BenchTest::kLaunchRamp}) {
     if (!fs::exists(fs::path(dir) / CsvFileName(t))) continue;
     data.push_back(LoadDataset(t, dir));
     rep.tests.push_back(t);

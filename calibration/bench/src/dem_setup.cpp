@@ -25,7 +25,7 @@ dem::ContactLawConfig ContactLawFromParameterSet(const ParameterSet& set) {
 }
 
 dem::PairCoefficients DemPairCoefficients(const ParameterSet& set, Pair pair, bool contact_level_mechanisms) {
-  const PairCoefficients& c = pair == Pair::pp ? set.pp : set.pw;
+  const PairCoefficients& c = pair == Pair::kPp ? set.pp : set.pw;
   dem::PairCoefficients d;
   d.restitution = c.restitution;
   d.static_friction = c.static_friction;
@@ -67,8 +67,8 @@ DemScene MakeDemScene(const ParameterSet& set, const DemSceneOptions& o) {
       mats.Add({"particle", s.particle_density_kg_m3, set.contact.young_modulus_pa, set.contact.poisson_ratio});
   s.wall_material = mats.Add({set.wall_material.empty() ? std::string("wall") : set.wall_material,
                               kWallDensity_kg_m3, set.contact.young_modulus_pa, set.contact.poisson_ratio});
-  mats.SetPair(s.particle_material, s.particle_material, DemPairCoefficients(set, Pair::pp, o.contact_level_mechanisms));
-  mats.SetPair(s.particle_material, s.wall_material, DemPairCoefficients(set, Pair::pw, o.contact_level_mechanisms));
+  mats.SetPair(s.particle_material, s.particle_material, DemPairCoefficients(set, Pair::kPp, o.contact_level_mechanisms));
+  mats.SetPair(s.particle_material, s.wall_material, DemPairCoefficients(set, Pair::kPw, o.contact_level_mechanisms));
   return s;
 }
 

@@ -173,7 +173,7 @@ std::optional<double> ViscousRollingCalibration(const SurrogateRow& r, double mu
 std::vector<Mechanism> BuildCatalog() {
   std::vector<Mechanism> catalog{
       {.kind = MechanismId::kAirDrag,
-       .tests = {BenchTest::free_fall, BenchTest::launch_ramp},
+       .tests = {BenchTest::kFreeFall, BenchTest::kLaunchRamp},
        .physics = "Drag (standard drag curve of a sphere, Reynolds number from the dataset's air density and viscosity) and "
        "buoyancy on the moving sphere: on the fall and on the rise in the drop test, along the ramp and the whole "
        "roll in the launch-ramp test. A 2.93 mm ABS sphere has a terminal speed near 9 m/s.",
@@ -183,7 +183,7 @@ std::vector<Mechanism> BuildCatalog() {
        .dem_variant = true,
       },
       {.kind = MechanismId::kVelocityDependentRestitution,
-       .tests = {BenchTest::free_fall},
+       .tests = {BenchTest::kFreeFall},
        .physics = "Viscoelastic Hertz contact (Kuwabara-Kono): the dissipative force 3/2 A k_H delta^1/2 v_n makes "
        "1 - e grow as v^(1/5) with impact speed; the fitted restitution is the value at the reference impact speed "
        "(contact.kk_reference_speed_m_s), the law's shape is fixed by the physics (no extra parameter).",
@@ -198,7 +198,7 @@ std::vector<Mechanism> BuildCatalog() {
                        "or film the impact speed (drag lowers it before the impact, restitution only after)"}},
       },
       {.kind = MechanismId::kRestitutionPowerLaw,
-       .tests = {BenchTest::free_fall},
+       .tests = {BenchTest::kFreeFall},
        .physics = "Restitution falling with impact speed with a free exponent: 1 - e(v) = (1 - e_ref) (v / v_ref)^alpha, "
        "e_ref the fitted restitution at v_ref = contact.kk_reference_speed_m_s, v each impact's speed; every impact "
        "of the virtual test is simulated with e(v) (impact-speed dependent damping; in later DEM runs the pair's "
@@ -221,7 +221,7 @@ std::vector<Mechanism> BuildCatalog() {
                        "1/(rho_p d), a speed-dependent restitution does not"}},
       },
       {.kind = MechanismId::kLoadDependentFriction,
-       .tests = {BenchTest::inclined_plane},
+       .tests = {BenchTest::kInclinedPlane},
        .physics = "Static friction of polymers falls with normal load: mu_s(F_n) = mu_0 (F_n / F_ref)^(-n), F_n the weight of "
        "the body with its added mass, F_ref = 0.1 N; elastic asperity contact gives n = 1/3 in the limit of "
        "few asperities, rough multi-asperity surfaces smaller n. The fitted static_friction is mu_0 at F_ref.",
@@ -237,7 +237,7 @@ std::vector<Mechanism> BuildCatalog() {
                            "body's contact (rocking on three spheres?)",
       },
       {.kind = MechanismId::kTiltRateLag,
-       .tests = {BenchTest::inclined_plane},
+       .tests = {BenchTest::kInclinedPlane},
        .physics = "The angle is recorded a reaction time tau after the onset of sliding (operator or trigger), while the plate "
        "keeps tilting: recorded = onset + rate x tau. Grows linearly with the tilt rate.",
        .reference = "Human simple reaction time 0.2-0.3 s: Welford, Reaction Times (1980); ASTM G115 guidance on slow tilting.",
@@ -255,7 +255,7 @@ std::vector<Mechanism> BuildCatalog() {
                        "on video): load-dependent friction moves the angle with the mass only, the reaction lag with the rate only"}},
       },
       {.kind = MechanismId::kViscousRollingResistance,
-       .tests = {BenchTest::launch_ramp},
+       .tests = {BenchTest::kLaunchRamp},
        .physics = "Rolling model B's viscous torque mu_v |F_n| R_r (R_r omega_r) in addition to model A's constant torque "
        "(dem_core RollingModel::kAB; ParameterSet contact.rolling_model = B): resistance grows with rolling speed, "
        "so long (fast) rolls shorten more than short ones.",
@@ -274,7 +274,7 @@ std::vector<Mechanism> BuildCatalog() {
                        "the density (and vanishes in vacuum), viscous rolling resistance does not"}},
       },
       {.kind = MechanismId::kRampTransitionLoss,
-       .tests = {BenchTest::launch_ramp},
+       .tests = {BenchTest::kLaunchRamp},
        .physics = "Energy lost at the ramp-to-plate joint beyond what the simulated kink loses (a gap, a step or a rounded "
        "edge of the real joint): the fraction k (1 - cos theta) of the kinetic energy is removed when the sphere "
        "first crosses x = 0; grows with the ramp angle theta (the change of direction).",

@@ -12,9 +12,9 @@ namespace demcal::calib {
 
 std::string DriftEffect(BenchTest test) {
   switch (test) {
-    case BenchTest::free_fall: return "restitution_drift";
-    case BenchTest::inclined_plane: return "friction_drift";
-    case BenchTest::launch_ramp:
+    case BenchTest::kFreeFall: return "restitution_drift";
+    case BenchTest::kInclinedPlane: return "friction_drift";
+    case BenchTest::kLaunchRamp:
     default: return "rolling_friction_drift";
   }
 }
@@ -85,7 +85,7 @@ bool SynthOptions::IsValid(std::string* error) const {
     return false;
   } else if (!(effect_size >= 0)) {
     os << "effect_size = " << effect_size << ": must be >= 0";
-  } else if (bounce_train && test != BenchTest::free_fall) {
+  } else if (bounce_train && test != BenchTest::kFreeFall) {
     os << "bounce_train: only for the free_fall test";
   } else if (bounce_train && bounces < 2) {
     os << "bounces = " << bounces << ": must be >= 2";
@@ -116,7 +116,7 @@ Dataset SynthesizeDesign(const SynthOptions& o, const DatasetConditions& cond) {
   for (Pair pair : o.pairs) {
     for (int k = 0; k < o.trials; ++k, ++trial) {
       switch (o.test) {
-        case BenchTest::free_fall: {
+        case BenchTest::kFreeFall: {
           if (o.bounce_train) {
             d.bounce_train = true;
             const double t1 = uni(o.first_interval_min_s, o.first_interval_max_s);
@@ -138,7 +138,7 @@ Dataset SynthesizeDesign(const SynthOptions& o, const DatasetConditions& cond) {
           d.free_fall.push_back(r);
           break;
         }
-        case BenchTest::inclined_plane: {
+        case BenchTest::kInclinedPlane: {
           InclinedPlaneRow r;
           r.pair = pair;
           r.body_spheres = 4;
@@ -148,7 +148,7 @@ Dataset SynthesizeDesign(const SynthOptions& o, const DatasetConditions& cond) {
           d.inclined_plane.push_back(r);
           break;
         }
-        case BenchTest::launch_ramp: {
+        case BenchTest::kLaunchRamp: {
           LaunchRampRow r;
           r.pair = pair;
           r.ramp_angle_deg = uni(10.0, 40.0);
@@ -194,9 +194,9 @@ Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, cons
         const double f = 1.0 + drift * (pos - 0.5);
         // The drifting coefficient is the one the test measures (restitution
         // capped at 1; static or rolling friction).
-        for (Pair pr : {Pair::pp, Pair::pw}) {
+        for (Pair pr : {Pair::kPp, Pair::kPw}) {
           double& c = CoefficientOf(row_set, pr, d.test);
-          c = d.test == BenchTest::free_fall ? std::min(1.0, c * f) : c * f;
+          c = d.test == BenchTest::kFreeFall ? std::min(1.0, c * f) : c * f;
         }
       }
       value[i] = SimulateRow(d, i, row_set, sim_options);
@@ -215,15 +215,15 @@ Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, cons
       first_noisy[d.free_fall[i].trial.value_or(0)] = d.free_fall[i].first_interval_s * (1.0 + o.noise_rel * normal(rng));
     double v = value[i] * (1.0 + o.noise_rel * normal(rng));
     switch (d.test) {
-      case BenchTest::free_fall:
+      case BenchTest::kFreeFall:
         if (d.bounce_train) {
           d.free_fall[i].interval_s = std::max(v, 1e-6);
           break;
         }
         d.free_fall[i].rebound_height_m = std::clamp(v, 1e-6, d.free_fall[i].drop_height_m);
         break;
-      case BenchTest::inclined_plane: d.inclined_plane[i].slide_angle_deg = std::clamp(v, 1e-3, 89.9); break;
-      case BenchTest::launch_ramp: d.launch_ramp[i].rolling_distance_m = std::max(v, 1e-6); break;
+      case BenchTest::kInclinedPlane: d.inclined_plane[i].slide_angle_deg = std::clamp(v, 1e-3, 89.9); break;
+      case BenchTest::kLaunchRamp: d.launch_ramp[i].rolling_distance_m = std::max(v, 1e-6); break;
     }
   }
   if (d.bounce_train) {
@@ -237,7 +237,7 @@ Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, cons
   std::ostringstream truth_line, opts;
   truth_line << " truth (parameter set '" << truth.name << "'):";
   for (Pair pair : o.pairs) {
-    const PairCoefficients& c = pair == Pair::pp ? truth.pp : truth.pw;
+    const PairCoefficients& c = pair == Pair::kPp ? truth.pp : truth.pw;
     truth_line << " " << ToString(pair) << ".restitution=" << c.restitution << " " << ToString(pair)
                << ".static_friction=" << c.static_friction << " " << ToString(pair)
                << ".rolling_friction=" << c.rolling_friction;

@@ -119,7 +119,7 @@ double InclinedPlaneOnce(const ParameterSet& set, Pair pair, int body_spheres, d
   scene_options.contact_level_mechanisms = o.contact_level_load_friction;
   DemScene sc = MakeDemScene(set, scene_options);
   dem::DemSystem& sys = *sc.system;
-  const PairCoefficients& pc = pair == Pair::pp ? set.pp : set.pw;
+  const PairCoefficients& pc = pair == Pair::kPp ? set.pp : set.pw;
   const double onset_guess_rad = std::atan(pc.static_friction);
   const double margin = o.pretilt_margin_deg * kDegToRad;
   const double hold_angle =
@@ -222,9 +222,9 @@ const std::vector<std::string>& KnownMechanismParameters(BenchTest test) {
                                                  kMechTiltReactionTime};
   static const std::vector<std::string> ramp{kMechRampTransitionLoss};
   switch (test) {
-    case BenchTest::free_fall: return free_fall;
-    case BenchTest::inclined_plane: return inclined;
-    case BenchTest::launch_ramp:
+    case BenchTest::kFreeFall: return free_fall;
+    case BenchTest::kInclinedPlane: return inclined;
+    case BenchTest::kLaunchRamp:
     default: return ramp;
   }
 }
@@ -243,7 +243,7 @@ ParameterSet AtImpactSpeed(const ParameterSet& set, Pair pair, double v, const V
   const auto it = o.mechanisms.find(kMechRestitutionExponent);
   if (it == o.mechanisms.end()) return set;
   ParameterSet s = set;
-  double& e = pair == Pair::pp ? s.pp.restitution : s.pw.restitution;
+  double& e = pair == Pair::kPp ? s.pp.restitution : s.pw.restitution;
   e = PowerLawRestitution(e, v, s.contact.kk_reference_speed_m_s, it->second);
   return s;
 }
@@ -256,7 +256,7 @@ double MechanismValue(const VirtualTestOptions& o, const std::string& name, doub
 
 double SimulateFreeFall(const ParameterSet& set_in, Pair pair, double drop_height_m, const DatasetConditions& cond,
                         const VirtualTestOptions& o) {
-  CheckOptions(o, BenchTest::free_fall);
+  CheckOptions(o, BenchTest::kFreeFall);
   if (!(drop_height_m > 0)) throw dem::SetupError("free fall: drop_height_m = " + Num(drop_height_m) + ": must be > 0");
   const ParameterSet set = AtImpactSpeed(set_in, pair, std::sqrt(2.0 * o.gravity_m_s2 * drop_height_m), o);
   const Particle part = BenchParticle(set, cond);
@@ -284,7 +284,7 @@ double SimulateFreeFall(const ParameterSet& set_in, Pair pair, double drop_heigh
     prev_vz = vz;
   }
   throw VirtualTestError("free fall: no rebound apex within " + Num(t_max) + " s (drop " + Num(drop_height_m) +
-                         " m, restitution " + Num(pair == Pair::pp ? set.pp.restitution : set.pw.restitution) + ")");
+                         " m, restitution " + Num(pair == Pair::kPp ? set.pp.restitution : set.pw.restitution) + ")");
 }
 
 Flight SimulateFlight(double z0, double v0, double dia, double rho_p, const DatasetConditions& cond,
@@ -341,7 +341,7 @@ Flight SimulateFlight(double z0, double v0, double dia, double rho_p, const Data
 
 std::vector<double> SimulateBounceTrain(const ParameterSet& set, Pair pair, double first_interval_s, int n_intervals,
                                         const DatasetConditions& cond, const VirtualTestOptions& o) {
-  CheckOptions(o, BenchTest::free_fall);
+  CheckOptions(o, BenchTest::kFreeFall);
   if (!(first_interval_s > 0))
     throw dem::SetupError("bounce train: first interval = " + Num(first_interval_s) + " s: must be > 0");
   if (n_intervals < 1) throw dem::SetupError("bounce train: n_intervals must be >= 1");
@@ -390,7 +390,7 @@ std::vector<double> SimulateBounceTrain(const ParameterSet& set, Pair pair, doub
       prev_gap = gap;
     }
     throw VirtualTestError("bounce train: no separation within " + Num(t_max) + " s after an impact at " + Num(w) +
-                           " m/s (restitution " + Num(pair == Pair::pp ? set.pp.restitution : set.pw.restitution) + ")");
+                           " m/s (restitution " + Num(pair == Pair::kPp ? set.pp.restitution : set.pw.restitution) + ")");
   };
   std::vector<double> out{first_interval_s};
   if (n_intervals == 1) return out;
@@ -411,7 +411,7 @@ std::vector<double> SimulateBounceTrain(const ParameterSet& set, Pair pair, doub
 
 double SimulateInclinedPlane(const ParameterSet& set, Pair pair, int body_spheres, double added_mass_kg,
                              double tilt_rate_deg_per_s, const DatasetConditions& cond, const VirtualTestOptions& o) {
-  CheckOptions(o, BenchTest::inclined_plane);
+  CheckOptions(o, BenchTest::kInclinedPlane);
   if (body_spheres < 3)
     throw dem::SetupError("inclined plane: body_spheres = " + std::to_string(body_spheres) +
                           ": the test body needs >= 3 spheres to rest without rolling");
@@ -438,7 +438,7 @@ double SimulateInclinedPlane(const ParameterSet& set, Pair pair, int body_sphere
     double f_ref = MechanismValue(o, kMechLoadFrictionReferenceN, 0.0);
     if (f_ref <= 0) f_ref = kDefaultLoadFrictionReferenceN;
     const double load_n = bare_n + added_mass_kg * o.gravity_m_s2;
-    PairCoefficients& pc = pair == Pair::pp ? eff.pp : eff.pw;
+    PairCoefficients& pc = pair == Pair::kPp ? eff.pp : eff.pw;
     pc.static_friction *= std::pow(load_n / f_ref, -n_exp);
   }
   const double onset_deg = InclinedPlaneOnce(eff, pair, body_spheres, added_mass_kg, tilt_rate_deg_per_s, cond, o, false);
@@ -449,7 +449,7 @@ double SimulateInclinedPlane(const ParameterSet& set, Pair pair, int body_sphere
 
 double SimulateLaunchRamp(const ParameterSet& set, Pair pair, double ramp_angle_deg, double release_height_m,
                           const DatasetConditions& cond, const VirtualTestOptions& o) {
-  CheckOptions(o, BenchTest::launch_ramp);
+  CheckOptions(o, BenchTest::kLaunchRamp);
   if (!(release_height_m > 0))
     throw dem::SetupError("launch ramp: release_height_m = " + Num(release_height_m) + ": must be > 0");
   const Particle part = BenchParticle(set, cond);
@@ -469,7 +469,7 @@ double SimulateLaunchRamp(const ParameterSet& set, Pair pair, double ramp_angle_
   p.AddSphere(ramp->RestingPositionOnIncline(release_height_m + lift, r), r, sc.particle_density_kg_m3,
               sc.particle_material);
   sys.Setup();
-  const PairCoefficients& pc = pair == Pair::pp ? set.pp : set.pw;
+  const PairCoefficients& pc = pair == Pair::kPp ? set.pp : set.pw;
   const double mu_r = std::max(pc.rolling_friction, 1e-3);
   const double t_ramp = 2.0 * release_height_m / std::sin(ramp_angle_deg * kDegToRad) / v0;
   const double t_plate = 2.0 * (release_height_m / mu_r) / v0;
@@ -502,11 +502,11 @@ double SimulateLaunchRamp(const ParameterSet& set, Pair pair, double ramp_angle_
 }
 
 double& CoefficientOf(ParameterSet& set, Pair pair, BenchTest test) {
-  PairCoefficients& c = pair == Pair::pp ? set.pp : set.pw;
+  PairCoefficients& c = pair == Pair::kPp ? set.pp : set.pw;
   switch (test) {
-    case BenchTest::free_fall: return c.restitution;
-    case BenchTest::inclined_plane: return c.static_friction;
-    case BenchTest::launch_ramp:
+    case BenchTest::kFreeFall: return c.restitution;
+    case BenchTest::kInclinedPlane: return c.static_friction;
+    case BenchTest::kLaunchRamp:
     default: return c.rolling_friction;
   }
 }
@@ -516,49 +516,49 @@ double CoefficientOf(const ParameterSet& set, Pair pair, BenchTest test) {
 
 Pair RowPair(const Dataset& d, std::size_t i) {
   switch (d.test) {
-    case BenchTest::free_fall: return d.free_fall.at(i).pair;
-    case BenchTest::inclined_plane: return d.inclined_plane.at(i).pair;
-    case BenchTest::launch_ramp:
+    case BenchTest::kFreeFall: return d.free_fall.at(i).pair;
+    case BenchTest::kInclinedPlane: return d.inclined_plane.at(i).pair;
+    case BenchTest::kLaunchRamp:
     default: return d.launch_ramp.at(i).pair;
   }
 }
 
 std::size_t RowSourceLine(const Dataset& d, std::size_t i) {
   switch (d.test) {
-    case BenchTest::free_fall: return d.free_fall.at(i).source_line;
-    case BenchTest::inclined_plane: return d.inclined_plane.at(i).source_line;
-    case BenchTest::launch_ramp:
+    case BenchTest::kFreeFall: return d.free_fall.at(i).source_line;
+    case BenchTest::kInclinedPlane: return d.inclined_plane.at(i).source_line;
+    case BenchTest::kLaunchRamp:
     default: return d.launch_ramp.at(i).source_line;
   }
 }
 
 double RowMeasured(const Dataset& d, std::size_t i) {
   switch (d.test) {
-    case BenchTest::free_fall: {
+    case BenchTest::kFreeFall: {
       const auto& r = d.free_fall.at(i);
       return r.IsBounce() ? r.interval_s : r.rebound_height_m;
     }
-    case BenchTest::inclined_plane: return d.inclined_plane.at(i).slide_angle_deg;
-    case BenchTest::launch_ramp:
+    case BenchTest::kInclinedPlane: return d.inclined_plane.at(i).slide_angle_deg;
+    case BenchTest::kLaunchRamp:
     default: return d.launch_ramp.at(i).rolling_distance_m;
   }
 }
 
 double SimulateRow(const Dataset& d, std::size_t i, const ParameterSet& set, const VirtualTestOptions& o) {
   switch (d.test) {
-    case BenchTest::free_fall: {
+    case BenchTest::kFreeFall: {
       const auto& r = d.free_fall.at(i);
       if (r.IsBounce())
         return SimulateBounceTrain(set, r.pair, r.first_interval_s, r.bounce - r.first_bounce + 1, d.conditions, o)
             .back();
       return SimulateFreeFall(set, r.pair, r.drop_height_m, d.conditions, o);
     }
-    case BenchTest::inclined_plane: {
+    case BenchTest::kInclinedPlane: {
       const auto& r = d.inclined_plane.at(i);
       return SimulateInclinedPlane(set, r.pair, r.body_spheres, r.added_mass_kg, r.tilt_rate_deg_per_s, d.conditions,
                                    o);
     }
-    case BenchTest::launch_ramp:
+    case BenchTest::kLaunchRamp:
     default: {
       const auto& r = d.launch_ramp.at(i);
       return SimulateLaunchRamp(set, r.pair, r.ramp_angle_deg, r.release_height_m, d.conditions, o);
@@ -568,13 +568,13 @@ double SimulateRow(const Dataset& d, std::size_t i, const ParameterSet& set, con
 
 double ClosedFormRowEstimate(const Dataset& d, std::size_t i) {
   switch (d.test) {
-    case BenchTest::free_fall: {
+    case BenchTest::kFreeFall: {
       const auto& r = d.free_fall.at(i);
       if (r.IsBounce()) return std::pow(r.interval_s / r.first_interval_s, 1.0 / (r.bounce - r.first_bounce));
       return std::sqrt(r.rebound_height_m / r.drop_height_m);
     }
-    case BenchTest::inclined_plane: return std::tan(d.inclined_plane.at(i).slide_angle_deg * kDegToRad);
-    case BenchTest::launch_ramp:
+    case BenchTest::kInclinedPlane: return std::tan(d.inclined_plane.at(i).slide_angle_deg * kDegToRad);
+    case BenchTest::kLaunchRamp:
     default: {
       const auto& r = d.launch_ramp.at(i);
       return r.release_height_m / r.rolling_distance_m;
@@ -584,13 +584,13 @@ double ClosedFormRowEstimate(const Dataset& d, std::size_t i) {
 
 double ClosedFormRowPrediction(const Dataset& d, std::size_t i, double c) {
   switch (d.test) {
-    case BenchTest::free_fall: {
+    case BenchTest::kFreeFall: {
       const auto& r = d.free_fall.at(i);
       if (r.IsBounce()) return r.first_interval_s * std::pow(c, r.bounce - r.first_bounce);
       return c * c * r.drop_height_m;
     }
-    case BenchTest::inclined_plane: return std::atan(c) / kDegToRad;
-    case BenchTest::launch_ramp:
+    case BenchTest::kInclinedPlane: return std::atan(c) / kDegToRad;
+    case BenchTest::kLaunchRamp:
     default: return d.launch_ramp.at(i).release_height_m / c;
   }
 }

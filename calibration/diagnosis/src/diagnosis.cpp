@@ -52,15 +52,15 @@ struct Spline : NaturalCubicSpline {
 // Reduced observable (smooth and nearly flat in the coefficient) and back.
 double Reduce(const Dataset& d, std::size_t i, double c, double obs) {
   switch (d.test) {
-    case BenchTest::free_fall: return obs / ClosedFormRowPrediction(d, i, c);
-    case BenchTest::inclined_plane: return obs - std::atan(c) / kDeg;
+    case BenchTest::kFreeFall: return obs / ClosedFormRowPrediction(d, i, c);
+    case BenchTest::kInclinedPlane: return obs - std::atan(c) / kDeg;
     default: return obs * c / d.launch_ramp[i].release_height_m;
   }
 }
 double Unreduce(const Dataset& d, std::size_t i, double c, double y) {
   switch (d.test) {
-    case BenchTest::free_fall: return y * ClosedFormRowPrediction(d, i, c);
-    case BenchTest::inclined_plane: return y + std::atan(c) / kDeg;
+    case BenchTest::kFreeFall: return y * ClosedFormRowPrediction(d, i, c);
+    case BenchTest::kInclinedPlane: return y + std::atan(c) / kDeg;
     default: return y * d.launch_ramp[i].release_height_m / c;
   }
 }
@@ -132,8 +132,8 @@ struct DiagnosisSurrogate::Impl {
 
 std::vector<double> DiagnosisSurrogate::DefaultNodes(BenchTest test) {
   switch (test) {
-    case BenchTest::free_fall: return {0.84, 0.92, 1.0, 1.08};
-    case BenchTest::inclined_plane: return {0.82, 0.91, 1.0, 1.09, 1.18};
+    case BenchTest::kFreeFall: return {0.84, 0.92, 1.0, 1.08};
+    case BenchTest::kInclinedPlane: return {0.82, 0.91, 1.0, 1.09, 1.18};
     default: return {0.6, 0.8, 1.0, 1.25};
   }
 }
@@ -269,8 +269,8 @@ void CentreAtClosedFormEstimate(const Dataset& d, ParameterSet* base, DiagnosisS
   // tilt lag +2.6 %, launch ramp h/d about +35 %).
   auto centre = [&](double closed_form) {
     switch (d.test) {
-      case BenchTest::free_fall: return closed_form;
-      case BenchTest::inclined_plane: return closed_form / 1.026;
+      case BenchTest::kFreeFall: return closed_form;
+      case BenchTest::kInclinedPlane: return closed_form / 1.026;
       default: return closed_form / 1.35;
     }
   };
@@ -279,11 +279,11 @@ void CentreAtClosedFormEstimate(const Dataset& d, ParameterSet* base, DiagnosisS
     CoefficientOf(*base, pair, d.test) = centre(cf);  // fits start at the table centre
   }
   switch (d.test) {
-    case BenchTest::free_fall: so->coefficient_nodes = {0.88, 0.94, 1.0, 1.06, 1.12}; break;
-    case BenchTest::inclined_plane: so->coefficient_nodes = {0.8, 0.9, 1.0, 1.1, 1.2}; break;
+    case BenchTest::kFreeFall: so->coefficient_nodes = {0.88, 0.94, 1.0, 1.06, 1.12}; break;
+    case BenchTest::kInclinedPlane: so->coefficient_nodes = {0.8, 0.9, 1.0, 1.1, 1.2}; break;
     default: so->coefficient_nodes = {0.55, 0.75, 1.0, 1.3, 1.6}; break;
   }
-  if (d.test == BenchTest::free_fall) {  // restitution <= 1: shift the nodes down if needed
+  if (d.test == BenchTest::kFreeFall) {  // restitution <= 1: shift the nodes down if needed
     double top = 0;
     for (const auto& [p, c] : so->centres) top = std::max(top, c * so->coefficient_nodes.back());
     if (top > 0.999)
@@ -365,11 +365,11 @@ double StudentTTwoSidedP(double t, double dof) { return IncompleteBeta(dof / 2, 
 std::vector<std::string> Covariates(const Dataset& d) {
   std::vector<std::string> c;
   switch (d.test) {
-    case BenchTest::free_fall:
+    case BenchTest::kFreeFall:
       c = d.bounce_train ? std::vector<std::string>{"impact_speed_m_s", "bounce"} : std::vector<std::string>{"drop_height_m"};
       break;
-    case BenchTest::inclined_plane: c = {"added_mass_kg", "tilt_rate_deg_per_s"}; break;
-    case BenchTest::launch_ramp: c = {"ramp_angle_deg", "release_height_m"}; break;
+    case BenchTest::kInclinedPlane: c = {"added_mass_kg", "tilt_rate_deg_per_s"}; break;
+    case BenchTest::kLaunchRamp: c = {"ramp_angle_deg", "release_height_m"}; break;
   }
   if (d.has_trial) c.push_back("trial");
   return c;
@@ -378,9 +378,9 @@ std::vector<std::string> Covariates(const Dataset& d) {
 double CovariateValue(const Dataset& d, std::size_t i, const std::string& c) {
   if (c == "trial") {
     std::optional<int> t;
-    if (d.test == BenchTest::free_fall) t = d.free_fall[i].trial;
-    if (d.test == BenchTest::inclined_plane) t = d.inclined_plane[i].trial;
-    if (d.test == BenchTest::launch_ramp) t = d.launch_ramp[i].trial;
+    if (d.test == BenchTest::kFreeFall) t = d.free_fall[i].trial;
+    if (d.test == BenchTest::kInclinedPlane) t = d.inclined_plane[i].trial;
+    if (d.test == BenchTest::kLaunchRamp) t = d.launch_ramp[i].trial;
     return t ? *t : double(i);
   }
   if (c == "drop_height_m") return d.free_fall[i].drop_height_m;
@@ -566,8 +566,8 @@ namespace {
 double RowScale(const Dataset& d, std::size_t i, const std::map<Pair, double>& cf) {
   const double c = cf.at(RowPair(d, i));
   switch (d.test) {
-    case BenchTest::free_fall: return ClosedFormRowPrediction(d, i, c);
-    case BenchTest::inclined_plane: return std::atan(c) / kDeg;
+    case BenchTest::kFreeFall: return ClosedFormRowPrediction(d, i, c);
+    case BenchTest::kInclinedPlane: return std::atan(c) / kDeg;
     default: return d.launch_ramp[i].release_height_m / c;
   }
 }
@@ -1330,6 +1330,6 @@ std::string ResidualCsv(const Diagnosis& d, const Dataset& ds) {
   return os.str();
 }
 
-bool DemCheckByDefault(BenchTest test) { return test != BenchTest::launch_ramp; }
+bool DemCheckByDefault(BenchTest test) { return test != BenchTest::kLaunchRamp; }
 
 }  // namespace demcal::calib

@@ -269,8 +269,8 @@ BenchDeckCommon BenchCoefficients(const ParameterSet& set, const Dataset& d, dou
   c.particle = ParticleOf(set, d.conditions);
   const double m = SphereMass_kg(c.particle.diameter_m, c.particle.density_kg_m3);
   // Sphere on a plate: the contact mass is the sphere's mass (wall: infinite mass).
-  c.pp = LiggghtsPair(set, Pair::pp, c.particle.diameter_m, c.particle.density_kg_m3, m, psi_deg);
-  c.pw = LiggghtsPair(set, Pair::pw, c.particle.diameter_m, c.particle.density_kg_m3, m, psi_deg);
+  c.pp = LiggghtsPair(set, Pair::kPp, c.particle.diameter_m, c.particle.density_kg_m3, m, psi_deg);
+  c.pw = LiggghtsPair(set, Pair::kPw, c.particle.diameter_m, c.particle.density_kg_m3, m, psi_deg);
   return c;
 }
 
@@ -342,14 +342,14 @@ LiggghtsExportResult ExportFreeFall(const ParameterSet& set, const Dataset& d, c
       throw InputError::Column(d.csv_path, 0, "drop_height_m", Num(fr.drop_height_m), "must be > 0");
     const double v = std::sqrt(2.0 * g * fr.drop_height_m);
     const double dt = BenchTimeStep_s(set, fr.pair, c.particle, kFreeFallStepsPerContact, v);
-    const double e = (fr.pair == Pair::pp ? set.pp : set.pw).restitution;
+    const double e = (fr.pair == Pair::kPp ? set.pp : set.pw).restitution;
     const double tc_s = dt * kFreeFallStepsPerContact;
     // End: after the fall, two contact times and a quarter of the rebound's rise.
     const double t_end = std::sqrt(2.0 * fr.drop_height_m / g) + 2.0 * tc_s + 0.25 * e * v / g;
     const long n_steps = static_cast<long>(std::ceil(t_end / dt));
     deck << "\n# row " << (i + 1) << ": " << ToString(fr.pair) << ", drop_height_m = " << Short(fr.drop_height_m) << "\n"
          << "variable row equal " << (i + 1) << "\n"
-         << "variable plate_type equal " << (fr.pair == Pair::pp ? 1 : 2) << "\n"
+         << "variable plate_type equal " << (fr.pair == Pair::kPp ? 1 : 2) << "\n"
          << "variable z0_m equal " << Num(r + fr.drop_height_m) << "\n"
          << "variable z_top_m equal " << Num(r + fr.drop_height_m + 0.02) << "\n"
          << "variable dt_s equal " << Num(dt) << "\n"
@@ -447,7 +447,7 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const LiggghtsExp
     // Release: dem::LaunchRampWall::RestingPositionOnIncline(h + lift, r).
     const double a0 = (lift * ct - (lr.release_height_m + lift)) / st;
     const Vec3 x0 = a0 * Vec3(ct, 0, -st) + lift * Vec3(st, 0, ct);
-    const PairCoefficients& pc = lr.pair == Pair::pp ? set.pp : set.pw;
+    const PairCoefficients& pc = lr.pair == Pair::kPp ? set.pp : set.pw;
     const double mu_r = std::max(pc.rolling_friction, 1e-3);
     // Time limit as the virtual test: 4 x (ramp + plate estimates) + 2 s, at most 600 s.
     const double t_ramp = 2.0 * lr.release_height_m / st / v0;
@@ -464,7 +464,7 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const LiggghtsExp
     deck << "\n# row " << (i + 1) << ": " << ToString(lr.pair) << ", ramp_angle_deg = " << Short(lr.ramp_angle_deg)
          << ", release_height_m = " << Short(lr.release_height_m) << "\n"
          << "variable row equal " << (i + 1) << "\n"
-         << "variable plate_type equal " << (lr.pair == Pair::pp ? 1 : 2) << "\n"
+         << "variable plate_type equal " << (lr.pair == Pair::kPp ? 1 : 2) << "\n"
          << "variable ramp_stl string " << stl << "\n"
          << "variable x0_m equal " << Num(x0.x()) << "\n"
          << "variable z0_m equal " << Num(x0.z()) << "\n"
@@ -476,11 +476,11 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const LiggghtsExp
          << "variable max_chunks equal " << max_chunks << "\n";
     // coefficientRollingFriction of this row: the mapping, or the fitted value for the row's pair.
     double mu_pp = c.pp.rolling_friction, mu_pw = c.pw.rolling_friction;
-    if (fitted) (lr.pair == Pair::pp ? mu_pp : mu_pw) = o.launch_ramp_rolling_friction[i];
+    if (fitted) (lr.pair == Pair::kPp ? mu_pp : mu_pw) = o.launch_ramp_rolling_friction[i];
     if (fitted)
       deck << "# coefficientRollingFriction of this row's pair (" << ToString(lr.pair)
            << ") fitted by --match-demcal (mapping: "
-           << Short(lr.pair == Pair::pp ? c.pp.rolling_friction : c.pw.rolling_friction) << ")\n";
+           << Short(lr.pair == Pair::kPp ? c.pp.rolling_friction : c.pw.rolling_friction) << ")\n";
     deck << "variable mu_r_pp equal " << Num(mu_pp) << "\n"
          << "variable mu_r_pw equal " << Num(mu_pw) << "\n"
          << "include launch_ramp_row.liggghts\n";
@@ -502,8 +502,8 @@ LiggghtsExportResult ExportSpoutedBedFill(const ParameterSet& set, const Liggght
   const double d = fo.particle_diameter_m > 0 ? fo.particle_diameter_m : set.particle.diameter_m;
   const double rho = fo.particle_density_kg_m3 > 0 ? fo.particle_density_kg_m3 : set.particle.density_kg_m3;
   const double m = SphereMass_kg(d, rho);
-  const LiggghtsPairCoefficients pp = LiggghtsPair(set, Pair::pp, d, rho, 0.5 * m, 90.0);
-  const LiggghtsPairCoefficients pw = LiggghtsPair(set, Pair::pw, d, rho, m, 90.0);
+  const LiggghtsPairCoefficients pp = LiggghtsPair(set, Pair::kPp, d, rho, 0.5 * m, 90.0);
+  const LiggghtsPairCoefficients pw = LiggghtsPair(set, Pair::kPw, d, rho, m, 90.0);
   res.notes.push_back("linear spring-dashpot -> hooke/stiffness with absolute_damping on: pp k_n " + Short(pp.kn_n_m) +
                       " N/m with m_c = m/2 (two equal spheres), pw k_n " + Short(pw.kn_n_m) +
                       " N/m with m_c = m (sphere on the wall): demcal's K and damping for this monodisperse bed");
@@ -621,7 +621,7 @@ std::string Readme(const ParameterSet& set, LiggghtsCase which, const LiggghtsEx
     << "From this folder:\n\n"
     << "    liggghts -in " << in << "                          # one process\n"
     << "    mpirun -np N liggghts -in " << in << "             # N processes\n\n";
-  if (which == LiggghtsCase::spouted_bed_fill) {
+  if (which == LiggghtsCase::kSpoutedBedFill) {
     o << "The deck has `processors * * 1`: LIGGGHTS splits the box over N processes in x and y\n"
       << "(N = 2 gives `2 1 1` or `1 2 1`). For a taller domain (the column, a fountain) use\n"
       << "`processors 1 1 N` or `processors * * N` instead: edit that one line. As root, Open MPI needs\n"
@@ -643,18 +643,18 @@ std::string Readme(const ParameterSet& set, LiggghtsCase which, const LiggghtsEx
 }  // namespace
 
 LiggghtsCase ParseLiggghtsCase(const std::string& name) {
-  if (name == "free_fall") return LiggghtsCase::free_fall;
-  if (name == "launch_ramp") return LiggghtsCase::launch_ramp;
-  if (name == "spouted_bed_fill") return LiggghtsCase::spouted_bed_fill;
-  throw InputError("command line", 0, InputError::FieldKind::key, "--case", "\"" + name + "\"",
+  if (name == "free_fall") return LiggghtsCase::kFreeFall;
+  if (name == "launch_ramp") return LiggghtsCase::kLaunchRamp;
+  if (name == "spouted_bed_fill") return LiggghtsCase::kSpoutedBedFill;
+  throw InputError("command line", 0, InputError::FieldKind::kKey, "--case", "\"" + name + "\"",
                    "must be free_fall, launch_ramp or spouted_bed_fill");
 }
 
 const char* ToString(LiggghtsCase c) {
   switch (c) {
-    case LiggghtsCase::free_fall: return "free_fall";
-    case LiggghtsCase::launch_ramp: return "launch_ramp";
-    case LiggghtsCase::spouted_bed_fill:
+    case LiggghtsCase::kFreeFall: return "free_fall";
+    case LiggghtsCase::kLaunchRamp: return "launch_ramp";
+    case LiggghtsCase::kSpoutedBedFill:
     default: return "spouted_bed_fill";
   }
 }
@@ -662,7 +662,7 @@ const char* ToString(LiggghtsCase c) {
 void CheckLiggghtsCompatible(const ParameterSet& set, LiggghtsCase which) {
   const std::string& path = set.source_path;
   auto refuse = [&](const std::string& key, const std::string& value, const std::string& why) {
-    throw ExportUnsupportedError(path, 0, InputError::FieldKind::key, key, value,
+    throw ExportUnsupportedError(path, 0, InputError::FieldKind::kKey, key, value,
                                  "no LIGGGHTS counterpart, not exported: " + why);
   };
   if (set.contact.normal_model == "hertz_kuwabara_kono")
@@ -674,7 +674,7 @@ void CheckLiggghtsCompatible(const ParameterSet& set, LiggghtsCase which) {
   // hertz fixes k_t = 8 G* sqrt(R* delta) and gamma_t from S_t (no k_t/k_n
   // option), demcal k_t = ratio x 2 Y* sqrt(R* delta), gamma_t = gamma_n.
   // Exported where the tangential law does not act: the head-on drop.
-  if (set.contact.normal_model == "hertz_tsuji" && which != LiggghtsCase::free_fall)
+  if (set.contact.normal_model == "hertz_tsuji" && which != LiggghtsCase::kFreeFall)
     refuse("contact.normal_model", "\"hertz_tsuji\"",
            "the normal law maps onto LIGGGHTS hertz (exported for --case free_fall), but LIGGGHTS hertz fixes the "
            "tangential spring at k_t = 8 G* sqrt(R* delta) with its own gamma_t, demcal uses k_t = "
@@ -688,7 +688,7 @@ void CheckLiggghtsCompatible(const ParameterSet& set, LiggghtsCase which) {
   if (set.contact.rolling_model == "C" && (set.pp.rolling_friction <= 0 || set.pw.rolling_friction <= 0))
     refuse("contact.rolling_model", "\"C\"", "EPSD needs rolling_friction > 0 for pp and pw");
   const auto n = set.mechanisms.find(kMechLoadFrictionExponent);
-  if (which == LiggghtsCase::spouted_bed_fill && n != set.mechanisms.end() && n->second != 0.0)
+  if (which == LiggghtsCase::kSpoutedBedFill && n != set.mechanisms.end() && n->second != 0.0)
     refuse("mechanisms." + std::string(kMechLoadFrictionExponent), FormatNumberForMessage(n->second),
            "LIGGGHTS 3.8 has only a constant Coulomb coefficient; load-dependent friction mu_0 (|F_n|/F_ref)^(-n) "
            "cannot be written");
@@ -707,7 +707,7 @@ LiggghtsPairCoefficients LiggghtsPair(const ParameterSet& set, Pair pair, double
   s.system->AddWall(std::make_unique<dem::PlaneWall>(s.wall_material, Vec3::Zero(), Vec3::UnitZ()));
   s.system->Setup();
   const dem::PairConstants& pc = s.system->law().Pair(s.particle_material, s.PlateMaterial(pair));
-  const PairCoefficients& c = pair == Pair::pp ? set.pp : set.pw;
+  const PairCoefficients& c = pair == Pair::kPp ? set.pp : set.pw;
   LiggghtsPairCoefficients out;
   out.kn_n_m = pc.k_linear_n_m;
   out.kt_n_m = set.contact.tangential_stiffness_ratio * pc.k_linear_n_m;
@@ -728,8 +728,8 @@ LiggghtsPairCoefficients LiggghtsPair(const ParameterSet& set, Pair pair, double
     try {
       out.liggghts_restitution = LiggghtsHertzRestitution(pc.tsuji_alpha);
     } catch (const std::invalid_argument& e) {
-      throw ExportUnsupportedError(set.source_path, 0, InputError::FieldKind::key,
-                                   std::string(pair == Pair::pp ? "pp" : "pw") + ".restitution",
+      throw ExportUnsupportedError(set.source_path, 0, InputError::FieldKind::kKey,
+                                   std::string(pair == Pair::kPp ? "pp" : "pw") + ".restitution",
                                    FormatNumberForMessage(c.restitution),
                                    std::string("no LIGGGHTS counterpart, not exported: ") + e.what());
     }
@@ -747,20 +747,20 @@ double LiggghtsHertzRestitution(double tsuji_alpha) {
 
 LiggghtsExportResult ExportLiggghts(const ParameterSet& set, const LiggghtsExportOptions& o) {
   CheckLiggghtsCompatible(set, o.which);
-  if (o.out_dir.empty()) throw InputError("command line", 0, InputError::FieldKind::key, "--out", "", "required");
-  const bool bench = o.which != LiggghtsCase::spouted_bed_fill;
+  if (o.out_dir.empty()) throw InputError("command line", 0, InputError::FieldKind::kKey, "--out", "", "required");
+  const bool bench = o.which != LiggghtsCase::kSpoutedBedFill;
   if (bench) {
     if (!o.dataset)
-      throw InputError("command line", 0, InputError::FieldKind::key, "--data", "",
+      throw InputError("command line", 0, InputError::FieldKind::kKey, "--data", "",
                        std::string("required for --case ") + ToString(o.which));
-    const BenchTest want = o.which == LiggghtsCase::free_fall ? BenchTest::free_fall : BenchTest::launch_ramp;
+    const BenchTest want = o.which == LiggghtsCase::kFreeFall ? BenchTest::kFreeFall : BenchTest::kLaunchRamp;
     if (o.dataset->test != want)
       throw InputError::File(o.dataset->csv_path, 0, "not a " + std::string(ToString(want)) + " dataset");
-    if (o.which == LiggghtsCase::free_fall && o.dataset->free_fall.empty())
+    if (o.which == LiggghtsCase::kFreeFall && o.dataset->free_fall.empty())
       throw InputError::File(o.dataset->csv_path, 0, "no drop-height rows (the bounce-train form is not exported)");
-    if (o.which == LiggghtsCase::launch_ramp && set.contact.rolling_model == "C" && !o.match_demcal &&
+    if (o.which == LiggghtsCase::kLaunchRamp && set.contact.rolling_model == "C" && !o.match_demcal &&
         GrooveHalfAngle_deg(o.dataset->conditions) < 90.0)
-      throw ExportUnsupportedError(set.source_path, 0, InputError::FieldKind::key, "contact.rolling_model", "\"C\"",
+      throw ExportUnsupportedError(set.source_path, 0, InputError::FieldKind::kKey, "contact.rolling_model", "\"C\"",
                                    "no LIGGGHTS counterpart verified for EPSD on a V-groove launch ramp, not exported (--match-demcal "
                                    "fits the deck's rolling coefficient in LIGGGHTS instead)");
   }
@@ -771,9 +771,9 @@ LiggghtsExportResult ExportLiggghts(const ParameterSet& set, const LiggghtsExpor
   const fs::path dir(o.out_dir);
   LiggghtsExportResult res;
   switch (o.which) {
-    case LiggghtsCase::free_fall: res = ExportFreeFall(set, *o.dataset, dir, o.gravity_m_s2); break;
-    case LiggghtsCase::launch_ramp: res = ExportLaunchRamp(set, o, dir); break;
-    case LiggghtsCase::spouted_bed_fill: res = ExportSpoutedBedFill(set, o, dir); break;
+    case LiggghtsCase::kFreeFall: res = ExportFreeFall(set, *o.dataset, dir, o.gravity_m_s2); break;
+    case LiggghtsCase::kLaunchRamp: res = ExportLaunchRamp(set, o, dir); break;
+    case LiggghtsCase::kSpoutedBedFill: res = ExportSpoutedBedFill(set, o, dir); break;
   }
   WriteText(dir / "README.md", Readme(set, o.which, res));
   res.files.push_back("README.md");

@@ -45,7 +45,7 @@ std::vector<double> RunDeck(const std::string& dir, const std::string& command, 
   const int status = std::system(cmd.c_str());
   if (status == -1 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     const int code = (status != -1 && WIFEXITED(status)) ? WEXITSTATUS(status) : -1;
-    throw InputError("command line", 0, InputError::FieldKind::key, "--liggghts", "\"" + command + "\"",
+    throw InputError("command line", 0, InputError::FieldKind::kKey, "--liggghts", "\"" + command + "\"",
                      "running it in " + dir + " failed (exit status " + std::to_string(code) +
                          (code == 127 ? ": not found; the Debian package liggghts provides it" : "") +
                          "; see liggghts_match.log there)");
@@ -76,14 +76,14 @@ std::vector<double> RunDeck(const std::string& dir, const std::string& command, 
 
 MatchDemcalResult ExportLiggghtsMatchingDemcal(const ParameterSet& set, const LiggghtsExportOptions& options,
                                                const MatchDemcalOptions& match) {
-  if (options.which != LiggghtsCase::launch_ramp)
-    throw InputError("command line", 0, InputError::FieldKind::key, "--match-demcal", "\"" + match.mode + "\"",
+  if (options.which != LiggghtsCase::kLaunchRamp)
+    throw InputError("command line", 0, InputError::FieldKind::kKey, "--match-demcal", "\"" + match.mode + "\"",
                      "only for --case launch_ramp (the free-fall deck reproduces demcal to round-off without a fit)");
   if (match.mode != "pair" && match.mode != "row")
-    throw InputError("command line", 0, InputError::FieldKind::key, "--match-demcal", "\"" + match.mode + "\"",
+    throw InputError("command line", 0, InputError::FieldKind::kKey, "--match-demcal", "\"" + match.mode + "\"",
                      "must be pair (one coefficient per pair) or row (one per data row)");
   if (!options.dataset)
-    throw InputError("command line", 0, InputError::FieldKind::key, "--data", "", "required for --case launch_ramp");
+    throw InputError("command line", 0, InputError::FieldKind::kKey, "--data", "", "required for --case launch_ramp");
   CheckLiggghtsCompatible(set, options.which);
   const Dataset& d = *options.dataset;
   const std::size_t n = d.launch_ramp.size();
@@ -104,14 +104,14 @@ MatchDemcalResult ExportLiggghtsMatchingDemcal(const ParameterSet& set, const Li
   const double rho = c.particle_density_kg_m3 > 0 ? c.particle_density_kg_m3 : set.particle.density_kg_m3;
   const double mass = rho * dem::kPi / 6.0 * dia * dia * dia;
   const double psi = (c.v_groove_half_angle_deg > 0 && c.v_groove_half_angle_deg < 90) ? c.v_groove_half_angle_deg : 90.0;
-  const double mapped_pp = LiggghtsPair(set, Pair::pp, dia, rho, mass, psi).rolling_friction;
-  const double mapped_pw = LiggghtsPair(set, Pair::pw, dia, rho, mass, psi).rolling_friction;
+  const double mapped_pp = LiggghtsPair(set, Pair::kPp, dia, rho, mass, psi).rolling_friction;
+  const double mapped_pw = LiggghtsPair(set, Pair::kPw, dia, rho, mass, psi).rolling_friction;
   std::vector<double> mapped(n);
   std::vector<int> group(n);
   for (std::size_t i = 0; i < n; ++i) {
     const Pair p = d.launch_ramp[i].pair;
-    mapped[i] = p == Pair::pp ? mapped_pp : mapped_pw;
-    group[i] = match.mode == "pair" ? (p == Pair::pp ? 0 : 1) : static_cast<int>(i);
+    mapped[i] = p == Pair::kPp ? mapped_pp : mapped_pw;
+    group[i] = match.mode == "pair" ? (p == Pair::kPp ? 0 : 1) : static_cast<int>(i);
   }
   const int n_groups = match.mode == "pair" ? 2 : static_cast<int>(n);
 
@@ -202,8 +202,8 @@ MatchDemcalResult ExportLiggghtsMatchingDemcal(const ParameterSet& set, const Li
     if (!fresh) it->second = {std::min(it->second.first, v), std::max(it->second.second, v)};
   }
   for (const auto& [pair, mm] : range) {
-    const double from = pair == Pair::pp ? mapped_pp : mapped_pw;
-    const double set_mu = (pair == Pair::pp ? set.pp : set.pw).rolling_friction;
+    const double from = pair == Pair::kPp ? mapped_pp : mapped_pw;
+    const double set_mu = (pair == Pair::kPp ? set.pp : set.pw).rolling_friction;
     std::ostringstream o;
     o << ToString(pair) << ": changed from " << Short(from) << " (the mapping: the set's mu_r " << Short(set_mu)
       << (groove && set.contact.rolling_model == "A" ? " / cos(90 deg - groove half angle)" : "") << ") to ";

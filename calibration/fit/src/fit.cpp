@@ -64,18 +64,18 @@ bool RowResidual(const LeastSquaresProblem& p, std::size_t row, const std::vecto
 // Robust loss rho(s) of a squared residual s (Ceres conventions).
 double Rho(double s, Loss loss, double a) {
   switch (loss) {
-    case Loss::huber: return s <= a * a ? s : 2 * a * std::sqrt(s) - a * a;
-    case Loss::cauchy: return a * a * std::log1p(s / (a * a));
-    case Loss::squared:
+    case Loss::kHuber: return s <= a * a ? s : 2 * a * std::sqrt(s) - a * a;
+    case Loss::kCauchy: return a * a * std::log1p(s / (a * a));
+    case Loss::kSquared:
     default: return s;
   }
 }
 
 ceres::LossFunction* MakeLoss(Loss loss, double a) {
   switch (loss) {
-    case Loss::huber: return new ceres::HuberLoss(a);
-    case Loss::cauchy: return new ceres::CauchyLoss(a);
-    case Loss::squared:
+    case Loss::kHuber: return new ceres::HuberLoss(a);
+    case Loss::kCauchy: return new ceres::CauchyLoss(a);
+    case Loss::kSquared:
     default: return nullptr;
   }
 }
@@ -267,7 +267,7 @@ struct NloptData {
   std::vector<double> x;
   Counters* c;
   int threads;
-  Loss loss = Loss::squared;
+  Loss loss = Loss::kSquared;
   double loss_scale = 0;
 };
 
@@ -330,7 +330,7 @@ void SolveNlopt(const LeastSquaresProblem& p, const LeastSquaresOptions& o, Coun
       term << opt.get_algorithm_name() << ": result " << static_cast<int>(res) << ", " << opt.get_numevals()
            << " evaluations; ";
     };
-    if (o.optimizer == Optimizer::global) {
+    if (o.optimizer == Optimizer::kGlobal) {
       run(nlopt::GN_DIRECT_L, 30 * static_cast<int>(n) + 10);
       for (unsigned k = 0; k < n; ++k) step[k] = std::max(0.02 * std::abs(xg[k]), 1e-4);
     }
@@ -383,14 +383,14 @@ Eigen::MatrixXd GaussNewtonCovariance(const LeastSquaresProblem& p, const std::v
 
 void Optimize(const LeastSquaresProblem& p, const LeastSquaresOptions& o, Counters& c, std::vector<double>& x,
               std::string* term, Eigen::MatrixXd* cov) {
-  if (o.optimizer == Optimizer::ceres) {
+  if (o.optimizer == Optimizer::kCeres) {
     SolveCeres(p, o, c, x, term, cov);
   } else {
     SolveNlopt(p, o, c, x, term);
   }
 }
 
-// ---- per-row local surrogates (FitOptions::Surrogate::rows) ----
+// ---- per-row local surrogates (FitOptions::Surrogate::kRows) ----
 
 // One row's prediction as a function of its single coefficient, from three
 // DEM runs: quadratic through the points in (log x, log y) (in (x, y) when a
@@ -664,49 +664,49 @@ RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const L
 
 std::string_view ToString(FitOptions::Surrogate s) {
   switch (s) {
-    case FitOptions::Surrogate::direct: return "direct";
-    case FitOptions::Surrogate::rows: return "rows";
-    case FitOptions::Surrogate::automatic:
+    case FitOptions::Surrogate::kDirect: return "direct";
+    case FitOptions::Surrogate::kRows: return "rows";
+    case FitOptions::Surrogate::kAutomatic:
     default: return "automatic";
   }
 }
 
 FitOptions::Surrogate ParseFitSurrogate(std::string_view text) {
-  if (text == "automatic" || text == "auto") return FitOptions::Surrogate::automatic;
-  if (text == "direct" || text == "none") return FitOptions::Surrogate::direct;
-  if (text == "rows") return FitOptions::Surrogate::rows;
+  if (text == "automatic" || text == "auto") return FitOptions::Surrogate::kAutomatic;
+  if (text == "direct" || text == "none") return FitOptions::Surrogate::kDirect;
+  if (text == "rows") return FitOptions::Surrogate::kRows;
   throw InputError::Key("", 0, "surrogate", "\"" + std::string(text) + "\"", "must be one of automatic, direct, rows");
 }
 
 std::string_view ToString(Optimizer o) {
   switch (o) {
-    case Optimizer::ceres: return "ceres";
-    case Optimizer::bobyqa: return "bobyqa";
-    case Optimizer::global:
+    case Optimizer::kCeres: return "ceres";
+    case Optimizer::kBobyqa: return "bobyqa";
+    case Optimizer::kGlobal:
     default: return "global";
   }
 }
 
 Optimizer ParseOptimizer(std::string_view text) {
-  if (text == "ceres") return Optimizer::ceres;
-  if (text == "bobyqa") return Optimizer::bobyqa;
-  if (text == "global") return Optimizer::global;
+  if (text == "ceres") return Optimizer::kCeres;
+  if (text == "bobyqa") return Optimizer::kBobyqa;
+  if (text == "global") return Optimizer::kGlobal;
   throw InputError::Key("", 0, "optimizer", "\"" + std::string(text) + "\"", "must be one of ceres, bobyqa, global");
 }
 
 std::string_view ToString(Loss l) {
   switch (l) {
-    case Loss::huber: return "huber";
-    case Loss::cauchy: return "cauchy";
-    case Loss::squared:
+    case Loss::kHuber: return "huber";
+    case Loss::kCauchy: return "cauchy";
+    case Loss::kSquared:
     default: return "squared";
   }
 }
 
 Loss ParseLoss(std::string_view text) {
-  if (text == "squared" || text == "none") return Loss::squared;
-  if (text == "huber") return Loss::huber;
-  if (text == "cauchy") return Loss::cauchy;
+  if (text == "squared" || text == "none") return Loss::kSquared;
+  if (text == "huber") return Loss::kHuber;
+  if (text == "cauchy") return Loss::kCauchy;
   throw InputError::Key("", 0, "loss", "\"" + std::string(text) + "\"", "must be one of squared, huber, cauchy");
 }
 
@@ -760,7 +760,7 @@ bool FitOptions::IsValid(std::string* error) const {
   return s.IsValid(error) && virtual_options.IsValid(error);
 }
 
-double DefaultRelativeStep(BenchTest test) { return test == BenchTest::launch_ramp ? 3e-2 : 1e-3; }
+double DefaultRelativeStep(BenchTest test) { return test == BenchTest::kLaunchRamp ? 3e-2 : 1e-3; }
 
 double StudentTQuantile(double p, int dof) {
   // Normal quantile (Acklam's rational approximation, refined by one Newton step).
@@ -814,16 +814,16 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSq
   for (std::size_t k = 0; k < np; ++k)
     res.x[k] = std::clamp(p.parameters[k].initial, p.parameters[k].lower, p.parameters[k].upper);
   Eigen::MatrixXd cov;
-  const bool want_ceres_cov = o.compute_uncertainty && o.optimizer == Optimizer::ceres;
+  const bool want_ceres_cov = o.compute_uncertainty && o.optimizer == Optimizer::kCeres;
   LeastSquaresOptions ro = o;  // the pass that gives the answer
-  if (o.loss != Loss::squared) {
+  if (o.loss != Loss::kSquared) {
     // Least-squares pass, robust scale of its residuals, then the robust loss from there.
     LeastSquaresOptions so = o;
-    so.loss = Loss::squared;
+    so.loss = Loss::kSquared;
     std::string term0;
     Optimize(p, so, c, res.x, &term0, nullptr);
     const double sigma = RobustScale(AllResiduals(p, res.x, c, Threads(o)));
-    ro.loss_scale = o.loss_scale > 0 ? o.loss_scale : (o.loss == Loss::huber ? 1.345 : 2.385) * sigma;
+    ro.loss_scale = o.loss_scale > 0 ? o.loss_scale : (o.loss == Loss::kHuber ? 1.345 : 2.385) * sigma;
     if (!(ro.loss_scale > 0)) ro.loss_scale = 1e-12;  // exact data: any tiny a
     res.loss_scale = ro.loss_scale;
     res.termination = "least-squares pass: " + term0 + "; ";
@@ -837,7 +837,7 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSq
     res.failed_evaluations = c.failed.load();
     return res;
   }
-  res.termination += (o.loss != Loss::squared ? std::string(ToString(o.loss)) + " loss (a = " +
+  res.termination += (o.loss != Loss::kSquared ? std::string(ToString(o.loss)) + " loss (a = " +
                                                     std::to_string(res.loss_scale) + "): "
                                               : std::string()) +
                      term;
@@ -855,12 +855,12 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSq
   for (std::size_t i = 0; i < r.size(); ++i)
     if (std::isfinite(r[i]) && res.robust_scale > 0) res.standardized[i] = r[i] / res.robust_scale;
   res.residual_variance = res.dof > 0 ? res.ssr / res.dof : kNaN;
-  if (o.loss != Loss::squared) res.residual_variance = res.robust_scale * res.robust_scale;
+  if (o.loss != Loss::kSquared) res.residual_variance = res.robust_scale * res.robust_scale;
   res.std_error.assign(np, kNaN);
   res.ci_low.assign(np, kNaN);
   res.ci_high.assign(np, kNaN);
   if (o.compute_uncertainty) {
-    if (o.optimizer != Optimizer::ceres) cov = GaussNewtonCovariance(p, res.x, r, o, c);
+    if (o.optimizer != Optimizer::kCeres) cov = GaussNewtonCovariance(p, res.x, r, o, c);
     const double t = StudentTQuantile(0.5 + 0.5 * o.confidence, std::max(res.dof, 1));
     for (std::size_t k = 0; k < np; ++k) {
       const double var = cov.size() ? cov(k, k) * res.residual_variance : kNaN;
@@ -949,9 +949,9 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSq
 
 std::pair<double, double> CoefficientBounds(BenchTest test) {
   switch (test) {
-    case BenchTest::free_fall: return {0.05, 1.0};
-    case BenchTest::inclined_plane: return {0.01, 1.5};
-    case BenchTest::launch_ramp:
+    case BenchTest::kFreeFall: return {0.05, 1.0};
+    case BenchTest::kInclinedPlane: return {0.01, 1.5};
+    case BenchTest::kLaunchRamp:
     default: return {1e-4, 0.3};
   }
 }
@@ -995,7 +995,7 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
     fp.initial = std::clamp(st != o.start.end() ? st->second : estimate, lo, hi);
     fp.lower = lo;
     fp.upper = hi;
-    if (o.solver.optimizer == Optimizer::global) {  // a box around the closed-form estimate
+    if (o.solver.optimizer == Optimizer::kGlobal) {  // a box around the closed-form estimate
       fp.lower = std::max(lo, 0.5 * estimate);
       fp.upper = std::min(hi, 1.5 * estimate);
     }
@@ -1024,7 +1024,7 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
   LeastSquaresOptions so = o.solver;
   if (so.relative_step == 0) so.relative_step = DefaultRelativeStep(test);
   const bool rows_surrogate =
-      !predictor && (o.surrogate == FitOptions::Surrogate::rows || o.surrogate == FitOptions::Surrogate::automatic);
+      !predictor && (o.surrogate == FitOptions::Surrogate::kRows || o.surrogate == FitOptions::Surrogate::kAutomatic);
   RowSurrogateOutcome rs;
   const std::string label = "fit " + std::string(ToString(test));
   // Table half-width: 0.03; 0.1 on the launch ramp, whose distances jitter by
@@ -1032,7 +1032,7 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
   // spans the slope over the jitter), and there the rows are always pooled:
   // the level of each row is the mean of all its DEM runs, which averages the
   // jitter instead of anchoring on one draw of it.
-  const bool ramp = test == BenchTest::launch_ramp;
+  const bool ramp = test == BenchTest::kLaunchRamp;
   if (rows_surrogate) rs = SolveWithRowSurrogates(p, so, o.surrogate_max_rounds, label, ramp ? 0.1 : 0.03, ramp);
   if (!rs.ok) direct_progress = std::make_shared<dem::Progress>(label, 0.0, "DEM runs");
   const LeastSquaresResult ls = rs.ok ? rs.ls : SolveLeastSquares(p, so);
@@ -1080,7 +1080,7 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
       if (RowPair(d, i) == fc.pair) ++fc.rows;
     r.coefficients.push_back(fc);
     CoefficientOf(r.fitted, fc.pair, test) = fc.value;
-    PairCoefficients& s = fc.pair == Pair::pp ? unc.pp_std : unc.pw_std;
+    PairCoefficients& s = fc.pair == Pair::kPp ? unc.pp_std : unc.pw_std;
     double& target = fc.coefficient == "restitution" ? s.restitution
                      : fc.coefficient == "static_friction" ? s.static_friction
                                                            : s.rolling_friction;

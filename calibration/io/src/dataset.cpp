@@ -127,7 +127,7 @@ void ReadRow(BenchTest test, const RowReader& r, std::size_t line, bool has_meas
              Dataset& out) {
   const std::string measured(MeasuredColumn(test));
   switch (test) {
-    case BenchTest::free_fall: {
+    case BenchTest::kFreeFall: {
       FreeFallRow row;
       row.pair = r.PairCell();
       row.drop_height_m = r.Positive("drop_height_m");
@@ -143,7 +143,7 @@ void ReadRow(BenchTest test, const RowReader& r, std::size_t line, bool has_meas
       out.free_fall.push_back(row);
       break;
     }
-    case BenchTest::inclined_plane: {
+    case BenchTest::kInclinedPlane: {
       InclinedPlaneRow row;
       row.pair = r.PairCell();
       row.body_spheres = r.Integer("body_spheres");
@@ -156,7 +156,7 @@ void ReadRow(BenchTest test, const RowReader& r, std::size_t line, bool has_meas
       out.inclined_plane.push_back(row);
       break;
     }
-    case BenchTest::launch_ramp: {
+    case BenchTest::kLaunchRamp: {
       LaunchRampRow row;
       row.pair = r.PairCell();
       row.ramp_angle_deg = r.AngleDeg("ramp_angle_deg");
@@ -172,7 +172,7 @@ void ReadRow(BenchTest test, const RowReader& r, std::size_t line, bool has_meas
 
 // A bounce-train line as read (grouped into trials afterwards).
 struct RawBounce {
-  Pair pair = Pair::pp;
+  Pair pair = Pair::kPp;
   int bounce = 0;
   double interval_s = kNotMeasured;
   int trial = 0;
@@ -275,8 +275,8 @@ struct SidecarValue {
 
 // Which tests use a condition (for the `defaulted` report).
 bool UsedBy(BenchTest test, std::string_view table) {
-  if (table == "air") return test != BenchTest::inclined_plane;
-  if (table == "ramp") return test == BenchTest::launch_ramp;
+  if (table == "air") return test != BenchTest::kInclinedPlane;
+  if (table == "ramp") return test == BenchTest::kLaunchRamp;
   return true;
 }
 
@@ -351,27 +351,27 @@ void WriteTextFile(const std::string& path, const std::string& text) {
 
 // ---------- names ----------
 
-std::string_view ToString(Pair pair) { return pair == Pair::pp ? "pp" : "pw"; }
+std::string_view ToString(Pair pair) { return pair == Pair::kPp ? "pp" : "pw"; }
 
 std::optional<Pair> TryParsePair(std::string_view text) {
-  if (text == "pp") return Pair::pp;
-  if (text == "pw") return Pair::pw;
+  if (text == "pp") return Pair::kPp;
+  if (text == "pw") return Pair::kPw;
   return std::nullopt;
 }
 
 std::string_view ToString(BenchTest test) {
   switch (test) {
-    case BenchTest::free_fall: return "free_fall";
-    case BenchTest::inclined_plane: return "inclined_plane";
-    case BenchTest::launch_ramp: return "launch_ramp";
+    case BenchTest::kFreeFall: return "free_fall";
+    case BenchTest::kInclinedPlane: return "inclined_plane";
+    case BenchTest::kLaunchRamp: return "launch_ramp";
   }
   return "free_fall";
 }
 
 std::optional<BenchTest> TryParseBenchTest(std::string_view text) {
-  if (text == "free_fall") return BenchTest::free_fall;
-  if (text == "inclined_plane") return BenchTest::inclined_plane;
-  if (text == "launch_ramp") return BenchTest::launch_ramp;
+  if (text == "free_fall") return BenchTest::kFreeFall;
+  if (text == "inclined_plane") return BenchTest::kInclinedPlane;
+  if (text == "launch_ramp") return BenchTest::kLaunchRamp;
   return std::nullopt;
 }
 
@@ -383,27 +383,27 @@ BenchTest ParseBenchTest(std::string_view text) {
 
 std::string_view CsvFileName(BenchTest test) {
   switch (test) {
-    case BenchTest::free_fall: return "free_fall.csv";
-    case BenchTest::inclined_plane: return "inclined_plane.csv";
-    case BenchTest::launch_ramp: return "launch_ramp.csv";
+    case BenchTest::kFreeFall: return "free_fall.csv";
+    case BenchTest::kInclinedPlane: return "inclined_plane.csv";
+    case BenchTest::kLaunchRamp: return "launch_ramp.csv";
   }
   return "free_fall.csv";
 }
 
 std::string_view FittedCoefficientName(BenchTest test) {
   switch (test) {
-    case BenchTest::free_fall: return "restitution";
-    case BenchTest::inclined_plane: return "static_friction";
-    case BenchTest::launch_ramp:
+    case BenchTest::kFreeFall: return "restitution";
+    case BenchTest::kInclinedPlane: return "static_friction";
+    case BenchTest::kLaunchRamp:
     default: return "rolling_friction";
   }
 }
 
 std::string_view MeasuredColumn(BenchTest test) {
   switch (test) {
-    case BenchTest::free_fall: return "rebound_height_m";
-    case BenchTest::inclined_plane: return "slide_angle_deg";
-    case BenchTest::launch_ramp: return "rolling_distance_m";
+    case BenchTest::kFreeFall: return "rebound_height_m";
+    case BenchTest::kInclinedPlane: return "slide_angle_deg";
+    case BenchTest::kLaunchRamp: return "rolling_distance_m";
   }
   return "rebound_height_m";
 }
@@ -412,17 +412,17 @@ std::string AcceptedForms(BenchTest test) {
   std::string s;
   for (const auto& c : InputColumns(test)) s += c + ",";
   s += std::string(MeasuredColumn(test)) + "[,trial]";
-  if (test == BenchTest::free_fall) s += " or pair,bounce,interval_s,trial[,nominal_drop_height_m]";
+  if (test == BenchTest::kFreeFall) s += " or pair,bounce,interval_s,trial[,nominal_drop_height_m]";
   return s;
 }
 
 std::string_view Dataset::Measured() const {
-  return test == BenchTest::free_fall && bounce_train ? std::string_view(kBounceIntervalColumn) : MeasuredColumn(test);
+  return test == BenchTest::kFreeFall && bounce_train ? std::string_view(kBounceIntervalColumn) : MeasuredColumn(test);
 }
 
 std::string_view Dataset::Unit() const {
-  if (test == BenchTest::inclined_plane) return "deg";
-  return test == BenchTest::free_fall && bounce_train ? "s" : "m";
+  if (test == BenchTest::kInclinedPlane) return "deg";
+  return test == BenchTest::kFreeFall && bounce_train ? "s" : "m";
 }
 
 const std::vector<std::string>& InputColumns(BenchTest test) {
@@ -431,18 +431,18 @@ const std::vector<std::string>& InputColumns(BenchTest test) {
                                               "tilt_rate_deg_per_s"};
   static const std::vector<std::string> lr = {"pair", "ramp_angle_deg", "release_height_m"};
   switch (test) {
-    case BenchTest::free_fall: return ff;
-    case BenchTest::inclined_plane: return ip;
-    case BenchTest::launch_ramp: return lr;
+    case BenchTest::kFreeFall: return ff;
+    case BenchTest::kInclinedPlane: return ip;
+    case BenchTest::kLaunchRamp: return lr;
   }
   return ff;
 }
 
 std::size_t Dataset::RowCount() const {
   switch (test) {
-    case BenchTest::free_fall: return free_fall.size();
-    case BenchTest::inclined_plane: return inclined_plane.size();
-    case BenchTest::launch_ramp: return launch_ramp.size();
+    case BenchTest::kFreeFall: return free_fall.size();
+    case BenchTest::kInclinedPlane: return inclined_plane.size();
+    case BenchTest::kLaunchRamp: return launch_ramp.size();
   }
   return 0;
 }
@@ -481,32 +481,32 @@ Dataset ParseDatasetCsv(BenchTest test, std::string_view text, const std::string
     if (header_line == 0) {
       header_line = line_no;
       header = SplitFields(line);
-      if (test == BenchTest::free_fall) {
+      if (test == BenchTest::kFreeFall) {
         for (const auto& h : header) out.bounce_train = out.bounce_train || h == "bounce" || h == kBounceIntervalColumn;
         if (out.bounce_train) {
           allowed = {"pair", "bounce", kBounceIntervalColumn, "trial", "nominal_drop_height_m"};
           required = {"pair", "bounce", kBounceIntervalColumn, "trial"};
         }
       }
-      const std::string forms = test == BenchTest::free_fall ? "; accepted forms: " + AcceptedForms(test) : "";
+      const std::string forms = test == BenchTest::kFreeFall ? "; accepted forms: " + AcceptedForms(test) : "";
       for (std::size_t i = 0; i < header.size(); ++i) {
         const std::string& name = header[i];
         bool known = false;
         for (const auto& a : allowed) known = known || a == name;
         if (!known) {
-          throw InputError(path, line_no, InputError::FieldKind::column, name, "",
+          throw InputError(path, line_no, InputError::FieldKind::kColumn, name, "",
                            "unknown column for " + std::string(ToString(test)) +
                                " (allowed: " + Join(allowed) + forms + ")");
         }
         if (index.count(name)) {
-          throw InputError(path, line_no, InputError::FieldKind::column, name, "",
+          throw InputError(path, line_no, InputError::FieldKind::kColumn, name, "",
                            "duplicate column");
         }
         index[name] = i;
       }
       for (const auto& req : required) {
         if (!index.count(req)) {
-          throw InputError(path, line_no, InputError::FieldKind::column, req, "",
+          throw InputError(path, line_no, InputError::FieldKind::kColumn, req, "",
                            "missing required column (header has: " + Join(header) + forms + ")");
         }
       }
@@ -654,7 +654,7 @@ std::string BounceTrainCsv(const Dataset& d) {
 }  // namespace
 
 std::string ToCsv(const Dataset& d) {
-  if (d.test == BenchTest::free_fall && d.bounce_train) return BounceTrainCsv(d);
+  if (d.test == BenchTest::kFreeFall && d.bounce_train) return BounceTrainCsv(d);
   std::ostringstream out;
   for (const auto& c : d.comments) out << "#" << c << "\n";
   std::vector<std::string> cols = InputColumns(d.test);
@@ -673,7 +673,7 @@ std::string ToCsv(const Dataset& d) {
   auto trial = [](const std::optional<int>& t) { return t ? std::to_string(*t) : std::string(); };
   std::ostringstream rows;
   switch (d.test) {
-    case BenchTest::free_fall:
+    case BenchTest::kFreeFall:
       for (std::size_t i = 0; i < d.free_fall.size(); ++i) {
         const auto& r = d.free_fall[i];
         rows << ToString(r.pair) << "," << FormatNumber(r.drop_height_m);
@@ -682,7 +682,7 @@ std::string ToCsv(const Dataset& d) {
         rows << "\n";
       }
       break;
-    case BenchTest::inclined_plane:
+    case BenchTest::kInclinedPlane:
       for (std::size_t i = 0; i < d.inclined_plane.size(); ++i) {
         const auto& r = d.inclined_plane[i];
         rows << ToString(r.pair) << "," << r.body_spheres << "," << FormatNumber(r.added_mass_kg)
@@ -692,7 +692,7 @@ std::string ToCsv(const Dataset& d) {
         rows << "\n";
       }
       break;
-    case BenchTest::launch_ramp:
+    case BenchTest::kLaunchRamp:
       for (std::size_t i = 0; i < d.launch_ramp.size(); ++i) {
         const auto& r = d.launch_ramp[i];
         rows << ToString(r.pair) << "," << FormatNumber(r.ramp_angle_deg) << ","

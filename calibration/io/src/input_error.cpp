@@ -19,9 +19,9 @@ std::string Format(const std::string& file, std::size_t line, InputError::FieldK
   out.append(": ");
   if (!field.empty()) {
     switch (kind) {
-      case InputError::FieldKind::column: out += "column '" + field + "'"; break;
-      case InputError::FieldKind::key: out += "key '" + field + "'"; break;
-      case InputError::FieldKind::none: out += "'" + field + "'"; break;
+      case InputError::FieldKind::kColumn: out += "column '" + field + "'"; break;
+      case InputError::FieldKind::kKey: out += "key '" + field + "'"; break;
+      case InputError::FieldKind::kNone: out += "'" + field + "'"; break;
     }
     if (!value.empty()) out += " = " + value;
     out += ": ";
@@ -54,18 +54,18 @@ InputError::InputError(std::string file_in, std::size_t line_in, FieldKind kind_
 
 InputError InputError::Column(std::string file, std::size_t line, std::string column,
                               std::string cell_text, std::string rule) {
-  return InputError(std::move(file), line, FieldKind::column, std::move(column),
+  return InputError(std::move(file), line, FieldKind::kColumn, std::move(column),
                     Quote(cell_text), std::move(rule));
 }
 
 InputError InputError::Key(std::string file, std::size_t line, std::string key,
                            std::string value_repr, std::string rule) {
-  return InputError(std::move(file), line, FieldKind::key, std::move(key), std::move(value_repr),
+  return InputError(std::move(file), line, FieldKind::kKey, std::move(key), std::move(value_repr),
                     std::move(rule));
 }
 
 InputError InputError::File(std::string file, std::size_t line, std::string rule) {
-  return InputError(std::move(file), line, FieldKind::none, "", "", std::move(rule));
+  return InputError(std::move(file), line, FieldKind::kNone, "", "", std::move(rule));
 }
 
 std::string FormatNumberForMessage(double value) { return calib::FormatNumber(value); }

@@ -36,15 +36,15 @@ ReferenceEntry ReadEntry(const toml::table& t, const std::string& key, const std
     const std::size_t line = LineOf(node);
     if (name == "value") {
       if (node.is_number()) {
-        e.kind = ReferenceEntry::Kind::number;
+        e.kind = ReferenceEntry::Kind::kNumber;
         e.number = *node.value<double>();
         if (!std::isfinite(e.number))
           throw InputError::Key(path, line, field, "", "must be a finite number");
       } else if (node.is_string()) {
-        e.kind = ReferenceEntry::Kind::text;
+        e.kind = ReferenceEntry::Kind::kText;
         e.text = *node.value<std::string>();
       } else if (const toml::array* arr = node.as_array()) {
-        e.kind = ReferenceEntry::Kind::array;
+        e.kind = ReferenceEntry::Kind::kArray;
         for (const toml::node& item : *arr) {
           if (!item.is_number())
             throw InputError::Key(path, line, field, "[...]", "array items must be numbers");
@@ -61,9 +61,9 @@ ReferenceEntry ReadEntry(const toml::table& t, const std::string& key, const std
       if (name == "why") e.why = s;
       if (name == "note") e.note = s;
       if (name == "status") {
-        if (s == "published") e.status = Provenance::published;
-        else if (s == "reconstructed") e.status = Provenance::reconstructed;
-        else if (s == "assumed") e.status = Provenance::assumed;
+        if (s == "published") e.status = Provenance::kPublished;
+        else if (s == "reconstructed") e.status = Provenance::kReconstructed;
+        else if (s == "assumed") e.status = Provenance::kAssumed;
         else
           throw InputError::Key(path, line, field, "\"" + s + "\"",
                                 "must be one of published, reconstructed, assumed");
@@ -88,9 +88,9 @@ ReferenceEntry ReadEntry(const toml::table& t, const std::string& key, const std
   if (!t.contains("value")) throw InputError::Key(path, e.line, key + ".value", "", "missing");
   if (!t.contains("status")) throw InputError::Key(path, e.line, key + ".status", "", "missing");
   if (!t.contains("unit")) throw InputError::Key(path, e.line, key + ".unit", "", "missing");
-  if (e.kind != ReferenceEntry::Kind::text && e.unit.empty())
+  if (e.kind != ReferenceEntry::Kind::kText && e.unit.empty())
     throw InputError::Key(path, e.line, key + ".unit", "\"\"", "a number needs a unit (\"1\" if dimensionless)");
-  if (e.status == Provenance::published) {
+  if (e.status == Provenance::kPublished) {
     bool any = false;
     for (const auto& s : e.sources) any = any || !s.empty();
     if (!any)
@@ -136,9 +136,9 @@ std::string ReadFile(const std::string& path) {
 
 std::string_view ToString(Provenance p) {
   switch (p) {
-    case Provenance::published: return "published";
-    case Provenance::reconstructed: return "reconstructed";
-    case Provenance::assumed: return "assumed";
+    case Provenance::kPublished: return "published";
+    case Provenance::kReconstructed: return "reconstructed";
+    case Provenance::kAssumed: return "assumed";
   }
   return "assumed";
 }
@@ -160,21 +160,21 @@ const ReferenceEntry& ReferenceCase::Entry(std::string_view key) const {
 
 double ReferenceCase::Number(std::string_view key) const {
   const ReferenceEntry& e = Entry(key);
-  if (e.kind != ReferenceEntry::Kind::number)
+  if (e.kind != ReferenceEntry::Kind::kNumber)
     throw InputError::Key(source_path_, e.line, e.key, "", "expected a single number");
   return e.number;
 }
 
 const std::vector<double>& ReferenceCase::Array(std::string_view key) const {
   const ReferenceEntry& e = Entry(key);
-  if (e.kind != ReferenceEntry::Kind::array)
+  if (e.kind != ReferenceEntry::Kind::kArray)
     throw InputError::Key(source_path_, e.line, e.key, "", "expected an array of numbers");
   return e.numbers;
 }
 
 const std::string& ReferenceCase::Text(std::string_view key) const {
   const ReferenceEntry& e = Entry(key);
-  if (e.kind != ReferenceEntry::Kind::text)
+  if (e.kind != ReferenceEntry::Kind::kText)
     throw InputError::Key(source_path_, e.line, e.key, "", "expected text");
   return e.text;
 }
@@ -235,7 +235,7 @@ double ReferencePerLoad(const ReferenceCase& ref, std::string_view key, int load
   const std::vector<double>& values = ref.Array(key);
   for (std::size_t i = 0; i < loads_kg.size() && i < values.size(); ++i)
     if (std::lround(loads_kg[i] * 1000.0) == load_g) return values[i];
-  throw InputError(ref.source_path(), 0, InputError::FieldKind::key, std::string(key), std::to_string(load_g) + " g",
+  throw InputError(ref.source_path(), 0, InputError::FieldKind::kKey, std::string(key), std::to_string(load_g) + " g",
                    "no value for this solid load (the reference case has one per load of bed.solid_load)");
 }
 

@@ -144,7 +144,7 @@ double Factors::at(std::string_view name) const {
 
 void ValidateStudyDesign(const StudyDesign& d) {
   auto bad = [](const std::string& key, const std::string& value, const std::string& rule) {
-    return InputError(kDesignFile, 0, InputError::FieldKind::key, key, value, rule);
+    return InputError(kDesignFile, 0, InputError::FieldKind::kKey, key, value, rule);
   };
   if (!d.oat && !d.morris) throw bad("method", "", "choose oat, morris or both");
   if (d.factors.empty() && d.drag_laws.size() < 2) throw bad("factors", "", "no factor to vary");
@@ -287,7 +287,7 @@ PointRecord ParsePointRecord(std::string_view text) {
 
 EvaluateReport EvaluateStudyPoints(const StudyPlan& plan, const Evaluator& evaluator, const StudyComm& comm,
                                    const EvaluateOptions& o) {
-  if (o.out_dir.empty()) throw InputError(kDesignFile, 0, InputError::FieldKind::key, "out_dir", "", "must not be empty");
+  if (o.out_dir.empty()) throw InputError(kDesignFile, 0, InputError::FieldKind::kKey, "out_dir", "", "must not be empty");
   if (comm.size < 1 || comm.rank < 0 || comm.rank >= comm.size)
     throw std::invalid_argument("StudyComm: rank " + std::to_string(comm.rank) + " of " + std::to_string(comm.size));
   const fs::path dir = PointsDir(o.out_dir);
@@ -692,7 +692,7 @@ std::vector<SensitivityFactor> DefaultCoefficientFactors(const ParameterSet& set
       f.low = std::max(f.low, 0.0);
     }
     if (!(f.low < f.high))
-      throw InputError(set.source_path, 0, InputError::FieldKind::key, name, FormatNumberForMessage(f.base),
+      throw InputError(set.source_path, 0, InputError::FieldKind::kKey, name, FormatNumberForMessage(f.base),
                        "gives an empty sensitivity range (no [std] value and base 0); give the range explicitly");
     out.push_back(f);
   }

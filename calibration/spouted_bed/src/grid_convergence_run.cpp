@@ -21,7 +21,7 @@ namespace demcal::calib {
 namespace {
 
 InputError OptionError(const std::string& field, const std::string& value, const std::string& rule) {
-  return InputError("gci options", 0, InputError::FieldKind::key, field, value, rule);
+  return InputError("gci options", 0, InputError::FieldKind::kKey, field, value, rule);
 }
 std::string Num(double v) { return FormatNumberForMessage(v); }
 

@@ -182,12 +182,12 @@ double ProfileNll(const std::vector<double>& u, const std::vector<int>& y, doubl
 }  // namespace
 
 const char* HoldClassName(HoldClass c) {
-  return c == HoldClass::spouting ? "spouting" : c == HoldClass::not_spouting ? "not_spouting" : "undecided";
+  return c == HoldClass::kSpouting ? "spouting" : c == HoldClass::kNotSpouting ? "not_spouting" : "undecided";
 }
 HoldClass ParseHoldClass(const std::string& name) {
-  if (name == "spouting") return HoldClass::spouting;
-  if (name == "not_spouting") return HoldClass::not_spouting;
-  if (name == "undecided") return HoldClass::undecided;
+  if (name == "spouting") return HoldClass::kSpouting;
+  if (name == "not_spouting") return HoldClass::kNotSpouting;
+  if (name == "undecided") return HoldClass::kUndecided;
   throw std::invalid_argument("hold class must be spouting, not_spouting or undecided: " + name);
 }
 
@@ -237,26 +237,26 @@ std::array<HoldCriterionResult, 3> ClassifyHold(const std::vector<HoldBlock>& bl
   r[0].value = MeanOf(h, 0, h.size());
   r[0].threshold = t.fountain_height_m;
   r[0].stationarity = StationarityCheck(h, t.stationarity_z);
-  r[0].cls = !Decided(r[0].stationarity, t.fountain_height_m, t.stationarity_z) ? HoldClass::undecided
-             : r[0].value >= t.fountain_height_m ? HoldClass::spouting
-                                                 : HoldClass::not_spouting;
+  r[0].cls = !Decided(r[0].stationarity, t.fountain_height_m, t.stationarity_z) ? HoldClass::kUndecided
+             : r[0].value >= t.fountain_height_m ? HoldClass::kSpouting
+                                                 : HoldClass::kNotSpouting;
   // channel
   r[1].value = window_channel_solid_fraction;
   r[1].threshold = t.channel_solid_fraction;
   r[1].stationarity = StationarityCheck(c, t.stationarity_z);
   r[1].cls = !Decided(r[1].stationarity, t.channel_solid_fraction, t.stationarity_z) ||
                      !std::isfinite(window_channel_solid_fraction)
-                 ? HoldClass::undecided
-             : window_channel_solid_fraction < t.channel_solid_fraction                    ? HoldClass::spouting
-                                                                                           : HoldClass::not_spouting;
+                 ? HoldClass::kUndecided
+             : window_channel_solid_fraction < t.channel_solid_fraction                    ? HoldClass::kSpouting
+                                                                                           : HoldClass::kNotSpouting;
   // pressure
   r[2].value = MeanOf(dp, 0, dp.size());
   r[2].threshold = t.dp_reference_pa * (1 + t.dp_jump_fraction);
   r[2].stationarity = StationarityCheck(dp, t.stationarity_z);
   r[2].cls = !Decided(r[2].stationarity, r[2].threshold, t.stationarity_z) || !std::isfinite(r[2].threshold)
-                 ? HoldClass::undecided
-             : r[2].value > r[2].threshold                                  ? HoldClass::not_spouting
-                                                                            : HoldClass::spouting;
+                 ? HoldClass::kUndecided
+             : r[2].value > r[2].threshold                                  ? HoldClass::kNotSpouting
+                                                                            : HoldClass::kSpouting;
   return r;
 }
 
@@ -424,9 +424,9 @@ void DecidedHolds(const std::vector<HoldRecord>& done, int criterion, std::vecto
   y->clear();
   for (const auto& r : done) {
     const HoldClass c = r.criteria[static_cast<std::size_t>(criterion)].cls;
-    if (c == HoldClass::undecided) continue;
+    if (c == HoldClass::kUndecided) continue;
     u->push_back(r.u_m_s);
-    y->push_back(c == HoldClass::spouting ? 1 : 0);
+    y->push_back(c == HoldClass::kSpouting ? 1 : 0);
   }
 }
 
@@ -664,7 +664,7 @@ std::string UmsEstimatesJson(const std::vector<HoldRecord>& records, const Trans
     DecidedHolds(records, c, &u, &y);
     const TransitionFit f = FitTransition(u, y, o);
     int undecided = 0;
-    for (const auto& r : records) undecided += r.criteria[static_cast<std::size_t>(c)].cls == HoldClass::undecided;
+    for (const auto& r : records) undecided += r.criteria[static_cast<std::size_t>(c)].cls == HoldClass::kUndecided;
     nlohmann::json e;
     e["criterion"] = kHoldCriteria[static_cast<std::size_t>(c)];
     e["u_ms_m_s"] = f.bracketed ? NumOrNull(f.u_ms_m_s) : nlohmann::json(nullptr);
@@ -712,7 +712,7 @@ HoldEvaluator SyntheticHoldEvaluator(double u50, double s, unsigned long long se
     r.u_m_s = it.u_m_s;
     r.start_state = it.start_state;
     for (auto& c : r.criteria) {
-      c.cls = uni(rng) < p ? HoldClass::spouting : HoldClass::not_spouting;
+      c.cls = uni(rng) < p ? HoldClass::kSpouting : HoldClass::kNotSpouting;
       c.stationarity.stationary = true;
     }
     return r;

@@ -74,7 +74,7 @@ constexpr std::size_t kReferenceBlocks = 6;
 constexpr long kHoldSampleEveryFluidSteps = 4;
 
 InputError OptionError(const std::string& field, const std::string& value, const std::string& rule) {
-  return InputError("spout options", 0, InputError::FieldKind::key, field, value, rule);
+  return InputError("spout options", 0, InputError::FieldKind::kKey, field, value, rule);
 }
 
 std::string Num(double v) { return FormatNumberForMessage(v); }
@@ -117,13 +117,13 @@ const char* BranchName(Branch b) {
 struct Schedule {
   SpoutProtocol protocol;
   double u_low, u_high, rate, hold, start;
-  double rise_time() const { return protocol == SpoutProtocol::ramp ? (u_high - u_low) / rate : 0.0; }
+  double rise_time() const { return protocol == SpoutProtocol::kRamp ? (u_high - u_low) / rate : 0.0; }
   double fall_start() const {
-    return protocol == SpoutProtocol::ramp ? start + rise_time() + hold : start + hold;
+    return protocol == SpoutProtocol::kRamp ? start + rise_time() + hold : start + hold;
   }
   double end() const { return fall_start() + (u_high - u_low) / rate; }
   std::pair<double, Branch> at(double t) const {
-    if (protocol == SpoutProtocol::ramp) {
+    if (protocol == SpoutProtocol::kRamp) {
       if (t < start) return {u_low, Branch::kRising};
       if (t < start + rise_time()) return {u_low + rate * (t - start), Branch::kRising};
     }
@@ -244,7 +244,7 @@ int ReferenceParticleCount(int load_g) {
   if (load_g == 400) return 29399;
   if (load_g == 300) return 20743;
   if (load_g == 200) return 13857;
-  throw InputError("options", 0, InputError::FieldKind::key, "load_g", std::to_string(load_g),
+  throw InputError("options", 0, InputError::FieldKind::kKey, "load_g", std::to_string(load_g),
                    "must be 400, 300 or 200 (the reference paper's loads; give a particle count for others)");
 }
 
@@ -254,7 +254,7 @@ SpoutRunOptions QuickSpoutOptions(int load_g) {
   o.coarse_grain_ratio = 1.5;
   o.cell_size_m = 3.0 * 2.93e-3;  // 3 original diameters (2 parcel diameters), as the full run
   o.coupling_interval = 8;        // fluid step 1.2e-4 s (Courant about 0.7 in the 19 m/s throat jet)
-  o.protocol = SpoutProtocol::ramp;
+  o.protocol = SpoutProtocol::kRamp;
   o.u_low_m_s = 8.0;
   o.u_high_m_s = 19.0;
   o.ramp_rate_m_s2 = 15.0;
@@ -272,7 +272,7 @@ void Validate(const SpoutRunOptions& o) {
   if (!(o.coarse_grain_ratio >= 1.0 && o.coarse_grain_ratio <= 4.0))
     throw OptionError("coarse_grain_ratio", Num(o.coarse_grain_ratio), "must be in [1, 4]");
   if (o.n_particles < 0) throw OptionError("n_particles", std::to_string(o.n_particles), "must be >= 0");
-  if (o.protocol != SpoutProtocol::points) {
+  if (o.protocol != SpoutProtocol::kPoints) {
     if (!(o.u_low_m_s > 0)) throw OptionError("u_low_m_s", Num(o.u_low_m_s), "must be > 0");
     if (!(o.u_high_m_s > o.u_low_m_s))
       throw OptionError("u_high_m_s", Num(o.u_high_m_s), "must be above u_low_m_s = " + Num(o.u_low_m_s));
@@ -354,8 +354,8 @@ Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const Spo
   so.pressure_solver = o.pressure_solver;
   so.turbulence_model = o.turbulence_model;
   so.gravity_m_s2 = Eigen::Vector3d(0.0, 0.0, -kSpoutedBedGravity_m_s2);
-  so.inlet_velocity_m_s = o.protocol == SpoutProtocol::points ? o.velocities_m_s.front()
-                          : o.protocol == SpoutProtocol::ramp ? o.u_low_m_s
+  so.inlet_velocity_m_s = o.protocol == SpoutProtocol::kPoints ? o.velocities_m_s.front()
+                          : o.protocol == SpoutProtocol::kRamp ? o.u_low_m_s
                                                               : o.u_high_m_s;
   m.jc0 = grid.ny() / 2 - 1;
   m.jc1 = grid.ny() / 2;
@@ -746,7 +746,7 @@ void AnalyseBins(const RunState& st, const Model& model, const SpoutedBedGeometr
   res->dp_peak_pa = cr.dp_peak_pa;
   res->dp_stable_pa = cr.dp_stable_pa;
   res->notes = cr.notes;
-  if (o.protocol == SpoutProtocol::points)
+  if (o.protocol == SpoutProtocol::kPoints)
     res->notes += "points protocol: the U_ms criteria need a falling branch (ramp or falling protocol); see the curve. ";
 }
 
@@ -812,7 +812,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   // ---- the static bed (not needed when a ramp or hold resumes from its own
   // checkpoint, which holds every particle: no refill of a folder that has a
   // run checkpoint but no bed_checkpoint.h5)
-  const bool resuming = o.protocol != SpoutProtocol::points && o.resume && !ckpt.empty() &&
+  const bool resuming = o.protocol != SpoutProtocol::kPoints && o.resume && !ckpt.empty() &&
                         fs::exists(ckpt + ".state.json");
   const std::string bed = resuming ? std::string() : StaticBed(set, geo, o);
 
@@ -831,7 +831,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   RunState st;
   SegmentRunner runner(o, ckpt, z_low, &st);
   Model model;
-  if (o.protocol != SpoutProtocol::points)
+  if (o.protocol != SpoutProtocol::kPoints)
     RunRampSegment(set, geo, o, ckpt, bed, resuming, res.n_particles, &st, &runner, &model);
   else
     RunPointSegments(set, geo, o, bed, &st, &runner, &model);
@@ -1081,7 +1081,7 @@ std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o) {
   j["coarse_grain_ratio"] = o.coarse_grain_ratio;
   j["n_particles"] = r.n_particles;
   j["particle_diameter_m"] = r.particle_diameter_m;
-  j["protocol"] = o.protocol == SpoutProtocol::points ? "points" : o.protocol == SpoutProtocol::ramp ? "ramp" : "falling";
+  j["protocol"] = o.protocol == SpoutProtocol::kPoints ? "points" : o.protocol == SpoutProtocol::kRamp ? "ramp" : "falling";
   j["drag_law"] = o.drag_law;
   j["mapping"] = o.mapping;
   j["turbulence_model"] = r.turbulence_model;
@@ -1267,7 +1267,7 @@ namespace {
 // the inlet held at the develop velocity (Validate's ramp fields filled in).
 SpoutRunOptions DevelopRunOptions(const SpoutRunOptions& o0, double u_develop_m_s) {
   SpoutRunOptions o = o0;
-  o.protocol = SpoutProtocol::falling;
+  o.protocol = SpoutProtocol::kFalling;
   o.u_high_m_s = u_develop_m_s;
   o.u_low_m_s = std::min(o.u_low_m_s, kDevelopLowFraction * u_develop_m_s);
   return o;

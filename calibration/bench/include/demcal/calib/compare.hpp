@@ -16,7 +16,7 @@ std::vector<double> PredictDataset(const Dataset& dataset, const ParameterSet& s
                                    std::vector<std::string>* errors = nullptr);
 
 struct TestComparison {
-  BenchTest test = BenchTest::free_fall;
+  BenchTest test = BenchTest::kFreeFall;
   std::string csv_path;
   std::vector<Pair> pair;                               // per row
   std::vector<double> measured, predicted, residual;    // residual = predicted - measured (NaN: failed)

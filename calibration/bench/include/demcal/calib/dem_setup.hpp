@@ -48,7 +48,7 @@ struct DemScene {
   double particle_radius_m = 0;
   double particle_density_kg_m3 = 0;
   // Material of a plate for the given pair: pp -> particle, pw -> wall.
-  int PlateMaterial(Pair pair) const { return pair == Pair::pp ? particle_material : wall_material; }
+  int PlateMaterial(Pair pair) const { return pair == Pair::kPp ? particle_material : wall_material; }
 };
 
 inline constexpr double kWallDensity_kg_m3 = 1190.0;  // acrylic (PMMA); unused by wall contacts

@@ -37,9 +37,9 @@ bool ParseHiddenEffect(const std::string& text, BenchTest test, std::vector<std:
 inline constexpr double kDefaultRestitutionDrift = 0.06;
 
 struct SynthOptions {
-  BenchTest test = BenchTest::free_fall;
+  BenchTest test = BenchTest::kFreeFall;
   int trials = 50;                          // per pair
-  std::vector<Pair> pairs{Pair::pp, Pair::pw};
+  std::vector<Pair> pairs{Pair::kPp, Pair::kPw};
   unsigned long seed = 1;                   // noise (and design unless design_seed is set)
   long design_seed = -1;                    // >= 0: covariates from this seed instead
   double noise_rel = 0.03;                  // relative standard deviation of the observable noise

@@ -179,7 +179,7 @@ struct DiagnoseOptions {
   int dem_verify_rows = 16;
   // (demcal diagnose sets dem_verifier by default where DemCheckByDefault(test).)
   double dem_verify_min_gain_fraction = 0.5;
-  LeastSquaresOptions solver{.optimizer = Optimizer::ceres, .relative_step = 1e-3, .max_iterations = 30,
+  LeastSquaresOptions solver{.optimizer = Optimizer::kCeres, .relative_step = 1e-3, .max_iterations = 30,
                              .threads = 1, .compute_uncertainty = true};
 
   bool IsValid(std::string* error) const;
@@ -236,7 +236,7 @@ struct DemVerification {
 };
 
 struct Diagnosis {
-  BenchTest test = BenchTest::free_fall;
+  BenchTest test = BenchTest::kFreeFall;
   ModelFit baseline;
   bool discrepancy_detected = false;
   std::string cause = "none";           // ID, "a+b", "none", "unexplained"

@@ -58,7 +58,7 @@
 
 namespace demcal::calib {
 
-enum class LiggghtsCase { free_fall, launch_ramp, spouted_bed_fill };
+enum class LiggghtsCase { kFreeFall, kLaunchRamp, kSpoutedBedFill };
 // "free_fall" | "launch_ramp" | "spouted_bed_fill"; throws InputError (field
 // --case) for anything else.
 LiggghtsCase ParseLiggghtsCase(const std::string& name);
@@ -101,7 +101,7 @@ struct LiggghtsPairCoefficients {
 double LiggghtsHertzRestitution(double tsuji_alpha);
 
 struct LiggghtsExportOptions {
-  LiggghtsCase which = LiggghtsCase::free_fall;
+  LiggghtsCase which = LiggghtsCase::kFreeFall;
   std::string out_dir;                    // created if absent
   const Dataset* dataset = nullptr;       // bench cases: the rows to simulate (required)
   // spouted_bed_fill:
@@ -155,7 +155,7 @@ struct MatchDemcalOptions {
   double tolerance = 2e-3;                   // |objective| in ln units (0.2 %)
 };
 struct MatchDemcalRow {
-  Pair pair = Pair::pp;
+  Pair pair = Pair::kPp;
   double demcal_m = 0, liggghts_mapped_m = 0, liggghts_fitted_m = 0;
   double coefficient_mapped = 0, coefficient_fitted = 0;  // LIGGGHTS coefficientRollingFriction
 };

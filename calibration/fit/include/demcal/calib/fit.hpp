@@ -41,7 +41,7 @@
 
 namespace demcal::calib {
 
-enum class Optimizer { ceres, bobyqa, global };
+enum class Optimizer { kCeres, kBobyqa, kGlobal };
 
 // Loss on the (relative) residuals (--loss). squared: least squares. huber,
 // cauchy: Ceres HuberLoss / CauchyLoss (rho(s) = 2 a sqrt(s) - a^2 beyond a^2,
@@ -49,7 +49,7 @@ enum class Optimizer { ceres, bobyqa, global };
 // give the robust scale sigma = 1.4826 MAD; the loss's a = 1.345 sigma
 // (Huber) or 2.385 sigma (Cauchy), the 95 %-efficiency constants of Holland &
 // Welsch (Commun. Stat. A6 (1977) 813), unless loss_scale > 0 gives a.
-enum class Loss { squared, huber, cauchy };
+enum class Loss { kSquared, kHuber, kCauchy };
 std::string_view ToString(Loss l);
 // Throws InputError (key 'loss', the value, valid names).
 Loss ParseLoss(std::string_view text);
@@ -79,7 +79,7 @@ struct LeastSquaresProblem {
 };
 
 struct LeastSquaresOptions {
-  Optimizer optimizer = Optimizer::ceres;
+  Optimizer optimizer = Optimizer::kCeres;
   // Finite-difference step relative to |x| (floor 1e-3 x rel absolute).
   // FitDataset: 0 = the test's default (DefaultRelativeStep).
   double relative_step = 1e-3;
@@ -98,7 +98,7 @@ struct LeastSquaresOptions {
   std::function<std::vector<std::vector<double>>(const std::vector<double>& fit_x)> bootstrap_restore;
   std::function<void(int refit, const std::vector<double>& x)> bootstrap_record;
   bool compute_uncertainty = true;
-  Loss loss = Loss::squared;
+  Loss loss = Loss::kSquared;
   double loss_scale = 0;        // a of the robust loss; 0: from the robust scale (see Loss)
   bool IsValid(std::string* error) const;
 };
@@ -170,8 +170,8 @@ struct FitOptions {
   //    inclined plane 117 -> 25 s, the same coefficients to 5-6 digits; the
   //    launch ramp, whose distance jitters and for some rows jumps as the
   //    coefficient moves, needs no wide difference steps on the surrogate.
-  enum class Surrogate { automatic, direct, rows };
-  Surrogate surrogate = Surrogate::automatic;
+  enum class Surrogate { kAutomatic, kDirect, kRows };
+  Surrogate surrogate = Surrogate::kAutomatic;
   int surrogate_max_rounds = 6;
   bool IsValid(std::string* error) const;
 };
@@ -188,7 +188,7 @@ struct OutlierRow {
 };
 
 struct FittedCoefficient {
-  Pair pair = Pair::pp;
+  Pair pair = Pair::kPp;
   std::string coefficient;     // restitution | static_friction | rolling_friction
   double value = 0, std_error = 0, ci_low = 0, ci_high = 0;
   double bootstrap_low = 0, bootstrap_high = 0;
@@ -200,15 +200,15 @@ struct FittedCoefficient {
 };
 
 struct FitResult {
-  BenchTest test = BenchTest::free_fall;
-  Optimizer optimizer = Optimizer::ceres;
+  BenchTest test = BenchTest::kFreeFall;
+  Optimizer optimizer = Optimizer::kCeres;
   std::string model;                     // e.g. "linear+A"
   std::vector<FittedCoefficient> coefficients;
   ParameterSet fitted;                   // the base set with the fitted values and their std
   std::vector<double> measured, predicted, residual;  // per row (residual = predicted - measured)
   std::vector<double> standardized_residual;          // per row: relative residual / robust scale
   double robust_scale = 0;                            // of the relative residuals
-  Loss loss = Loss::squared;
+  Loss loss = Loss::kSquared;
   double loss_scale = 0;                              // a of the robust loss (relative units)
   double outlier_threshold = 3.5;
   std::vector<OutlierRow> outliers;                   // |standardized| > threshold, by decreasing size
@@ -225,7 +225,7 @@ struct FitResult {
   bool interrupted = false;
   bool bootstrap_interrupted = false;
   int bootstrap_requested = 0, bootstrap_done = 0;
-  // The row-surrogate path (FitOptions::Surrogate::rows): rounds of tables,
+  // The row-surrogate path (FitOptions::Surrogate::kRows): rounds of tables,
   // DEM runs in the tables and in the final check (all counted in
   // `evaluations`), and the largest |DEM - surrogate| / DEM over the rows at
   // the optimum before the anchoring (the surrogate's own error there).

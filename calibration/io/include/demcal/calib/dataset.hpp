@@ -48,11 +48,11 @@
 
 namespace demcal::calib {
 
-enum class Pair { pp, pw };
+enum class Pair { kPp, kPw };
 std::string_view ToString(Pair pair);
 std::optional<Pair> TryParsePair(std::string_view text);
 
-enum class BenchTest { free_fall, inclined_plane, launch_ramp };
+enum class BenchTest { kFreeFall, kInclinedPlane, kLaunchRamp };
 std::string_view ToString(BenchTest test);               // "free_fall", ...
 std::optional<BenchTest> TryParseBenchTest(std::string_view text);
 // Throws InputError (key 'test', the value, valid names) on an unknown name.
@@ -69,7 +69,7 @@ const std::vector<std::string>& InputColumns(BenchTest test);
 inline constexpr double kNotMeasured = std::numeric_limits<double>::quiet_NaN();
 
 struct FreeFallRow {
-  Pair pair = Pair::pp;
+  Pair pair = Pair::kPp;
   double drop_height_m = 0;                  // release height of the sphere bottom above the plate
   double rebound_height_m = kNotMeasured;    // NaN when not measured
   std::optional<int> trial;
@@ -87,7 +87,7 @@ struct FreeFallRow {
 };
 
 struct InclinedPlaneRow {
-  Pair pair = Pair::pw;
+  Pair pair = Pair::kPw;
   int body_spheres = 4;                      // spheres glued into the test body
   double added_mass_kg = 0;                  // extra load on the body
   double tilt_rate_deg_per_s = 0;
@@ -98,7 +98,7 @@ struct InclinedPlaneRow {
 };
 
 struct LaunchRampRow {
-  Pair pair = Pair::pw;
+  Pair pair = Pair::kPw;
   double ramp_angle_deg = 0;
   double release_height_m = 0;               // height of the sphere centre above its rest height on the flat
   double rolling_distance_m = kNotMeasured;  // NaN when not measured
@@ -120,7 +120,7 @@ struct DatasetConditions {
 };
 
 struct Dataset {
-  BenchTest test = BenchTest::free_fall;
+  BenchTest test = BenchTest::kFreeFall;
   std::string csv_path;
   std::string sidecar_path;              // empty when there was no dataset.toml
   std::vector<std::string> comments;     // top `#` lines, text after the '#', verbatim

@@ -16,7 +16,7 @@
 namespace demcal {
 
 struct InputError : std::runtime_error {
-  enum class FieldKind { none, column, key };
+  enum class FieldKind { kNone, kColumn, kKey };
 
   // Primary constructor. `value` is written as given (pass it already quoted
   // for text, e.g. "\"abc\"", or use the factories below); an empty `value`
@@ -36,7 +36,7 @@ struct InputError : std::runtime_error {
 
   std::string file;        // path as the user gave it
   std::size_t line = 0;    // 1-based; 0 when not applicable
-  FieldKind kind = FieldKind::none;
+  FieldKind kind = FieldKind::kNone;
   std::string field;       // column name or dotted key
   std::string value;       // offending value as shown in what()
   std::string rule;        // the rule broken, e.g. "must be in (0, 1]"

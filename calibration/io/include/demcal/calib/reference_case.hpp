@@ -15,18 +15,18 @@
 
 namespace demcal::calib {
 
-enum class Provenance { published, reconstructed, assumed };
+enum class Provenance { kPublished, kReconstructed, kAssumed };
 std::string_view ToString(Provenance p);
 
 struct ReferenceEntry {
-  enum class Kind { number, array, text };
+  enum class Kind { kNumber, kArray, kText };
   std::string key;                 // dotted path, e.g. "particle.diameter"
-  Kind kind = Kind::number;
-  double number = 0;               // Kind::number
-  std::vector<double> numbers;     // Kind::array
-  std::string text;                // Kind::text
+  Kind kind = Kind::kNumber;
+  double number = 0;               // Kind::kNumber
+  std::vector<double> numbers;     // Kind::kArray
+  std::string text;                // Kind::kText
   std::string unit;                // SI unit; "1" dimensionless; "" for text
-  Provenance status = Provenance::assumed;
+  Provenance status = Provenance::kAssumed;
   std::vector<std::string> sources;  // published: exact sentence(s) of the paper
   std::string why;                 // reconstructed / assumed: how or why
   std::string note;                // optional remark

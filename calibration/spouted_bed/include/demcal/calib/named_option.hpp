@@ -14,7 +14,7 @@ template <class Kind, std::size_t N>
 void RequireNamedOption(const std::string& source, const std::string& field, const std::string& value,
                         const std::array<cfd::NamedOption<Kind>, N>& table) {
   if (cfd::FindOption(table, value)) return;
-  throw InputError(source, 0, InputError::FieldKind::key, field, "\"" + value + "\"",
+  throw InputError(source, 0, InputError::FieldKind::kKey, field, "\"" + value + "\"",
                    "must be " + cfd::OptionNames(table, false, " or "));
 }
 

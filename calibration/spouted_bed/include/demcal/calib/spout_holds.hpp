@@ -33,7 +33,7 @@ inline constexpr double kHoldNaN = std::numeric_limits<double>::quiet_NaN();
 // The three criteria, in this order everywhere (holds.csv, JSON).
 inline constexpr std::array<const char*, 3> kHoldCriteria{"fountain", "channel", "pressure"};
 
-enum class HoldClass { not_spouting = 0, spouting = 1, undecided = 2 };
+enum class HoldClass { kNotSpouting = 0, kSpouting = 1, kUndecided = 2 };
 const char* HoldClassName(HoldClass c);            // "not_spouting" | "spouting" | "undecided"
 HoldClass ParseHoldClass(const std::string& name);  // throws std::invalid_argument
 
@@ -70,7 +70,7 @@ struct HoldThresholds {
 struct HoldCriterionResult {
   double value = kHoldNaN;        // the window statistic that is compared with the threshold
   double threshold = kHoldNaN;
-  HoldClass cls = HoldClass::undecided;
+  HoldClass cls = HoldClass::kUndecided;
   Stationarity stationarity;  // of the block values in the window
 };
 

@@ -46,7 +46,7 @@
 
 namespace demcal::calib {
 
-enum class SpoutProtocol { points, ramp, falling };
+enum class SpoutProtocol { kPoints, kRamp, kFalling };
 
 struct SpoutRunOptions {
   int load_g = 400;           // 400 | 300 | 200: the reference paper's particle count
@@ -54,7 +54,7 @@ struct SpoutRunOptions {
   double coarse_grain_ratio = 1.0;
   std::string drag_law = "gidaspow";  // the reference paper's
   std::string mapping = "trilinear";
-  SpoutProtocol protocol = SpoutProtocol::falling;
+  SpoutProtocol protocol = SpoutProtocol::kFalling;
   // Velocities are superficial at the Venturi entrance (m/s).
   double u_low_m_s = 8.0;
   double u_high_m_s = 19.0;
