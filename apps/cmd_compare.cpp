@@ -9,10 +9,6 @@
 
 namespace demcal::app {
 
-namespace {
-nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
-}  // namespace
-
 void RegisterCompare(CLI::App& app, Common& common, Runner& runner) {
   struct Args {
     std::string sets, data;
@@ -59,13 +55,13 @@ void RegisterCompare(CLI::App& app, Common& common, Runner& runner) {
             nlohmann::json r = {{"row", i + 1},
                                 {"pair", std::string(ToString(c.pair[i]))},
                                 {"measured", c.measured[i]},
-                                {"predicted", Num(c.predicted[i])},
-                                {"residual", Num(c.residual[i])}};
+                                {"predicted", JsonNumber(c.predicted[i])},
+                                {"residual", JsonNumber(c.residual[i])}};
             if (!c.errors[i].empty()) r["error"] = c.errors[i];
             rows.push_back(r);
           }
-          tests[std::string(ToString(c.test))] = {{"data", c.csv_path}, {"rmse", Num(c.rmse)},
-                                                  {"bias", Num(c.bias)},    {"relative_rmse", Num(c.relative_rmse)},
+          tests[std::string(ToString(c.test))] = {{"data", c.csv_path}, {"rmse", JsonNumber(c.rmse)},
+                                                  {"bias", JsonNumber(c.bias)},    {"relative_rmse", JsonNumber(c.relative_rmse)},
                                                   {"n", c.n},               {"failed", c.failed},
                                                   {"rows", rows}};
         }

@@ -16,10 +16,6 @@
 namespace demcal::app {
 
 namespace {
-nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
-}  // namespace
-
-namespace {
 struct FitArgs {
   std::string test, data, params, optimizer = "ceres", out, loss = "squared", surrogate = "automatic";
   double loss_scale = 0, outlier_threshold = 3.5;
@@ -160,12 +156,12 @@ CoefficientJson ReportCoefficients(const calib::FitResult& r) {
   for (const auto& c : r.coefficients) {
     const std::string p(calib::ToString(c.pair));
     out.params[p][c.coefficient] = c.value;
-    out.std[p][c.coefficient] = Num(c.std_error);
-    out.ci[p][c.coefficient] = {Num(c.ci_low), Num(c.ci_high)};
+    out.std[p][c.coefficient] = JsonNumber(c.std_error);
+    out.ci[p][c.coefficient] = {JsonNumber(c.ci_low), JsonNumber(c.ci_high)};
     out.closed[p][c.coefficient] = {{"value", c.closed_form},
                                     {"difference", c.difference},
                                     {"relative_difference", c.relative_difference}};
-    if (c.has_bootstrap) out.boot[p][c.coefficient] = {Num(c.bootstrap_low), Num(c.bootstrap_high)};
+    if (c.has_bootstrap) out.boot[p][c.coefficient] = {JsonNumber(c.bootstrap_low), JsonNumber(c.bootstrap_high)};
     std::fprintf(stderr, "  %s.%s = %.6g +- %.2g (95 %% CI [%.6g, %.6g]; %zu rows)", p.c_str(), c.coefficient.c_str(),
                  c.value, c.std_error, c.ci_low, c.ci_high, c.rows);
     if (c.has_bootstrap) std::fprintf(stderr, "; bootstrap 95 %% [%.6g, %.6g]", c.bootstrap_low, c.bootstrap_high);
@@ -180,9 +176,9 @@ nlohmann::json RowJson(const calib::Dataset& d, const calib::FitResult& r, std::
                       {"line", calib::RowSourceLine(d, i)},
                       {"pair", std::string(calib::ToString(calib::RowPair(d, i)))},
                       {"measured", r.measured[i]},
-                      {"predicted", Num(r.predicted[i])},
-                      {"residual", Num(r.residual[i])},
-                      {"standardized_residual", Num(r.standardized_residual[i])}};
+                      {"predicted", JsonNumber(r.predicted[i])},
+                      {"residual", JsonNumber(r.residual[i])},
+                      {"standardized_residual", JsonNumber(r.standardized_residual[i])}};
   if (d.test == calib::BenchTest::kFreeFall && d.bounce_train) {
     j["bounce"] = d.free_fall[i].bounce;
     j["trial"] = d.free_fall[i].trial.value_or(0);
@@ -218,7 +214,7 @@ nlohmann::json FitJson(const FitArgs& a, const std::string& base_path, const cal
       {"rounds", r.surrogate_rounds},
       {"check_simulations", r.surrogate_check_simulations},
       {"check_max_relative_difference",
-       r.surrogate_used ? Num(r.surrogate_check_max_relative_difference) : nlohmann::json(nullptr)}};
+       r.surrogate_used ? JsonNumber(r.surrogate_check_max_relative_difference) : nlohmann::json(nullptr)}};
   const nlohmann::json bootstrap = {
       {"requested", r.bootstrap_requested},
       {"done", r.bootstrap_done},
@@ -232,14 +228,14 @@ nlohmann::json FitJson(const FitArgs& a, const std::string& base_path, const cal
           {"ci95", c.ci},
           {"bootstrap_ci95", c.boot},
           {"closed_form", c.closed},
-          {"rmse", Num(r.rmse)},
+          {"rmse", JsonNumber(r.rmse)},
           {"unit", unit},
-          {"loss", {{"name", std::string(calib::ToString(r.loss))}, {"scale", Num(r.loss_scale)}}},
-          {"robust_scale", Num(r.robust_scale)},
+          {"loss", {{"name", std::string(calib::ToString(r.loss))}, {"scale", JsonNumber(r.loss_scale)}}},
+          {"robust_scale", JsonNumber(r.robust_scale)},
           {"outlier_threshold", r.outlier_threshold},
           {"outliers", outliers},
           {"defaulted", d.defaulted},
-          {"relative_rmse", Num(r.relative_rmse)},
+          {"relative_rmse", JsonNumber(r.relative_rmse)},
           {"n", r.n},
           {"simulations", r.evaluations},
           {"failed_simulations", r.failed_evaluations},

@@ -178,7 +178,6 @@ calib::HoldEvaluator SyntheticEvaluator(const HoldsArgs& h) {
   };
 }
 
-nlohmann::json NumberOrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 // What the study ran and found, for result.json (docs/spouted_bed.md section 9).
 struct HoldsSummary {
@@ -223,7 +222,7 @@ nlohmann::json HoldsResultJson(const calib::SpoutRunOptions& o, const HoldsArgs&
                  {"u_high_m_s", d.u_high_m_s},
                  {"u_min_m_s", d.u_min_m_s},
                  {"u_max_m_s", d.u_max_m_s},
-                 {"courant_max_start", NumberOrNull(start.courant_max)},
+                 {"courant_max_start", JsonNumber(start.courant_max)},
                  {"resolution_m_s", d.resolution_m_s},
                  {"max_holds", d.max_holds},
                  {"n_start_states", d.n_start_states},

@@ -9,6 +9,7 @@
 // (130, 143) after writing its checkpoint; `demcal spout --stop-at` exits 3.
 #pragma once
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -29,6 +30,9 @@ using Runner = std::function<int()>;
 void InstallStopHandlers();
 // Exit status of a run ended by a stop request: 128 + signal number.
 int InterruptedExitCode();
+
+// A number for JSON: null when it is not finite (NaN, inf are not JSON).
+inline nlohmann::json JsonNumber(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 // Prints the JSON object (if --json) to stdout.
 void EmitJson(const Common& common, const nlohmann::json& j);
