@@ -91,179 +91,218 @@ inline void ForEachCellAround(const Grid& g, const int own[3], Fn&& fn) {
 }
 }  // namespace
 
+// Stencil slots of one particle being filled: cells, raw weights and their
+// running sum (normalised by StencilOf at the end).
+struct VoidFractionMap::Slots {
+  std::size_t* cells;
+  double* w;
+  int m = 0;
+  double sum = 0.0;
+  void Add(std::size_t cc, double wt) {
+    cells[m] = cc;
+    w[m] = wt;
+    sum += w[m];
+    ++m;
+  }
+};
+
 void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
   const Grid& g = *grid_;
   const double h = g.dx();
   const int n[3] = {g.nx(), g.ny(), g.nz()};
-  const auto& kappa = g.cell_open_fraction();
-  std::size_t* cells = &cells_[p * stride_];
-  double* w = &weights_[p * stride_];
-  int m = 0;
-  double sum = 0.0;
+  Slots s{&cells_[p * stride_], &weights_[p * stride_]};
   if (opt_.ignore_above_top && x.z() >= g.origin().z() + n[2] * h) {
     count_[p] = 0;  // in the freeboard above the gas domain: no stencil, no gas force
     return;
   }
   int own[3];
   for (int d = 0; d < 3; ++d) {
-    const double s = (x[d] - g.origin()[d]) / h;
-    own[d] = static_cast<int>(std::floor(s));
+    const double sd = (x[d] - g.origin()[d]) / h;
+    own[d] = static_cast<int>(std::floor(sd));
     if (own[d] < 0 || own[d] >= n[d])
       throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " at (" + fmt(x.x()) + ", " +
                                fmt(x.y()) + ", " + fmt(x.z()) + ") m lies outside the gas grid");
   }
-  // The 2 x 2 x 2 cells from corner i0, weighted per axis by lo[d] (lower
-  // cell) and 1 - lo[d] (upper cell): shared by the divided and trilinear
-  // mappings; cells outside the grid or closed get nothing.
-  auto add_corners = [&](const int i0[3], const double lo[3]) {
-    for (int c = 0; c < 8; ++c) {
-      int q[3];
-      double wt = 1.0;
-      bool inside = true;
-      for (int d = 0; d < 3; ++d) {
-        const int bit = (c >> d) & 1;
-        q[d] = i0[d] + bit;
-        wt *= bit ? 1.0 - lo[d] : lo[d];
-        inside = inside && q[d] >= 0 && q[d] < n[d];
-      }
-      if (!inside || !(wt > 0.0)) continue;
-      const std::size_t cc = g.cell(q[0], q[1], q[2]);
-      if (!open_[cc]) continue;
-      cells[m] = cc;
-      w[m] = wt;
-      sum += w[m];
-      ++m;
-    }
-  };
   if (opt_.method == MappingMethod::kDivided) {
-    // Volume fraction of the sphere below a plane at t = (z_plane - z_c) / r:
-    // F(t) = (t + 1)^2 (2 - t) / 4 (spherical cap), clamped to [0, 1]. The
-    // fraction in a cell is the product of the per-axis fractions (exact when
-    // one plane cuts the sphere; cells >= 2 r so at most 2 cells per axis).
-    const double r = radius_[p];
-    if (2.0 * r > h)
-      throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " diameter " + fmt(2 * r) +
-                               " m exceeds the cell size " + fmt(h) + " m (divided mapping needs cells >= d)");
-    int i0[3];
-    double lo_frac[3];
-    for (int d = 0; d < 3; ++d) {
-      const double face = g.origin()[d] + (own[d] + 1) * h;  // upper face of the own cell
-      double t = (face - x[d]) / r;
-      if (t < 1.0) {
-        i0[d] = own[d];  // sphere spans own and own + 1
-      } else {
-        const double lower = g.origin()[d] + own[d] * h;
-        t = (lower - x[d]) / r;  // spans own - 1 and own (or only own)
-        i0[d] = own[d] - 1;
-      }
-      t = std::clamp(t, -1.0, 1.0);
-      lo_frac[d] = 0.25 * (t + 1.0) * (t + 1.0) * (2.0 - t);
-    }
-    add_corners(i0, lo_frac);
+    DividedStencil(x, p, own, s);
   } else if (opt_.method == MappingMethod::kTrilinear) {
-    int i0[3];
-    double t[3];
-    for (int d = 0; d < 3; ++d) {
-      const double s = (x[d] - g.origin()[d]) / h - 0.5;
-      i0[d] = static_cast<int>(std::floor(s));
-      t[d] = s - i0[d];
-    }
-    double lo_weight[3];
-    for (int d = 0; d < 3; ++d) lo_weight[d] = 1.0 - t[d];
-    add_corners(i0, lo_weight);
+    TrilinearStencil(x, s);
   } else if (opt_.method == MappingMethod::kKernel) {
-    // Biweight product kernel of half-width L: per axis the exact integral
-    // over each cell, C(b) - C(a) with C the kernel's cumulative
-    // distribution, C(s) = 1/2 + 15/16 (s - 2 s^3/3 + s^5/5), s = (t - x)/L
-    // clamped to [-1, 1]. With a reflection plane z0 the image particle at
-    // 2 z0 - x adds its integral and no cell below z0 takes part.
-    const double L = kernel_length_;
-    auto cdf = [L](double t, double centre) {
-      const double u = std::clamp((t - centre) / L, -1.0, 1.0), u2 = u * u;
-      return 0.5 + 15.0 / 16.0 * u * (1.0 - u2 * (2.0 / 3.0 - u2 / 5.0));
-    };
-    const double z0 = opt_.kernel_reflect_below_m;
-    const bool reflect = !std::isnan(z0);
-    const std::size_t cap_axis = static_cast<std::size_t>(std::llround(std::cbrt(static_cast<double>(stride_))));
-    int first[3], count[3];
-    std::vector<double> axis_w[3];
-    for (int d = 0; d < 3; ++d) {
-      double lo = x[d] - L, hi = x[d] + L;
-      const bool mirror = reflect && d == 2;
-      if (mirror) {  // the supports of the particle and its image above z0: the upper one's
-        const double top = std::max(x[d], 2.0 * z0 - x[d]);
-        lo = std::max(top - L, z0);
-        hi = top + L;
-      }
-      const int c0 = std::max(0, static_cast<int>(std::floor((lo - g.origin()[d]) / h)));
-      const int c1 = std::min(n[d] - 1, static_cast<int>(std::floor((hi - g.origin()[d]) / h)));
-      first[d] = c0;
-      count[d] = std::max(0, c1 - c0 + 1);
-      if (static_cast<std::size_t>(count[d]) > cap_axis)
-        throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " kernel spans " +
-                                 std::to_string(count[d]) + " cells along an axis, more than the stencil's " +
-                                 std::to_string(cap_axis) + " (a particle below the reflection plane?)");
-      axis_w[d].assign(count[d], 0.0);
-      for (int q = 0; q < count[d]; ++q) {
-        double a = g.origin()[d] + (c0 + q) * h, b = a + h;
-        if (mirror) {
-          if (b <= z0) continue;
-          a = std::max(a, z0);
-          const double xi = 2.0 * z0 - x[d];
-          axis_w[d][q] = (cdf(b, x[d]) - cdf(a, x[d])) + (cdf(b, xi) - cdf(a, xi));
-        } else {
-          axis_w[d][q] = cdf(b, x[d]) - cdf(a, x[d]);
-        }
-      }
-    }
-    for (int qk = 0; qk < count[2]; ++qk) {
-      if (!(axis_w[2][qk] > 0.0)) continue;
-      for (int qj = 0; qj < count[1]; ++qj) {
-        const double wjk = axis_w[2][qk] * axis_w[1][qj];
-        if (!(wjk > 0.0)) continue;
-        for (int qi = 0; qi < count[0]; ++qi) {
-          const double wt = wjk * axis_w[0][qi];
-          if (!(wt > 0.0)) continue;
-          const std::size_t cc = g.cell(first[0] + qi, first[1] + qj, first[2] + qk);
-          if (!open_[cc]) continue;
-          cells[m] = cc;
-          w[m] = wt * kappa[cc];
-          sum += w[m];
-          ++m;
-        }
-      }
-    }
+    KernelStencil(x, p, s);
   } else {
-    const double sigma = opt_.gaussian_sigma_m > 0.0 ? opt_.gaussian_sigma_m : 0.5 * h;
-    const double inv = 1.0 / (2.0 * sigma * sigma);
-    ForEachCellAround(g, own, [&](const int q[3], std::size_t cc) {
-      if (!open_[cc]) return;
-      const double r2 = (x - g.CellCentre(q[0], q[1], q[2])).squaredNorm();
-      cells[m] = cc;
-      w[m] = std::exp(-r2 * inv);
-      sum += w[m];
-      ++m;
-    });
+    GaussianStencil(x, own, s);
   }
-  if (!(sum > 0.0)) {
-    // No open cell among the kernel's: take the open cell of largest open
-    // fraction among the 27 around the particle's own cell.
-    m = 0;
-    double best = 0.0;
-    ForEachCellAround(g, own, [&](const int*, std::size_t cc) {
-      if (open_[cc] && kappa[cc] > best) {
-        best = kappa[cc];
-        cells[0] = cc;
-        m = 1;
+  if (!(s.sum > 0.0)) NearestOpenCellStencil(x, p, own, s);
+  for (int k = 0; k < s.m; ++k) s.w[k] /= s.sum;
+  count_[p] = s.m;
+}
+
+// The 2 x 2 x 2 cells from corner i0, weighted per axis by lo[d] (lower
+// cell) and 1 - lo[d] (upper cell): shared by the divided and trilinear
+// mappings; cells outside the grid or closed get nothing.
+void VoidFractionMap::AddCorners(const int i0[3], const double lo[3], Slots& s) const {
+  const Grid& g = *grid_;
+  const int n[3] = {g.nx(), g.ny(), g.nz()};
+  for (int c = 0; c < 8; ++c) {
+    int q[3];
+    double wt = 1.0;
+    bool inside = true;
+    for (int d = 0; d < 3; ++d) {
+      const int bit = (c >> d) & 1;
+      q[d] = i0[d] + bit;
+      wt *= bit ? 1.0 - lo[d] : lo[d];
+      inside = inside && q[d] >= 0 && q[d] < n[d];
+    }
+    if (!inside || !(wt > 0.0)) continue;
+    const std::size_t cc = g.cell(q[0], q[1], q[2]);
+    if (!open_[cc]) continue;
+    s.Add(cc, wt);
+  }
+}
+
+// Volume fraction of the sphere below a plane at t = (z_plane - z_c) / r:
+// F(t) = (t + 1)^2 (2 - t) / 4 (spherical cap), clamped to [0, 1]. The
+// fraction in a cell is the product of the per-axis fractions (exact when
+// one plane cuts the sphere; cells >= 2 r so at most 2 cells per axis).
+void VoidFractionMap::DividedStencil(const Eigen::Vector3d& x, std::size_t p, const int own[3], Slots& s) const {
+  const Grid& g = *grid_;
+  const double h = g.dx();
+  const double r = radius_[p];
+  if (2.0 * r > h)
+    throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " diameter " + fmt(2 * r) +
+                             " m exceeds the cell size " + fmt(h) + " m (divided mapping needs cells >= d)");
+  int i0[3];
+  double lo_frac[3];
+  for (int d = 0; d < 3; ++d) {
+    const double face = g.origin()[d] + (own[d] + 1) * h;  // upper face of the own cell
+    double t = (face - x[d]) / r;
+    if (t < 1.0) {
+      i0[d] = own[d];  // sphere spans own and own + 1
+    } else {
+      const double lower = g.origin()[d] + own[d] * h;
+      t = (lower - x[d]) / r;  // spans own - 1 and own (or only own)
+      i0[d] = own[d] - 1;
+    }
+    t = std::clamp(t, -1.0, 1.0);
+    lo_frac[d] = 0.25 * (t + 1.0) * (t + 1.0) * (2.0 - t);
+  }
+  AddCorners(i0, lo_frac, s);
+}
+
+void VoidFractionMap::TrilinearStencil(const Eigen::Vector3d& x, Slots& s) const {
+  const Grid& g = *grid_;
+  const double h = g.dx();
+  int i0[3];
+  double t[3];
+  for (int d = 0; d < 3; ++d) {
+    const double sd = (x[d] - g.origin()[d]) / h - 0.5;
+    i0[d] = static_cast<int>(std::floor(sd));
+    t[d] = sd - i0[d];
+  }
+  double lo_weight[3];
+  for (int d = 0; d < 3; ++d) lo_weight[d] = 1.0 - t[d];
+  AddCorners(i0, lo_weight, s);
+}
+
+// Biweight product kernel of half-width L: per axis the exact integral
+// over each cell, C(b) - C(a) with C the kernel's cumulative
+// distribution, C(s) = 1/2 + 15/16 (s - 2 s^3/3 + s^5/5), s = (t - x)/L
+// clamped to [-1, 1]. With a reflection plane z0 the image particle at
+// 2 z0 - x adds its integral and no cell below z0 takes part.
+void VoidFractionMap::KernelAxisWeights(const Eigen::Vector3d& x, std::size_t p, int d, int& first, int& count,
+                                        std::vector<double>& axis_w) const {
+  const Grid& g = *grid_;
+  const double h = g.dx();
+  const int n[3] = {g.nx(), g.ny(), g.nz()};
+  const double L = kernel_length_;
+  auto cdf = [L](double t, double centre) {
+    const double u = std::clamp((t - centre) / L, -1.0, 1.0), u2 = u * u;
+    return 0.5 + 15.0 / 16.0 * u * (1.0 - u2 * (2.0 / 3.0 - u2 / 5.0));
+  };
+  const double z0 = opt_.kernel_reflect_below_m;
+  const bool reflect = !std::isnan(z0);
+  const std::size_t cap_axis = static_cast<std::size_t>(std::llround(std::cbrt(static_cast<double>(stride_))));
+  double lo = x[d] - L, hi = x[d] + L;
+  const bool mirror = reflect && d == 2;
+  if (mirror) {  // the supports of the particle and its image above z0: the upper one's
+    const double top = std::max(x[d], 2.0 * z0 - x[d]);
+    lo = std::max(top - L, z0);
+    hi = top + L;
+  }
+  const int c0 = std::max(0, static_cast<int>(std::floor((lo - g.origin()[d]) / h)));
+  const int c1 = std::min(n[d] - 1, static_cast<int>(std::floor((hi - g.origin()[d]) / h)));
+  first = c0;
+  count = std::max(0, c1 - c0 + 1);
+  if (static_cast<std::size_t>(count) > cap_axis)
+    throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " kernel spans " +
+                             std::to_string(count) + " cells along an axis, more than the stencil's " +
+                             std::to_string(cap_axis) + " (a particle below the reflection plane?)");
+  axis_w.assign(count, 0.0);
+  for (int q = 0; q < count; ++q) {
+    double a = g.origin()[d] + (c0 + q) * h, b = a + h;
+    if (mirror) {
+      if (b <= z0) continue;
+      a = std::max(a, z0);
+      const double xi = 2.0 * z0 - x[d];
+      axis_w[q] = (cdf(b, x[d]) - cdf(a, x[d])) + (cdf(b, xi) - cdf(a, xi));
+    } else {
+      axis_w[q] = cdf(b, x[d]) - cdf(a, x[d]);
+    }
+  }
+}
+
+void VoidFractionMap::KernelStencil(const Eigen::Vector3d& x, std::size_t p, Slots& s) const {
+  const Grid& g = *grid_;
+  const auto& kappa = g.cell_open_fraction();
+  int first[3], count[3];
+  std::vector<double> axis_w[3];
+  for (int d = 0; d < 3; ++d) KernelAxisWeights(x, p, d, first[d], count[d], axis_w[d]);
+  for (int qk = 0; qk < count[2]; ++qk) {
+    if (!(axis_w[2][qk] > 0.0)) continue;
+    for (int qj = 0; qj < count[1]; ++qj) {
+      const double wjk = axis_w[2][qk] * axis_w[1][qj];
+      if (!(wjk > 0.0)) continue;
+      for (int qi = 0; qi < count[0]; ++qi) {
+        const double wt = wjk * axis_w[0][qi];
+        if (!(wt > 0.0)) continue;
+        const std::size_t cc = g.cell(first[0] + qi, first[1] + qj, first[2] + qk);
+        if (!open_[cc]) continue;
+        s.Add(cc, wt * kappa[cc]);
       }
-    });
-    if (m == 0)
-      throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " at (" + fmt(x.x()) + ", " +
-                               fmt(x.y()) + ", " + fmt(x.z()) + ") m has no open gas cell near it");
-    w[0] = sum = 1.0;
+    }
   }
-  for (int s = 0; s < m; ++s) w[s] /= sum;
-  count_[p] = m;
+}
+
+void VoidFractionMap::GaussianStencil(const Eigen::Vector3d& x, const int own[3], Slots& s) const {
+  const Grid& g = *grid_;
+  const double h = g.dx();
+  const double sigma = opt_.gaussian_sigma_m > 0.0 ? opt_.gaussian_sigma_m : 0.5 * h;
+  const double inv = 1.0 / (2.0 * sigma * sigma);
+  ForEachCellAround(g, own, [&](const int q[3], std::size_t cc) {
+    if (!open_[cc]) return;
+    const double r2 = (x - g.CellCentre(q[0], q[1], q[2])).squaredNorm();
+    s.Add(cc, std::exp(-r2 * inv));
+  });
+}
+
+// No open cell among the kernel's: take the open cell of largest open
+// fraction among the 27 around the particle's own cell.
+void VoidFractionMap::NearestOpenCellStencil(const Eigen::Vector3d& x, std::size_t p, const int own[3],
+                                             Slots& s) const {
+  const auto& kappa = grid_->cell_open_fraction();
+  s.m = 0;
+  double best = 0.0;
+  ForEachCellAround(*grid_, own, [&](const int*, std::size_t cc) {
+    if (open_[cc] && kappa[cc] > best) {
+      best = kappa[cc];
+      s.cells[0] = cc;
+      s.m = 1;
+    }
+  });
+  if (s.m == 0)
+    throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " at (" + fmt(x.x()) + ", " +
+                             fmt(x.y()) + ", " + fmt(x.z()) + ") m has no open gas cell near it");
+  s.w[0] = s.sum = 1.0;
 }
 
 void VoidFractionMap::Build(const dem::ParticleArrays& p) {
@@ -432,13 +471,48 @@ void CfdDemCoupling::EvaluateDragCoefficients() {
   const auto& p = dem_->particles();
   const std::size_t np = p.size();
   const Grid& g = solver_.grid();
-  const SolverOptions& so = solver_.options();
-  beta_p_.resize(np);
-  u_at_p_.resize(np);
   const bool resistance = resistance_drag_;
   const std::vector<Eigen::Vector3d> u_cell = resistance ? solver_.CellSuperficialVelocity() : solver_.CellVelocity();
   const std::vector<double>& eps = map_.fluid_fraction();
   std::vector<double> eps_at_p(resistance ? np : 0);
+  EvaluateParticleDrag(u_cell, eps, eps_at_p);
+  // Cell fields: beta_c = sum w beta_p / (kappa V), v_c = sum w beta_p v_p / sum w beta_p.
+  std::vector<double> beta(g.cell_count(), 0.0);
+  std::vector<Eigen::Vector3d> vsum(g.cell_count(), Eigen::Vector3d::Zero());
+  for (std::size_t i = 0; i < np; ++i) {
+    const std::size_t* c = map_.stencil_cells(i);
+    const double* w = map_.stencil_weights(i);
+    for (int s = 0; s < map_.stencil_size(i); ++s) {
+      const double wb = resistance ? w[s] * beta_p_[i] / (eps_at_p[i] * eps_at_p[i]) : w[s] * beta_p_[i];
+      beta[c[s]] += wb;
+      vsum[c[s]] += wb * p.velocity_m_s[i];
+    }
+  }
+  const auto& kappa = g.cell_open_fraction();
+  const double vc = g.cell_volume_m3();
+  std::vector<Eigen::Vector3d> vp(g.cell_count(), Eigen::Vector3d::Zero());
+  for (std::size_t c = 0; c < beta.size(); ++c) {
+    if (beta[c] > 0.0) {
+      vp[c] = vsum[c] / beta[c];
+      beta[c] /= kappa[c] * vc;
+      if (resistance) beta[c] *= eps[c] * eps[c];
+    }
+  }
+  if (opt_.wall_drag) AddWallDrag(eps, beta);
+  solver_.set_particle_drag(std::move(beta), std::move(vp));
+}
+
+// Per particle: the gas velocity at the particle into u_at_p_ and the drag
+// coefficient into beta_p_ (resistance form: interstitial velocity, and the
+// fluid fraction at the particle into eps_at_p).
+void CfdDemCoupling::EvaluateParticleDrag(const std::vector<Eigen::Vector3d>& u_cell, const std::vector<double>& eps,
+                                          std::vector<double>& eps_at_p) {
+  const auto& p = dem_->particles();
+  const std::size_t np = p.size();
+  const SolverOptions& so = solver_.options();
+  beta_p_.resize(np);
+  u_at_p_.resize(np);
+  const bool resistance = resistance_drag_;
   bool bad = false;
   std::size_t bad_i = 0;
   const double cg = opt_.coarse_grain_ratio, cg3 = cg * cg * cg;
@@ -466,50 +540,36 @@ void CfdDemCoupling::EvaluateDragCoefficients() {
     beta_p_[i] = b;
   }
   if (bad) throw std::runtime_error("coupling: drag coefficient of particle " + std::to_string(bad_i) + " is not finite");
-  // Cell fields: beta_c = sum w beta_p / (kappa V), v_c = sum w beta_p v_p / sum w beta_p.
-  std::vector<double> beta(g.cell_count(), 0.0);
-  std::vector<Eigen::Vector3d> vsum(g.cell_count(), Eigen::Vector3d::Zero());
-  for (std::size_t i = 0; i < np; ++i) {
-    const std::size_t* c = map_.stencil_cells(i);
-    const double* w = map_.stencil_weights(i);
-    for (int s = 0; s < map_.stencil_size(i); ++s) {
-      const double wb = resistance ? w[s] * beta_p_[i] / (eps_at_p[i] * eps_at_p[i]) : w[s] * beta_p_[i];
-      beta[c[s]] += wb;
-      vsum[c[s]] += wb * p.velocity_m_s[i];
-    }
-  }
+}
+
+// Carman / Mehta & Hawley wall surface (CouplingOptions::wall_drag) added to
+// the cell drag coefficients beta.
+void CfdDemCoupling::AddWallDrag(const std::vector<double>& eps, std::vector<double>& beta) const {
+  const auto& p = dem_->particles();
+  const std::size_t np = p.size();
+  const Grid& g = solver_.grid();
+  const SolverOptions& so = solver_.options();
   const auto& kappa = g.cell_open_fraction();
   const double vc = g.cell_volume_m3();
-  std::vector<Eigen::Vector3d> vp(g.cell_count(), Eigen::Vector3d::Zero());
-  for (std::size_t c = 0; c < beta.size(); ++c) {
-    if (beta[c] > 0.0) {
-      vp[c] = vsum[c] / beta[c];
-      beta[c] /= kappa[c] * vc;
-      if (resistance) beta[c] *= eps[c] * eps[c];
-    }
+  const double cg = opt_.coarse_grain_ratio;
+  const std::vector<Eigen::Vector3d> us = solver_.CellSuperficialVelocity();
+  const double mu = so.viscosity_pa_s, rho = so.density_kg_m3;
+  // Sauter-type mean diameter of the particles (volume / surface; one size: d), at the original size.
+  double v3 = 0.0, v2 = 0.0;
+  for (std::size_t i = 0; i < np; ++i) {
+    v3 += p.radius_m[i] * p.radius_m[i] * p.radius_m[i];
+    v2 += p.radius_m[i] * p.radius_m[i];
   }
-  if (opt_.wall_drag) {
-    // Carman / Mehta & Hawley wall surface (CouplingOptions::wall_drag).
-    const std::vector<Eigen::Vector3d> us = solver_.CellSuperficialVelocity();
-    const double mu = so.viscosity_pa_s, rho = so.density_kg_m3;
-    // Sauter-type mean diameter of the particles (volume / surface; one size: d), at the original size.
-    double v3 = 0.0, v2 = 0.0;
-    for (std::size_t i = 0; i < np; ++i) {
-      v3 += p.radius_m[i] * p.radius_m[i] * p.radius_m[i];
-      v2 += p.radius_m[i] * p.radius_m[i];
-    }
-    const double d = v2 > 0.0 ? 2.0 * v3 / v2 / cg : 0.0;
-    for (std::size_t c = 0; c < beta.size() && d > 0.0; ++c) {
-      if (wall_area_m2_[c] <= 0.0 || !(beta[c] > 0.0)) continue;
-      const double e = eps[c], solid = 1.0 - e;
-      if (!(solid > 0.0)) continue;
-      const double a_w = wall_area_m2_[c] / (kappa[c] * vc);
-      const double m = 1.0 + a_w * d / (6.0 * solid);
-      const double speed = us[c].norm() / e;
-      beta[c] += 150.0 * mu * solid * solid * (m * m - 1.0) / (e * d * d) + 1.75 * rho * solid * (m - 1.0) * speed / d;
-    }
+  const double d = v2 > 0.0 ? 2.0 * v3 / v2 / cg : 0.0;
+  for (std::size_t c = 0; c < beta.size() && d > 0.0; ++c) {
+    if (wall_area_m2_[c] <= 0.0 || !(beta[c] > 0.0)) continue;
+    const double e = eps[c], solid = 1.0 - e;
+    if (!(solid > 0.0)) continue;
+    const double a_w = wall_area_m2_[c] / (kappa[c] * vc);
+    const double m = 1.0 + a_w * d / (6.0 * solid);
+    const double speed = us[c].norm() / e;
+    beta[c] += 150.0 * mu * solid * solid * (m * m - 1.0) / (e * d * d) + 1.75 * rho * solid * (m - 1.0) * speed / d;
   }
-  solver_.set_particle_drag(std::move(beta), std::move(vp));
 }
 
 void CfdDemCoupling::ComputeParticleForces() {

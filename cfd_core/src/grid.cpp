@@ -232,6 +232,43 @@ Eigen::Vector3d Grid::FaceCentre(Axis a, int i, int j, int k) const {
   return c;
 }
 
+namespace {
+// Largest and smallest wall radius over a z interval (profile is piecewise
+// linear: extremes at the ends or at vertices).
+std::pair<double, double> RadiusRange(const RevolutionProfile& v, double z0, double z1) {
+  double lo = std::min(v.RadiusAt(z0), v.RadiusAt(z1));
+  double hi = std::max(v.RadiusAt(z0), v.RadiusAt(z1));
+  for (double z : v.VerticesBetween(z0, z1)) {
+    lo = std::min(lo, v.RadiusAt(z));
+    hi = std::max(hi, v.RadiusAt(z));
+  }
+  return std::pair{lo, hi};
+}
+
+// Distance from the axis to the nearest and farthest point of a rectangle.
+std::pair<double, double> NearFar(double x0, double x1, double y0, double y1) {
+  const double nxp = (x0 > 0) ? x0 : (x1 < 0 ? -x1 : 0.0);
+  const double nyp = (y0 > 0) ? y0 : (y1 < 0 ? -y1 : 0.0);
+  const double fx = std::max(std::abs(x0), std::abs(x1)), fy = std::max(std::abs(y0), std::abs(y1));
+  return std::pair{std::hypot(nxp, nyp), std::hypot(fx, fy)};
+}
+
+// Open fraction of a side face (x- or y-normal) of height h over [z0, z1]:
+// the chord overlap at c (the face's coordinate along its normal) over
+// [s0, s1] (its span along the other horizontal axis), integrated over the
+// height; r_range from RadiusRange, near_far from NearFar of the face.
+double SideFaceAperture(const RevolutionProfile& v, double z0, double z1, double h, std::pair<double, double> r_range,
+                        std::pair<double, double> near_far, double c, double s0, double s1) {
+  const auto [rlo, rhi] = r_range;
+  const auto [dn, df] = near_far;
+  double a = 0.0;
+  if (df <= rlo) a = 1.0;
+  else if (dn < rhi)
+    a = integrate_z(v, z0, z1, [&](double z) { return DiscChordOverlap(v.RadiusAt(z), c, s0, s1); }) / (h * h);
+  return std::clamp(a, 0.0, 1.0);
+}
+}  // namespace
+
 void Grid::ComputeOpenFractions() {
   const int nx = spec_.nx, ny = spec_.ny, nz = spec_.nz;
   const double h = dx();
@@ -241,34 +278,14 @@ void Grid::ComputeOpenFractions() {
   aperture_[1].assign(FaceCount(Axis::kY), 0.0);
   aperture_[2].assign(FaceCount(Axis::kZ), 0.0);
   const RevolutionProfile& v = vessel_;
-
-  // Largest and smallest wall radius over a z interval (profile is piecewise
-  // linear: extremes at the ends or at vertices).
-  auto r_range = [&v](double z0, double z1) {
-    double lo = std::min(v.RadiusAt(z0), v.RadiusAt(z1));
-    double hi = std::max(v.RadiusAt(z0), v.RadiusAt(z1));
-    for (double z : v.VerticesBetween(z0, z1)) {
-      lo = std::min(lo, v.RadiusAt(z));
-      hi = std::max(hi, v.RadiusAt(z));
-    }
-    return std::pair{lo, hi};
-  };
-  // Distance from the axis to the nearest and farthest point of a rectangle.
-  auto near_far = [](double x0, double x1, double y0, double y1) {
-    const double nxp = (x0 > 0) ? x0 : (x1 < 0 ? -x1 : 0.0);
-    const double nyp = (y0 > 0) ? y0 : (y1 < 0 ? -y1 : 0.0);
-    const double fx = std::max(std::abs(x0), std::abs(x1)), fy = std::max(std::abs(y0), std::abs(y1));
-    return std::pair{std::hypot(nxp, nyp), std::hypot(fx, fy)};
-  };
-
   for (int k = 0; k < nz; ++k) {
     const double z0 = origin().z() + k * h, z1 = z0 + h;
-    const auto [rlo, rhi] = r_range(z0, z1);
+    const auto [rlo, rhi] = RadiusRange(v, z0, z1);
     for (int j = 0; j < ny; ++j) {
       const double y0 = origin().y() + j * h, y1 = y0 + h;
       for (int i = 0; i < nx; ++i) {
         const double x0 = origin().x() + i * h, x1 = x0 + h;
-        const auto [dn, df] = near_far(x0, x1, y0, y1);
+        const auto [dn, df] = NearFar(x0, x1, y0, y1);
         double kap = 0.0;
         if (df <= rlo) {
           kap = 1.0;
@@ -295,28 +312,16 @@ void Grid::ComputeOpenFractions() {
   // x- and y-faces: chord overlap integrated over the face height.
   for (int k = 0; k < nz; ++k) {
     const double z0 = origin().z() + k * h, z1 = z0 + h;
-    const auto [rlo, rhi] = r_range(z0, z1);
+    const std::pair<double, double> rr = RadiusRange(v, z0, z1);
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i <= nx; ++i) {
         const double x = origin().x() + i * h, y0 = origin().y() + j * h, y1 = y0 + h;
-        const auto [dn, df] = near_far(x, x, y0, y1);
-        double a = 0.0;
-        if (df <= rlo) a = 1.0;
-        else if (dn < rhi)
-          a = integrate_z(v, z0, z1, [&](double z) { return DiscChordOverlap(v.RadiusAt(z), x, y0, y1); }) /
-              (h * h);
-        aperture_[0][face(Axis::kX, i, j, k)] = std::clamp(a, 0.0, 1.0);
+        aperture_[0][face(Axis::kX, i, j, k)] = SideFaceAperture(v, z0, z1, h, rr, NearFar(x, x, y0, y1), x, y0, y1);
       }
     for (int j = 0; j <= ny; ++j)
       for (int i = 0; i < nx; ++i) {
         const double y = origin().y() + j * h, x0 = origin().x() + i * h, x1 = x0 + h;
-        const auto [dn, df] = near_far(x0, x1, y, y);
-        double a = 0.0;
-        if (df <= rlo) a = 1.0;
-        else if (dn < rhi)
-          a = integrate_z(v, z0, z1, [&](double z) { return DiscChordOverlap(v.RadiusAt(z), y, x0, x1); }) /
-              (h * h);
-        aperture_[1][face(Axis::kY, i, j, k)] = std::clamp(a, 0.0, 1.0);
+        aperture_[1][face(Axis::kY, i, j, k)] = SideFaceAperture(v, z0, z1, h, rr, NearFar(x0, x1, y, y), y, x0, x1);
       }
   }
 }

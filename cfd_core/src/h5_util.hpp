@@ -7,19 +7,11 @@
 #include <string>
 #include <vector>
 
+#include "demcal/dem/h5_handle.hpp"
+
 namespace demcal::cfd::h5 {
 
-struct Handle {
-  hid_t id;
-  herr_t (*close)(hid_t);
-  Handle(hid_t i, herr_t (*c)(hid_t)) : id(i), close(c) {}
-  ~Handle() {
-    if (id >= 0) close(id);
-  }
-  Handle(const Handle&) = delete;
-  Handle& operator=(const Handle&) = delete;
-  operator hid_t() const { return id; }
-};
+using dem::h5::Handle;
 
 inline void Check(hid_t id, const std::string& what) {
   if (id < 0) throw std::runtime_error("HDF5: " + what + " failed");
@@ -36,17 +28,8 @@ inline void WriteDoubles(hid_t loc, const std::string& name, const double* data,
     throw std::runtime_error("HDF5: write " + name + " failed");
 }
 
-// The file's size in bytes (0 when libhdf5 cannot say): no dataset or string
-// of a checkpoint (contiguous, uncompressed) holds more than that.
-inline hsize_t FileSize(hid_t obj) {
-  const hid_t f = H5Iget_file_id(obj);
-  hsize_t size = 0;
-  if (f >= 0) {
-    if (H5Fget_filesize(f, &size) < 0) size = 0;
-    H5Fclose(f);
-  }
-  return size;
-}
+// No dataset or string of a checkpoint holds more bytes than its file.
+inline hsize_t FileSize(hid_t obj) { return dem::h5::FileSizeOf(obj); }
 
 inline std::vector<double> ReadDoubles(hid_t loc, const std::string& name, const std::string& file) {
   Handle set(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose);

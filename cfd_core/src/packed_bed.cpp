@@ -256,19 +256,9 @@ bool FixedBedOptions::IsValid(std::string* error) const {
     return bad("cell_size_m", cell_size_m, "must be >= 3 particle diameters (" + fmt(3 * particle_diameter_m) +
                                                " m) for the void-fraction mapping, or 0 for exactly 3");
   }
-  if (!FindOption(kCutFaces, cut_faces)) {
-    if (error) *error = "cut_faces = \"" + cut_faces + "\": must be " + OptionNames(kCutFaces, false, " or ");
-    return false;
-  }
-  if (!FindOption(kFaceDrag, face_drag)) {
-    if (error) *error = "face_drag = \"" + face_drag + "\": must be " + OptionNames(kFaceDrag, false, " or ");
-    return false;
-  }
-  if (!FindOption(kDragEvaluation, drag_evaluation)) {
-    if (error)
-      *error = "drag_evaluation = \"" + drag_evaluation + "\": must be " + OptionNames(kDragEvaluation, false, " or ");
-    return false;
-  }
+  if (!CheckOption(kCutFaces, "cut_faces", cut_faces, "", ":", false, error)) return false;
+  if (!CheckOption(kFaceDrag, "face_drag", face_drag, "", ":", false, error)) return false;
+  if (!CheckOption(kDragEvaluation, "drag_evaluation", drag_evaluation, "", ":", false, error)) return false;
   if (!(steady_tolerance > 0.0)) return bad("steady_tolerance", steady_tolerance, "must be > 0");
   if (max_gas_steps < 1) return bad("max_gas_steps", max_gas_steps, "must be >= 1");
   try {
@@ -277,11 +267,7 @@ bool FixedBedOptions::IsValid(std::string* error) const {
     if (error) *error = std::string("drag_law: ") + e.what();
     return false;
   }
-  if (!FindOption(kTurbulenceModels, turbulence_model)) {
-    if (error)
-      *error = "turbulence_model = \"" + turbulence_model + "\": must be " + OptionNames(kTurbulenceModels, false, " or ");
-    return false;
-  }
+  if (!CheckOption(kTurbulenceModels, "turbulence_model", turbulence_model, "", ":", false, error)) return false;
   if (error) error->clear();
   return true;
 }
@@ -335,95 +321,128 @@ PackedFixedBed PackFixedBed(const FixedBedOptions& o) {
   return bed;
 }
 
+namespace {
+// Gas grid of the fixed bed: cubic cells of dx (default 3 d), the floor on a
+// cell face, 2 layers of plenum below it (the inlet is the grid bottom) and
+// 3 above the highest particle. Kernel mapping: the smoothed bed reaches L
+// above its top; the grid and the upper section move up by whole layers
+// (`extra`) to stay clear of it.
+struct FixedBedLayout {
+  double dx;
+  int n_bed;  // cell layers the bed spans
+  bool kernel;
+  double kernel_l;
+  int extra;
+};
+
+constexpr double kFixedBedFloor_m = 0.0;  // the pour's floor (a DEM wall only: the gas passes it)
+
+FixedBedLayout MakeFixedBedLayout(const FixedBedOptions& o, const BedVoidage& bv) {
+  const double d = o.particle_diameter_m;
+  FixedBedLayout l;
+  l.dx = o.cell_size_m > 0.0 ? o.cell_size_m : 3.0 * d;
+  l.n_bed = static_cast<int>(std::ceil(bv.bed_height_m / l.dx));
+  l.kernel = o.mapping == MappingMethod::kKernel;
+  l.kernel_l = l.kernel ? (o.kernel_length_m > 0.0 ? o.kernel_length_m : 2.0 * d) : 0.0;
+  l.extra = l.kernel ? static_cast<int>(std::ceil(l.kernel_l / l.dx)) : 0;
+  return l;
+}
+
+FlowSolver MakeFixedBedSolver(const PackedFixedBed& bed, const FixedBedOptions& o, const FixedBedLayout& l,
+                              double inlet_velocity_m_s, FixedBedResult& res) {
+  const double area = std::numbers::pi * 0.25 * o.column_diameter_m * o.column_diameter_m;
+  Grid grid = CylinderBedGrid(o.column_diameter_m, kFixedBedFloor_m, bed.packing.bed_top_m + (3.0 + l.extra) * l.dx,
+                              l.dx);
+  SolverOptions so;
+  so.density_kg_m3 = o.gas_density_kg_m3;
+  so.viscosity_pa_s = o.gas_viscosity_pa_s;
+  so.inlet_velocity_m_s = inlet_velocity_m_s;
+  so.cfl = 0.5;
+  so.turbulence_model = o.turbulence_model;
+  so.cut_faces = o.cut_faces;
+  so.face_drag = o.face_drag;
+  FlowSolver solver(std::move(grid), so);
+  const int k_mid = 2 + std::max(0, l.n_bed / 2);  // a z-face layer inside the bed
+  res.open_area_fraction = solver.OpenFlowAreaZ_m2(std::min(k_mid, solver.grid().nz())) / area;
+  return solver;
+}
+
+// Sections: the middle of the plenum's upper layer and one layer above the
+// bed's top (drag of the divided mapping stays within the bed's layers).
+CouplingOptions FixedBedCouplingOptions(const FixedBedOptions& o, const FixedBedLayout& l, FixedBedResult& res) {
+  CouplingOptions co;
+  co.drag_law = o.drag_law;
+  co.drag_evaluation = o.drag_evaluation;
+  co.wall_drag = o.wall_drag;
+  co.mapping.method = o.mapping;
+  if (l.kernel) {
+    co.mapping.kernel_length_m = l.kernel_l;
+    co.mapping.kernel_reflect_below_m = kFixedBedFloor_m;
+  }
+  res.section_low_m = kFixedBedFloor_m - 0.5 * l.dx;
+  res.section_high_m = kFixedBedFloor_m + (l.n_bed + 1.5 + l.extra) * l.dx;
+  co.drop_low_m = res.section_low_m;
+  co.drop_high_m = res.section_high_m;
+  return co;
+}
+
+// The steady gas flow through the frozen bed at inlet velocity u, and its
+// pressure drop against the correlations.
+FixedBedResult SolveAtVelocity(CfdDemCoupling& coupling, const FixedBedOptions& o, const BedVoidage& bv,
+                               const FixedBedResult& common, double u) {
+  const double d = o.particle_diameter_m;
+  FixedBedResult r = common;
+  coupling.solver().set_inlet_velocity(u);
+  const auto t0 = Clock::now();
+  const SteadyReport st = coupling.SolveGasWithParticlesFixed(o.steady_tolerance, o.max_gas_steps);
+  r.gas_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  r.converged = st.converged;
+  r.gas_steps = st.steps;
+  r.clamped_cells = coupling.map().clamped_cells();
+  r.mapped_solid_volume_relative_error =
+      std::abs(coupling.map().MappedSolidVolume_m3() - coupling.map().particle_volume_m3()) /
+      coupling.map().particle_volume_m3();
+  r.pressure_drop_pa = coupling.FrictionalPressureDrop(r.section_low_m, r.section_high_m);
+  r.ergun_pa =
+      ErgunPressureGradient_pa_m(bv.voidage, d, o.gas_density_kg_m3, o.gas_viscosity_pa_s, u) * bv.bed_height_m;
+  r.wall_factor =
+      EisfeldSchnitzleinWallFactor(bv.voidage, d, o.column_diameter_m, o.gas_density_kg_m3, o.gas_viscosity_pa_s, u);
+  r.ergun_wall_corrected_pa = r.ergun_pa * r.wall_factor;
+  r.eisfeld_schnitzlein_pa = EisfeldSchnitzleinPressureGradient_pa_m(bv.voidage, d, o.column_diameter_m,
+                                                                     o.gas_density_kg_m3, o.gas_viscosity_pa_s, u) *
+                             bv.bed_height_m;
+  r.particle_reynolds_number = o.gas_density_kg_m3 * u * d / o.gas_viscosity_pa_s;
+  return r;
+}
+}  // namespace
+
 std::vector<FixedBedResult> SolveFixedBed(PackedFixedBed& bed, const FixedBedOptions& options,
                                           const std::vector<double>& velocities) {
   FixedBedOptions o = options;
   ValidateAtEachVelocity(o, velocities);
   if (!bed.system || bed.column_diameter_m != o.column_diameter_m || bed.particle_diameter_m != o.particle_diameter_m)
     throw std::invalid_argument("fixed bed: the packing's column or particle diameter differs from the options'");
-  const double d = o.particle_diameter_m;
-  const double dx_min = o.cell_size_m > 0.0 ? o.cell_size_m : 3.0 * d;
-  const double area = std::numbers::pi * 0.25 * o.column_diameter_m * o.column_diameter_m;
-  const double floor = 0.0;
   FixedBedResult res;
   res.drag_law = o.drag_law;
   res.pack_time_s = bed.pack_time_s;
   dem::DemSystem* sys = bed.system.get();
-  const PackingReport& pr = bed.packing;
   res.particle_count = static_cast<int>(sys->particles().size());
   const BedVoidage& bv = bed.voidage;
   res.bed_voidage = bv.voidage;
   res.bed_height_m = bv.bed_height_m;
-
-  // Gas grid: cubic cells of dx (default 3 d), the floor on a cell face, 2
-  // layers of plenum below it (the inlet is the grid bottom) and 3 above the
-  // highest particle.
-  const double dx = dx_min;
-  const int n_bed = static_cast<int>(std::ceil(bv.bed_height_m / dx));
-  res.cell_size_m = dx;
-  res.cells_across = static_cast<int>(o.column_diameter_m / dx);
-  // Kernel mapping: the smoothed bed reaches L above its top; the grid and
-  // the upper section move up by whole layers to stay clear of it.
-  const bool kernel = o.mapping == MappingMethod::kKernel;
-  const double kernel_l = kernel ? (o.kernel_length_m > 0.0 ? o.kernel_length_m : 2.0 * d) : 0.0;
-  const int extra = kernel ? static_cast<int>(std::ceil(kernel_l / dx)) : 0;
-  res.kernel_length_m = kernel_l;
-  Grid grid = CylinderBedGrid(o.column_diameter_m, floor, pr.bed_top_m + (3.0 + extra) * dx, dx);
-  SolverOptions so;
-  so.density_kg_m3 = o.gas_density_kg_m3;
-  so.viscosity_pa_s = o.gas_viscosity_pa_s;
-  so.inlet_velocity_m_s = velocities.front();
-  so.cfl = 0.5;
-  so.turbulence_model = o.turbulence_model;
-  so.cut_faces = o.cut_faces;
-  so.face_drag = o.face_drag;
-  FlowSolver solver(std::move(grid), so);
-  {
-    const int k_mid = 2 + std::max(0, n_bed / 2);  // a z-face layer inside the bed
-    res.open_area_fraction = solver.OpenFlowAreaZ_m2(std::min(k_mid, solver.grid().nz())) / area;
-  }
-  CouplingOptions co;
-  co.drag_law = o.drag_law;
-  co.drag_evaluation = o.drag_evaluation;
-  co.wall_drag = o.wall_drag;
-  co.mapping.method = o.mapping;
-  if (kernel) {
-    co.mapping.kernel_length_m = kernel_l;
-    co.mapping.kernel_reflect_below_m = floor;
-  }
-  // Sections: the middle of the plenum's upper layer and one layer above the
-  // bed's top (drag of the divided mapping stays within the bed's layers).
-  res.section_low_m = floor - 0.5 * dx;
-  res.section_high_m = floor + (n_bed + 1.5 + extra) * dx;
-  co.drop_low_m = res.section_low_m;
-  co.drop_high_m = res.section_high_m;
+  const FixedBedLayout layout = MakeFixedBedLayout(o, bv);
+  res.cell_size_m = layout.dx;
+  res.cells_across = static_cast<int>(o.column_diameter_m / layout.dx);
+  res.kernel_length_m = layout.kernel_l;
+  FlowSolver solver = MakeFixedBedSolver(bed, o, layout, velocities.front(), res);
+  const CouplingOptions co = FixedBedCouplingOptions(o, layout, res);
   CfdDemCoupling coupling(std::move(solver), *sys, co);
   res.turbulence_model = std::string(coupling.turbulence_model());
   std::unique_ptr<FieldWriter> writer;
   if (!o.fields_prefix.empty()) writer = std::make_unique<FieldWriter>(o.fields_prefix);
   std::vector<FixedBedResult> out;
   for (double u : velocities) {
-    FixedBedResult r = res;
-    coupling.solver().set_inlet_velocity(u);
-    const auto t0 = Clock::now();
-    const SteadyReport st = coupling.SolveGasWithParticlesFixed(o.steady_tolerance, o.max_gas_steps);
-    r.gas_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
-    r.converged = st.converged;
-    r.gas_steps = st.steps;
-    r.clamped_cells = coupling.map().clamped_cells();
-    r.mapped_solid_volume_relative_error =
-        std::abs(coupling.map().MappedSolidVolume_m3() - coupling.map().particle_volume_m3()) /
-        coupling.map().particle_volume_m3();
-    r.pressure_drop_pa = coupling.FrictionalPressureDrop(r.section_low_m, r.section_high_m);
-    r.ergun_pa = ErgunPressureGradient_pa_m(bv.voidage, d, o.gas_density_kg_m3, o.gas_viscosity_pa_s, u) *
-                 bv.bed_height_m;
-    r.wall_factor = EisfeldSchnitzleinWallFactor(bv.voidage, d, o.column_diameter_m, o.gas_density_kg_m3,
-                                                 o.gas_viscosity_pa_s, u);
-    r.ergun_wall_corrected_pa = r.ergun_pa * r.wall_factor;
-    r.eisfeld_schnitzlein_pa = EisfeldSchnitzleinPressureGradient_pa_m(bv.voidage, d, o.column_diameter_m,
-                                                                       o.gas_density_kg_m3, o.gas_viscosity_pa_s, u) *
-                               bv.bed_height_m;
-    r.particle_reynolds_number = o.gas_density_kg_m3 * u * d / o.gas_viscosity_pa_s;
+    FixedBedResult r = SolveAtVelocity(coupling, o, bv, res, u);
     if (writer) writer->Write(coupling.solver());
     out.push_back(r);
   }

@@ -95,6 +95,7 @@ struct FlowSolver::Impl {
 };
 
 bool SolverOptions::IsValid(std::string* error) const {
+  constexpr std::string_view kPrefix = "solver options: ";
   auto bad = [error](const std::string& field, double v, const std::string& rule) {
     if (error) *error = "solver options: " + field + " = " + fmt(v) + "; " + rule;
     return false;
@@ -116,34 +117,16 @@ bool SolverOptions::IsValid(std::string* error) const {
     return bad("pressure_tolerance", pressure_tolerance, "must be in (0, 1)");
   if (pressure_max_iterations < 1)
     return bad("pressure_max_iterations", pressure_max_iterations, "must be >= 1");
-  if (!FindOption(kPressureSolvers, pressure_solver)) {
-    if (error)
-      *error = "solver options: pressure_solver = \"" + pressure_solver + "\"; must be " +
-               OptionNames(kPressureSolvers, true, " or ");
-    return false;
-  }
-  if (!FindOption(kTurbulenceModels, turbulence_model)) {
-    if (error)
-      *error = "solver options: turbulence_model = \"" + turbulence_model + "\"; must be " +
-               OptionNames(kTurbulenceModels, true, " or ");
-    return false;
-  }
+  if (!CheckOption(kPressureSolvers, "pressure_solver", pressure_solver, kPrefix, ";", true, error)) return false;
+  if (!CheckOption(kTurbulenceModels, "turbulence_model", turbulence_model, kPrefix, ";", true, error)) return false;
   if (!(inlet_turbulence_intensity > 0.0 && inlet_turbulence_intensity <= 1.0))
     return bad("inlet_turbulence_intensity", inlet_turbulence_intensity, "must be in (0, 1]");
   if (!(inlet_turbulence_length_m >= 0.0) || !std::isfinite(inlet_turbulence_length_m))
     return bad("inlet_turbulence_length_m", inlet_turbulence_length_m,
                "must be finite and >= 0 (0: 0.07 x inlet hydraulic diameter)");
   if (!(max_eddy_viscosity_ratio > 0.0)) return bad("max_eddy_viscosity_ratio", max_eddy_viscosity_ratio, "must be > 0");
-  if (!FindOption(kFaceDrag, face_drag)) {
-    if (error)
-      *error = "solver options: face_drag = \"" + face_drag + "\"; must be " + OptionNames(kFaceDrag, true, " or ");
-    return false;
-  }
-  if (!FindOption(kCutFaces, cut_faces)) {
-    if (error)
-      *error = "solver options: cut_faces = \"" + cut_faces + "\"; must be " + OptionNames(kCutFaces, true, " or ");
-    return false;
-  }
+  if (!CheckOption(kFaceDrag, "face_drag", face_drag, kPrefix, ";", true, error)) return false;
+  if (!CheckOption(kCutFaces, "cut_faces", cut_faces, kPrefix, ";", true, error)) return false;
   if (error) error->clear();
   return true;
 }
@@ -477,78 +460,110 @@ void for_faces(const Grid& g, int a, Fn&& fn) {
 
 }  // namespace
 
+// One assembly of the pressure matrix: the diagonal, and the off-diagonal
+// values either written in place into the stored pattern or collected as
+// triplets (with the interior faces' unknowns) at the first assembly.
+struct FlowSolver::PressureAssembly {
+  bool in_place;
+  std::vector<Eigen::Triplet<double>> trip;
+  double* values;
+  std::size_t face_slot = 0;
+  std::vector<std::array<long long, 2>> faces;  // (l, r) of the interior faces, first assembly only
+  std::vector<double> diag;
+};
+
 void FlowSolver::AssemblePressureMatrix(double dt) {
-  const Grid& g = grid_;
-  const double h = g.dx();
   Impl& m = *impl_;
   // Pressure matrix A p = b: A_PP = sum T, A_PN = -T, T = eps a h^2 K / h.
   // The same values in the same summation order on both paths (the first
   // assembly through triplets, later ones in place into its pattern).
-  const bool in_place = m.pattern_ready && m.a.rows() == static_cast<Eigen::Index>(n_unknowns_);
-  std::vector<Eigen::Triplet<double>> trip;
-  if (!in_place) trip.reserve(7 * n_unknowns_);
-  double* const values = in_place ? m.a.valuePtr() : nullptr;
-  std::size_t face_slot = 0;
-  std::vector<std::array<long long, 2>> faces;  // (l, r) of the interior faces, first assembly only
+  PressureAssembly s;
+  s.in_place = m.pattern_ready && m.a.rows() == static_cast<Eigen::Index>(n_unknowns_);
+  if (!s.in_place) s.trip.reserve(7 * n_unknowns_);
+  s.values = s.in_place ? m.a.valuePtr() : nullptr;
   m.rhs_boundary = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(n_unknowns_));
-  std::vector<double> diag(n_unknowns_, 0.0);
-  for (int a = 0; a < 3; ++a) {
-    const Axis ax = static_cast<Axis>(a);
-    const auto& ap = g.face_open_fraction(ax);
-    const int ni = g.nx() + (a == 0), nj = g.ny() + (a == 1), nk = g.nz() + (a == 2);
-    for (int k = 0; k < nk; ++k)
-      for (int j = 0; j < nj; ++j)
-        for (int i = 0; i < ni; ++i) {
-          const std::size_t f = g.face(ax, i, j, k);
-          const FaceType t = type_[a][f];
-          if (t == FaceType::kInterior) {
-            int lo[3] = {i, j, k};
-            lo[a] -= 1;
-            const long long ul = cell_unknown_[g.cell(lo[0], lo[1], lo[2])];
-            const long long ur = cell_unknown_[g.cell(i, j, k)];
-            const double tf = face_eps_[a][f] * ap[f] * h * h * m.k_face[a][f] / h;
-            diag[ul] += tf;
-            diag[ur] += tf;
-            if (in_place) {
-              values[m.offdiag_slot[face_slot++]] = -tf;
-              values[m.offdiag_slot[face_slot++]] = -tf;
-            } else {
-              trip.emplace_back(ul, ur, -tf);
-              trip.emplace_back(ur, ul, -tf);
-              faces.push_back({ul, ur});
-            }
-          } else if (t == FaceType::kOutlet) {
-            const long long ul = cell_unknown_[g.cell(i, j, k - 1)];
-            const double tf = face_eps_[a][f] * ap[f] * h * h * m.k_face[a][f] / (0.5 * h);
-            diag[ul] += tf;
-            m.rhs_boundary[ul] += tf * opt_.outlet_pressure_pa;
-          }
-        }
-  }
-  if (in_place) {
-    for (std::size_t u = 0; u < n_unknowns_; ++u) values[m.diag_slot[u]] = diag[u];
+  s.diag.assign(n_unknowns_, 0.0);
+  for (int a = 0; a < 3; ++a) AddPressureFaceTerms(a, s);
+  if (s.in_place) {
+    for (std::size_t u = 0; u < n_unknowns_; ++u) s.values[m.diag_slot[u]] = s.diag[u];
   } else {
-    for (std::size_t u = 0; u < n_unknowns_; ++u) trip.emplace_back(u, u, diag[u]);
-    m.a.resize(static_cast<Eigen::Index>(n_unknowns_), static_cast<Eigen::Index>(n_unknowns_));
-    m.a.setFromTriplets(trip.begin(), trip.end());
-    m.a.makeCompressed();
-    // Value slot of (row, col) in the compressed column-major storage.
-    auto slot = [&](long long row, long long col) {
-      const int* inner = m.a.innerIndexPtr();
-      const int* outer = m.a.outerIndexPtr();
-      const int* hit = std::lower_bound(inner + outer[col], inner + outer[col + 1], static_cast<int>(row));
-      if (hit == inner + outer[col + 1] || *hit != row) throw std::logic_error("pressure matrix: pattern lookup failed");
-      return static_cast<int>(hit - inner);
-    };
-    m.offdiag_slot.clear();
-    for (const auto& [ul, ur] : faces) {
-      m.offdiag_slot.push_back(slot(ul, ur));
-      m.offdiag_slot.push_back(slot(ur, ul));
-    }
-    m.diag_slot.resize(n_unknowns_);
-    for (std::size_t u = 0; u < n_unknowns_; ++u) m.diag_slot[u] = slot(u, u);
-    m.pattern_ready = true;
+    StorePressurePattern(s);
   }
+  RefreshPressurePreconditioner();
+  matrix_dt_ = dt;
+  matrix_dirty_ = false;
+}
+
+// The transmissibilities of the faces along axis a: interior faces couple
+// their two cells, outlet faces add a Dirichlet term (half a cell away).
+void FlowSolver::AddPressureFaceTerms(int a, PressureAssembly& s) {
+  const Grid& g = grid_;
+  const double h = g.dx();
+  Impl& m = *impl_;
+  const Axis ax = static_cast<Axis>(a);
+  const auto& ap = g.face_open_fraction(ax);
+  const int ni = g.nx() + (a == 0), nj = g.ny() + (a == 1), nk = g.nz() + (a == 2);
+  for (int k = 0; k < nk; ++k)
+    for (int j = 0; j < nj; ++j)
+      for (int i = 0; i < ni; ++i) {
+        const std::size_t f = g.face(ax, i, j, k);
+        const FaceType t = type_[a][f];
+        if (t == FaceType::kInterior) {
+          int lo[3] = {i, j, k};
+          lo[a] -= 1;
+          const long long ul = cell_unknown_[g.cell(lo[0], lo[1], lo[2])];
+          const long long ur = cell_unknown_[g.cell(i, j, k)];
+          const double tf = face_eps_[a][f] * ap[f] * h * h * m.k_face[a][f] / h;
+          s.diag[ul] += tf;
+          s.diag[ur] += tf;
+          if (s.in_place) {
+            s.values[m.offdiag_slot[s.face_slot++]] = -tf;
+            s.values[m.offdiag_slot[s.face_slot++]] = -tf;
+          } else {
+            s.trip.emplace_back(ul, ur, -tf);
+            s.trip.emplace_back(ur, ul, -tf);
+            s.faces.push_back({ul, ur});
+          }
+        } else if (t == FaceType::kOutlet) {
+          const long long ul = cell_unknown_[g.cell(i, j, k - 1)];
+          const double tf = face_eps_[a][f] * ap[f] * h * h * m.k_face[a][f] / (0.5 * h);
+          s.diag[ul] += tf;
+          m.rhs_boundary[ul] += tf * opt_.outlet_pressure_pa;
+        }
+      }
+}
+
+// First assembly: the matrix from the triplets, and the value slots of its
+// pattern that later assemblies write in place.
+void FlowSolver::StorePressurePattern(PressureAssembly& s) {
+  Impl& m = *impl_;
+  for (std::size_t u = 0; u < n_unknowns_; ++u) s.trip.emplace_back(u, u, s.diag[u]);
+  m.a.resize(static_cast<Eigen::Index>(n_unknowns_), static_cast<Eigen::Index>(n_unknowns_));
+  m.a.setFromTriplets(s.trip.begin(), s.trip.end());
+  m.a.makeCompressed();
+  // Value slot of (row, col) in the compressed column-major storage.
+  auto slot = [&](long long row, long long col) {
+    const int* inner = m.a.innerIndexPtr();
+    const int* outer = m.a.outerIndexPtr();
+    const int* hit = std::lower_bound(inner + outer[col], inner + outer[col + 1], static_cast<int>(row));
+    if (hit == inner + outer[col + 1] || *hit != row) throw std::logic_error("pressure matrix: pattern lookup failed");
+    return static_cast<int>(hit - inner);
+  };
+  m.offdiag_slot.clear();
+  for (const auto& [ul, ur] : s.faces) {
+    m.offdiag_slot.push_back(slot(ul, ur));
+    m.offdiag_slot.push_back(slot(ur, ul));
+  }
+  m.diag_slot.resize(n_unknowns_);
+  for (std::size_t u = 0; u < n_unknowns_; ++u) m.diag_slot[u] = slot(u, u);
+  m.pattern_ready = true;
+}
+
+// The AMG hierarchy (set up once, refreshed with the new values) or the
+// incomplete Cholesky factor of the current matrix.
+void FlowSolver::RefreshPressurePreconditioner() {
+  const Grid& g = grid_;
+  Impl& m = *impl_;
   if (amg_pressure_) {
     if (!m.amg.ready()) {
       std::vector<std::array<int, 3>> ijk(n_unknowns_);
@@ -569,8 +584,6 @@ void FlowSolver::AssemblePressureMatrix(double dt) {
     if (m.cg.info() != Eigen::Success)
       throw std::runtime_error("flow solver: incomplete Cholesky factorisation of the pressure matrix failed");
   }
-  matrix_dt_ = dt;
-  matrix_dirty_ = false;
 }
 
 void FlowSolver::DivergenceOf(const std::array<std::vector<double>, 3>& vel, double dt, std::vector<double>& div,
@@ -915,21 +928,13 @@ std::vector<Eigen::Vector3d> FlowSolver::CellPressureGradient() const {
   return out;
 }
 
-std::vector<Eigen::Vector3d> FlowSolver::CellVelocity() const {
-  const Grid& g = grid_;
-  std::vector<Eigen::Vector3d> out(g.cell_count(), Eigen::Vector3d::Zero());
-  for (int k = 0; k < g.nz(); ++k)
-    for (int j = 0; j < g.ny(); ++j)
-      for (int i = 0; i < g.nx(); ++i) {
-        const std::size_t c = g.cell(i, j, k);
-        out[c] = Eigen::Vector3d(0.5 * (vel_[0][g.face(Axis::kX, i, j, k)] + vel_[0][g.face(Axis::kX, i + 1, j, k)]),
-                                 0.5 * (vel_[1][g.face(Axis::kY, i, j, k)] + vel_[1][g.face(Axis::kY, i, j + 1, k)]),
-                                 0.5 * (vel_[2][g.face(Axis::kZ, i, j, k)] + vel_[2][g.face(Axis::kZ, i, j, k + 1)]));
-      }
-  return out;
-}
+std::vector<Eigen::Vector3d> FlowSolver::CellVelocity() const { return CellAverageVelocity(/*superficial=*/false); }
 
 std::vector<Eigen::Vector3d> FlowSolver::CellSuperficialVelocity() const {
+  return CellAverageVelocity(/*superficial=*/true);
+}
+
+std::vector<Eigen::Vector3d> FlowSolver::CellAverageVelocity(bool superficial) const {
   const Grid& g = grid_;
   std::vector<Eigen::Vector3d> out(g.cell_count(), Eigen::Vector3d::Zero());
   for (int k = 0; k < g.nz(); ++k)
@@ -941,7 +946,9 @@ std::vector<Eigen::Vector3d> FlowSolver::CellSuperficialVelocity() const {
           int hi[3] = {i, j, k};
           hi[a] += 1;
           const std::size_t f0 = g.face(ax, i, j, k), f1 = g.face(ax, hi[0], hi[1], hi[2]);
-          out[c][a] = 0.5 * (FaceEps(ax, f0, i, j, k) * vel_[a][f0] + FaceEps(ax, f1, hi[0], hi[1], hi[2]) * vel_[a][f1]);
+          out[c][a] = superficial
+                          ? 0.5 * (FaceEps(ax, f0, i, j, k) * vel_[a][f0] + FaceEps(ax, f1, hi[0], hi[1], hi[2]) * vel_[a][f1])
+                          : 0.5 * (vel_[a][f0] + vel_[a][f1]);
         }
       }
   return out;
@@ -1221,6 +1228,11 @@ double FlowSolver::LinkViscosity(int a, std::size_t f, int d, const Neighbour& n
   return mu + mut_face_[a][f];
 }
 
+// Diagonal and right-hand side of one cell's implicit k and epsilon equations.
+struct FlowSolver::KEpsilonRow {
+  double ak, bk, ae, be;
+};
+
 void FlowSolver::AdvanceTurbulence(double dt) {
   using namespace turbulence;
   const Grid& g = grid_;
@@ -1230,7 +1242,6 @@ void FlowSolver::AdvanceTurbulence(double dt) {
   const double kin = InletK(), ein = InletEpsilon();
   std::vector<double> kn = k_, en = ep_;
   const int nx = g.nx(), ny = g.ny(), nz = g.nz();
-  const int n[3] = {nx, ny, nz};
 #pragma omp parallel for schedule(static) if (g.cell_count() > kParallelCells)
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
@@ -1239,50 +1250,9 @@ void FlowSolver::AdvanceTurbulence(double dt) {
         if (cell_unknown_[c] < 0) continue;
         const double vol = kappa[c] * h * h * h;
         const double m_dt = rho * eps_[c] * vol / dt;
-        double ak = m_dt, bk = m_dt * k_[c], ae = m_dt, be = m_dt * ep_[c];
+        KEpsilonRow e{m_dt, m_dt * k_[c], m_dt, m_dt * ep_[c]};
         double grad[3][3];
-        const int idx[3] = {i, j, k};
-        for (int a = 0; a < 3; ++a) {
-          const Axis ax = static_cast<Axis>(a);
-          const auto& ap = g.face_open_fraction(ax);
-          int hi[3] = {i, j, k};
-          hi[a] += 1;
-          const std::size_t flo = g.face(ax, i, j, k), fhi = g.face(ax, hi[0], hi[1], hi[2]);
-          grad[a][a] = (vel_[a][fhi] - vel_[a][flo]) / h;
-          for (int side = 0; side < 2; ++side) {
-            const std::size_t f = side ? fhi : flo;
-            const FaceType t = type_[a][f];
-            if (t == FaceType::kBlocked) continue;
-            const int fi = side ? hi[0] : i, fj = side ? hi[1] : j, fk = side ? hi[2] : k;
-            const double ef = FaceEps(ax, f, fi, fj, fk);
-            const double q = ef * ap[f] * h * h * vel_[a][f];
-            const double qin = side ? -q : q;  // > 0: gas enters the cell through f
-            if (t == FaceType::kInterior) {
-              int nb[3] = {i, j, k};
-              nb[a] += side ? 1 : -1;
-              const std::size_t cn = g.cell(nb[0], nb[1], nb[2]);
-              if (qin > 0.0) {
-                ak += rho * qin;
-                bk += rho * qin * k_[cn];
-                ae += rho * qin;
-                be += rho * qin * ep_[cn];
-              }
-              const double mt = 0.5 * (mut_[c] + mut_[cn]);
-              const double dk = ef * (mu + mt / kSigmaK) * ap[f] * h;
-              const double de = ef * (mu + mt / kSigmaEps) * ap[f] * h;
-              ak += dk;
-              bk += dk * k_[cn];
-              ae += de;
-              be += de * ep_[cn];
-            } else if (t == FaceType::kInlet && qin > 0.0) {
-              ak += rho * qin;
-              bk += rho * qin * kin;
-              ae += rho * qin;
-              be += rho * qin * ein;
-            }
-            // outlet: zero gradient (inflow carries the cell's own value).
-          }
-        }
+        AddKEpsilonTransport(i, j, k, kin, ein, e, grad);
         const double src_vol = eps_[c] * vol;
         if (wall_y_[c] > 0.0) {
           const double y = wall_y_[c];
@@ -1290,31 +1260,13 @@ void FlowSolver::AdvanceTurbulence(double dt) {
           const double ut = (uc[c] - uc[c].dot(nw) * nw).norm();
           const double pk = WallProduction(rho, mu, k_[c], y, ut);
           const double r = WallDissipation(rho, mu, k_[c], y) / k_[c];
-          ak += src_vol * rho * r;
-          bk += src_vol * pk;
-          kn[c] = std::max(bk / ak, kMinK);
+          e.ak += src_vol * rho * r;
+          e.bk += src_vol * pk;
+          kn[c] = std::max(e.bk / e.ak, kMinK);
           en[c] = std::max(WallDissipation(rho, mu, kn[c], y), kMinEpsilon);
           continue;
         }
-        // Off-diagonal velocity gradients from the cell-centred velocities.
-        for (int b = 0; b < 3; ++b) {
-          int lo[3] = {i, j, k}, hi[3] = {i, j, k};
-          lo[b] -= 1;
-          hi[b] += 1;
-          const bool has_lo = idx[b] > 0 && cell_unknown_[g.cell(lo[0], lo[1], lo[2])] >= 0;
-          const bool has_hi = idx[b] < n[b] - 1 && cell_unknown_[g.cell(hi[0], hi[1], hi[2])] >= 0;
-          for (int a = 0; a < 3; ++a) {
-            if (a == b) continue;
-            double gab = 0.0;
-            if (has_lo && has_hi)
-              gab = (uc[g.cell(hi[0], hi[1], hi[2])][a] - uc[g.cell(lo[0], lo[1], lo[2])][a]) / (2.0 * h);
-            else if (has_hi)
-              gab = (uc[g.cell(hi[0], hi[1], hi[2])][a] - uc[c][a]) / h;
-            else if (has_lo)
-              gab = (uc[c][a] - uc[g.cell(lo[0], lo[1], lo[2])][a]) / h;
-            grad[a][b] = gab;
-          }
-        }
+        AddOffDiagonalGradient(i, j, k, uc, grad);
         double ss = 0.0;  // 2 S:S
         for (int a = 0; a < 3; ++a)
           for (int b = 0; b < 3; ++b) {
@@ -1323,15 +1275,97 @@ void FlowSolver::AdvanceTurbulence(double dt) {
           }
         const double pk = mut_[c] * ss;
         const double r = ep_[c] / k_[c];
-        ak += src_vol * rho * r;
-        bk += src_vol * pk;
-        ae += src_vol * kC2 * rho * r;
-        be += src_vol * kC1 * r * pk;
-        kn[c] = std::max(bk / ak, kMinK);
-        en[c] = std::max(be / ae, kMinEpsilon);
+        e.ak += src_vol * rho * r;
+        e.bk += src_vol * pk;
+        e.ae += src_vol * kC2 * rho * r;
+        e.be += src_vol * kC1 * r * pk;
+        kn[c] = std::max(e.bk / e.ak, kMinK);
+        en[c] = std::max(e.be / e.ae, kMinEpsilon);
       }
   k_.swap(kn);
   ep_.swap(en);
+}
+
+// Convection (upwind) and diffusion of k and epsilon through the six faces
+// of cell (i, j, k), inlet values kin and ein; also the diagonal velocity
+// gradients grad[a][a] from the face velocities.
+void FlowSolver::AddKEpsilonTransport(int i, int j, int k, double kin, double ein, KEpsilonRow& e,
+                                      double grad[3][3]) const {
+  using namespace turbulence;
+  const Grid& g = grid_;
+  const double h = g.dx(), rho = opt_.density_kg_m3, mu = opt_.viscosity_pa_s;
+  const std::size_t c = g.cell(i, j, k);
+  for (int a = 0; a < 3; ++a) {
+    const Axis ax = static_cast<Axis>(a);
+    const auto& ap = g.face_open_fraction(ax);
+    int hi[3] = {i, j, k};
+    hi[a] += 1;
+    const std::size_t flo = g.face(ax, i, j, k), fhi = g.face(ax, hi[0], hi[1], hi[2]);
+    grad[a][a] = (vel_[a][fhi] - vel_[a][flo]) / h;
+    for (int side = 0; side < 2; ++side) {
+      const std::size_t f = side ? fhi : flo;
+      const FaceType t = type_[a][f];
+      if (t == FaceType::kBlocked) continue;
+      const int fi = side ? hi[0] : i, fj = side ? hi[1] : j, fk = side ? hi[2] : k;
+      const double ef = FaceEps(ax, f, fi, fj, fk);
+      const double q = ef * ap[f] * h * h * vel_[a][f];
+      const double qin = side ? -q : q;  // > 0: gas enters the cell through f
+      if (t == FaceType::kInterior) {
+        int nb[3] = {i, j, k};
+        nb[a] += side ? 1 : -1;
+        const std::size_t cn = g.cell(nb[0], nb[1], nb[2]);
+        if (qin > 0.0) {
+          e.ak += rho * qin;
+          e.bk += rho * qin * k_[cn];
+          e.ae += rho * qin;
+          e.be += rho * qin * ep_[cn];
+        }
+        const double mt = 0.5 * (mut_[c] + mut_[cn]);
+        const double dk = ef * (mu + mt / kSigmaK) * ap[f] * h;
+        const double de = ef * (mu + mt / kSigmaEps) * ap[f] * h;
+        e.ak += dk;
+        e.bk += dk * k_[cn];
+        e.ae += de;
+        e.be += de * ep_[cn];
+      } else if (t == FaceType::kInlet && qin > 0.0) {
+        e.ak += rho * qin;
+        e.bk += rho * qin * kin;
+        e.ae += rho * qin;
+        e.be += rho * qin * ein;
+      }
+      // outlet: zero gradient (inflow carries the cell's own value).
+    }
+  }
+}
+
+// Off-diagonal velocity gradients grad[a][b] (a != b) of cell (i, j, k)
+// from the cell-centred velocities uc: central where both neighbours are
+// gas cells, one-sided otherwise, 0 without one.
+void FlowSolver::AddOffDiagonalGradient(int i, int j, int k, const std::vector<Eigen::Vector3d>& uc,
+                                        double grad[3][3]) const {
+  const Grid& g = grid_;
+  const double h = g.dx();
+  const std::size_t c = g.cell(i, j, k);
+  const int n[3] = {g.nx(), g.ny(), g.nz()};
+  const int idx[3] = {i, j, k};
+  for (int b = 0; b < 3; ++b) {
+    int lo[3] = {i, j, k}, hi[3] = {i, j, k};
+    lo[b] -= 1;
+    hi[b] += 1;
+    const bool has_lo = idx[b] > 0 && cell_unknown_[g.cell(lo[0], lo[1], lo[2])] >= 0;
+    const bool has_hi = idx[b] < n[b] - 1 && cell_unknown_[g.cell(hi[0], hi[1], hi[2])] >= 0;
+    for (int a = 0; a < 3; ++a) {
+      if (a == b) continue;
+      double gab = 0.0;
+      if (has_lo && has_hi)
+        gab = (uc[g.cell(hi[0], hi[1], hi[2])][a] - uc[g.cell(lo[0], lo[1], lo[2])][a]) / (2.0 * h);
+      else if (has_hi)
+        gab = (uc[g.cell(hi[0], hi[1], hi[2])][a] - uc[c][a]) / h;
+      else if (has_lo)
+        gab = (uc[c][a] - uc[g.cell(lo[0], lo[1], lo[2])][a]) / h;
+      grad[a][b] = gab;
+    }
+  }
 }
 
 }  // namespace demcal::cfd

@@ -133,77 +133,95 @@ void ContactLaw::Setup(const MaterialTable& materials, const std::vector<double>
       const std::string pair_name = materials[a].name + "-" + materials[b].name;
       const double ra = reference_radius_m[a], rb = reference_radius_m[b];
       if (ra <= 0.0 && rb <= 0.0) continue;  // wall-wall: never in contact
-      if (!c.set) {
-        throw SetupError("pair " + pair_name + ": no contact coefficients given (the " + Name(cfg_.normal) +
-                         " law needs restitution and static_friction)");
-      }
-      if (!(c.restitution > 0.0 && c.restitution <= 1.0)) {
-        std::ostringstream os;
-        os << "pair " << pair_name << ": restitution = " << c.restitution << ": must be in (0, 1]";
-        throw SetupError(os.str());
-      }
-      if (!(c.static_friction >= 0.0)) throw SetupError("pair " + pair_name + ": static_friction must be >= 0");
-      if (!(c.rolling_friction >= 0.0)) throw SetupError("pair " + pair_name + ": rolling_friction must be >= 0");
-      DispatchRolling(cfg_.rolling, [&]<class R>() { R::Validate(c, pair_name); });
-      // Reference geometry of this pair (walls: infinite radius and mass).
-      auto mass_of = [&](std::size_t m, double r) { return materials[m].density_kg_m3 * SphereVolume_m3(r); };
-      double r_eff, m_eff;
-      if (ra > 0.0 && rb > 0.0) {
-        r_eff = ra * rb / (ra + rb);
-        const double ma = mass_of(a, ra), mb = mass_of(b, rb);
-        m_eff = ma * mb / (ma + mb);
-      } else {
-        const std::size_t pm = ra > 0.0 ? a : b;
-        r_eff = std::max(ra, rb);
-        m_eff = mass_of(pm, r_eff);
-      }
-      PairConstants p;
-      p.restitution = c.restitution;
-      p.ref_r_eff_m = r_eff;
-      p.ref_m_eff_kg = m_eff;
-      p.mu_s = c.static_friction;
-      p.mu_r = c.rolling_friction;
-      p.mu_v_s_m = c.viscous_rolling_s_m;
-      if (c.load_friction_exponent != 0.0) {
-        if (!(c.load_friction_exponent > 0.0 && c.load_friction_exponent < 1.0) ||
-            !(c.load_friction_reference_n > 0.0)) {
-          std::ostringstream os;
-          os << "pair " << pair_name << ": load_friction_exponent = " << c.load_friction_exponent
-             << " needs 0 < n < 1 and load_friction_reference_n > 0 (got " << c.load_friction_reference_n << ")";
-          throw SetupError(os.str());
-        }
-        p.load_n = c.load_friction_exponent;
-        p.load_scale = c.static_friction * std::pow(c.load_friction_reference_n, p.load_n);
-      }
-      if (c.restitution_exponent != 0.0) {
-        if (!(c.restitution_exponent > 0.0 && c.restitution_exponent <= 1.0) ||
-            !(c.restitution_reference_speed_m_s > 0.0) ||
-            !DispatchNormal(cfg_.normal, []<class N>() { return N::kImpactSpeedRestitution; })) {
-          std::ostringstream os;
-          os << "pair " << pair_name << ": restitution_exponent = " << c.restitution_exponent
-             << " needs 0 < alpha <= 1, restitution_reference_speed_m_s > 0 (got " << c.restitution_reference_speed_m_s
-             << ") and the linear normal law (impact-speed dependent damping)";
-          throw SetupError(os.str());
-        }
-        p.restitution_exponent = c.restitution_exponent;
-        p.restitution_reference_speed_m_s = c.restitution_reference_speed_m_s;
-      }
-      const double ya = materials[a].young_modulus_pa, yb = materials[b].young_modulus_pa;
-      if (ya > 0.0 && yb > 0.0) {
-        const double na = materials[a].poisson_ratio, nb = materials[b].poisson_ratio;
-        p.y_eff_pa = 1.0 / ((1.0 - na * na) / ya + (1.0 - nb * nb) / yb);
-      }
-      const double ln_e = std::log(c.restitution);
-      p.beta = -ln_e / std::sqrt(kPi * kPi + ln_e * ln_e);
-      // The normal law's own constants (K, alpha(e), A): contact/normal_*.hpp.
-      const PairSetupInput in{pair_name, c, r_eff, m_eff};
-      DispatchNormal(cfg_.normal, [&]<class N>() { N::Setup(in, cfg_, p); });
+      CheckPairCoefficients(c, pair_name);
+      const PairConstants p = MakePairConstants(materials, a, b, ra, rb, pair_name);
       pairs[a * n + b] = p;
       pairs[b * n + a] = p;
     }
   }
   pairs_ = std::move(pairs);
   n_materials_ = n;
+}
+
+void ContactLaw::CheckPairCoefficients(const PairCoefficients& c, const std::string& pair_name) const {
+  if (!c.set) {
+    throw SetupError("pair " + pair_name + ": no contact coefficients given (the " + Name(cfg_.normal) +
+                     " law needs restitution and static_friction)");
+  }
+  if (!(c.restitution > 0.0 && c.restitution <= 1.0)) {
+    std::ostringstream os;
+    os << "pair " << pair_name << ": restitution = " << c.restitution << ": must be in (0, 1]";
+    throw SetupError(os.str());
+  }
+  if (!(c.static_friction >= 0.0)) throw SetupError("pair " + pair_name + ": static_friction must be >= 0");
+  if (!(c.rolling_friction >= 0.0)) throw SetupError("pair " + pair_name + ": rolling_friction must be >= 0");
+  DispatchRolling(cfg_.rolling, [&]<class R>() { R::Validate(c, pair_name); });
+}
+
+// The constants of material pair (a, b) with reference radii ra, rb (a
+// wall's is 0: infinite radius and mass).
+PairConstants ContactLaw::MakePairConstants(const MaterialTable& materials, std::size_t a, std::size_t b, double ra,
+                                            double rb, const std::string& pair_name) const {
+  const PairCoefficients& c = materials.Pair(a, b);
+  auto mass_of = [&](std::size_t m, double r) { return materials[m].density_kg_m3 * SphereVolume_m3(r); };
+  double r_eff, m_eff;
+  if (ra > 0.0 && rb > 0.0) {
+    r_eff = ra * rb / (ra + rb);
+    const double ma = mass_of(a, ra), mb = mass_of(b, rb);
+    m_eff = ma * mb / (ma + mb);
+  } else {
+    const std::size_t pm = ra > 0.0 ? a : b;
+    r_eff = std::max(ra, rb);
+    m_eff = mass_of(pm, r_eff);
+  }
+  PairConstants p;
+  p.restitution = c.restitution;
+  p.ref_r_eff_m = r_eff;
+  p.ref_m_eff_kg = m_eff;
+  p.mu_s = c.static_friction;
+  p.mu_r = c.rolling_friction;
+  p.mu_v_s_m = c.viscous_rolling_s_m;
+  SetLoadAndSpeedDependence(c, pair_name, p);
+  const double ya = materials[a].young_modulus_pa, yb = materials[b].young_modulus_pa;
+  if (ya > 0.0 && yb > 0.0) {
+    const double na = materials[a].poisson_ratio, nb = materials[b].poisson_ratio;
+    p.y_eff_pa = 1.0 / ((1.0 - na * na) / ya + (1.0 - nb * nb) / yb);
+  }
+  const double ln_e = std::log(c.restitution);
+  p.beta = -ln_e / std::sqrt(kPi * kPi + ln_e * ln_e);
+  // The normal law's own constants (K, alpha(e), A): contact/normal_*.hpp.
+  const PairSetupInput in{pair_name, c, r_eff, m_eff};
+  DispatchNormal(cfg_.normal, [&]<class N>() { N::Setup(in, cfg_, p); });
+  return p;
+}
+
+// The load-dependent friction (mu = scale F^-n) and the impact-speed
+// dependent restitution, where the pair's coefficients ask for them.
+void ContactLaw::SetLoadAndSpeedDependence(const PairCoefficients& c, const std::string& pair_name,
+                                           PairConstants& p) const {
+  if (c.load_friction_exponent != 0.0) {
+    if (!(c.load_friction_exponent > 0.0 && c.load_friction_exponent < 1.0) || !(c.load_friction_reference_n > 0.0)) {
+      std::ostringstream os;
+      os << "pair " << pair_name << ": load_friction_exponent = " << c.load_friction_exponent
+         << " needs 0 < n < 1 and load_friction_reference_n > 0 (got " << c.load_friction_reference_n << ")";
+      throw SetupError(os.str());
+    }
+    p.load_n = c.load_friction_exponent;
+    p.load_scale = c.static_friction * std::pow(c.load_friction_reference_n, p.load_n);
+  }
+  if (c.restitution_exponent != 0.0) {
+    if (!(c.restitution_exponent > 0.0 && c.restitution_exponent <= 1.0) ||
+        !(c.restitution_reference_speed_m_s > 0.0) ||
+        !DispatchNormal(cfg_.normal, []<class N>() { return N::kImpactSpeedRestitution; })) {
+      std::ostringstream os;
+      os << "pair " << pair_name << ": restitution_exponent = " << c.restitution_exponent
+         << " needs 0 < alpha <= 1, restitution_reference_speed_m_s > 0 (got " << c.restitution_reference_speed_m_s
+         << ") and the linear normal law (impact-speed dependent damping)";
+      throw SetupError(os.str());
+    }
+    p.restitution_exponent = c.restitution_exponent;
+    p.restitution_reference_speed_m_s = c.restitution_reference_speed_m_s;
+  }
 }
 
 double ContactLaw::CollisionTime_s(const PairConstants& p, double r_eff_m, double m_eff_kg,

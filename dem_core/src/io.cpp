@@ -1,5 +1,6 @@
 #include "demcal/dem/io.hpp"
 #include "demcal/dem/durable_file.hpp"
+#include "demcal/dem/h5_handle.hpp"
 
 #include <hdf5.h>
 
@@ -12,18 +13,8 @@
 namespace demcal::dem {
 namespace {
 
-// Minimal RAII around HDF5 handles.
-struct H5Handle {
-  hid_t id;
-  herr_t (*close)(hid_t);
-  H5Handle(hid_t i, herr_t (*c)(hid_t)) : id(i), close(c) {}
-  ~H5Handle() {
-    if (id >= 0) close(id);
-  }
-  H5Handle(const H5Handle&) = delete;
-  H5Handle& operator=(const H5Handle&) = delete;
-  operator hid_t() const { return id; }
-};
+using H5Handle = h5::Handle;
+using h5::FileSizeOf;
 
 void Check(hid_t id, const std::string& what) {
   if (id < 0) throw SimulationError("HDF5: " + what + " failed");
@@ -55,15 +46,6 @@ void WriteInts(hid_t loc, const std::string& name, const std::vector<T>& v) {
 // a damaged or foreign file must end in a SimulationError naming the
 // dataset, never in a huge allocation or an out-of-range index (issue 15,
 // fuzz/fuzz_dem_checkpoint.cpp).
-hsize_t FileSizeOf(hid_t obj) {
-  const hid_t file = H5Iget_file_id(obj);
-  hsize_t size = 0;
-  if (file >= 0) {
-    if (H5Fget_filesize(file, &size) < 0) size = 0;
-    H5Fclose(file);
-  }
-  return size;
-}
 
 // The number of values of a dataset of the given width (1: a vector; else
 // rows x cols); the values must fit in the file (checkpoints are written

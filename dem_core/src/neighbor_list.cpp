@@ -30,9 +30,16 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
     active.clear();
     return;
   }
+  BinParticles(p, skin);
+  CountCandidates(p, skin);
+  FillRows(p, skin, carry);
+}
 
-  // Cells of side >= largest cut-off; grid over the particles' bounding box,
-  // coarsened if it would have far more cells than particles.
+// Cells of side >= largest cut-off; grid over the particles' bounding box,
+// coarsened if it would have far more cells than particles. Fills cell_of_,
+// cell_start_ (CSR offsets per cell) and cell_particles_.
+void NeighborList::BinParticles(const ParticleArrays& p, double skin) {
+  const std::size_t n = p.size();
   Vec3 lo = p.position_m[0], hi = p.position_m[0];
   for (const Vec3& x : p.position_m) {
     lo = lo.cwiseMin(x);
@@ -57,6 +64,7 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
     cell *= 1.5;
     nc = dims(cell);
   }
+  cells_per_axis_ = nc;
   const double inv_cell = 1.0 / cell;
   const std::size_t n_cells = static_cast<std::size_t>(nc.x()) * nc.y() * nc.z();
   cell_of_.resize(n);
@@ -73,56 +81,65 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
   }
   for (std::size_t c = 0; c < n_cells; ++c) cell_start_[c + 1] += cell_start_[c];
   cell_particles_.resize(n);
-  {
-    std::vector<int> fill(cell_start_.begin(), cell_start_.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) cell_particles_[fill[cell_of_[i]]++] = static_cast<int>(i);
-  }
+  std::vector<int> fill(cell_start_.begin(), cell_start_.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) cell_particles_[fill[cell_of_[i]]++] = static_cast<int>(i);
+}
 
-  auto for_each_candidate = [&](std::size_t i, auto&& fn) {
-    const Vec3& xi = p.position_m[i];
-    const double ri = p.radius_m[i];
-    const int ci = p.clump[i];
-    const bool fi = p.frozen[i] != 0;
-    const int ic = cell_of_[i];
-    const int cx = ic % nc.x(), cy = (ic / nc.x()) % nc.y(), cz = ic / (nc.x() * nc.y());
-    for (int z = std::max(0, cz - 1); z <= std::min(nc.z() - 1, cz + 1); ++z)
-      for (int y = std::max(0, cy - 1); y <= std::min(nc.y() - 1, cy + 1); ++y) {
-        const int row = (z * nc.y() + y) * nc.x();
-        // the three cells x-1, x, x+1 of this row are contiguous in cell_particles_
-        const int k0 = cell_start_[row + std::max(0, cx - 1)];
-        const int k1 = cell_start_[row + std::min(nc.x() - 1, cx + 1) + 1];
-        for (int k = k0; k < k1; ++k) {
-          const int j = cell_particles_[k];
-          if (j <= static_cast<int>(i)) continue;
-          if (ci >= 0 && p.clump[j] == ci) continue;  // members of one rigid body
-          if (fi && p.frozen[j]) continue;
-          const double cut = ri + p.radius_m[j] + skin;
-          if ((p.position_m[j] - xi).squaredNorm() < cut * cut) fn(j);
-        }
+// Calls fn(j) for every j > i in the 27 cells around i's that lies within
+// r_i + r_j + skin (members of one rigid body and frozen pairs excluded).
+template <class Fn>
+inline void NeighborList::ForEachCandidate(const ParticleArrays& p, double skin, std::size_t i, Fn&& fn) const {
+  const Eigen::Vector3i& nc = cells_per_axis_;
+  const Vec3& xi = p.position_m[i];
+  const double ri = p.radius_m[i];
+  const int ci = p.clump[i];
+  const bool fi = p.frozen[i] != 0;
+  const int ic = cell_of_[i];
+  const int cx = ic % nc.x(), cy = (ic / nc.x()) % nc.y(), cz = ic / (nc.x() * nc.y());
+  for (int z = std::max(0, cz - 1); z <= std::min(nc.z() - 1, cz + 1); ++z)
+    for (int y = std::max(0, cy - 1); y <= std::min(nc.y() - 1, cy + 1); ++y) {
+      const int row = (z * nc.y() + y) * nc.x();
+      // the three cells x-1, x, x+1 of this row are contiguous in cell_particles_
+      const int k0 = cell_start_[row + std::max(0, cx - 1)];
+      const int k1 = cell_start_[row + std::min(nc.x() - 1, cx + 1) + 1];
+      for (int k = k0; k < k1; ++k) {
+        const int j = cell_particles_[k];
+        if (j <= static_cast<int>(i)) continue;
+        if (ci >= 0 && p.clump[j] == ci) continue;  // members of one rigid body
+        if (fi && p.frozen[j]) continue;
+        const double cut = ri + p.radius_m[j] + skin;
+        if ((p.position_m[j] - xi).squaredNorm() < cut * cut) fn(j);
       }
-  };
+    }
+}
 
-  // One search: each row's candidates go into a fixed-width scratch row
-  // (kScratch entries; a row that overflows is searched again when filled).
-  constexpr int kScratch = 32;
+// One search: each row's candidates go into a fixed-width scratch row
+// (kScratch entries; a row that overflows is searched again when filled).
+// Leaves the row offsets in `offset`.
+void NeighborList::CountCandidates(const ParticleArrays& p, double skin) {
+  const std::size_t n = p.size();
   scratch_.resize(n * kScratch);
 #pragma omp parallel for schedule(dynamic, 256) if (n > kParallelMin)
   for (std::size_t i = 0; i < n; ++i) {
     int count = 0;
     int* row = scratch_.data() + i * kScratch;
-    for_each_candidate(i, [&](int j) {
+    ForEachCandidate(p, skin, i, [&](int j) {
       if (count < kScratch) row[count] = j;
       ++count;
     });
     offset[i + 1] = count;
   }
   for (std::size_t i = 0; i < n; ++i) offset[i + 1] += offset[i];
+}
+
+// Fill and sort each row (deterministic order), and carry the history of
+// pairs that were already listed; new pairs start with none.
+void NeighborList::FillRows(const ParticleArrays& p, double skin, bool carry) {
+  const std::size_t n = p.size();
   neighbor.resize(offset[n]);
   history.resize(offset[n]);
   active.resize(offset[n]);
   const bool carry_active = carry && old_active_.size() == old_history_.size();
-  // Fill and sort each row (deterministic order), and carry the history of
-  // pairs that were already listed; new pairs start with none.
 #pragma omp parallel for schedule(dynamic, 256) if (n > kParallelMin)
   for (std::size_t i = 0; i < n; ++i) {
     const int b0 = offset[i], count = offset[i + 1] - b0;
@@ -130,7 +147,7 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
       std::copy_n(scratch_.data() + i * kScratch, count, neighbor.begin() + b0);
     } else {
       int k = b0;
-      for_each_candidate(i, [&](int j) { neighbor[k++] = j; });
+      ForEachCandidate(p, skin, i, [&](int j) { neighbor[k++] = j; });
     }
     std::sort(neighbor.begin() + b0, neighbor.begin() + offset[i + 1]);
     int a = carry ? old_offset_[i] : 0;

@@ -88,15 +88,39 @@ TimeStepReport DemSystem::Setup() {
   const std::vector<double> ref_r = ReferenceRadii();
   law_ = ContactLaw(cfg_.law);
   law_.Setup(materials_, ref_r);
+  std::string worst_pair;
+  TimeStepReport rep = CriticalTimes(ref_r, worst_pair);
+  CheckTimeStep(rep, worst_pair);
 
-  // Time step against the Rayleigh time and the collision time.
+  if (cfg_.skin_m <= 0) cfg_.skin_m = 0.2 * std::max(p_.MaxRadius_m(), 1e-6);
+  wall_facet_offset_.clear();
+  total_wall_facets_ = 0;
+  for (const auto& w : walls_) {
+    wall_facet_offset_.push_back(total_wall_facets_);
+    total_wall_facets_ += w->NumFacets();
+  }
+  if (wall_history_.size() != p_.size() * total_wall_facets_)
+    wall_history_.assign(p_.size() * total_wall_facets_, ContactHistory{});
+  for (auto& w : walls_) w->Update(time_s_);
+  UpdateClumpMembers();
+  nl_.Build(p_, cfg_.skin_m);
+  UpdateWallCandidates();
+  UpdatePartition();
+  ComputeForces(/*kick=*/false);
+  ready_ = true;
+  time_step_report_ = rep;
+  return rep;
+}
+
+// The shortest Rayleigh time over the particles' materials and the shortest
+// collision time over the pairs in use (worst_pair names that pair).
+TimeStepReport DemSystem::CriticalTimes(const std::vector<double>& ref_r, std::string& worst_pair) const {
   TimeStepReport rep;
   rep.rayleigh_time_s = 1e300;
   rep.collision_time_s = 1e300;
   std::vector<uint8_t> used(materials_.size(), 0);
   for (int m : p_.material) used[m] = 1;
   for (const auto& w : walls_) used[w->material()] |= 2;
-  std::string worst_pair;
   for (std::size_t a = 0; a < materials_.size(); ++a) {
     if (!(used[a] & 1)) continue;
     const Material& ma = materials_[a];
@@ -113,6 +137,12 @@ TimeStepReport DemSystem::Setup() {
       }
     }
   }
+  return rep;
+}
+
+// The time step against the Rayleigh time and the collision time: throws
+// TimeStepError past the limits, warns within a factor 2 of them.
+void DemSystem::CheckTimeStep(TimeStepReport& rep, const std::string& worst_pair) const {
   const double dt = cfg_.time_step_s;
   std::ostringstream msg;
   if (rep.rayleigh_time_s < 1e299) {
@@ -144,25 +174,6 @@ TimeStepReport DemSystem::Setup() {
       rep.warnings.push_back(w.str());
     }
   }
-
-  if (cfg_.skin_m <= 0) cfg_.skin_m = 0.2 * std::max(p_.MaxRadius_m(), 1e-6);
-  wall_facet_offset_.clear();
-  total_wall_facets_ = 0;
-  for (const auto& w : walls_) {
-    wall_facet_offset_.push_back(total_wall_facets_);
-    total_wall_facets_ += w->NumFacets();
-  }
-  if (wall_history_.size() != p_.size() * total_wall_facets_)
-    wall_history_.assign(p_.size() * total_wall_facets_, ContactHistory{});
-  for (auto& w : walls_) w->Update(time_s_);
-  UpdateClumpMembers();
-  nl_.Build(p_, cfg_.skin_m);
-  UpdateWallCandidates();
-  UpdatePartition();
-  ComputeForces(/*kick=*/false);
-  ready_ = true;
-  time_step_report_ = rep;
-  return rep;
 }
 
 void DemSystem::RebuildFromCheckpoint() {

@@ -84,4 +84,17 @@ std::string OptionNames(const std::array<NamedOption<Kind>, N>& table, bool quot
   return s;
 }
 
+// Whether `value` names an option of table; if not, *error (when given) is
+// `<field> = "<value>"<sep> must be <the names joined by " or ">` (quoted
+// names with quote) after `prefix`.
+template <class Kind, std::size_t N>
+bool CheckOption(const std::array<NamedOption<Kind>, N>& table, std::string_view field, const std::string& value,
+                 std::string_view prefix, std::string_view sep, bool quote, std::string* error) {
+  if (FindOption(table, value)) return true;
+  if (error)
+    *error = std::string(prefix) + std::string(field) + " = \"" + value + "\"" + std::string(sep) + " must be " +
+             OptionNames(table, quote, " or ");
+  return false;
+}
+
 }  // namespace demcal::cfd

@@ -312,6 +312,10 @@ class FlowSolver {
   // A and the AMG / IC preconditioner from the projection coefficients
   // K_f = eps_f / diag_f that the predictor leaves in Impl::k_face.
   void AssemblePressureMatrix(double dt);
+  struct PressureAssembly;  // one assembly's diagonal and off-diagonal values (solver.cpp)
+  void AddPressureFaceTerms(int a, PressureAssembly& s);
+  void StorePressurePattern(PressureAssembly& s);
+  void RefreshPressurePreconditioner();
   // The three stages of Step() (solver.cpp): the momentum predictor u*,
   // the pressure equation, the projection u = u* - K_f grad p.
   void Predict(double dt, bool new_matrix, std::array<std::vector<double>, 3>& star) const;
@@ -323,6 +327,11 @@ class FlowSolver {
   void SetupTurbulence();
   void UpdateEddyViscosity(StepReport* rep);
   void AdvanceTurbulence(double dt);
+  // Cell-centred mean of the two faces' u along each axis (superficial: of eps_f u_f).
+  std::vector<Eigen::Vector3d> CellAverageVelocity(bool superficial) const;
+  struct KEpsilonRow;  // one cell's k and epsilon equation coefficients (solver.cpp)
+  void AddKEpsilonTransport(int i, int j, int k, double kin, double ein, KEpsilonRow& e, double grad[3][3]) const;
+  void AddOffDiagonalGradient(int i, int j, int k, const std::vector<Eigen::Vector3d>& uc, double grad[3][3]) const;
   // Viscosity on the stencil link from face f (axis a) to neighbour n along
   // axis d (k-epsilon only).
   double LinkViscosity(int a, std::size_t f, int d, const Neighbour& n) const;

@@ -55,6 +55,11 @@ class ContactLaw {
   ContactResult Compute(const PairConstants& p, const ContactKinematics& k, ContactHistory& h, double dt_s) const;
 
  private:
+  // Setup()'s stages for one material pair.
+  void CheckPairCoefficients(const PairCoefficients& c, const std::string& pair_name) const;
+  PairConstants MakePairConstants(const MaterialTable& materials, std::size_t a, std::size_t b, double ra, double rb,
+                                  const std::string& pair_name) const;
+  void SetLoadAndSpeedDependence(const PairCoefficients& c, const std::string& pair_name, PairConstants& p) const;
   ContactLawConfig cfg_;
   std::size_t n_materials_ = 0;
   std::vector<PairConstants> pairs_;

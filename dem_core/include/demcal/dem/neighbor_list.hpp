@@ -31,7 +31,14 @@ class NeighborList {
   double skin_m = 0;
 
  private:
+  static constexpr int kScratch = 32;  // candidate slots per row in the first search
+  void BinParticles(const ParticleArrays& p, double skin_m);
+  template <class Fn>
+  void ForEachCandidate(const ParticleArrays& p, double skin_m, std::size_t i, Fn&& fn) const;
+  void CountCandidates(const ParticleArrays& p, double skin_m);
+  void FillRows(const ParticleArrays& p, double skin_m, bool carry);
   int builds_ = 0;
+  Eigen::Vector3i cells_per_axis_ = Eigen::Vector3i::Ones();  // linked-cell grid of the last build
   // Work buffers kept between builds (no allocation per rebuild).
   std::vector<int> old_offset_, old_neighbor_;
   std::vector<ContactHistory> old_history_;

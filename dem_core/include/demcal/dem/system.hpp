@@ -150,6 +150,9 @@ class DemSystem {
   void KickHalf();
   void KickHalfClumps();
   std::vector<double> ReferenceRadii() const;
+  // Setup()'s time-step check: the critical times, then the limits.
+  TimeStepReport CriticalTimes(const std::vector<double>& ref_r, std::string& worst_pair) const;
+  void CheckTimeStep(TimeStepReport& rep, const std::string& worst_pair) const;
 
   DemConfig cfg_;
   MaterialTable materials_;
