@@ -91,9 +91,10 @@ inline void ForEachCellAround(const Grid& g, const int own[3], Fn&& fn) {
 }
 }  // namespace
 
+namespace {
 // Stencil slots of one particle being filled: cells, raw weights and their
 // running sum (normalised by StencilOf at the end).
-struct VoidFractionMap::Slots {
+struct StencilSlots {
   std::size_t* cells;
   double* w;
   int m = 0;
@@ -106,42 +107,23 @@ struct VoidFractionMap::Slots {
   }
 };
 
-void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
-  const Grid& g = *grid_;
-  const double h = g.dx();
-  const int n[3] = {g.nx(), g.ny(), g.nz()};
-  Slots s{&cells_[p * stride_], &weights_[p * stride_]};
-  if (opt_.ignore_above_top && x.z() >= g.origin().z() + n[2] * h) {
-    count_[p] = 0;  // in the freeboard above the gas domain: no stencil, no gas force
-    return;
-  }
-  int own[3];
-  for (int d = 0; d < 3; ++d) {
-    const double sd = (x[d] - g.origin()[d]) / h;
-    own[d] = static_cast<int>(std::floor(sd));
-    if (own[d] < 0 || own[d] >= n[d])
-      throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " at (" + fmt(x.x()) + ", " +
-                               fmt(x.y()) + ", " + fmt(x.z()) + ") m lies outside the gas grid");
-  }
-  if (opt_.method == MappingMethod::kDivided) {
-    DividedStencil(x, p, own, s);
-  } else if (opt_.method == MappingMethod::kTrilinear) {
-    TrilinearStencil(x, s);
-  } else if (opt_.method == MappingMethod::kKernel) {
-    KernelStencil(x, p, s);
-  } else {
-    GaussianStencil(x, own, s);
-  }
-  if (!(s.sum > 0.0)) NearestOpenCellStencil(x, p, own, s);
-  for (int k = 0; k < s.m; ++k) s.w[k] /= s.sum;
-  count_[p] = s.m;
-}
+// What the stencil stages read of the map: its grid, open cells and options,
+// the kernel half-width in use and the stencil slots per particle.
+struct StencilContext {
+  const Grid& g;
+  const std::vector<char>& open;
+  const MappingOptions& opt;
+  double kernel_length_m;
+  std::size_t stride;
+};
 
 // The 2 x 2 x 2 cells from corner i0, weighted per axis by lo[d] (lower
 // cell) and 1 - lo[d] (upper cell): shared by the divided and trilinear
 // mappings; cells outside the grid or closed get nothing.
-void VoidFractionMap::AddCorners(const int i0[3], const double lo[3], Slots& s) const {
-  const Grid& g = *grid_;
+// (Inlined into both callers, as the lambda it replaces was.)
+[[gnu::always_inline]] inline void AddCorners(const StencilContext& ctx, const int i0[3], const double lo[3],
+                                              StencilSlots& s) {
+  const Grid& g = ctx.g;
   const int n[3] = {g.nx(), g.ny(), g.nz()};
   for (int c = 0; c < 8; ++c) {
     int q[3];
@@ -155,7 +137,7 @@ void VoidFractionMap::AddCorners(const int i0[3], const double lo[3], Slots& s) 
     }
     if (!inside || !(wt > 0.0)) continue;
     const std::size_t cc = g.cell(q[0], q[1], q[2]);
-    if (!open_[cc]) continue;
+    if (!ctx.open[cc]) continue;
     s.Add(cc, wt);
   }
 }
@@ -164,10 +146,10 @@ void VoidFractionMap::AddCorners(const int i0[3], const double lo[3], Slots& s) 
 // F(t) = (t + 1)^2 (2 - t) / 4 (spherical cap), clamped to [0, 1]. The
 // fraction in a cell is the product of the per-axis fractions (exact when
 // one plane cuts the sphere; cells >= 2 r so at most 2 cells per axis).
-void VoidFractionMap::DividedStencil(const Eigen::Vector3d& x, std::size_t p, const int own[3], Slots& s) const {
-  const Grid& g = *grid_;
+void DividedStencil(const StencilContext& ctx, const Eigen::Vector3d& x, std::size_t p, double r, const int own[3],
+                    StencilSlots& s) {
+  const Grid& g = ctx.g;
   const double h = g.dx();
-  const double r = radius_[p];
   if (2.0 * r > h)
     throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " diameter " + fmt(2 * r) +
                              " m exceeds the cell size " + fmt(h) + " m (divided mapping needs cells >= d)");
@@ -186,11 +168,11 @@ void VoidFractionMap::DividedStencil(const Eigen::Vector3d& x, std::size_t p, co
     t = std::clamp(t, -1.0, 1.0);
     lo_frac[d] = 0.25 * (t + 1.0) * (t + 1.0) * (2.0 - t);
   }
-  AddCorners(i0, lo_frac, s);
+  AddCorners(ctx, i0, lo_frac, s);
 }
 
-void VoidFractionMap::TrilinearStencil(const Eigen::Vector3d& x, Slots& s) const {
-  const Grid& g = *grid_;
+void TrilinearStencil(const StencilContext& ctx, const Eigen::Vector3d& x, StencilSlots& s) {
+  const Grid& g = ctx.g;
   const double h = g.dx();
   int i0[3];
   double t[3];
@@ -201,7 +183,7 @@ void VoidFractionMap::TrilinearStencil(const Eigen::Vector3d& x, Slots& s) const
   }
   double lo_weight[3];
   for (int d = 0; d < 3; ++d) lo_weight[d] = 1.0 - t[d];
-  AddCorners(i0, lo_weight, s);
+  AddCorners(ctx, i0, lo_weight, s);
 }
 
 // Biweight product kernel of half-width L: per axis the exact integral
@@ -209,19 +191,19 @@ void VoidFractionMap::TrilinearStencil(const Eigen::Vector3d& x, Slots& s) const
 // distribution, C(s) = 1/2 + 15/16 (s - 2 s^3/3 + s^5/5), s = (t - x)/L
 // clamped to [-1, 1]. With a reflection plane z0 the image particle at
 // 2 z0 - x adds its integral and no cell below z0 takes part.
-void VoidFractionMap::KernelAxisWeights(const Eigen::Vector3d& x, std::size_t p, int d, int& first, int& count,
-                                        std::vector<double>& axis_w) const {
-  const Grid& g = *grid_;
+void KernelAxisWeights(const StencilContext& ctx, const Eigen::Vector3d& x, std::size_t p, int d, int& first,
+                       int& count, std::vector<double>& axis_w) {
+  const Grid& g = ctx.g;
   const double h = g.dx();
   const int n[3] = {g.nx(), g.ny(), g.nz()};
-  const double L = kernel_length_;
+  const double L = ctx.kernel_length_m;
   auto cdf = [L](double t, double centre) {
     const double u = std::clamp((t - centre) / L, -1.0, 1.0), u2 = u * u;
     return 0.5 + 15.0 / 16.0 * u * (1.0 - u2 * (2.0 / 3.0 - u2 / 5.0));
   };
-  const double z0 = opt_.kernel_reflect_below_m;
+  const double z0 = ctx.opt.kernel_reflect_below_m;
   const bool reflect = !std::isnan(z0);
-  const std::size_t cap_axis = static_cast<std::size_t>(std::llround(std::cbrt(static_cast<double>(stride_))));
+  const std::size_t cap_axis = static_cast<std::size_t>(std::llround(std::cbrt(static_cast<double>(ctx.stride))));
   double lo = x[d] - L, hi = x[d] + L;
   const bool mirror = reflect && d == 2;
   if (mirror) {  // the supports of the particle and its image above z0: the upper one's
@@ -251,12 +233,12 @@ void VoidFractionMap::KernelAxisWeights(const Eigen::Vector3d& x, std::size_t p,
   }
 }
 
-void VoidFractionMap::KernelStencil(const Eigen::Vector3d& x, std::size_t p, Slots& s) const {
-  const Grid& g = *grid_;
+void KernelStencil(const StencilContext& ctx, const Eigen::Vector3d& x, std::size_t p, StencilSlots& s) {
+  const Grid& g = ctx.g;
   const auto& kappa = g.cell_open_fraction();
   int first[3], count[3];
   std::vector<double> axis_w[3];
-  for (int d = 0; d < 3; ++d) KernelAxisWeights(x, p, d, first[d], count[d], axis_w[d]);
+  for (int d = 0; d < 3; ++d) KernelAxisWeights(ctx, x, p, d, first[d], count[d], axis_w[d]);
   for (int qk = 0; qk < count[2]; ++qk) {
     if (!(axis_w[2][qk] > 0.0)) continue;
     for (int qj = 0; qj < count[1]; ++qj) {
@@ -266,20 +248,20 @@ void VoidFractionMap::KernelStencil(const Eigen::Vector3d& x, std::size_t p, Slo
         const double wt = wjk * axis_w[0][qi];
         if (!(wt > 0.0)) continue;
         const std::size_t cc = g.cell(first[0] + qi, first[1] + qj, first[2] + qk);
-        if (!open_[cc]) continue;
+        if (!ctx.open[cc]) continue;
         s.Add(cc, wt * kappa[cc]);
       }
     }
   }
 }
 
-void VoidFractionMap::GaussianStencil(const Eigen::Vector3d& x, const int own[3], Slots& s) const {
-  const Grid& g = *grid_;
+void GaussianStencil(const StencilContext& ctx, const Eigen::Vector3d& x, const int own[3], StencilSlots& s) {
+  const Grid& g = ctx.g;
   const double h = g.dx();
-  const double sigma = opt_.gaussian_sigma_m > 0.0 ? opt_.gaussian_sigma_m : 0.5 * h;
+  const double sigma = ctx.opt.gaussian_sigma_m > 0.0 ? ctx.opt.gaussian_sigma_m : 0.5 * h;
   const double inv = 1.0 / (2.0 * sigma * sigma);
   ForEachCellAround(g, own, [&](const int q[3], std::size_t cc) {
-    if (!open_[cc]) return;
+    if (!ctx.open[cc]) return;
     const double r2 = (x - g.CellCentre(q[0], q[1], q[2])).squaredNorm();
     s.Add(cc, std::exp(-r2 * inv));
   });
@@ -287,13 +269,13 @@ void VoidFractionMap::GaussianStencil(const Eigen::Vector3d& x, const int own[3]
 
 // No open cell among the kernel's: take the open cell of largest open
 // fraction among the 27 around the particle's own cell.
-void VoidFractionMap::NearestOpenCellStencil(const Eigen::Vector3d& x, std::size_t p, const int own[3],
-                                             Slots& s) const {
-  const auto& kappa = grid_->cell_open_fraction();
+void NearestOpenCellStencil(const StencilContext& ctx, const Eigen::Vector3d& x, std::size_t p, const int own[3],
+                            StencilSlots& s) {
+  const auto& kappa = ctx.g.cell_open_fraction();
   s.m = 0;
   double best = 0.0;
-  ForEachCellAround(*grid_, own, [&](const int*, std::size_t cc) {
-    if (open_[cc] && kappa[cc] > best) {
+  ForEachCellAround(ctx.g, own, [&](const int*, std::size_t cc) {
+    if (ctx.open[cc] && kappa[cc] > best) {
       best = kappa[cc];
       s.cells[0] = cc;
       s.m = 1;
@@ -303,6 +285,39 @@ void VoidFractionMap::NearestOpenCellStencil(const Eigen::Vector3d& x, std::size
     throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " at (" + fmt(x.x()) + ", " +
                              fmt(x.y()) + ", " + fmt(x.z()) + ") m has no open gas cell near it");
   s.w[0] = s.sum = 1.0;
+}
+}  // namespace
+
+void VoidFractionMap::StencilOf(const Eigen::Vector3d& x, std::size_t p) {
+  const Grid& g = *grid_;
+  const double h = g.dx();
+  const int n[3] = {g.nx(), g.ny(), g.nz()};
+  StencilSlots s{&cells_[p * stride_], &weights_[p * stride_]};
+  const StencilContext ctx{g, open_, opt_, kernel_length_, stride_};
+  if (opt_.ignore_above_top && x.z() >= g.origin().z() + n[2] * h) {
+    count_[p] = 0;  // in the freeboard above the gas domain: no stencil, no gas force
+    return;
+  }
+  int own[3];
+  for (int d = 0; d < 3; ++d) {
+    const double sd = (x[d] - g.origin()[d]) / h;
+    own[d] = static_cast<int>(std::floor(sd));
+    if (own[d] < 0 || own[d] >= n[d])
+      throw std::runtime_error("void-fraction map: particle " + std::to_string(p) + " at (" + fmt(x.x()) + ", " +
+                               fmt(x.y()) + ", " + fmt(x.z()) + ") m lies outside the gas grid");
+  }
+  if (opt_.method == MappingMethod::kDivided) {
+    DividedStencil(ctx, x, p, radius_[p], own, s);
+  } else if (opt_.method == MappingMethod::kTrilinear) {
+    TrilinearStencil(ctx, x, s);
+  } else if (opt_.method == MappingMethod::kKernel) {
+    KernelStencil(ctx, x, p, s);
+  } else {
+    GaussianStencil(ctx, x, own, s);
+  }
+  if (!(s.sum > 0.0)) NearestOpenCellStencil(ctx, x, p, own, s);
+  for (int k = 0; k < s.m; ++k) s.w[k] /= s.sum;
+  count_[p] = s.m;
 }
 
 void VoidFractionMap::Build(const dem::ParticleArrays& p) {

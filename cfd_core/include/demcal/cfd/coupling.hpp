@@ -151,16 +151,7 @@ class VoidFractionMap {
   const MappingOptions& options() const { return opt_; }
 
  private:
-  struct Slots;  // one particle's stencil being filled (coupling.cpp)
   void StencilOf(const Eigen::Vector3d& x, std::size_t i);
-  void AddCorners(const int i0[3], const double lo[3], Slots& s) const;
-  void DividedStencil(const Eigen::Vector3d& x, std::size_t i, const int own[3], Slots& s) const;
-  void TrilinearStencil(const Eigen::Vector3d& x, Slots& s) const;
-  void KernelAxisWeights(const Eigen::Vector3d& x, std::size_t i, int d, int& first, int& count,
-                         std::vector<double>& axis_w) const;
-  void KernelStencil(const Eigen::Vector3d& x, std::size_t i, Slots& s) const;
-  void GaussianStencil(const Eigen::Vector3d& x, const int own[3], Slots& s) const;
-  void NearestOpenCellStencil(const Eigen::Vector3d& x, std::size_t i, const int own[3], Slots& s) const;
   const Grid* grid_;
   std::vector<char> open_;
   MappingOptions opt_;
