@@ -190,10 +190,11 @@ int main(int argc, char** argv) {
     else if (k == "--wall-contacts") wall_contacts_path = next();
     else if (k == "--replicate") replicate = std::stoi(next());
     else if (k == "--core-radius-m") core_radius_m = std::stod(next());
+    else if (k == "--cylinder-radius-m") cyl_radius = std::stod(next());  // a bed poured in another cylinder
     else {
       std::cerr << "usage: bench_settled_bed [--dump settled.dump] [--steps 5000] [--out final.dump]\n"
                    "         [--contacts pair_history.txt] [--wall-contacts wall_history.txt]\n"
-                   "         [--replicate K] [--core-radius-m R]\n";
+                   "         [--replicate K] [--core-radius-m R] [--cylinder-radius-m R]\n";
       return 2;
     }
   }
