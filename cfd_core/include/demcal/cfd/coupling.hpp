@@ -307,6 +307,9 @@ class CfdDemCoupling {
 
  private:
   void EvaluateDragCoefficients();
+  void EvaluateParticleDrag(const std::vector<Eigen::Vector3d>& u_cell, const std::vector<double>& eps,
+                            std::vector<double>& eps_at_p);
+  void AddWallDrag(const std::vector<double>& eps, std::vector<double>& beta) const;
   FlowSolver solver_;
   dem::DemSystem* dem_;
   CouplingOptions opt_;
