@@ -159,11 +159,12 @@ endforeach()
 endif()
 
 # The fuzz targets link the reader libraries (calibration io + util, the DEM
-# core for the checkpoint); the geometry and hold-record readers are compiled
+# core for the checkpoint); the geometry, hold-record and spout run-state / start readers are compiled
 # in on their own, so a fuzz build need not build the CFD core and the
 # spouted-bed driver.
 set(FUZZ_SOURCE_GEOMETRY calibration/spouted_bed/src/spouted_bed_geometry.cpp)
 set(FUZZ_SOURCE_HOLD_RECORD calibration/spouted_bed/src/spout_holds.cpp)
+set(FUZZ_SOURCE_SPOUT_RUN_STATE calibration/spouted_bed/src/spout_run_state.cpp)
 function(demcal_fuzz_reader_target target fuzz_source)
   get_filename_component(fname ${fuzz_source} NAME_WE)
   target_link_libraries(${target} PRIVATE demcal_calib_io demcal_calib_util demcal_dem tomlplusplus::tomlplusplus)
@@ -171,6 +172,9 @@ function(demcal_fuzz_reader_target target fuzz_source)
   if(fname STREQUAL "fuzz_geometry")
     target_sources(${target} PRIVATE ${FUZZ_SOURCE_GEOMETRY})
     target_compile_definitions(${target} PRIVATE DEMCAL_SOURCE_TREE="${CMAKE_SOURCE_DIR}")
+  elseif(fname STREQUAL "fuzz_spout_run_state" OR fname STREQUAL "fuzz_spout_start")
+    target_sources(${target} PRIVATE ${FUZZ_SOURCE_SPOUT_RUN_STATE})
+    target_link_libraries(${target} PRIVATE demcal_calib_sensitivity nlohmann_json::nlohmann_json)
   elseif(fname STREQUAL "fuzz_hold_record")
     target_sources(${target} PRIVATE ${FUZZ_SOURCE_HOLD_RECORD})
     target_link_libraries(${target} PRIVATE demcal_calib_sensitivity NLopt::nlopt nlohmann_json::nlohmann_json)

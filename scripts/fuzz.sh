@@ -14,7 +14,7 @@ cd "$(dirname "$0")/.."
 command -v clang++ > /dev/null || { echo "fuzz.sh: clang++ not found (bash scripts/install_deps.sh --fuzz)" >&2; exit 2; }
 SECONDS_EACH=${FUZZ_SECONDS:-60}
 TARGETS=("$@")
-[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(fuzz_dataset_csv fuzz_parameter_set fuzz_sidecar fuzz_geometry fuzz_reference_case fuzz_dem_checkpoint fuzz_hold_record)
+[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(fuzz_dataset_csv fuzz_parameter_set fuzz_sidecar fuzz_geometry fuzz_reference_case fuzz_dem_checkpoint fuzz_hold_record fuzz_spout_run_state fuzz_spout_start)
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
   -DDEMCAL_SANITIZE=address,undefined -DDEMCAL_BUILD_FUZZERS=ON -DDEMCAL_BUILD_TESTS=OFF -DDEMCAL_BUILD_BENCH=OFF \
   -DDEMCAL_WITH_MPI=OFF ${CMAKE_CXX_COMPILER_LAUNCHER:+-DCMAKE_CXX_COMPILER_LAUNCHER=$CMAKE_CXX_COMPILER_LAUNCHER}

@@ -14,11 +14,14 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numeric>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
 #include "demcal/calib/input_error.hpp"
 #include "demcal/calib/spouted_bed_fill.hpp"
+#include "demcal/calib/spout_run_state.hpp"
+#include "demcal/calib/text_file.hpp"
 #include "demcal/calib/named_option.hpp"
 #include "demcal/cfd/options.hpp"
 #include "demcal/cfd/coupling.hpp"
@@ -160,20 +163,21 @@ nlohmann::json StateToJson(const RunState& s) {
   return j;
 }
 
-RunState StateFromJson(const nlohmann::json& j) {
+// The run state of a validated state file (spout_run_state.hpp has the rules).
+RunState StateFromRecord(const SpoutRunStateRecord& r) {
   RunState s;
-  s.time_s = j.at("time_s");
-  s.steps = j.at("steps");
-  s.series = j.at("series").get<std::vector<std::array<double, 3>>>();
-  for (const auto& b : j.at("bins")) {
+  s.time_s = r.time_s;
+  s.steps = r.steps;
+  s.series = r.series;
+  for (const SpoutRunStateBin& b : r.bins) {
     Bin v;
-    v.u_sum = b.at("u_sum");
-    v.dp_sum = b.at("dp_sum");
-    v.dp_sq = b.at("dp_sq");
-    v.n = b.at("n");
-    v.phi_sum = b.at("phi_sum").get<std::vector<double>>();
-    v.phi_n = b.at("phi_n");
-    s.bins[{static_cast<Branch>(b.at("branch").get<int>()), b.at("index").get<int>()}] = std::move(v);
+    v.u_sum = b.u_sum;
+    v.dp_sum = b.dp_sum;
+    v.dp_sq = b.dp_sq;
+    v.n = b.n;
+    v.phi_sum = b.phi_sum;
+    v.phi_n = b.phi_n;
+    s.bins[{static_cast<Branch>(b.branch), b.index}] = std::move(v);
   }
   return s;
 }
@@ -211,7 +215,8 @@ void WriteRunCheckpoint(const cfd::CfdDemCoupling& cpl, const std::string& ckpt,
   nlohmann::json j = state;
   j["checkpoint_files"] = gen;  // beside the state file
   WriteFileAtomically(state_path, j.dump());
-  if (!previous.empty() && previous != gen) {
+  // Only a plain file name beside the state file is removed (a damaged state never names another folder).
+  if (!previous.empty() && previous != gen && previous.find('/') == std::string::npos && previous != "..") {
     std::error_code ec;
     for (const char* ext : {".dem.h5", ".gas.h5"}) fs::remove(dir / (previous + ext), ec);
   }
@@ -219,8 +224,7 @@ void WriteRunCheckpoint(const cfd::CfdDemCoupling& cpl, const std::string& ckpt,
 
 // The prefix to read a run checkpoint from: the generation its state names,
 // or <ckpt> itself (state files written before generations existed).
-std::string RunCheckpointPrefix(const std::string& ckpt, const nlohmann::json& state) {
-  const std::string gen = state.value("checkpoint_files", std::string());
+std::string RunCheckpointPrefix(const std::string& ckpt, const std::string& gen) {
   if (gen.empty()) return ckpt;
   return (std::filesystem::path(ckpt).parent_path() / gen).string();
 }
@@ -682,10 +686,14 @@ void RunRampSegment(const ParameterSet& set, const SpoutedBedGeometry& geo, cons
   };
   *model = BuildModel(set, geo, o);
   if (resuming) {
-    std::ifstream f(ckpt + ".state.json");
-    const nlohmann::json state = nlohmann::json::parse(f);
-    model->coupling->ReadCheckpoint(RunCheckpointPrefix(ckpt, state));
-    *st = StateFromJson(state);
+    const std::string state_path = ckpt + ".state.json";
+    const std::optional<std::string> text = ReadWholeFile(state_path);
+    if (!text) throw InputError::File(state_path, 0, "cannot be read");
+    const cfd::Grid& g = model->coupling->solver().grid();
+    const SpoutRunStateRecord state =
+        ParseSpoutRunState(*text, state_path, static_cast<std::size_t>(g.nx()) * static_cast<std::size_t>(g.nz()));
+    model->coupling->ReadCheckpoint(RunCheckpointPrefix(ckpt, state.checkpoint_files));
+    *st = StateFromRecord(state);
     log("resumed from " + ckpt + " at t = " + Num(st->time_s) + " s");
   } else {
     dem::ReadCheckpoint(*model->scene.system, bed);
@@ -1226,26 +1234,9 @@ void FountainSample(const dem::ParticleArrays& p, double surface_z, double radiu
 
 SpoutStart LoadSpoutStart(const std::string& out_dir) {
   const std::string path = out_dir + "/start/start.json";
-  std::ifstream f(path);
-  if (!f) throw InputError::File(path, 0, "not found: the developed-spouting start has not been made");
-  try {
-    const nlohmann::json j = nlohmann::json::parse(f);
-    SpoutStart s;
-    s.checkpoints = j.at("checkpoints").get<std::vector<std::string>>();
-    s.times_s = j.at("times_s").get<std::vector<double>>();
-    s.dp_reference_pa = j.at("dp_reference_pa");
-    s.dp_reference_sd_pa = j.at("dp_reference_sd_pa");
-    s.static_surface_z_m = j.at("static_surface_z_m");
-    s.bed_mass_kg = j.at("bed_mass_kg");
-    s.simulated_time_s = j.at("simulated_time_s");
-    s.wall_time_s = j.at("wall_time_s");
-    s.u_develop_m_s = j.at("u_develop_m_s");
-    s.dp_reference_stationary = j.value("dp_reference_stationary", false);
-    if (j.contains("courant_max") && j["courant_max"].is_number()) s.courant_max = j["courant_max"];
-    return s;
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError::File(path, 0, std::string("not a start record: ") + e.what());
-  }
+  const std::optional<std::string> text = ReadWholeFile(path);
+  if (!text) throw InputError::File(path, 0, "not found: the developed-spouting start has not been made");
+  return SpoutStartFromJson(*text, path);
 }
 
 double HoldUMaxFromCourant(double courant_max, double u_develop_m_s, double safety) {

@@ -242,7 +242,13 @@ bool CapHoldDesignAtCourantLimit(const SpoutStart& start, HoldDesign* design);
 // complete start.json, reads it back instead. Throws InputError / runtime_error.
 SpoutStart PrepareSpoutStart(const ParameterSet& set, const SpoutedBedGeometry& geometry, const SpoutRunOptions& o,
                              const SpoutStartOptions& so);
-SpoutStart LoadSpoutStart(const std::string& out_dir);  // throws InputError when missing
+SpoutStart LoadSpoutStart(const std::string& out_dir);  // throws InputError when missing or invalid
+// The start record's text (`path` for the messages), validated: at least one
+// checkpoint prefix with one finite time each, finite pressure drops with
+// dp_reference_sd_pa >= 0, bed_mass_kg and u_develop_m_s > 0, times >= 0,
+// courant_max null or >= 0. Throws InputError naming the field, the value and
+// the rule (spout_run_state.cpp).
+SpoutStart SpoutStartFromJson(const std::string& text, const std::string& path);
 
 struct SpoutHoldOptions {
   double period_s = 0.1;          // ASSUMED pulsation period = block length (docs/spouted_bed.md section 9)
