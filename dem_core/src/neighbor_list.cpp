@@ -11,6 +11,23 @@ void NeighborList::RefreshActive() {
     active[k] = history[k].tangential_spring_m.squaredNorm() != 0.0 || history[k].rolling_torque_n_m.squaredNorm() != 0.0;
 }
 
+namespace {
+// Runs fn(i) for the list's rows: dynamic schedule above kParallelMin, a
+// plain loop below. An `omp parallel for ... if (false)` still starts a team
+// of one and ends it at a barrier with a futex call: the single-particle
+// bench tests rebuild their list every few steps, and that cost a third of
+// their CPU time in system calls (as ParallelFor in particles.hpp says).
+template <class F>
+void ForEachRow(std::size_t n, F&& fn) {
+  if (n > kParallelMin) {
+#pragma omp parallel for schedule(dynamic, 256)
+    for (std::size_t i = 0; i < n; ++i) fn(i);
+  } else {
+    for (std::size_t i = 0; i < n; ++i) fn(i);
+  }
+}
+}  // namespace
+
 void NeighborList::Build(const ParticleArrays& p, double skin) {
   const std::size_t n = p.size();
   skin_m = skin;
@@ -106,8 +123,7 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
   // (kScratch entries; a row that overflows is searched again when filled).
   constexpr int kScratch = 32;
   scratch_.resize(n * kScratch);
-#pragma omp parallel for schedule(dynamic, 256) if (n > kParallelMin)
-  for (std::size_t i = 0; i < n; ++i) {
+  ForEachRow(n, [&](std::size_t i) {
     int count = 0;
     int* row = scratch_.data() + i * kScratch;
     for_each_candidate(i, [&](int j) {
@@ -115,7 +131,7 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
       ++count;
     });
     offset[i + 1] = count;
-  }
+  });
   for (std::size_t i = 0; i < n; ++i) offset[i + 1] += offset[i];
   neighbor.resize(offset[n]);
   history.resize(offset[n]);
@@ -123,8 +139,7 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
   const bool carry_active = carry && old_active_.size() == old_history_.size();
   // Fill and sort each row (deterministic order), and carry the history of
   // pairs that were already listed; new pairs start with none.
-#pragma omp parallel for schedule(dynamic, 256) if (n > kParallelMin)
-  for (std::size_t i = 0; i < n; ++i) {
+  ForEachRow(n, [&](std::size_t i) {
     const int b0 = offset[i], count = offset[i + 1] - b0;
     if (count <= kScratch) {
       std::copy_n(scratch_.data() + i * kScratch, count, neighbor.begin() + b0);
@@ -141,7 +156,7 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
       history[b] = kept ? old_history_[a] : ContactHistory{};
       active[b] = kept && (carry_active ? old_active_[a] != 0 : true);
     }
-  }
+  });
 }
 
 }  // namespace demcal::dem
