@@ -143,18 +143,21 @@ int RunDiagnose(const Common& common, const DiagnoseArgs& a) {
   DiagnoseOptions o = MakeDiagnoseOptions(a);
   for (const auto& s : d.defaulted) std::fprintf(stderr, "demcal diagnose: defaulted %s\n", s.c_str());
   DiagnosisSurrogateOptions so;
+  so.lazy_variants = true;  // a DEM variant's tables only when a fitted model needs them
   so.virtual_options.slide_threshold_m = a.slide_threshold_m;
   std::string verr;
   if (!so.virtual_options.IsValid(&verr))
     throw InputError::Key("", 0, "slide-threshold-m", FormatNumberForMessage(a.slide_threshold_m), verr);
   CentreAtClosedFormEstimate(d, &base, &so);  // table centres and the fits' start (the seed tests' too)
   const DiagnosisSurrogate sur(d, base, so);
-  std::fprintf(stderr, "demcal diagnose: %s, %zu rows; surrogate from %d DEM runs (%.1f s)\n",
+  std::fprintf(stderr, "demcal diagnose: %s, %zu rows; baseline surrogate from %d DEM runs (%.1f s); the variants' "
+                       "tables when a model needs them\n",
                std::string(ToString(test)).c_str(), d.RowCount(), sur.simulations(), sur.build_time_s());
   // The DEM check: on by default where DemCheckByDefault says so; an
   // explicit --dem-verify-rows N > 0 turns it on for any test, 0 off.
   const bool verify = a.dem_verify_rows > 0 && (a.dem_verify_given || DemCheckByDefault(test));
   if (verify) o.dem_verifier = DemExtendedPredictor(so.virtual_options);
+  o.prepare_model = [&sur](const std::vector<std::string>& mechanisms) { sur.Prepare(mechanisms); };
   const Diagnosis dg = Diagnose(d, base, sur.Predictor(), o);
   nlohmann::json j = nlohmann::json::parse(DiagnosisToJson(dg, d));
   j["params"] = base_path;

@@ -3,8 +3,10 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <numeric>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -79,26 +81,56 @@ ExtendedPredictor DemExtendedPredictor(const VirtualTestOptions& options) {
 
 // ---------------------------------------------------------------- surrogate
 
+// One DEM variant's tables: a spline per row. `built` guards the lazy
+// build (DiagnosisSurrogateOptions::lazy_variants); the eager build sets it
+// at construction.
+struct VariantTables {
+  std::vector<std::string> mechanisms;
+  std::vector<Spline> rows;
+  std::once_flag built;
+};
+
 struct DiagnosisSurrogate::Impl {
   Dataset design;
   ParameterSet base;
   VirtualTestOptions vo;
-  std::map<std::string, std::vector<Spline>> tables;  // variant -> per row
+  DiagnosisSurrogateOptions options;
+  // variant key -> tables; every variant has its entry from the construction
+  // on (the map is never changed afterwards, so lookups need no lock). Mutable:
+  // a lazy surrogate builds a variant's tables on its first use.
+  mutable std::map<std::string, VariantTables> tables;
   // The design's mechanisms with surrogate hooks: coefficient hooks in
   // catalog order, observable hooks by SurrogateHooks::order (then catalog order).
   std::vector<const Mechanism*> coefficient_hooks, observable_hooks;
   // Per-row DEM calibration factor of each mechanism that has one (1 = the
   // closed form as it is; launch ramp: joint loss effectiveness, viscous factor).
   std::map<std::string, std::vector<double>> calibration;
-  int sims = 0;
-  double seconds = 0;
+  mutable std::atomic<int> sims{0};
+  mutable std::atomic<double> seconds{0};
 
   SurrogateRow Row(const Mechanism* m, std::size_t i) const {
     const auto it = calibration.find(m->id);
     return {design, i, base, vo.gravity_m_s2, it == calibration.end() ? 1.0 : it->second[i]};
   }
   double Centre(const DiagnosisSurrogateOptions& o, Pair p) const;  // the table centre of a pair
-  void BuildTables(const DiagnosisSurrogateOptions& o, const std::vector<std::vector<std::string>>& variants);
+  void BuildTables(const DiagnosisSurrogateOptions& o, const std::vector<std::vector<std::string>>& variants) const;
+  // The variant's tables, built now when the surrogate is lazy and they are not yet.
+  const std::vector<Spline>& Tables(const std::string& key) const {
+    const auto it = tables.find(key);
+    if (it == tables.end()) throw VirtualTestError("surrogate: variant " + key + " not tabulated");
+    VariantTables& t = it->second;
+    std::call_once(t.built, [&] {  // once per variant; callers of the same variant wait for it
+      const auto t0 = std::chrono::steady_clock::now();
+      BuildTables(options, {t.mechanisms});
+      AddSeconds(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    });
+    return t.rows;
+  }
+  void AddSeconds(double s) const {
+    double old = seconds.load();
+    while (!seconds.compare_exchange_weak(old, old + s)) {
+    }
+  }
   void Calibrate(const DiagnosisSurrogateOptions& o, const std::vector<const Mechanism*>& calibrated);
   // Fills the hook lists; returns the mechanisms with a per-row calibration run (catalog order).
   std::vector<const Mechanism*> CollectHooks() {
@@ -116,14 +148,13 @@ struct DiagnosisSurrogate::Impl {
   double Predict(const Dataset& d, std::size_t i, const ParameterSet& trial, const std::vector<std::string>& mechs,
                  const std::map<std::string, double>& params) const {
     if (d.RowCount() != design.RowCount()) throw VirtualTestError("surrogate: dataset does not match the design");
-    const auto it = tables.find(VariantKey(mechs));
-    if (it == tables.end()) throw VirtualTestError("surrogate: variant " + VariantKey(mechs) + " not tabulated");
+    const std::vector<Spline>& table = Tables(VariantKey(mechs));
     const Pair pair = RowPair(design, i);
     double c = CoefficientOf(trial, pair, design.test);
     // The catalog's surrogate hooks (mechanisms.cpp) of the model's mechanisms.
     for (const Mechanism* m : coefficient_hooks)
       if (Has(mechs, m->id)) c = m->surrogate.coefficient(Row(m, i), params, c);
-    double obs = Unreduce(design, i, c, it->second[i](c));
+    double obs = Unreduce(design, i, c, table[i](c));
     for (const Mechanism* m : observable_hooks)
       if (Has(mechs, m->id)) obs = m->surrogate.observable(Row(m, i), params, c, obs);
     return obs;
@@ -164,7 +195,7 @@ double DiagnosisSurrogate::Impl::Centre(const DiagnosisSurrogateOptions& o, Pair
 // The DEM at every (row, variant, node) (rows in parallel), then one spline
 // of the reduced observable per row and variant.
 void DiagnosisSurrogate::Impl::BuildTables(const DiagnosisSurrogateOptions& o,
-                                           const std::vector<std::vector<std::string>>& variants) {
+                                           const std::vector<std::vector<std::string>>& variants) const {
   const std::vector<double> nodes = o.coefficient_nodes.empty() ? DefaultNodes(design.test) : o.coefficient_nodes;
   const std::size_t n = design.RowCount(), nv = variants.size(), nn = nodes.size();
   std::vector<double> value(n * nv * nn, kNaN);
@@ -200,9 +231,9 @@ void DiagnosisSurrogate::Impl::BuildTables(const DiagnosisSurrogateOptions& o,
       s.reach = 0.5 * (s.x.back() - s.x.front());
       s.Build();
     }
-    tables[VariantKey(variants[v])] = std::move(rows);
+    tables.at(VariantKey(variants[v])).rows = std::move(rows);
   }
-  sims = static_cast<int>(value.size());
+  sims += static_cast<int>(value.size());
 }
 
 // Per row, one DEM run at the centre per calibrated mechanism (launch ramp:
@@ -212,7 +243,7 @@ void DiagnosisSurrogate::Impl::Calibrate(const DiagnosisSurrogateOptions& o,
                                          const std::vector<const Mechanism*>& calibrated) {
   if (calibrated.empty()) return;
   const ExtendedPredictor dem = DemExtendedPredictor(o.virtual_options);
-  const std::vector<Spline>& t0 = tables.at("baseline");
+  const std::vector<Spline>& t0 = Tables(VariantKey({}));
   const std::size_t n = design.RowCount(), nc = calibrated.size();
   std::vector<double> dem_obs(nc * n);
 #pragma omp parallel for schedule(dynamic)
@@ -250,10 +281,22 @@ DiagnosisSurrogate::DiagnosisSurrogate(const Dataset& design, const ParameterSet
   impl->design = design;
   impl->base = base;
   impl->vo = o.virtual_options;
-  impl->BuildTables(o, o.variants.empty() ? AllDemVariants(design.test) : o.variants);
+  impl->options = o;
+  const std::vector<std::vector<std::string>> variants = o.variants.empty() ? AllDemVariants(design.test) : o.variants;
+  for (const auto& v : variants) impl->tables[VariantKey(v)].mechanisms = v;
+  if (o.lazy_variants) {
+    impl->Tables(VariantKey({}));  // the baseline: every fit starts from it, and the calibration runs use it
+  } else {
+    impl->BuildTables(o, variants);
+    for (auto& [key, t] : impl->tables) std::call_once(t.built, [] {});
+  }
   impl->Calibrate(o, impl->CollectHooks());
   impl->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   impl_ = impl;
+}
+
+void DiagnosisSurrogate::Prepare(const std::vector<std::string>& mechanisms) const {
+  impl_->Tables(VariantKey(mechanisms));
 }
 
 ExtendedPredictor DiagnosisSurrogate::Predictor() const {
@@ -837,6 +880,7 @@ class Diagnoser {
 
   Diagnosis Run() {
     out_.test = d_.test;
+    Prepare({});
     out_.baseline = FitModel(d_, base_, {}, predictor_, o_);
     out_.discrepancy_detected = Baseline().structure.structured;
     FitSingles();
@@ -866,6 +910,9 @@ class Diagnoser {
 
  private:
   const ModelFit& Baseline() const { return out_.baseline; }
+  void Prepare(const std::vector<std::string>& mechanisms) const {
+    if (o_.prepare_model) o_.prepare_model(mechanisms);
+  }
 
   // Decisive against `ref`: inside the physical ranges, BIC lower by more
   // than decisive_delta_bic and a better held-out error.
@@ -877,6 +924,7 @@ class Diagnoser {
   Candidate MakeCandidate(std::string name, const std::vector<std::string>& mechanisms, const ModelFit* start) const {
     Candidate c;
     c.mechanism = std::move(name);
+    Prepare(mechanisms);
     c.fit = FitModel(d_, base_, mechanisms, predictor_, o_, start);
     c.delta_bic = c.fit.bic - Baseline().bic;
     c.heldout_rmse = c.fit.heldout_rmse;

@@ -62,6 +62,13 @@ struct DiagnosisSurrogateOptions {
   std::vector<double> coefficient_nodes;  // relative nodes (empty: the test's default)
   std::vector<std::vector<std::string>> variants;  // DEM variants to build (empty: all the test needs)
   VirtualTestOptions virtual_options;
+  // false: every variant's tables at construction. true: the baseline's at
+  // construction, each other variant's when a model first needs it
+  // (Prepare, or the first prediction); the same DEM runs, so the same
+  // tables, but a variant no fitted model uses costs nothing (free fall: the
+  // air_drag + Kuwabara-Kono pair, fitted only when a single improves on the
+  // baseline). `demcal diagnose` sets it.
+  bool lazy_variants = false;
 };
 class DiagnosisSurrogate {
  public:
@@ -69,7 +76,13 @@ class DiagnosisSurrogate {
   // table point fails.
   DiagnosisSurrogate(const Dataset& design, const ParameterSet& base, const DiagnosisSurrogateOptions& options);
   ExtendedPredictor Predictor() const;
-  int simulations() const;      // DEM runs spent
+  // Builds the tables a model with these mechanisms needs if they are not yet
+  // (lazy surrogate; with all threads: call it outside parallel regions, as
+  // DiagnoseOptions::prepare_model does). Throws VirtualTestError when a table
+  // point fails. A prediction of an unprepared variant builds it too, on the
+  // calling thread.
+  void Prepare(const std::vector<std::string>& mechanisms) const;
+  int simulations() const;      // DEM runs spent (so far, for a lazy surrogate)
   double build_time_s() const;
   // Default relative nodes per test.
   static std::vector<double> DefaultNodes(BenchTest test);
@@ -179,6 +192,10 @@ struct DiagnoseOptions {
   int dem_verify_rows = 16;
   // (demcal diagnose sets dem_verifier by default where DemCheckByDefault(test).)
   double dem_verify_min_gain_fraction = 0.5;
+  // Called with a model's mechanisms before it is fitted (outside parallel
+  // regions); `demcal diagnose` passes DiagnosisSurrogate::Prepare of a lazy
+  // surrogate. Empty: nothing is called.
+  std::function<void(const std::vector<std::string>&)> prepare_model;
   LeastSquaresOptions solver{.optimizer = Optimizer::kCeres, .relative_step = 1e-3, .max_iterations = 30,
                              .threads = 1, .compute_uncertainty = true};
 
