@@ -67,6 +67,21 @@ kill -KILL $pid; wait $pid; rc=$?
 gen=$(/usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['checkpoint_files'])" "$TMP/k/spout_checkpoint.state.json")
 [ -s "$TMP/k/$gen.dem.h5" ] && [ -s "$TMP/k/$gen.gas.h5" ] && ok "SIGKILL: committed checkpoint set $gen is whole" \
   || bad "SIGKILL: checkpoint set $gen incomplete: $(ls "$TMP/k")"
+# a damaged state file (a solid-fraction plane cut short, as a torn or
+# hand-edited file could be): the resume refuses it with exit 2 and names
+# the file and the field, before anything is read out of range
+cp -r "$TMP/k" "$TMP/damaged"
+/usr/bin/python3 - "$TMP/damaged/spout_checkpoint.state.json" << 'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+j["bins"] = j["bins"] or [{"branch": 1, "index": 0, "u_sum": 1, "dp_sum": 1, "dp_sq": 1, "n": 1, "phi_n": 1, "phi_sum": []}]
+j["bins"][0]["phi_n"] = max(1, j["bins"][0]["phi_n"]); j["bins"][0]["phi_sum"] = [0.5, 0.5]
+json.dump(j, open(sys.argv[1], "w"))
+PY
+"$DEMCAL" spout "${TINY[@]}" --out "$TMP/damaged" --resume > /dev/null 2> "$TMP/damaged.log"; rc=$?
+[ $rc -eq 2 ] && grep -q "spout_checkpoint.state.json.*phi_sum" "$TMP/damaged.log" \
+  && ok "damaged state file: exit 2: $(grep -m1 phi_sum "$TMP/damaged.log")" \
+  || { bad "damaged state file: exit $rc"; tail -3 "$TMP/damaged.log"; }
 # resumed WITHOUT --bed: the folder has a run checkpoint but no
 # bed_checkpoint.h5; the run checkpoint holds every particle, so it must
 # resume, not fill a new bed
