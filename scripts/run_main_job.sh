@@ -104,17 +104,18 @@ diagnose_step() {
     > "out/diagnose_$1.json" 2> "out/diagnose_$1.log"
 }
 echo "== bench part: $JOBS steps at a time, $THREADS thread(s) each =="
-# Longest first (CPU seconds per step: docs/status.md "Session 8: #15").
+# Longest first (CPU seconds per step, session 9: docs/performance.md "Session 9").
 start_step "diagnose launch_ramp" diagnose_step launch_ramp
-start_step "diagnose free_fall" diagnose_step free_fall
-start_step "fit launch_ramp" fit_step launch_ramp
 start_step "diagnose inclined_plane" diagnose_step inclined_plane
-start_step "compare measured vs literature" compare_step
+start_step "fit launch_ramp" fit_step launch_ramp
 start_step "fit inclined_plane" fit_step inclined_plane
-start_step "fit free_fall" fit_step free_fall
+start_step "compare measured vs literature" compare_step
+start_step "diagnose free_fall" diagnose_step free_fall
 start_step "diagnose real golf-ball bounce trains" diagnose_golf_step
+for t in inclined_plane launch_ramp; do start_step "virtual $t" virtual_step "$t"; done
+start_step "fit free_fall" fit_step free_fall
+start_step "virtual free_fall" virtual_step free_fall
 start_step "fit real golf-ball bounce trains" golf_fits_step
-for t in launch_ramp inclined_plane free_fall; do start_step "virtual $t" virtual_step "$t"; done
 BENCH_RC=0
 finish_steps || BENCH_RC=1
 for t in free_fall inclined_plane launch_ramp; do
