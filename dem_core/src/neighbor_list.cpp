@@ -11,6 +11,23 @@ void NeighborList::RefreshActive() {
     active[k] = history[k].tangential_spring_m.squaredNorm() != 0.0 || history[k].rolling_torque_n_m.squaredNorm() != 0.0;
 }
 
+namespace {
+// Runs fn(i) for the list's rows: dynamic schedule above kParallelMin, a
+// plain loop below. An `omp parallel for ... if (false)` still starts a team
+// of one and ends it at a barrier with a futex call: the single-particle
+// bench tests rebuild their list every few steps, and that cost a third of
+// their CPU time in system calls (as ParallelFor in particles.hpp says).
+template <class F>
+void ForEachRow(std::size_t n, F&& fn) {
+  if (n > kParallelMin) {
+#pragma omp parallel for schedule(dynamic, 256)
+    for (std::size_t i = 0; i < n; ++i) fn(i);
+  } else {
+    for (std::size_t i = 0; i < n; ++i) fn(i);
+  }
+}
+}  // namespace
+
 void NeighborList::Build(const ParticleArrays& p, double skin) {
   const std::size_t n = p.size();
   skin_m = skin;
@@ -119,8 +136,7 @@ inline void NeighborList::ForEachCandidate(const ParticleArrays& p, double skin,
 void NeighborList::CountCandidates(const ParticleArrays& p, double skin) {
   const std::size_t n = p.size();
   scratch_.resize(n * kScratch);
-#pragma omp parallel for schedule(dynamic, 256) if (n > kParallelMin)
-  for (std::size_t i = 0; i < n; ++i) {
+  ForEachRow(n, [&](std::size_t i) {
     int count = 0;
     int* row = scratch_.data() + i * kScratch;
     ForEachCandidate(p, skin, i, [&](int j) {
@@ -128,7 +144,7 @@ void NeighborList::CountCandidates(const ParticleArrays& p, double skin) {
       ++count;
     });
     offset[i + 1] = count;
-  }
+  });
   for (std::size_t i = 0; i < n; ++i) offset[i + 1] += offset[i];
 }
 
@@ -140,8 +156,7 @@ void NeighborList::FillRows(const ParticleArrays& p, double skin, bool carry) {
   history.resize(offset[n]);
   active.resize(offset[n]);
   const bool carry_active = carry && old_active_.size() == old_history_.size();
-#pragma omp parallel for schedule(dynamic, 256) if (n > kParallelMin)
-  for (std::size_t i = 0; i < n; ++i) {
+  ForEachRow(n, [&](std::size_t i) {
     const int b0 = offset[i], count = offset[i + 1] - b0;
     if (count <= kScratch) {
       std::copy_n(scratch_.data() + i * kScratch, count, neighbor.begin() + b0);
@@ -158,7 +173,7 @@ void NeighborList::FillRows(const ParticleArrays& p, double skin, bool carry) {
       history[b] = kept ? old_history_[a] : ContactHistory{};
       active[b] = kept && (carry_active ? old_active_[a] != 0 : true);
     }
-  }
+  });
 }
 
 }  // namespace demcal::dem
