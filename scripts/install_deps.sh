@@ -2,8 +2,9 @@
 # Installs every Debian 12 package demcal needs (build, tests, plots, benchmarks).
 # Run as root on a fresh Debian 12 machine. Idempotent.
 #   --fuzz     also clang (libFuzzer, for scripts/fuzz.sh)
-#   --viewers  also paraview (pvpython, for tests/cli/paraview_fields.sh) and chromium (headless, for
-#              tests/cli/report_html.sh); those tests report SKIPPED without them
+#   --viewers  also paraview with python3-paraview (pvpython, for tests/cli/paraview_fields.sh; the
+#              paraview package alone has no pvpython, and --no-install-recommends leaves python3-paraview
+#              out) and chromium (headless, for tests/cli/report_html.sh); those tests report SKIPPED without them
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 PKGS=(
@@ -18,7 +19,7 @@ PKGS=(
 for arg in "$@"; do
   case "$arg" in
     --fuzz) PKGS+=(clang) ;;
-    --viewers) PKGS+=(paraview chromium) ;;
+    --viewers) PKGS+=(paraview python3-paraview chromium) ;;
     *) echo "install_deps: unknown option $arg (--fuzz, --viewers)" >&2; exit 2 ;;
   esac
 done

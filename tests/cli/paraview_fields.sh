@@ -18,7 +18,7 @@
 # Skips (77) with a message when pvpython is absent.
 set -u
 DEMCAL="$1"; ROOT="$2"
-command -v pvpython > /dev/null || { echo "SKIP: pvpython not found (Debian package paraview)"; exit 77; }
+command -v pvpython > /dev/null || { echo "SKIP: pvpython not found (Debian packages paraview and python3-paraview: scripts/install_deps.sh --viewers)"; exit 77; }
 TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OMP_WAIT_POLICY=passive
 "$DEMCAL" spout --params "$ROOT/experiments_data/parameter_sets/measured.toml" --load-g 400 --particles 400 \
