@@ -1,5 +1,5 @@
 // Settled-bed throughput benchmark, the demcal side of
-// bench/run_liggghts_compare.sh (issue 2). Reads the packing LIGGGHTS settled
+// bench/compare_liggghts.sh. Reads the packing LIGGGHTS settled
 // (a LAMMPS text dump: id x y z radius [vx vy vz [omegax omegay omegaz]]),
 // sets up the same model as ../shared/bench/liggghts/bench.in and times
 // `--steps` steps. Threads: OMP_NUM_THREADS.

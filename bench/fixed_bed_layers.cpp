@@ -1,4 +1,4 @@
-// Fixed-bed diagnostic (issue 13): pours a bed (or reads a cached packing),
+// Fixed-bed diagnostic (docs/cfd.md, packed-bed drag): pours a bed (or reads a cached packing),
 // solves the gas at one velocity and prints, per cell layer, the mapped and
 // the exact slab voidage and the pressure gradient against Ergun's at the
 // layer's own voidage; the radial voidage of the core slab (Monte Carlo,

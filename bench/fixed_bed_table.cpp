@@ -1,4 +1,4 @@
-// Fixed-bed table (issue 13 point 3): pours one bed per (column diameter,
+// Fixed-bed table (docs/cfd.md, the fixed-bed table): pours one bed per (column diameter,
 // bed height), then solves the gas through it on several grids, mappings and
 // cut-face treatments at several superficial velocities, and prints one CSV
 // row per case: the drop against Ergun at the bed's own voidage and against
@@ -36,7 +36,7 @@ std::vector<std::string> Split(const std::string& s, char sep) {
   return out;
 }
 
-// ---- probe mode (issue 13: why the bulk is low) ----------------------------
+// ---- probe mode (why the bulk is low; docs/cfd.md) ----------------------------
 // fixed_bed_table probe D_m H_m U_m_s dx_m cut_faces [face_drag [seed]]
 // One packing; the gas is solved four ways on the same grid, each time with
 // the drag evaluated per cell (Gidaspow's beta at the cell's eps and its

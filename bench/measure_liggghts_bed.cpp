@@ -1,4 +1,4 @@
-// Bed height of a LIGGGHTS spouted-bed fill (issue 17), by demcal's own
+// Bed height of a LIGGGHTS spouted-bed fill, by demcal's own
 // definition (calib::MeasureBed, docs/spouted_bed.md): reads the
 // `write_dump all custom FILE id x y z radius` of the exported deck
 // (demcal export liggghts --case spouted_bed_fill) and prints one JSON object.

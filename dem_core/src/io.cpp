@@ -44,7 +44,7 @@ void WriteInts(hid_t loc, const std::string& name, const std::vector<T>& v) {
 
 // Readers of a checkpoint validate what libhdf5 returns before using it:
 // a damaged or foreign file must end in a SimulationError naming the
-// dataset, never in a huge allocation or an out-of-range index (issue 15,
+// dataset, never in a huge allocation or an out-of-range index (tested by
 // fuzz/fuzz_dem_checkpoint.cpp).
 
 // The number of values of a dataset of the given width (1: a vector; else
