@@ -165,21 +165,14 @@ Dataset SynthesizeDesign(const SynthOptions& o, const DatasetConditions& cond) {
   return d;
 }
 
-Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, const DatasetConditions& cond,
-                          const std::string& command_line) {
-  Dataset d = SynthesizeDesign(o, cond);
+namespace {
+
+// The observable of every row simulated at the truth (with the hidden
+// mechanisms applied), the measured coefficient drifting with trial order
+// when `drift` is not 0 (parallel over rows).
+std::vector<double> SimulateTruth(const Dataset& d, const ParameterSet& sim_set, const VirtualTestOptions& sim_options,
+                                  double drift) {
   const std::size_t n = d.RowCount();
-  std::vector<std::string> ids;
-  ParseHiddenEffect(o.hidden_effect, o.test, &ids, nullptr);
-  const std::map<std::string, double> effect = EffectParameters(o, ids);
-  std::vector<std::string> mech_ids;
-  for (const auto& id : ids)
-    if (id != DriftEffect(o.test)) mech_ids.push_back(id);
-  ParameterSet sim_set = truth;
-  VirtualTestOptions sim_options = o.virtual_options;
-  ApplyMechanisms(o.test, mech_ids, effect, &sim_set, &sim_options);
-  const std::string drift_id = DriftEffect(o.test);
-  const double drift = effect.count(drift_id) ? effect.at(drift_id) : 0.0;
   std::vector<double> value(n, 0.0);
   std::vector<std::string> errors(n);
 #pragma omp parallel for schedule(dynamic)
@@ -206,7 +199,15 @@ Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, cons
   }
   for (std::size_t i = 0; i < n; ++i)
     if (!errors[i].empty()) throw dem::SimulationError("synth: row " + std::to_string(i + 1) + ": " + errors[i]);
-  // Noise from its own stream so that a fixed design_seed keeps the covariates.
+  return value;
+}
+
+// The measured column: each value with multiplicative Gaussian noise, from
+// its own stream so that a fixed design_seed keeps the covariates (bounce
+// trains: the first interval measured once per trial, each interval's
+// predecessor the measured one).
+void AddMeasuredWithNoise(const SynthOptions& o, const std::vector<double>& value, Dataset& d) {
+  const std::size_t n = d.RowCount();
   std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + 12345);
   std::normal_distribution<double> normal(0.0, 1.0);
   std::map<int, double> first_noisy;  // bounce train: the measured first interval of each trial
@@ -234,6 +235,12 @@ Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, cons
     }
   }
   d.has_measured = true;
+}
+
+// The file's comment lines: what made it, the truth, the options and the hidden effect.
+std::vector<std::string> SynthComments(const ParameterSet& truth, const SynthOptions& o, const Dataset& d,
+                                       const std::map<std::string, double>& effect, double drift,
+                                       const std::vector<std::string>& ids, const std::string& command_line) {
   std::ostringstream truth_line, opts;
   truth_line << " truth (parameter set '" << truth.name << "'):";
   for (Pair pair : o.pairs) {
@@ -261,12 +268,33 @@ Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, cons
     if (std::find(ids.begin(), ids.end(), "velocity_dependent_restitution") != ids.end())
       opts << "; normal model hertz_kuwabara_kono, restitution at " << truth.contact.kk_reference_speed_m_s << " m/s";
   }
-  d.comments = {" Synthetic " + std::string(ToString(o.test)) + " data made by demcal synth (not measurements).",
-                " command: " + command_line, truth_line.str(), opts.str(),
-                " " + std::to_string(o.trials) + " trials per pair; observable from the DEM virtual test at the truth values" +
-                    (d.bounce_train ? " (bounce trains of " + std::to_string(o.bounces) +
-                                          " intervals, the chain from the true first interval; noise on every interval)."
-                                    : ".")};
+  return {" Synthetic " + std::string(ToString(o.test)) + " data made by demcal synth (not measurements).",
+          " command: " + command_line, truth_line.str(), opts.str(),
+          " " + std::to_string(o.trials) + " trials per pair; observable from the DEM virtual test at the truth values" +
+              (d.bounce_train ? " (bounce trains of " + std::to_string(o.bounces) +
+                                    " intervals, the chain from the true first interval; noise on every interval)."
+                              : ".")};
+}
+
+}  // namespace
+
+Dataset SynthesizeDataset(const ParameterSet& truth, const SynthOptions& o, const DatasetConditions& cond,
+                          const std::string& command_line) {
+  Dataset d = SynthesizeDesign(o, cond);
+  std::vector<std::string> ids;
+  ParseHiddenEffect(o.hidden_effect, o.test, &ids, nullptr);
+  const std::map<std::string, double> effect = EffectParameters(o, ids);
+  std::vector<std::string> mech_ids;
+  for (const auto& id : ids)
+    if (id != DriftEffect(o.test)) mech_ids.push_back(id);
+  ParameterSet sim_set = truth;
+  VirtualTestOptions sim_options = o.virtual_options;
+  ApplyMechanisms(o.test, mech_ids, effect, &sim_set, &sim_options);
+  const std::string drift_id = DriftEffect(o.test);
+  const double drift = effect.count(drift_id) ? effect.at(drift_id) : 0.0;
+  const std::vector<double> value = SimulateTruth(d, sim_set, sim_options, drift);
+  AddMeasuredWithNoise(o, value, d);
+  d.comments = SynthComments(truth, o, d, effect, drift, ids, command_line);
   return d;
 }
 

@@ -110,25 +110,11 @@ class HeldTiltPlate : public dem::Wall {
   Vec3 n_ = Vec3::UnitZ();
 };
 
-double InclinedPlaneOnce(const ParameterSet& set, Pair pair, int body_spheres, double added_mass_kg,
-                         double rate_deg_s, const DatasetConditions& cond, const VirtualTestOptions& o,
-                         bool from_horizontal) {
-  const Particle part = BenchParticle(set, cond);
-  const double dt = TimeStep(set, pair, part, o, 20.0, 0.1);
-  DemSceneOptions scene_options = SceneOptions(part, cond, o, dt);
-  scene_options.contact_level_mechanisms = o.contact_level_load_friction;
-  DemScene sc = MakeDemScene(set, scene_options);
-  dem::DemSystem& sys = *sc.system;
-  const PairCoefficients& pc = pair == Pair::kPp ? set.pp : set.pw;
-  const double onset_guess_rad = std::atan(pc.static_friction);
-  const double margin = o.pretilt_margin_deg * kDegToRad;
-  const double hold_angle =
-      (from_horizontal || o.pretilt_margin_deg >= 90.0) ? 0.0 : std::max(0.0, onset_guess_rad - margin);
-  const double hold_time = o.settle_time_s;
-  auto plate_owner = std::make_unique<HeldTiltPlate>(sc.PlateMaterial(pair), hold_angle, hold_time,
-                                                     rate_deg_s * kDegToRad);
-  HeldTiltPlate* plate = plate_owner.get();
-  sys.AddWall(std::move(plate_owner));
+// The inclined plane's body: body_spheres spheres on a square grid (cols =
+// ceil(sqrt n)), touching, lying flat on the plate at hold_angle, made
+// heavier by added_mass_kg (inertia scaled with the mass); returns its clump.
+int AddInclinedPlaneBody(dem::DemSystem& sys, const DemScene& sc, const Particle& part, int body_spheres,
+                         double added_mass_kg, double hold_angle) {
   // Body: spheres on a square grid (cols = ceil(sqrt n)), touching, lying flat.
   const double r = 0.5 * part.diameter_m;
   const int cols = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(body_spheres)) - 1e-9));
@@ -155,6 +141,29 @@ double InclinedPlaneOnce(const ParameterSet& set, Pair pair, int body_spheres, d
       p.contact_mass_kg[i] = m_new;
     }
   }
+  return id;
+}
+
+double InclinedPlaneOnce(const ParameterSet& set, Pair pair, int body_spheres, double added_mass_kg,
+                         double rate_deg_s, const DatasetConditions& cond, const VirtualTestOptions& o,
+                         bool from_horizontal) {
+  const Particle part = BenchParticle(set, cond);
+  const double dt = TimeStep(set, pair, part, o, 20.0, 0.1);
+  DemSceneOptions scene_options = SceneOptions(part, cond, o, dt);
+  scene_options.contact_level_mechanisms = o.contact_level_load_friction;
+  DemScene sc = MakeDemScene(set, scene_options);
+  dem::DemSystem& sys = *sc.system;
+  const PairCoefficients& pc = pair == Pair::kPp ? set.pp : set.pw;
+  const double onset_guess_rad = std::atan(pc.static_friction);
+  const double margin = o.pretilt_margin_deg * kDegToRad;
+  const double hold_angle =
+      (from_horizontal || o.pretilt_margin_deg >= 90.0) ? 0.0 : std::max(0.0, onset_guess_rad - margin);
+  const double hold_time = o.settle_time_s;
+  auto plate_owner = std::make_unique<HeldTiltPlate>(sc.PlateMaterial(pair), hold_angle, hold_time,
+                                                     rate_deg_s * kDegToRad);
+  HeldTiltPlate* plate = plate_owner.get();
+  sys.AddWall(std::move(plate_owner));
+  const int id = AddInclinedPlaneBody(sys, sc, part, body_spheres, added_mass_kg, hold_angle);
   sys.Setup();
   const dem::Clump& body = sys.clumps()[id];
   const double max_angle = o.max_tilt_angle_deg * kDegToRad;

@@ -361,45 +361,40 @@ LiggghtsExportResult ExportFreeFall(const ParameterSet& set, const Dataset& d, c
   return res;
 }
 
-LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const LiggghtsExportOptions& o, const fs::path& dir) {
-  const Dataset& d = *o.dataset;
-  const double g = o.gravity_m_s2;
-  const bool fitted = !o.launch_ramp_rolling_friction.empty();
-  if (fitted && o.launch_ramp_rolling_friction.size() != d.launch_ramp.size())
-    throw std::invalid_argument("ExportLaunchRamp: one fitted rolling friction per data row expected");
-  LiggghtsExportResult res;
-  const double psi = GrooveHalfAngle_deg(d.conditions);
-  const BenchDeckCommon c = BenchCoefficients(set, d, psi);
-  res.notes = CommonNotes(set, c);
+// The launch-ramp deck's notes after the common ones: the V-groove mapping,
+// the rolling model's mapping (or --match-demcal's notes), the observable.
+void AddLaunchRampNotes(const ParameterSet& set, const LiggghtsExportOptions& o, double psi,
+                        const BenchDeckCommon& c, std::vector<std::string>* notes) {
   if (psi < 90.0 && !o.match_demcal) {
-    res.notes.push_back("V-groove of half angle " + Short(psi) + " deg: coefficientRollingFriction = mu_r / cos(90 deg - psi) = " +
-                        "pp " + Short(c.pp.rolling_friction) + ", pw " + Short(c.pw.rolling_friction) +
-                        " (set: pp " + Short(set.pp.rolling_friction) + ", pw " + Short(set.pw.rolling_friction) +
-                        "): CDT removes the normal part of the torque mu_r |F_n| R, demcal the normal part of the "
-                        "rolling velocity, so about the rolling axis CDT gives cos^2 b where demcal gives cos b");
-    res.notes.push_back("WARNING: on a V-groove this deck is NOT verified to reproduce demcal's rolling distance "
-                        "within 2 % (measured: LIGGGHTS rolls 1-15 % further, docs/export.md): the tangential "
-                        "history springs of the two flank contacts carry part of the weight (a friction wedge) and "
-                        "the two codes leave different spring states after the impact at the joint (LIGGGHTS tests "
-                        "the Coulomb limit on the spring force alone and drops the damping while sliding, demcal "
-                        "tests spring + damping); no single coefficient removes it. A flat track "
-                        "(v_groove_half_angle_deg = 90) is verified; `demcal export liggghts --match-demcal` fits "
-                        "the deck's coefficientRollingFriction in LIGGGHTS instead");
+    notes->push_back("V-groove of half angle " + Short(psi) + " deg: coefficientRollingFriction = mu_r / cos(90 deg - psi) = " +
+                     "pp " + Short(c.pp.rolling_friction) + ", pw " + Short(c.pw.rolling_friction) +
+                     " (set: pp " + Short(set.pp.rolling_friction) + ", pw " + Short(set.pw.rolling_friction) +
+                     "): CDT removes the normal part of the torque mu_r |F_n| R, demcal the normal part of the "
+                     "rolling velocity, so about the rolling axis CDT gives cos^2 b where demcal gives cos b");
+    notes->push_back("WARNING: on a V-groove this deck is NOT verified to reproduce demcal's rolling distance "
+                     "within 2 % (measured: LIGGGHTS rolls 1-15 % further, docs/export.md): the tangential "
+                     "history springs of the two flank contacts carry part of the weight (a friction wedge) and "
+                     "the two codes leave different spring states after the impact at the joint (LIGGGHTS tests "
+                     "the Coulomb limit on the spring force alone and drops the damping while sliding, demcal "
+                     "tests spring + damping); no single coefficient removes it. A flat track "
+                     "(v_groove_half_angle_deg = 90) is verified; `demcal export liggghts --match-demcal` fits "
+                     "the deck's coefficientRollingFriction in LIGGGHTS instead");
   }
   if (o.match_demcal) {
-    for (const auto& n : o.extra_notes) res.notes.push_back(n);
+    for (const auto& n : o.extra_notes) notes->push_back(n);
   } else if (set.contact.rolling_model == "A")
-    res.notes.push_back("rolling model A -> cdt; CDT uses the elastic force k_n delta (demcal the full normal force) and "
-                        "does not clip the torque at rest");
+    notes->push_back("rolling model A -> cdt; CDT uses the elastic force k_n delta (demcal the full normal force) and "
+                     "does not clip the torque at rest");
   else
-    res.notes.push_back("WARNING: rolling model C -> epsd (coefficientRollingViscousDamping 0.3) is NOT verified within "
-                        "2 %: measured on a flat track LIGGGHTS rolls 1-3 % shorter (docs/export.md); "
-                        "`--match-demcal` fits the deck's coefficientRollingFriction in LIGGGHTS instead");
-  res.notes.push_back("observable: x of the sphere's centre (= its contact point) when at rest on the plate (speed < " +
-                      Short(kRestSpeed_m_s) + " m/s, x > 0), checked every 100 steps");
-  const double r = 0.5 * c.particle.diameter_m;
-  const double lift = psi < 90.0 ? r / std::cos((90.0 - psi) * kDegToRad) : r;
+    notes->push_back("WARNING: rolling model C -> epsd (coefficientRollingViscousDamping 0.3) is NOT verified within "
+                     "2 %: measured on a flat track LIGGGHTS rolls 1-3 % shorter (docs/export.md); "
+                     "`--match-demcal` fits the deck's coefficientRollingFriction in LIGGGHTS instead");
+  notes->push_back("observable: x of the sphere's centre (= its contact point) when at rest on the plate (speed < " +
+                   Short(kRestSpeed_m_s) + " m/s, x > 0), checked every 100 steps");
+}
 
+// launch_ramp_row.liggghts: one roll, included once per data row.
+std::string LaunchRampRowScript(const ParameterSet& set, const BenchDeckCommon& c, double g) {
   std::ostringstream row;
   row << "# One launch-ramp roll (included by in.launch_ramp once per data row; variables set there).\n"
       << "clear\n"
@@ -423,7 +418,80 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const LiggghtsExp
       << "if \"${x_m} > 0.0 && ${speed_m_s} < " << Num(kRestSpeed_m_s)
       << "\" then \"print '${row},${x_m}' append predicted.csv screen no\" else \"print '${row},nan' append "
          "predicted.csv screen no\" \"print 'row ${row}: not at rest within the time limit'\"\n";
-  WriteText(dir / "launch_ramp_row.liggghts", row.str());
+  return row.str();
+}
+
+// Row i of in.launch_ramp: its mesh (written to dir, added to res->files),
+// release point, box, time step, time limit and rolling coefficients.
+void AddLaunchRampRow(const ParameterSet& set, const LiggghtsExportOptions& o, const BenchDeckCommon& c, double psi,
+                      std::size_t i, const fs::path& dir, std::ostringstream& deck, LiggghtsExportResult* res) {
+  const Dataset& d = *o.dataset;
+  const double g = o.gravity_m_s2;
+  const bool fitted = !o.launch_ramp_rolling_friction.empty();
+  const double r = 0.5 * c.particle.diameter_m;
+  const double lift = psi < 90.0 ? r / std::cos((90.0 - psi) * kDegToRad) : r;
+  const LaunchRampRow& lr = d.launch_ramp[i];
+  if (!(lr.ramp_angle_deg > 0 && lr.ramp_angle_deg < 90))
+    throw InputError::Column(d.csv_path, 0, "ramp_angle_deg", Num(lr.ramp_angle_deg), "must be in (0, 90)");
+  if (!(lr.release_height_m > 0))
+    throw InputError::Column(d.csv_path, 0, "release_height_m", Num(lr.release_height_m), "must be > 0");
+  const double th = lr.ramp_angle_deg * kDegToRad, st = std::sin(th), ct = std::cos(th);
+  const double v0 = std::sqrt(10.0 / 7.0 * g * lr.release_height_m);
+  const double dt = BenchTimeStep_s(set, lr.pair, c.particle, kLaunchRampStepsPerContact, v0 * st);
+  // Release: dem::LaunchRampWall::RestingPositionOnIncline(h + lift, r).
+  const double a0 = (lift * ct - (lr.release_height_m + lift)) / st;
+  const Vec3 x0 = a0 * Vec3(ct, 0, -st) + lift * Vec3(st, 0, ct);
+  const PairCoefficients& pc = lr.pair == Pair::kPp ? set.pp : set.pw;
+  const double mu_r = std::max(pc.rolling_friction, 1e-3);
+  // Time limit as the virtual test: 4 x (ramp + plate estimates) + 2 s, at most 600 s.
+  const double t_ramp = 2.0 * lr.release_height_m / st / v0;
+  const double t_plate = 2.0 * (lr.release_height_m / mu_r) / v0;
+  const double t_max = std::min(kMaxRollTimeFactor * (t_ramp + t_plate) + 2.0, 600.0);
+  const long max_chunks = static_cast<long>(std::ceil(t_max / dt / 100.0));
+  // Plate long enough for 3x the energy estimate d ~ h / mu_r (design.md section 2).
+  const double plate_len = 3.0 * lr.release_height_m / mu_r + 0.05;
+  const double incline_len = -a0 + 10.0 * r;
+  const std::string stl = "meshes/launch_ramp_row" + std::to_string(i + 1) + ".stl";
+  WriteText(dir / stl, AsciiStl("launch_ramp_row" + std::to_string(i + 1),
+                                LaunchRampTriangles(lr.ramp_angle_deg, psi, incline_len, plate_len, 4.0 * r)));
+  res->files.push_back(stl);
+  deck << "\n# row " << (i + 1) << ": " << ToString(lr.pair) << ", ramp_angle_deg = " << Short(lr.ramp_angle_deg)
+       << ", release_height_m = " << Short(lr.release_height_m) << "\n"
+       << "variable row equal " << (i + 1) << "\n"
+       << "variable plate_type equal " << (lr.pair == Pair::kPp ? 1 : 2) << "\n"
+       << "variable ramp_stl string " << stl << "\n"
+       << "variable x0_m equal " << Num(x0.x()) << "\n"
+       << "variable z0_m equal " << Num(x0.z()) << "\n"
+       << "variable xlo_m equal " << Num(-incline_len * ct - 0.01) << "\n"
+       << "variable xhi_m equal " << Num(plate_len + 0.01) << "\n"
+       << "variable zlo_m equal " << Num(-0.01) << "\n"
+       << "variable zhi_m equal " << Num(incline_len * st + 0.02) << "\n"
+       << "variable dt_s equal " << Num(dt) << "\n"
+       << "variable max_chunks equal " << max_chunks << "\n";
+  // coefficientRollingFriction of this row: the mapping, or the fitted value for the row's pair.
+  double mu_pp = c.pp.rolling_friction, mu_pw = c.pw.rolling_friction;
+  if (fitted) (lr.pair == Pair::kPp ? mu_pp : mu_pw) = o.launch_ramp_rolling_friction[i];
+  if (fitted)
+    deck << "# coefficientRollingFriction of this row's pair (" << ToString(lr.pair)
+         << ") fitted by --match-demcal (mapping: "
+         << Short(lr.pair == Pair::kPp ? c.pp.rolling_friction : c.pw.rolling_friction) << ")\n";
+  deck << "variable mu_r_pp equal " << Num(mu_pp) << "\n"
+       << "variable mu_r_pw equal " << Num(mu_pw) << "\n"
+       << "include launch_ramp_row.liggghts\n";
+}
+
+LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const LiggghtsExportOptions& o, const fs::path& dir) {
+  const Dataset& d = *o.dataset;
+  const double g = o.gravity_m_s2;
+  const bool fitted = !o.launch_ramp_rolling_friction.empty();
+  if (fitted && o.launch_ramp_rolling_friction.size() != d.launch_ramp.size())
+    throw std::invalid_argument("ExportLaunchRamp: one fitted rolling friction per data row expected");
+  LiggghtsExportResult res;
+  const double psi = GrooveHalfAngle_deg(d.conditions);
+  const BenchDeckCommon c = BenchCoefficients(set, d, psi);
+  res.notes = CommonNotes(set, c);
+  AddLaunchRampNotes(set, o, psi, c, &res.notes);
+  WriteText(dir / "launch_ramp_row.liggghts", LaunchRampRowScript(set, c, g));
   res.files.push_back("launch_ramp_row.liggghts");
   fs::create_directories(dir / "meshes");
 
@@ -435,56 +503,7 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const LiggghtsExp
        << "# Geometry per row: meshes/launch_ramp_rowN.stl (incline x < 0 and plate x > 0 meeting at the joint line "
           "x = z = 0 along y" << (psi < 90 ? ", V-groove of half angle " + Short(psi) + " deg" : ", flat") << ").\n"
        << "print \"row,predicted\" file predicted.csv screen no\n";
-  for (std::size_t i = 0; i < d.launch_ramp.size(); ++i) {
-    const LaunchRampRow& lr = d.launch_ramp[i];
-    if (!(lr.ramp_angle_deg > 0 && lr.ramp_angle_deg < 90))
-      throw InputError::Column(d.csv_path, 0, "ramp_angle_deg", Num(lr.ramp_angle_deg), "must be in (0, 90)");
-    if (!(lr.release_height_m > 0))
-      throw InputError::Column(d.csv_path, 0, "release_height_m", Num(lr.release_height_m), "must be > 0");
-    const double th = lr.ramp_angle_deg * kDegToRad, st = std::sin(th), ct = std::cos(th);
-    const double v0 = std::sqrt(10.0 / 7.0 * g * lr.release_height_m);
-    const double dt = BenchTimeStep_s(set, lr.pair, c.particle, kLaunchRampStepsPerContact, v0 * st);
-    // Release: dem::LaunchRampWall::RestingPositionOnIncline(h + lift, r).
-    const double a0 = (lift * ct - (lr.release_height_m + lift)) / st;
-    const Vec3 x0 = a0 * Vec3(ct, 0, -st) + lift * Vec3(st, 0, ct);
-    const PairCoefficients& pc = lr.pair == Pair::kPp ? set.pp : set.pw;
-    const double mu_r = std::max(pc.rolling_friction, 1e-3);
-    // Time limit as the virtual test: 4 x (ramp + plate estimates) + 2 s, at most 600 s.
-    const double t_ramp = 2.0 * lr.release_height_m / st / v0;
-    const double t_plate = 2.0 * (lr.release_height_m / mu_r) / v0;
-    const double t_max = std::min(kMaxRollTimeFactor * (t_ramp + t_plate) + 2.0, 600.0);
-    const long max_chunks = static_cast<long>(std::ceil(t_max / dt / 100.0));
-    // Plate long enough for 3x the energy estimate d ~ h / mu_r (design.md section 2).
-    const double plate_len = 3.0 * lr.release_height_m / mu_r + 0.05;
-    const double incline_len = -a0 + 10.0 * r;
-    const std::string stl = "meshes/launch_ramp_row" + std::to_string(i + 1) + ".stl";
-    WriteText(dir / stl, AsciiStl("launch_ramp_row" + std::to_string(i + 1),
-                                  LaunchRampTriangles(lr.ramp_angle_deg, psi, incline_len, plate_len, 4.0 * r)));
-    res.files.push_back(stl);
-    deck << "\n# row " << (i + 1) << ": " << ToString(lr.pair) << ", ramp_angle_deg = " << Short(lr.ramp_angle_deg)
-         << ", release_height_m = " << Short(lr.release_height_m) << "\n"
-         << "variable row equal " << (i + 1) << "\n"
-         << "variable plate_type equal " << (lr.pair == Pair::kPp ? 1 : 2) << "\n"
-         << "variable ramp_stl string " << stl << "\n"
-         << "variable x0_m equal " << Num(x0.x()) << "\n"
-         << "variable z0_m equal " << Num(x0.z()) << "\n"
-         << "variable xlo_m equal " << Num(-incline_len * ct - 0.01) << "\n"
-         << "variable xhi_m equal " << Num(plate_len + 0.01) << "\n"
-         << "variable zlo_m equal " << Num(-0.01) << "\n"
-         << "variable zhi_m equal " << Num(incline_len * st + 0.02) << "\n"
-         << "variable dt_s equal " << Num(dt) << "\n"
-         << "variable max_chunks equal " << max_chunks << "\n";
-    // coefficientRollingFriction of this row: the mapping, or the fitted value for the row's pair.
-    double mu_pp = c.pp.rolling_friction, mu_pw = c.pw.rolling_friction;
-    if (fitted) (lr.pair == Pair::kPp ? mu_pp : mu_pw) = o.launch_ramp_rolling_friction[i];
-    if (fitted)
-      deck << "# coefficientRollingFriction of this row's pair (" << ToString(lr.pair)
-           << ") fitted by --match-demcal (mapping: "
-           << Short(lr.pair == Pair::kPp ? c.pp.rolling_friction : c.pw.rolling_friction) << ")\n";
-    deck << "variable mu_r_pp equal " << Num(mu_pp) << "\n"
-         << "variable mu_r_pw equal " << Num(mu_pw) << "\n"
-         << "include launch_ramp_row.liggghts\n";
-  }
+  for (std::size_t i = 0; i < d.launch_ramp.size(); ++i) AddLaunchRampRow(set, o, c, psi, i, dir, deck, &res);
   WriteText(dir / "in.launch_ramp", deck.str());
   res.files.insert(res.files.begin(), "in.launch_ramp");
   return res;
@@ -492,93 +511,53 @@ LiggghtsExportResult ExportLaunchRamp(const ParameterSet& set, const LiggghtsExp
 
 // ---- spouted bed ----
 
-LiggghtsExportResult ExportSpoutedBedFill(const ParameterSet& set, const LiggghtsExportOptions& o,
-                                          const fs::path& dir) {
-  LiggghtsExportResult res;
-  const std::string geometry_path = o.geometry_path.empty() ? DefaultSpoutedBedGeometryPath() : o.geometry_path;
-  const SpoutedBedGeometry geo = LoadSpoutedBedGeometry(geometry_path);
-  const int n = o.n_particles > 0 ? o.n_particles : ReferenceParticleCount(o.load_g);
-  FillOptions fo = o.fill;
-  const double d = fo.particle_diameter_m > 0 ? fo.particle_diameter_m : set.particle.diameter_m;
-  const double rho = fo.particle_density_kg_m3 > 0 ? fo.particle_density_kg_m3 : set.particle.density_kg_m3;
-  const double m = SphereMass_kg(d, rho);
-  const LiggghtsPairCoefficients pp = LiggghtsPair(set, Pair::kPp, d, rho, 0.5 * m, 90.0);
-  const LiggghtsPairCoefficients pw = LiggghtsPair(set, Pair::kPw, d, rho, m, 90.0);
-  res.notes.push_back("linear spring-dashpot -> hooke/stiffness with absolute_damping on: pp k_n " + Short(pp.kn_n_m) +
-                      " N/m with m_c = m/2 (two equal spheres), pw k_n " + Short(pw.kn_n_m) +
-                      " N/m with m_c = m (sphere on the wall): demcal's K and damping for this monodisperse bed");
-  res.notes.push_back(std::string("rolling model ") + set.contact.rolling_model + " -> " + RollingStyle(set) +
-                      (set.contact.rolling_model == "A"
-                           ? " (CDT: elastic force k_n delta, torque normal part removed after scaling, no clipping; "
-                             "demcal: full normal force, rolling-velocity normal part removed first)"
-                           : " (coefficientRollingViscousDamping 0.3 = demcal's eta_r)"));
-  res.notes.push_back("vessel: meshes/vessel.stl (the profile of " + geometry_path +
-                      " above the screen, revolved), type 2 (wall material, pw); retention screen: zplane at the cone "
-                      "bottom, type 2, as demcal fill");
-  res.notes.push_back("particles: the seeded jittered lattice of `demcal fill` (seed " + std::to_string(fo.seed) +
-                      ", pitch " + Short(fo.lattice_pitch_factor) + " d), read from bed_particles.data; an "
-                      "insert/pack alternative is in the deck, commented");
+// The fill deck's notes: contact mapping, rolling model, vessel, particles.
+std::vector<std::string> FillNotes(const ParameterSet& set, const std::string& geometry_path, const FillOptions& fo,
+                                   const LiggghtsPairCoefficients& pp, const LiggghtsPairCoefficients& pw) {
+  std::vector<std::string> notes;
+  notes.push_back("linear spring-dashpot -> hooke/stiffness with absolute_damping on: pp k_n " + Short(pp.kn_n_m) +
+                  " N/m with m_c = m/2 (two equal spheres), pw k_n " + Short(pw.kn_n_m) +
+                  " N/m with m_c = m (sphere on the wall): demcal's K and damping for this monodisperse bed");
+  notes.push_back(std::string("rolling model ") + set.contact.rolling_model + " -> " + RollingStyle(set) +
+                  (set.contact.rolling_model == "A"
+                       ? " (CDT: elastic force k_n delta, torque normal part removed after scaling, no clipping; "
+                         "demcal: full normal force, rolling-velocity normal part removed first)"
+                       : " (coefficientRollingViscousDamping 0.3 = demcal's eta_r)"));
+  notes.push_back("vessel: meshes/vessel.stl (the profile of " + geometry_path +
+                  " above the screen, revolved), type 2 (wall material, pw); retention screen: zplane at the cone "
+                  "bottom, type 2, as demcal fill");
+  notes.push_back("particles: the seeded jittered lattice of `demcal fill` (seed " + std::to_string(fo.seed) +
+                  ", pitch " + Short(fo.lattice_pitch_factor) + " d), read from bed_particles.data; an "
+                  "insert/pack alternative is in the deck, commented");
+  return notes;
+}
 
-  fs::create_directories(dir / "meshes");
-  const int ntri = WriteVesselStl(geo, kVesselSegments, (dir / "meshes/vessel.stl").string());
-  res.files.push_back("meshes/vessel.stl");
-
-  // Initial particles: the lattice of demcal fill.
-  FillOptions lattice = fo;
-  lattice.checkpoint_path.clear();
-  lattice.snapshot_prefix.clear();
-  DemScene scene = MakeSpoutedBedScene(set, geo, n, lattice);
-  const auto& P = scene.system->particles();
-  const double rmax = geo.column_radius_m;
-  const double zlo = geo.bed_bottom_z_m - 0.005, zhi = geo.top_z_m + 0.005;
-  {
-    std::ostringstream data;
-    data.precision(17);
-    data << "LIGGGHTS data file: initial lattice of demcal fill (" << P.size() << " particles)\n\n"
-         << P.size() << " atoms\n2 atom types\n\n"
-         << -rmax - 0.005 << " " << rmax + 0.005 << " xlo xhi\n"
-         << -rmax - 0.005 << " " << rmax + 0.005 << " ylo yhi\n"
-         << zlo << " " << zhi << " zlo zhi\n\nAtoms\n\n";
-    for (std::size_t i = 0; i < P.size(); ++i) {
-      const Vec3& x = P.position_m[i];
-      // atom_style granular: atom-ID atom-type diameter density x y z
-      data << (i + 1) << " 1 " << 2.0 * P.radius_m[i] << " " << rho << " " << x.x() << " " << x.y() << " " << x.z()
-           << "\n";
-    }
-    WriteText(dir / "bed_particles.data", data.str());
-    res.files.push_back("bed_particles.data");
+// bed_particles.data: the initial lattice of demcal fill (its seed and pitch).
+std::string LatticeDataFile(const dem::ParticleArrays& P, double rho, double rmax, double zlo, double zhi) {
+  std::ostringstream data;
+  data.precision(17);
+  data << "LIGGGHTS data file: initial lattice of demcal fill (" << P.size() << " particles)\n\n"
+       << P.size() << " atoms\n2 atom types\n\n"
+       << -rmax - 0.005 << " " << rmax + 0.005 << " xlo xhi\n"
+       << -rmax - 0.005 << " " << rmax + 0.005 << " ylo yhi\n"
+       << zlo << " " << zhi << " zlo zhi\n\nAtoms\n\n";
+  for (std::size_t i = 0; i < P.size(); ++i) {
+    const Vec3& x = P.position_m[i];
+    // atom_style granular: atom-ID atom-type diameter density x y z
+    data << (i + 1) << " 1 " << 2.0 * P.radius_m[i] << " " << rho << " " << x.x() << " " << x.y() << " " << x.z()
+         << "\n";
   }
-  const double mgd = m * o.gravity_m_s2 * d;
+  return data.str();
+}
+
+// The settling part of in.spouted_bed_fill: demcal fill's rest criterion
+// checked between runs, the latest state dumped at every check.
+std::string FillSettleBlock(const FillOptions& fo, double mgd) {
   const long check_steps = std::max(1L, std::lround(fo.check_interval_s / fo.time_step_s));
   const long min_steps = std::lround(fo.min_time_s / fo.time_step_s);
   const long max_checks = static_cast<long>(std::ceil((fo.max_time_s - fo.min_time_s) / fo.check_interval_s));
   std::ostringstream deck;
-  deck << Header(set,
-                 "Spouted-bed fill: " + std::to_string(n) + " spheres poured into the vessel of " + geometry_path +
-                     " (demcal fill --load-g " + std::to_string(o.load_g) + ")",
-                 res.notes)
-       << "# Run from this folder on N cores: mpirun -np N liggghts -in in.spouted_bed_fill\n"
-       << "# Writes bed_final.dump (id x y z radius; at every rest check and at the end) and bed_log.txt.\n"
-       << CommonPreamble(true)
-       << "read_data bed_particles.data\n"
-       << "neighbor " << Num(kSkin_m) << " bin\n"
-       << "neigh_modify delay 0\n"
-       << MaterialBlock(set, pp, pw)
-       << "timestep " << Num(fo.time_step_s) << "\n"
-       << "fix gravi all gravity " << Num(o.gravity_m_s2) << " vector 0.0 0.0 -1.0\n"
-       << "fix vessel all mesh/surface file meshes/vessel.stl type 2 curvature 1e-5\n"
-       << "fix walls all wall/gran " << ModelLine(set) << " mesh n_meshes 1 meshes vessel absolute_damping on\n"
-       << "fix screen all wall/gran " << ModelLine(set) << " primitive type 2 zplane " << Num(geo.bed_bottom_z_m)
-       << " absolute_damping on\n"
-       << "# Alternative to read_data (a poured, not lattice, start): create_box 2 with the box above, then e.g.\n"
-       << "#   fix pts all particletemplate/sphere 15485863 atom_type 1 density constant " << Num(rho)
-       << " radius constant " << Num(0.5 * d) << "\n"
-       << "#   fix pdd all particledistribution/discrete 32452843 1 pts 1.0\n"
-       << "#   region fillreg cone z 0 0 " << Short(geo.RadiusAt_m(0.02) - d) << " " << Short(geo.cone_top_z_m > 0 ? geo.RadiusAt_m(geo.cone_top_z_m) - d : rmax - d)
-       << " 0.02 " << Short(geo.cone_top_z_m) << " units box\n"
-       << "#   fix ins all insert/pack seed 49979693 distributiontemplate pdd insert_every once overlapcheck yes "
-          "all_in yes particles_in_region " << n << " region fillreg\n"
-       << "fix integr all nve/sphere\n"
+  deck << "fix integr all nve/sphere\n"
        << "variable vmag atom sqrt(vx*vx+vy*vy+vz*vz)\n"
        << "compute vmax all reduce max v_vmag\n"
        << "compute ke_all all ke\n"
@@ -606,6 +585,65 @@ LiggghtsExportResult ExportSpoutedBedFill(const ParameterSet& set, const Liggght
        << " || ${max_speed_m_s} >= " << Num(fo.max_speed_m_s) << ")\" then \"jump SELF settle\"\n"
        << "print \"settled at ${t_s} s: ke per particle ${ke_per_particle_j} J, largest speed ${max_speed_m_s} m/s\"\n"
        << "write_dump all custom bed_final.dump id x y z radius modify format \"%d %.17g %.17g %.17g %.17g\"\n";
+  return deck.str();
+}
+
+LiggghtsExportResult ExportSpoutedBedFill(const ParameterSet& set, const LiggghtsExportOptions& o,
+                                          const fs::path& dir) {
+  LiggghtsExportResult res;
+  const std::string geometry_path = o.geometry_path.empty() ? DefaultSpoutedBedGeometryPath() : o.geometry_path;
+  const SpoutedBedGeometry geo = LoadSpoutedBedGeometry(geometry_path);
+  const int n = o.n_particles > 0 ? o.n_particles : ReferenceParticleCount(o.load_g);
+  FillOptions fo = o.fill;
+  const double d = fo.particle_diameter_m > 0 ? fo.particle_diameter_m : set.particle.diameter_m;
+  const double rho = fo.particle_density_kg_m3 > 0 ? fo.particle_density_kg_m3 : set.particle.density_kg_m3;
+  const double m = SphereMass_kg(d, rho);
+  const LiggghtsPairCoefficients pp = LiggghtsPair(set, Pair::kPp, d, rho, 0.5 * m, 90.0);
+  const LiggghtsPairCoefficients pw = LiggghtsPair(set, Pair::kPw, d, rho, m, 90.0);
+  res.notes = FillNotes(set, geometry_path, fo, pp, pw);
+
+  fs::create_directories(dir / "meshes");
+  const int ntri = WriteVesselStl(geo, kVesselSegments, (dir / "meshes/vessel.stl").string());
+  res.files.push_back("meshes/vessel.stl");
+
+  // Initial particles: the lattice of demcal fill.
+  FillOptions lattice = fo;
+  lattice.checkpoint_path.clear();
+  lattice.snapshot_prefix.clear();
+  DemScene scene = MakeSpoutedBedScene(set, geo, n, lattice);
+  const auto& P = scene.system->particles();
+  const double rmax = geo.column_radius_m;
+  const double zlo = geo.bed_bottom_z_m - 0.005, zhi = geo.top_z_m + 0.005;
+  WriteText(dir / "bed_particles.data", LatticeDataFile(P, rho, rmax, zlo, zhi));
+  res.files.push_back("bed_particles.data");
+  const double mgd = m * o.gravity_m_s2 * d;
+  std::ostringstream deck;
+  deck << Header(set,
+                 "Spouted-bed fill: " + std::to_string(n) + " spheres poured into the vessel of " + geometry_path +
+                     " (demcal fill --load-g " + std::to_string(o.load_g) + ")",
+                 res.notes)
+       << "# Run from this folder on N cores: mpirun -np N liggghts -in in.spouted_bed_fill\n"
+       << "# Writes bed_final.dump (id x y z radius; at every rest check and at the end) and bed_log.txt.\n"
+       << CommonPreamble(true)
+       << "read_data bed_particles.data\n"
+       << "neighbor " << Num(kSkin_m) << " bin\n"
+       << "neigh_modify delay 0\n"
+       << MaterialBlock(set, pp, pw)
+       << "timestep " << Num(fo.time_step_s) << "\n"
+       << "fix gravi all gravity " << Num(o.gravity_m_s2) << " vector 0.0 0.0 -1.0\n"
+       << "fix vessel all mesh/surface file meshes/vessel.stl type 2 curvature 1e-5\n"
+       << "fix walls all wall/gran " << ModelLine(set) << " mesh n_meshes 1 meshes vessel absolute_damping on\n"
+       << "fix screen all wall/gran " << ModelLine(set) << " primitive type 2 zplane " << Num(geo.bed_bottom_z_m)
+       << " absolute_damping on\n"
+       << "# Alternative to read_data (a poured, not lattice, start): create_box 2 with the box above, then e.g.\n"
+       << "#   fix pts all particletemplate/sphere 15485863 atom_type 1 density constant " << Num(rho)
+       << " radius constant " << Num(0.5 * d) << "\n"
+       << "#   fix pdd all particledistribution/discrete 32452843 1 pts 1.0\n"
+       << "#   region fillreg cone z 0 0 " << Short(geo.RadiusAt_m(0.02) - d) << " " << Short(geo.cone_top_z_m > 0 ? geo.RadiusAt_m(geo.cone_top_z_m) - d : rmax - d)
+       << " 0.02 " << Short(geo.cone_top_z_m) << " units box\n"
+       << "#   fix ins all insert/pack seed 49979693 distributiontemplate pdd insert_every once overlapcheck yes "
+          "all_in yes particles_in_region " << n << " region fillreg\n"
+       << FillSettleBlock(fo, mgd);
   WriteText(dir / "in.spouted_bed_fill", deck.str());
   res.files.insert(res.files.begin(), "in.spouted_bed_fill");
   res.notes.push_back("vessel mesh: " + std::to_string(ntri) + " triangles, " + std::to_string(kVesselSegments) + " per ring, rings <= 1 cm apart");

@@ -161,6 +161,76 @@ std::vector<double> AllResiduals(const LeastSquaresProblem& p, const std::vector
 void SolveNlopt(const LeastSquaresProblem& p, const LeastSquaresOptions& o, Counters& c, std::vector<double>& x,
                 std::string* termination);
 
+// Ceres' problem: one residual block per row that evaluates at the start
+// (rows NaN in r_start are left out and counted in *skipped), each
+// coefficient bounded.
+void AddCeresRows(const LeastSquaresProblem& p, const LeastSquaresOptions& o, Counters& c, const std::vector<double>& x,
+                  const std::vector<double>& r_start, const std::vector<double*>& blocks, ceres::Problem& problem,
+                  int* skipped) {
+  for (std::size_t i = 0; i < p.measured.size(); ++i) {
+    if (std::isnan(r_start[i])) {
+      ++*skipped;
+      continue;
+    }
+    std::vector<double*> b;
+    for (int k : p.row_parameters[i]) b.push_back(blocks[k]);
+    problem.AddResidualBlock(new RowCost(p, i, x, o.relative_step, c), MakeLoss(o.loss, o.loss_scale), b);
+  }
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    if (!problem.HasParameterBlock(blocks[k])) continue;
+    problem.SetParameterLowerBound(blocks[k], 0, p.parameters[k].lower);
+    problem.SetParameterUpperBound(blocks[k], 0, p.parameters[k].upper);
+  }
+}
+
+ceres::Solver::Options CeresSolverOptions(const LeastSquaresOptions& o) {
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = o.max_iterations;
+  so.num_threads = Threads(o);
+  so.function_tolerance = 1e-8;
+  so.parameter_tolerance = 1e-4;
+  so.gradient_tolerance = 1e-14;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  return so;
+}
+
+// Ceres' unscaled covariance of the coefficients in the problem (NaN for the
+// others, and all NaN after a stop request or when Ceres cannot compute it).
+void CeresCovariance(const LeastSquaresOptions& o, Counters& c, const std::vector<double*>& blocks,
+                     ceres::Problem& problem, Eigen::MatrixXd* cov_unscaled) {
+  const std::size_t nx = blocks.size();
+  if (dem::StopRequested()) {  // rows no longer evaluate: Ceres' covariance must not see them (the caller stops)
+    cov_unscaled->setConstant(nx, nx, kNaN);
+    return;
+  }
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.null_space_rank = -1;
+  co.num_threads = Threads(o);
+  ceres::Covariance cov(co);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  std::vector<int> used;
+  for (std::size_t k = 0; k < nx; ++k)
+    if (problem.HasParameterBlock(blocks[k])) used.push_back(static_cast<int>(k));
+  for (int a : used)
+    for (int b : used)
+      if (a <= b) pairs.emplace_back(blocks[a], blocks[b]);
+  cov_unscaled->setConstant(nx, nx, kNaN);
+  c.honour_stop = false;
+  const bool cov_ok = cov.Compute(pairs, &problem);
+  c.honour_stop = true;
+  if (!cov_ok) return;
+  for (int a : used)
+    for (int b : used) {
+      if (a > b) continue;
+      double v;
+      cov.GetCovarianceBlock(blocks[a], blocks[b], &v);
+      (*cov_unscaled)(a, b) = (*cov_unscaled)(b, a) = v;
+    }
+}
+
 void SolveCeres(const LeastSquaresProblem& p, const LeastSquaresOptions& o, Counters& c, std::vector<double>& x,
                 std::string* termination, Eigen::MatrixXd* cov_unscaled) {
   // Ceres needs every residual block to evaluate at the start. If some rows
@@ -180,69 +250,19 @@ void SolveCeres(const LeastSquaresProblem& p, const LeastSquaresOptions& o, Coun
   std::vector<double*> blocks;
   for (std::size_t k = 0; k < x.size(); ++k) blocks.push_back(&x[k]);
   int skipped = 0;
-  for (std::size_t i = 0; i < p.measured.size(); ++i) {
-    if (std::isnan(r_start[i])) {
-      ++skipped;
-      continue;
-    }
-    std::vector<double*> b;
-    for (int k : p.row_parameters[i]) b.push_back(blocks[k]);
-    problem.AddResidualBlock(new RowCost(p, i, x, o.relative_step, c), MakeLoss(o.loss, o.loss_scale), b);
-  }
-  for (std::size_t k = 0; k < x.size(); ++k) {
-    if (!problem.HasParameterBlock(blocks[k])) continue;
-    problem.SetParameterLowerBound(blocks[k], 0, p.parameters[k].lower);
-    problem.SetParameterUpperBound(blocks[k], 0, p.parameters[k].upper);
-  }
+  AddCeresRows(p, o, c, x, r_start, blocks, problem, &skipped);
   if (problem.NumResidualBlocks() == 0) {
     *termination = "ceres: no row could be simulated";
     if (cov_unscaled) cov_unscaled->setConstant(x.size(), x.size(), kNaN);
     return;
   }
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.max_num_iterations = o.max_iterations;
-  so.num_threads = Threads(o);
-  so.function_tolerance = 1e-8;
-  so.parameter_tolerance = 1e-4;
-  so.gradient_tolerance = 1e-14;
-  so.logging_type = ceres::SILENT;
-  so.minimizer_progress_to_stdout = false;
   ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
+  ceres::Solve(CeresSolverOptions(o), &problem, &summary);
   *termination = std::string("ceres: ") + ceres::TerminationTypeToString(summary.termination_type) + ", " +
                  std::to_string(summary.iterations.size()) + " iterations" +
                  (skipped ? ", " + std::to_string(skipped) + " rows skipped (simulation failed)" : "") +
                  (pre.empty() ? "" : "; " + pre);
-  if (!cov_unscaled) return;
-  if (dem::StopRequested()) {  // rows no longer evaluate: Ceres' covariance must not see them (the caller stops)
-    cov_unscaled->setConstant(x.size(), x.size(), kNaN);
-    return;
-  }
-  ceres::Covariance::Options co;
-  co.algorithm_type = ceres::DENSE_SVD;
-  co.null_space_rank = -1;
-  co.num_threads = Threads(o);
-  ceres::Covariance cov(co);
-  std::vector<std::pair<const double*, const double*>> pairs;
-  std::vector<int> used;
-  for (std::size_t k = 0; k < x.size(); ++k)
-    if (problem.HasParameterBlock(blocks[k])) used.push_back(static_cast<int>(k));
-  for (int a : used)
-    for (int b : used)
-      if (a <= b) pairs.emplace_back(blocks[a], blocks[b]);
-  cov_unscaled->setConstant(x.size(), x.size(), kNaN);
-  c.honour_stop = false;
-  const bool cov_ok = cov.Compute(pairs, &problem);
-  c.honour_stop = true;
-  if (!cov_ok) return;
-  for (int a : used)
-    for (int b : used) {
-      if (a > b) continue;
-      double v;
-      cov.GetCovarianceBlock(blocks[a], blocks[b], &v);
-      (*cov_unscaled)(a, b) = (*cov_unscaled)(b, a) = v;
-    }
+  if (cov_unscaled) CeresCovariance(o, c, blocks, problem, cov_unscaled);
 }
 
 // Groups of parameters connected through rows (solved independently by NLopt).
@@ -456,7 +476,6 @@ std::array<double, 3> TablePoints(const FitParameter& fp, double c, double h) {
   }
   return {lo, 0.5 * (lo + hi), hi};
 }
-
 // Rounds: a table (3 DEM runs per row) where the centre is new or more than
 // 2h from the last table's centre, else a DEM check (1 DEM run per row at the
 // centre: each row's surrogate is shifted to the DEM value there, or for
@@ -465,199 +484,258 @@ std::array<double, 3> TablePoints(const FitParameter& fp, double c, double h) {
 // whose fit moves every parameter by at most max(1e-4 |c|, 0.25 standard
 // errors), or after two checks in one table: the last DEM runs were at (or
 // next to) the optimum.
-RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const LeastSquaresOptions& so, int max_rounds,
-                                           const std::string& label, double min_half_width, bool always_pool) {
-  RowSurrogateOutcome out;
-  const std::size_t n = p.measured.size(), np = p.parameters.size();
-  for (const auto& rp : p.row_parameters)
-    if (rp.size() != 1) {
-      out.note = "row surrogate: a row depends on more than one parameter";
-      return out;
+class RowSurrogateSolver {
+ public:
+  RowSurrogateSolver(const LeastSquaresProblem& p, const LeastSquaresOptions& so, int max_rounds,
+                     const std::string& label, double min_half_width, bool always_pool)
+      : p_(p), so_(so), max_rounds_(max_rounds), label_(label), always_pool_(always_pool), n_(p.measured.size()),
+        np_(p.parameters.size()), h_(std::max(so.relative_step, min_half_width)), threads_(Threads(so)),
+        models_(std::make_shared<std::vector<LocalRowModel>>(n_)), q_(p), row_par_(p.row_parameters), inner_(so),
+        centre_(np_), points_(np_), y_(3 * n_), errors_(3 * n_) {
+    q_.predict = [models = models_, row_par = row_par_](std::size_t i, const std::vector<double>& x) {
+      return (*models)[i](x[row_par[i][0]]);
+    };
+    inner_.relative_step = std::min(so.relative_step, 1e-4);  // on the smooth surrogate: small difference steps
+    inner_.bootstrap_samples = 0;
+    for (std::size_t k = 0; k < np_; ++k)
+      centre_[k] = std::clamp(p.parameters[k].initial, p.parameters[k].lower, p.parameters[k].upper);
+  }
+
+  RowSurrogateOutcome Solve() {
+    while (!converged_ && out_.rounds < max_rounds_) {
+      ++out_.rounds;
+      const bool need_table = NeedTable();
+      if (need_table) {
+        if (!BuildTable()) return out_;
+        StraightenJumpsAndPool();
+        have_table_ = true;
+        checks_since_table_ = 0;
+      } else {
+        ++checks_since_table_;
+        CheckAtCentre();
+      }
+      FitFromCentre(need_table);
     }
-  const double h = std::max(so.relative_step, min_half_width);
-  const int threads = Threads(so);
-  auto models = std::make_shared<std::vector<LocalRowModel>>(n);
-  LeastSquaresProblem q = p;
-  const std::vector<std::vector<int>> row_par = p.row_parameters;
-  q.predict = [models, row_par](std::size_t i, const std::vector<double>& x) {
-    return (*models)[i](x[row_par[i][0]]);
-  };
-  LeastSquaresOptions inner = so;  // on the smooth surrogate: small difference steps
-  inner.relative_step = std::min(so.relative_step, 1e-4);
-  inner.bootstrap_samples = 0;
-  std::vector<double> centre(np);
-  for (std::size_t k = 0; k < np; ++k)
-    centre[k] = std::clamp(p.parameters[k].initial, p.parameters[k].lower, p.parameters[k].upper);
-  std::vector<std::array<double, 3>> points(np);
-  std::vector<double> y(3 * n);
-  std::vector<std::string> errors(3 * n);
-  bool have_table = false, converged = false;
-  int tables = 0, checks_since_table = 0;
+    return Finish();
+  }
+
+ private:
+  // A new table at first and once the centre is more than 2h from the last
+  // table's centre (the straight continuation in the logs serves up to there).
+  bool NeedTable() const {
+    bool need_table = !have_table_;
+    for (std::size_t k = 0; k < np_ && !need_table; ++k)
+      if (std::abs(std::log(centre_[k] / points_[k][1])) > 2 * h_) need_table = true;
+    return need_table;
+  }
+
   // DEM runs of the rows at the given coefficient per row (parallel).
-  auto run = [&](std::size_t count, auto&& coefficient_of) {
-    std::fill(errors.begin(), errors.end(), std::string());
-    dem::Progress progress(label + ": " + (count == n ? "DEM check at the optimum" : "surrogate table") + ", round " +
-                               std::to_string(out.rounds),
+  template <class CoefficientOf>
+  void RunDem(std::size_t count, CoefficientOf&& coefficient_of) {
+    std::fill(errors_.begin(), errors_.end(), std::string());
+    dem::Progress progress(label_ + ": " + (count == n_ ? "DEM check at the optimum" : "surrogate table") +
+                               ", round " + std::to_string(out_.rounds),
                            static_cast<double>(count), "DEM runs");
-#pragma omp parallel for schedule(dynamic) num_threads(threads)
+#pragma omp parallel for schedule(dynamic) num_threads(threads_)
     for (std::size_t t = 0; t < count; ++t) {
-      const std::size_t i = count == n ? t : t / 3;
-      std::vector<double> x = centre;
-      x[row_par[i][0]] = coefficient_of(t);
+      const std::size_t i = count == n_ ? t : t / 3;
+      std::vector<double> x = centre_;
+      x[row_par_[i][0]] = coefficient_of(t);
       if (dem::StopRequested()) {  // stop request: no more DEM runs (the fit on the table is then interrupted)
-        errors[t] = "stop requested";
+        errors_[t] = "stop requested";
         continue;
       }
       try {
-        y[t] = p.predict(i, x);
-        if (!std::isfinite(y[t])) errors[t] = "non-finite prediction";
+        y_[t] = p_.predict(i, x);
+        if (!std::isfinite(y_[t])) errors_[t] = "non-finite prediction";
       } catch (const std::exception& e) {
-        errors[t] = e.what();
+        errors_[t] = e.what();
       }
       progress.Add();
     }
-    out.dem_runs += static_cast<long>(count);
-  };
-  while (!converged && out.rounds < max_rounds) {
-    ++out.rounds;
-    bool need_table = !have_table;
-    // A new table once the centre is more than 2h from the last table's
-    // centre (the straight continuation in the logs serves up to there).
-    for (std::size_t k = 0; k < np && !need_table; ++k)
-      if (std::abs(std::log(centre[k] / points[k][1])) > 2 * h) need_table = true;
-    if (need_table) {
-      ++tables;
-      for (std::size_t k = 0; k < np; ++k) points[k] = TablePoints(p.parameters[k], centre[k], h);
-      run(3 * n, [&](std::size_t t) { return points[row_par[t / 3][0]][t % 3]; });
-      for (std::size_t t = 0; t < 3 * n; ++t)
-        if (!errors[t].empty()) {
-          out.note = "row surrogate: row " + std::to_string(t / 3 + 1) + " failed at " +
-                     std::to_string(points[row_par[t / 3][0]][t % 3]) + " (" + errors[t] + "): direct fit";
-          return out;
-        }
-      for (std::size_t i = 0; i < n; ++i) {
-        LocalRowModel& m = (*models)[i];
-        const int k = row_par[i][0];
-        m = LocalRowModel{};
-        m.log_y = y[3 * i] > 0 && y[3 * i + 1] > 0 && y[3 * i + 2] > 0;
-        for (int j = 0; j < 3; ++j) {
-          m.u[j] = std::log(points[k][j]);
-          m.v[j] = m.log_y ? std::log(y[3 * i + j]) : y[3 * i + j];
-        }
-      }
-      // A row whose DEM value jumps inside the table (on the launch ramp a
-      // bounce at the joint that appears or vanishes) would give a slope far
-      // from its pair's: such a row gets the median slope of its parameter's
-      // rows (a straight line in the logs through its centre point).
-      //
-      // When the rows' secant slopes scatter by more than 10 % of their median
-      // (robust spread 1.4826 MAD), the DEM values jitter within the table
-      // (measured on the launch ramp with the 45 deg V-groove: +-2-4 % from one
-      // coefficient value to the next 0.2 % away, docs/calibration.md): all
-      // that pair's rows are pooled instead, a straight line in the logs with
-      // the median slope and a level averaged over the row's DEM runs.
-      out.jump_rows = 0;
-      out.pooled_parameters = 0;
-      for (std::size_t k = 0; k < np; ++k) {
-        std::vector<double> slopes;
-        for (std::size_t i = 0; i < n; ++i)
-          if (row_par[i][0] == static_cast<int>(k)) {
-            const LocalRowModel& m = (*models)[i];
-            slopes.push_back((m.v[2] - m.v[0]) / (m.u[2] - m.u[0]));
-          }
-        if (slopes.empty() || (slopes.size() < 5 && !always_pool)) continue;
-        std::vector<double> sorted = slopes;
-        std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-        const double med = sorted[sorted.size() / 2];
-        for (double& v : sorted) v = std::abs(v - med);
-        std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-        const double mad = 1.4826 * sorted[sorted.size() / 2];
-        const bool pool = always_pool || mad > 0.1 * std::abs(med);
-        if (pool) ++out.pooled_parameters;
-        const double tol = std::max(6.0 * mad, 0.1 * std::abs(med));
-        for (std::size_t i = 0; i < n; ++i) {
-          if (row_par[i][0] != static_cast<int>(k)) continue;
-          LocalRowModel& m = (*models)[i];
-          if (pool) {
-            m.pooled = true;
-            m.level_n = 3;
-            m.level_sum = 0;
-            for (int j = 0; j < 3; ++j) m.level_sum += m.v[j] - med * (m.u[j] - m.u[1]);
-            for (int j = 0; j < 3; ++j) m.v[j] = m.level_sum / m.level_n + med * (m.u[j] - m.u[1]);
-            continue;
-          }
-          if (std::abs(m.Slope(m.u[1]) - med) <= tol) continue;
-          ++out.jump_rows;
-          m.v[0] = m.v[1] + med * (m.u[0] - m.u[1]);
-          m.v[2] = m.v[1] + med * (m.u[2] - m.u[1]);
-        }
-      }
-      have_table = true;
-      checks_since_table = 0;
-    } else {
-      ++checks_since_table;
-      run(n, [&](std::size_t t) { return centre[row_par[t][0]]; });
-      out.check_runs += static_cast<long>(n);
-      out.check_max_rel = 0;
-      double check_sq = 0;
-      int check_count = 0;
-      for (std::size_t i = 0; i < n; ++i) {
-        LocalRowModel& m = (*models)[i];
-        m.failed = !errors[i].empty() || (m.log_y && !(y[i] > 0));
-        if (m.failed) continue;
-        const double c = centre[row_par[i][0]];
-        const double before = m.Raw(c) + m.offset;
-        const double rel = std::abs(y[i] - (m.log_y ? std::exp(before) : before)) / std::abs(y[i]);
-        out.check_max_rel = std::max(out.check_max_rel, rel);
-        check_sq += rel * rel;
-        ++check_count;
-        const double vy = m.log_y ? std::log(y[i]) : y[i];
-        if (m.pooled) {  // one more DEM run of the row: the level is the mean over all of them
-          const double slope = (m.v[2] - m.v[0]) / (m.u[2] - m.u[0]);
-          const double old_level = m.level_sum / m.level_n;
-          m.level_sum += vy - slope * (std::log(c) - m.u[1]);
-          ++m.level_n;
-          for (double& v : m.v) v += m.level_sum / m.level_n - old_level;
-        } else {
-          m.offset += vy - before;
-        }
-      }
-      out.check_rms_rel = check_count ? std::sqrt(check_sq / check_count) : 0.0;
-    }
-    for (std::size_t k = 0; k < np; ++k) q.parameters[k].initial = centre[k];
-    const LeastSquaresResult r = SolveLeastSquares(q, inner);
-    // Converged after a DEM check whose anchored fit moved every parameter by
-    // at most max(1e-4 |c|, 0.25 standard errors); rows that jump between DEM
-    // runs can make the optimum wander by a fraction of a standard error, so
-    // after two checks in the same table the last one stands.
-    converged = !need_table;
-    out.last_move_in_se = 0;
-    for (std::size_t k = 0; k < np; ++k) {
-      const double se = std::isfinite(r.std_error[k]) ? r.std_error[k] : 0.0;
-      if (se > 0) out.last_move_in_se = std::max(out.last_move_in_se, std::abs(r.x[k] - centre[k]) / se);
-      if (std::abs(r.x[k] - centre[k]) > std::max(1e-4 * std::abs(centre[k]), 0.25 * se)) converged = false;
-      centre[k] = r.x[k];
-    }
-    if (checks_since_table >= 2) converged = true;
+    out_.dem_runs += static_cast<long>(count);
   }
-  for (std::size_t k = 0; k < np; ++k) q.parameters[k].initial = centre[k];
-  LeastSquaresOptions fin = so;
-  fin.relative_step = inner.relative_step;
-  out.ls = SolveLeastSquares(q, fin);
-  std::ostringstream term;
-  term << "row surrogates (DEM runs per row at c(1-h), c, c(1+h), h = " << h << ", then at the optimum): " << tables
-       << " table" << (tables == 1 ? "" : "s") << ", " << out.rounds - tables << " DEM check"
-       << (out.rounds - tables == 1 ? "" : "s") << " at the optimum"
-       << (converged ? "" : " (NOT converged within the rounds: the optimum moved after the last DEM runs)")
-       << ", last check: |DEM - surrogate| / DEM largest " << std::setprecision(2) << 100 * out.check_max_rel
-       << " %, RMS " << 100 * out.check_rms_rel << " %, then the optimum moved " << out.last_move_in_se
-       << " standard errors; " << std::setprecision(6) << out.jump_rows
-       << " rows with a jump in the last table (given their pair's median slope); " << out.pooled_parameters
-       << " parameter(s) whose rows jitter, pooled (median slope, level = mean of each row's DEM runs)"
-       << "; fit on the anchored surrogates: " << out.ls.termination;
-  out.ls.termination = term.str();
-  out.ok = true;
-  return out;
+
+  // Three DEM runs per row around the centre and each row's quadratic
+  // through them; false (with the note) when a run failed.
+  bool BuildTable() {
+    ++tables_;
+    for (std::size_t k = 0; k < np_; ++k) points_[k] = TablePoints(p_.parameters[k], centre_[k], h_);
+    RunDem(3 * n_, [&](std::size_t t) { return points_[row_par_[t / 3][0]][t % 3]; });
+    for (std::size_t t = 0; t < 3 * n_; ++t)
+      if (!errors_[t].empty()) {
+        out_.note = "row surrogate: row " + std::to_string(t / 3 + 1) + " failed at " +
+                    std::to_string(points_[row_par_[t / 3][0]][t % 3]) + " (" + errors_[t] + "): direct fit";
+        return false;
+      }
+    for (std::size_t i = 0; i < n_; ++i) {
+      LocalRowModel& m = (*models_)[i];
+      const int k = row_par_[i][0];
+      m = LocalRowModel{};
+      m.log_y = y_[3 * i] > 0 && y_[3 * i + 1] > 0 && y_[3 * i + 2] > 0;
+      for (int j = 0; j < 3; ++j) {
+        m.u[j] = std::log(points_[k][j]);
+        m.v[j] = m.log_y ? std::log(y_[3 * i + j]) : y_[3 * i + j];
+      }
+    }
+    return true;
+  }
+
+  // A row whose DEM value jumps inside the table (on the launch ramp a
+  // bounce at the joint that appears or vanishes) would give a slope far
+  // from its pair's: such a row gets the median slope of its parameter's
+  // rows (a straight line in the logs through its centre point).
+  //
+  // When the rows' secant slopes scatter by more than 10 % of their median
+  // (robust spread 1.4826 MAD), the DEM values jitter within the table
+  // (measured on the launch ramp with the 45 deg V-groove: +-2-4 % from one
+  // coefficient value to the next 0.2 % away, docs/calibration.md): all
+  // that pair's rows are pooled instead, a straight line in the logs with
+  // the median slope and a level averaged over the row's DEM runs.
+  void StraightenJumpsAndPool() {
+    out_.jump_rows = 0;
+    out_.pooled_parameters = 0;
+    for (std::size_t k = 0; k < np_; ++k) {
+      std::vector<double> slopes;
+      for (std::size_t i = 0; i < n_; ++i)
+        if (row_par_[i][0] == static_cast<int>(k)) {
+          const LocalRowModel& m = (*models_)[i];
+          slopes.push_back((m.v[2] - m.v[0]) / (m.u[2] - m.u[0]));
+        }
+      if (slopes.empty() || (slopes.size() < 5 && !always_pool_)) continue;
+      std::vector<double> sorted = slopes;
+      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+      const double med = sorted[sorted.size() / 2];
+      for (double& v : sorted) v = std::abs(v - med);
+      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+      const double mad = 1.4826 * sorted[sorted.size() / 2];
+      const bool pool = always_pool_ || mad > 0.1 * std::abs(med);
+      if (pool) ++out_.pooled_parameters;
+      const double tol = std::max(6.0 * mad, 0.1 * std::abs(med));
+      for (std::size_t i = 0; i < n_; ++i) {
+        if (row_par_[i][0] != static_cast<int>(k)) continue;
+        LocalRowModel& m = (*models_)[i];
+        if (pool) {
+          m.pooled = true;
+          m.level_n = 3;
+          m.level_sum = 0;
+          for (int j = 0; j < 3; ++j) m.level_sum += m.v[j] - med * (m.u[j] - m.u[1]);
+          for (int j = 0; j < 3; ++j) m.v[j] = m.level_sum / m.level_n + med * (m.u[j] - m.u[1]);
+          continue;
+        }
+        if (std::abs(m.Slope(m.u[1]) - med) <= tol) continue;
+        ++out_.jump_rows;
+        m.v[0] = m.v[1] + med * (m.u[0] - m.u[1]);
+        m.v[2] = m.v[1] + med * (m.u[2] - m.u[1]);
+      }
+    }
+  }
+
+  // One DEM run per row at the centre: the check (error of the surrogate
+  // there), then each row anchored to it (pooled rows: the level re-averaged).
+  void CheckAtCentre() {
+    RunDem(n_, [&](std::size_t t) { return centre_[row_par_[t][0]]; });
+    out_.check_runs += static_cast<long>(n_);
+    out_.check_max_rel = 0;
+    double check_sq = 0;
+    int check_count = 0;
+    for (std::size_t i = 0; i < n_; ++i) {
+      LocalRowModel& m = (*models_)[i];
+      m.failed = !errors_[i].empty() || (m.log_y && !(y_[i] > 0));
+      if (m.failed) continue;
+      const double c = centre_[row_par_[i][0]];
+      const double before = m.Raw(c) + m.offset;
+      const double rel = std::abs(y_[i] - (m.log_y ? std::exp(before) : before)) / std::abs(y_[i]);
+      out_.check_max_rel = std::max(out_.check_max_rel, rel);
+      check_sq += rel * rel;
+      ++check_count;
+      const double vy = m.log_y ? std::log(y_[i]) : y_[i];
+      if (m.pooled) {  // one more DEM run of the row: the level is the mean over all of them
+        const double slope = (m.v[2] - m.v[0]) / (m.u[2] - m.u[0]);
+        const double old_level = m.level_sum / m.level_n;
+        m.level_sum += vy - slope * (std::log(c) - m.u[1]);
+        ++m.level_n;
+        for (double& v : m.v) v += m.level_sum / m.level_n - old_level;
+      } else {
+        m.offset += vy - before;
+      }
+    }
+    out_.check_rms_rel = check_count ? std::sqrt(check_sq / check_count) : 0.0;
+  }
+
+  // The fit on the surrogates from the centre, which moves the centre.
+  // Converged after a DEM check whose anchored fit moved every parameter by
+  // at most max(1e-4 |c|, 0.25 standard errors); rows that jump between DEM
+  // runs can make the optimum wander by a fraction of a standard error, so
+  // after two checks in the same table the last one stands.
+  void FitFromCentre(bool need_table) {
+    for (std::size_t k = 0; k < np_; ++k) q_.parameters[k].initial = centre_[k];
+    const LeastSquaresResult r = SolveLeastSquares(q_, inner_);
+    converged_ = !need_table;
+    out_.last_move_in_se = 0;
+    for (std::size_t k = 0; k < np_; ++k) {
+      const double se = std::isfinite(r.std_error[k]) ? r.std_error[k] : 0.0;
+      if (se > 0) out_.last_move_in_se = std::max(out_.last_move_in_se, std::abs(r.x[k] - centre_[k]) / se);
+      if (std::abs(r.x[k] - centre_[k]) > std::max(1e-4 * std::abs(centre_[k]), 0.25 * se)) converged_ = false;
+      centre_[k] = r.x[k];
+    }
+    if (checks_since_table_ >= 2) converged_ = true;
+  }
+
+  // The last fit on the anchored surrogates (with the caller's uncertainty
+  // and bootstrap) and the termination text.
+  RowSurrogateOutcome Finish() {
+    for (std::size_t k = 0; k < np_; ++k) q_.parameters[k].initial = centre_[k];
+    LeastSquaresOptions fin = so_;
+    fin.relative_step = inner_.relative_step;
+    out_.ls = SolveLeastSquares(q_, fin);
+    const int checks = out_.rounds - tables_;
+    std::ostringstream term;
+    term << "row surrogates (DEM runs per row at c(1-h), c, c(1+h), h = " << h_ << ", then at the optimum): "
+         << tables_ << " table" << (tables_ == 1 ? "" : "s") << ", " << checks << " DEM check"
+         << (checks == 1 ? "" : "s") << " at the optimum"
+         << (converged_ ? "" : " (NOT converged within the rounds: the optimum moved after the last DEM runs)")
+         << ", last check: |DEM - surrogate| / DEM largest " << std::setprecision(2) << 100 * out_.check_max_rel
+         << " %, RMS " << 100 * out_.check_rms_rel << " %, then the optimum moved " << out_.last_move_in_se
+         << " standard errors; " << std::setprecision(6) << out_.jump_rows
+         << " rows with a jump in the last table (given their pair's median slope); " << out_.pooled_parameters
+         << " parameter(s) whose rows jitter, pooled (median slope, level = mean of each row's DEM runs)"
+         << "; fit on the anchored surrogates: " << out_.ls.termination;
+    out_.ls.termination = term.str();
+    out_.ok = true;
+    return out_;
+  }
+
+  const LeastSquaresProblem& p_;
+  const LeastSquaresOptions& so_;
+  const int max_rounds_;
+  const std::string label_;
+  const bool always_pool_;
+  const std::size_t n_, np_;
+  const double h_;
+  const int threads_;
+  std::shared_ptr<std::vector<LocalRowModel>> models_;
+  LeastSquaresProblem q_;  // p with each row's prediction from its surrogate
+  const std::vector<std::vector<int>> row_par_;
+  LeastSquaresOptions inner_;
+  std::vector<double> centre_;
+  std::vector<std::array<double, 3>> points_;
+  std::vector<double> y_;
+  std::vector<std::string> errors_;
+  bool have_table_ = false, converged_ = false;
+  int tables_ = 0, checks_since_table_ = 0;
+  RowSurrogateOutcome out_;
+};
+
+RowSurrogateOutcome SolveWithRowSurrogates(const LeastSquaresProblem& p, const LeastSquaresOptions& so, int max_rounds,
+                                           const std::string& label, double min_half_width, bool always_pool) {
+  for (const auto& rp : p.row_parameters)
+    if (rp.size() != 1) {
+      RowSurrogateOutcome out;
+      out.note = "row surrogate: a row depends on more than one parameter";
+      return out;
+    }
+  return RowSurrogateSolver(p, so, max_rounds, label, min_half_width, always_pool).Solve();
 }
 
 }  // namespace
@@ -802,6 +880,152 @@ double StudentTQuantile(double p, int dof) {
   return z + g1 / v + g2 / (v * v) + g3 / (v * v * v) + g4 / (v * v * v * v);
 }
 
+namespace {
+
+// The first pass of a robust fit: plain least squares from res->x, then the
+// loss scale a (given, or 1.345 / 2.385 robust scales of its residuals:
+// Huber's / Cauchy's 95 % efficiency constants) for the robust pass.
+void LeastSquaresPass(const LeastSquaresProblem& p, const LeastSquaresOptions& o, Counters& c,
+                      LeastSquaresOptions* ro, LeastSquaresResult* res) {
+  LeastSquaresOptions so = o;
+  so.loss = Loss::kSquared;
+  std::string term0;
+  Optimize(p, so, c, res->x, &term0, nullptr);
+  const double sigma = RobustScale(AllResiduals(p, res->x, c, Threads(o)));
+  ro->loss_scale = o.loss_scale > 0 ? o.loss_scale : (o.loss == Loss::kHuber ? 1.345 : 2.385) * sigma;
+  if (!(ro->loss_scale > 0)) ro->loss_scale = 1e-12;  // exact data: any tiny a
+  res->loss_scale = ro->loss_scale;
+  res->termination = "least-squares pass: " + term0 + "; ";
+}
+
+// A result cut short by a stop request: the note and the counts so far.
+LeastSquaresResult& Interrupted(LeastSquaresResult& res, const std::string& note, const Counters& c) {
+  res.interrupted = true;
+  res.termination += note;
+  res.evaluations = c.evaluations.load();
+  res.failed_evaluations = c.failed.load();
+  return res;
+}
+
+// Residuals at the answer: sums, degrees of freedom, robust scale,
+// standardised residuals and the residual variance.
+void SummariseResiduals(const std::vector<double>& r, std::size_t np, Loss loss, LeastSquaresResult* res) {
+  res->residual = r;
+  res->n = 0;
+  for (double ri : r)
+    if (!std::isnan(ri)) {
+      res->ssr += ri * ri;
+      ++res->n;
+    }
+  res->dof = res->n - static_cast<int>(np);
+  res->robust_scale = RobustScale(r);
+  res->standardized.assign(r.size(), kNaN);
+  for (std::size_t i = 0; i < r.size(); ++i)
+    if (std::isfinite(r[i]) && res->robust_scale > 0) res->standardized[i] = r[i] / res->robust_scale;
+  res->residual_variance = res->dof > 0 ? res->ssr / res->dof : kNaN;
+  if (loss != Loss::kSquared) res->residual_variance = res->robust_scale * res->robust_scale;
+}
+
+// Standard errors and Student-t intervals from the unscaled covariance
+// (Ceres' or, for NLopt, Gauss-Newton's at the answer).
+void AddUncertainty(const LeastSquaresProblem& p, const LeastSquaresOptions& o, Counters& c,
+                    const std::vector<double>& r, Eigen::MatrixXd cov, LeastSquaresResult* res) {
+  const std::size_t np = p.parameters.size();
+  if (o.optimizer != Optimizer::kCeres) cov = GaussNewtonCovariance(p, res->x, r, o, c);
+  const double t = StudentTQuantile(0.5 + 0.5 * o.confidence, std::max(res->dof, 1));
+  for (std::size_t k = 0; k < np; ++k) {
+    const double var = cov.size() ? cov(k, k) * res->residual_variance : kNaN;
+    res->std_error[k] = var >= 0 ? std::sqrt(var) : kNaN;
+    res->ci_low[k] = res->x[k] - t * res->std_error[k];
+    res->ci_high[k] = res->x[k] + t * res->std_error[k];
+  }
+}
+
+// One bootstrap resample of p's rows (n draws with replacement), starting at x.
+LeastSquaresProblem BootstrapResample(const LeastSquaresProblem& p, const std::vector<double>& x,
+                                      std::mt19937_64& rng, std::uniform_int_distribution<std::size_t>& pick) {
+  LeastSquaresProblem q;
+  q.parameters = p.parameters;
+  for (std::size_t k = 0; k < x.size(); ++k) q.parameters[k].initial = x[k];
+  std::vector<std::size_t> map;
+  for (std::size_t i = 0; i < p.measured.size(); ++i) {
+    const std::size_t j = pick(rng);
+    map.push_back(j);
+    q.measured.push_back(p.measured[j]);
+    q.row_parameters.push_back(p.row_parameters[j]);
+    if (!p.scale.empty()) q.scale.push_back(p.scale[j]);
+  }
+  q.relative_residuals = p.relative_residuals;
+  q.predict = [&p, map](std::size_t i, const std::vector<double>& x) { return p.predict(map[i], x); };
+  return q;
+}
+
+// Percentile interval [alpha, 1 - alpha] of each coefficient's bootstrap
+// samples (linear interpolation between order statistics).
+void BootstrapIntervals(std::vector<std::vector<double>>& samples, double confidence, LeastSquaresResult* res) {
+  const double alpha = 0.5 * (1 - confidence);
+  for (std::size_t k = 0; k < samples.size() && res->bootstrap_done >= 2; ++k) {
+    auto& s = samples[k];
+    std::sort(s.begin(), s.end());
+    auto quant = [&](double q) {
+      const double pos = q * (s.size() - 1);
+      const std::size_t lo = static_cast<std::size_t>(std::floor(pos));
+      const std::size_t hi = std::min(lo + 1, s.size() - 1);
+      return s[lo] + (pos - lo) * (s[hi] - s[lo]);
+    };
+    res->bootstrap_low.push_back(quant(alpha));
+    res->bootstrap_high.push_back(quant(1 - alpha));
+  }
+}
+
+// o.bootstrap_samples refits on resampled rows from the answer (those an
+// interrupted run recorded are restored with the same draws), then the
+// percentile intervals.
+void RunBootstrap(const LeastSquaresProblem& p, const LeastSquaresOptions& o, const LeastSquaresOptions& ro,
+                  Counters& c, LeastSquaresResult* res) {
+  const std::size_t np = p.parameters.size();
+  std::mt19937_64 rng(o.bootstrap_seed);
+  std::uniform_int_distribution<std::size_t> pick(0, p.measured.size() - 1);
+  std::vector<std::vector<double>> samples(np);
+  LeastSquaresOptions bo = ro;
+  bo.bootstrap_samples = 0;
+  bo.compute_uncertainty = false;
+  const std::vector<std::vector<double>> previous =
+      o.bootstrap_restore ? o.bootstrap_restore(res->x) : std::vector<std::vector<double>>{};
+  dem::Progress progress("bootstrap", o.bootstrap_samples, "refits");
+  for (int b = 0; b < o.bootstrap_samples; ++b) {
+    if (static_cast<std::size_t>(b) < previous.size()) {  // done by the interrupted run: same draws, same x
+      for (std::size_t i = 0; i < p.measured.size(); ++i) pick(rng);
+      for (std::size_t k = 0; k < np; ++k) samples[k].push_back(previous[b].at(k));
+      ++res->bootstrap_done;
+      progress.Add();
+      continue;
+    }
+    if (dem::StopRequested()) {
+      res->bootstrap_interrupted = true;
+      break;
+    }
+    const LeastSquaresProblem q = BootstrapResample(p, res->x, rng, pick);
+    std::vector<double> xb = res->x;
+    std::string term;
+    Counters cb;
+    Optimize(q, bo, cb, xb, &term, nullptr);
+    c.evaluations += cb.evaluations.load();
+    c.failed += cb.failed.load();
+    if (dem::StopRequested()) {  // this refit was cut short: dropped
+      res->bootstrap_interrupted = true;
+      break;
+    }
+    for (std::size_t k = 0; k < np; ++k) samples[k].push_back(xb[k]);
+    ++res->bootstrap_done;
+    if (o.bootstrap_record) o.bootstrap_record(b, xb);
+    progress.Add();
+  }
+  BootstrapIntervals(samples, o.confidence, res);
+}
+
+}  // namespace
+
 LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSquaresOptions& o) {
   std::string err;
   if (!o.IsValid(&err)) throw std::invalid_argument("least squares options: " + err);
@@ -816,130 +1040,24 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const LeastSq
   Eigen::MatrixXd cov;
   const bool want_ceres_cov = o.compute_uncertainty && o.optimizer == Optimizer::kCeres;
   LeastSquaresOptions ro = o;  // the pass that gives the answer
-  if (o.loss != Loss::kSquared) {
-    // Least-squares pass, robust scale of its residuals, then the robust loss from there.
-    LeastSquaresOptions so = o;
-    so.loss = Loss::kSquared;
-    std::string term0;
-    Optimize(p, so, c, res.x, &term0, nullptr);
-    const double sigma = RobustScale(AllResiduals(p, res.x, c, Threads(o)));
-    ro.loss_scale = o.loss_scale > 0 ? o.loss_scale : (o.loss == Loss::kHuber ? 1.345 : 2.385) * sigma;
-    if (!(ro.loss_scale > 0)) ro.loss_scale = 1e-12;  // exact data: any tiny a
-    res.loss_scale = ro.loss_scale;
-    res.termination = "least-squares pass: " + term0 + "; ";
-  }
+  if (o.loss != Loss::kSquared) LeastSquaresPass(p, o, c, &ro, &res);
   std::string term;
   Optimize(p, ro, c, res.x, &term, want_ceres_cov ? &cov : nullptr);
-  if (dem::StopRequested()) {  // the optimiser was starved of rows: x is not a fit
-    res.interrupted = true;
-    res.termination += term + "; interrupted by a stop request";
-    res.evaluations = c.evaluations.load();
-    res.failed_evaluations = c.failed.load();
-    return res;
-  }
+  if (dem::StopRequested())  // the optimiser was starved of rows: x is not a fit
+    return Interrupted(res, term + "; interrupted by a stop request", c);
   res.termination += (o.loss != Loss::kSquared ? std::string(ToString(o.loss)) + " loss (a = " +
                                                     std::to_string(res.loss_scale) + "): "
                                               : std::string()) +
                      term;
   const std::vector<double> r = AllResiduals(p, res.x, c, Threads(o), &res.predicted);
-  res.residual = r;
-  res.n = 0;
-  for (double ri : r)
-    if (!std::isnan(ri)) {
-      res.ssr += ri * ri;
-      ++res.n;
-    }
-  res.dof = res.n - static_cast<int>(np);
-  res.robust_scale = RobustScale(r);
-  res.standardized.assign(r.size(), kNaN);
-  for (std::size_t i = 0; i < r.size(); ++i)
-    if (std::isfinite(r[i]) && res.robust_scale > 0) res.standardized[i] = r[i] / res.robust_scale;
-  res.residual_variance = res.dof > 0 ? res.ssr / res.dof : kNaN;
-  if (o.loss != Loss::kSquared) res.residual_variance = res.robust_scale * res.robust_scale;
+  SummariseResiduals(r, np, o.loss, &res);
   res.std_error.assign(np, kNaN);
   res.ci_low.assign(np, kNaN);
   res.ci_high.assign(np, kNaN);
-  if (o.compute_uncertainty) {
-    if (o.optimizer != Optimizer::kCeres) cov = GaussNewtonCovariance(p, res.x, r, o, c);
-    const double t = StudentTQuantile(0.5 + 0.5 * o.confidence, std::max(res.dof, 1));
-    for (std::size_t k = 0; k < np; ++k) {
-      const double var = cov.size() ? cov(k, k) * res.residual_variance : kNaN;
-      res.std_error[k] = var >= 0 ? std::sqrt(var) : kNaN;
-      res.ci_low[k] = res.x[k] - t * res.std_error[k];
-      res.ci_high[k] = res.x[k] + t * res.std_error[k];
-    }
-  }
-  if (dem::StopRequested()) {  // during the uncertainty: its rows were not simulated
-    res.interrupted = true;
-    res.termination += "; interrupted by a stop request (uncertainty)";
-    res.evaluations = c.evaluations.load();
-    res.failed_evaluations = c.failed.load();
-    return res;
-  }
-  if (o.bootstrap_samples > 0) {
-    std::mt19937_64 rng(o.bootstrap_seed);
-    std::uniform_int_distribution<std::size_t> pick(0, p.measured.size() - 1);
-    std::vector<std::vector<double>> samples(np);
-    LeastSquaresOptions bo = ro;
-    bo.bootstrap_samples = 0;
-    bo.compute_uncertainty = false;
-    const std::vector<std::vector<double>> previous =
-        o.bootstrap_restore ? o.bootstrap_restore(res.x) : std::vector<std::vector<double>>{};
-    dem::Progress progress("bootstrap", o.bootstrap_samples, "refits");
-    for (int b = 0; b < o.bootstrap_samples; ++b) {
-      if (static_cast<std::size_t>(b) < previous.size()) {  // done by the interrupted run: same draws, same x
-        for (std::size_t i = 0; i < p.measured.size(); ++i) pick(rng);
-        for (std::size_t k = 0; k < np; ++k) samples[k].push_back(previous[b].at(k));
-        ++res.bootstrap_done;
-        progress.Add();
-        continue;
-      }
-      if (dem::StopRequested()) {
-        res.bootstrap_interrupted = true;
-        break;
-      }
-      LeastSquaresProblem q;
-      q.parameters = p.parameters;
-      for (std::size_t k = 0; k < np; ++k) q.parameters[k].initial = res.x[k];
-      std::vector<std::size_t> map;
-      for (std::size_t i = 0; i < p.measured.size(); ++i) {
-        const std::size_t j = pick(rng);
-        map.push_back(j);
-        q.measured.push_back(p.measured[j]);
-        q.row_parameters.push_back(p.row_parameters[j]);
-        if (!p.scale.empty()) q.scale.push_back(p.scale[j]);
-      }
-      q.relative_residuals = p.relative_residuals;
-      q.predict = [&p, map](std::size_t i, const std::vector<double>& x) { return p.predict(map[i], x); };
-      std::vector<double> xb = res.x;
-      std::string term;
-      Counters cb;
-      Optimize(q, bo, cb, xb, &term, nullptr);
-      c.evaluations += cb.evaluations.load();
-      c.failed += cb.failed.load();
-      if (dem::StopRequested()) {  // this refit was cut short: dropped
-        res.bootstrap_interrupted = true;
-        break;
-      }
-      for (std::size_t k = 0; k < np; ++k) samples[k].push_back(xb[k]);
-      ++res.bootstrap_done;
-      if (o.bootstrap_record) o.bootstrap_record(b, xb);
-      progress.Add();
-    }
-    const double alpha = 0.5 * (1 - o.confidence);
-    for (std::size_t k = 0; k < np && res.bootstrap_done >= 2; ++k) {
-      auto& s = samples[k];
-      std::sort(s.begin(), s.end());
-      auto quant = [&](double q) {
-        const double pos = q * (s.size() - 1);
-        const std::size_t lo = static_cast<std::size_t>(std::floor(pos));
-        const std::size_t hi = std::min(lo + 1, s.size() - 1);
-        return s[lo] + (pos - lo) * (s[hi] - s[lo]);
-      };
-      res.bootstrap_low.push_back(quant(alpha));
-      res.bootstrap_high.push_back(quant(1 - alpha));
-    }
-  }
+  if (o.compute_uncertainty) AddUncertainty(p, o, c, r, cov, &res);
+  if (dem::StopRequested())  // during the uncertainty: its rows were not simulated
+    return Interrupted(res, "; interrupted by a stop request (uncertainty)", c);
+  if (o.bootstrap_samples > 0) RunBootstrap(p, o, ro, c, &res);
   res.evaluations = c.evaluations.load();
   res.failed_evaluations = c.failed.load();
   return res;
@@ -974,20 +1092,14 @@ const FittedCoefficient* FitResult::Find(Pair pair) const {
   return nullptr;
 }
 
-FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOptions& o, const RowPredictor& predictor) {
-  const auto t0 = std::chrono::steady_clock::now();
-  std::string err;
-  if (!o.IsValid(&err)) throw std::invalid_argument("fit options: " + err);
-  if (!d.has_measured)
-    throw InputError::File(d.csv_path, 0,
-                           "no '" + std::string(d.Measured()) + "' column: nothing to fit");
-  if (d.RowCount() == 0) throw InputError::File(d.csv_path, 0, "file has no data rows");
-  const std::map<Pair, double> cf = ClosedFormEstimates(d);
-  const auto [lo, hi] = CoefficientBounds(d.test);
-  const BenchTest test = d.test;
-  LeastSquaresProblem p;
-  std::map<Pair, int> index;
-  std::vector<Pair> pair_of;
+namespace {
+
+// One fitted coefficient per pair in the data, started at the closed-form
+// estimate (or o.start), inside the test's bounds (a box around the
+// estimate for the global optimiser).
+void AddPairParameters(const std::map<Pair, double>& cf, const FitOptions& o, BenchTest test, LeastSquaresProblem* p,
+                       std::map<Pair, int>* index, std::vector<Pair>* pair_of) {
+  const auto [lo, hi] = CoefficientBounds(test);
   for (const auto& [pair, estimate] : cf) {
     FitParameter fp;
     fp.name = std::string(ToString(pair)) + "." + std::string(FittedCoefficientName(test));
@@ -999,19 +1111,146 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
       fp.lower = std::max(lo, 0.5 * estimate);
       fp.upper = std::min(hi, 1.5 * estimate);
     }
-    index[pair] = static_cast<int>(p.parameters.size());
-    pair_of.push_back(pair);
-    p.parameters.push_back(fp);
+    (*index)[pair] = static_cast<int>(p->parameters.size());
+    pair_of->push_back(pair);
+    p->parameters.push_back(fp);
   }
-  std::vector<std::size_t> rows;
+}
+
+// One row per data row: its measurement, its pair's coefficient and its
+// scale (the closed-form prediction, else the measurement).
+void AddDataRows(const Dataset& d, const std::map<Pair, double>& cf, const std::map<Pair, int>& index,
+                 LeastSquaresProblem* p) {
   for (std::size_t i = 0; i < d.RowCount(); ++i) {
-    rows.push_back(i);
-    p.measured.push_back(RowMeasured(d, i));
-    p.row_parameters.push_back({index.at(RowPair(d, i))});
+    p->measured.push_back(RowMeasured(d, i));
+    p->row_parameters.push_back({index.at(RowPair(d, i))});
     const double c = cf.at(RowPair(d, i));
     const double scale = ClosedFormRowPrediction(d, i, c);
-    p.scale.push_back(scale > 0 ? scale : p.measured.back());
+    p->scale.push_back(scale > 0 ? scale : p->measured.back());
   }
+}
+
+// The fitted coefficients with their intervals, the fitted set (name,
+// provenance, standard errors in its uncertainty table).
+void FillCoefficients(const Dataset& d, const ParameterSet& base, const std::vector<Pair>& pair_of,
+                      const std::map<Pair, double>& cf, const LeastSquaresResult& ls, FitResult* r) {
+  const BenchTest test = d.test;
+  r->fitted = base;
+  r->fitted.name = base.name + "_fit_" + std::string(ToString(test));
+  r->fitted.provenance = "fitted: demcal fit --test " + std::string(ToString(test)) + " to " + d.csv_path +
+                         " (base set '" + base.name + "')";
+  Uncertainty unc = base.uncertainty.value_or(Uncertainty{});
+  unc.present = true;
+  for (std::size_t k = 0; k < pair_of.size(); ++k) {
+    FittedCoefficient fc;
+    fc.pair = pair_of[k];
+    fc.coefficient = std::string(FittedCoefficientName(test));
+    fc.value = ls.x[k];
+    fc.std_error = ls.std_error[k];
+    fc.ci_low = ls.ci_low[k];
+    fc.ci_high = ls.ci_high[k];
+    if (!ls.bootstrap_low.empty()) {
+      fc.has_bootstrap = true;
+      fc.bootstrap_low = ls.bootstrap_low[k];
+      fc.bootstrap_high = ls.bootstrap_high[k];
+    }
+    fc.closed_form = cf.at(fc.pair);
+    fc.difference = fc.value - fc.closed_form;
+    fc.relative_difference = fc.difference / fc.closed_form;
+    for (std::size_t i = 0; i < d.RowCount(); ++i)
+      if (RowPair(d, i) == fc.pair) ++fc.rows;
+    r->coefficients.push_back(fc);
+    CoefficientOf(r->fitted, fc.pair, test) = fc.value;
+    PairCoefficients& s = fc.pair == Pair::kPp ? unc.pp_std : unc.pw_std;
+    double& target = fc.coefficient == "restitution" ? s.restitution
+                     : fc.coefficient == "static_friction" ? s.static_friction
+                                                           : s.rolling_friction;
+    if (std::isfinite(fc.std_error)) target = fc.std_error;
+  }
+  r->fitted.uncertainty = unc;
+}
+
+// Residuals, RMSE (absolute and relative), the robust scale and the rows
+// beyond the outlier threshold (largest first).
+void FillResiduals(const Dataset& d, const FitOptions& o, const LeastSquaresProblem& p, const LeastSquaresResult& ls,
+                   FitResult* r) {
+  r->measured = p.measured;
+  r->predicted = ls.predicted;
+  double s2 = 0, s2rel = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < d.RowCount(); ++i) {
+    const double res = ls.predicted[i] - p.measured[i];
+    r->residual.push_back(res);
+    if (std::isnan(res)) continue;
+    s2 += res * res;
+    s2rel += (res / p.measured[i]) * (res / p.measured[i]);
+    ++n;
+  }
+  r->n = n;
+  r->loss = o.solver.loss;
+  r->loss_scale = ls.loss_scale;
+  r->robust_scale = ls.robust_scale;
+  r->standardized_residual = ls.standardized;
+  r->outlier_threshold = o.outlier_threshold;
+  for (std::size_t i = 0; i < d.RowCount(); ++i) {
+    const double z = ls.standardized[i];
+    if (!(std::abs(z) > o.outlier_threshold)) continue;
+    OutlierRow out;
+    out.row = i;
+    out.source_line = RowSourceLine(d, i);
+    out.measured = p.measured[i];
+    out.predicted = ls.predicted[i];
+    out.residual = ls.predicted[i] - p.measured[i];
+    out.standardized = z;
+    r->outliers.push_back(out);
+  }
+  std::sort(r->outliers.begin(), r->outliers.end(),
+            [](const OutlierRow& a, const OutlierRow& b) { return std::abs(a.standardized) > std::abs(b.standardized); });
+  r->rmse = n ? std::sqrt(s2 / n) : kNaN;
+  r->relative_rmse = n ? std::sqrt(s2rel / n) : kNaN;
+}
+
+// Counts and termination: with the row surrogates the simulations are the
+// DEM runs (the surrogate's own evaluations cost nothing).
+void FillCounts(const RowSurrogateOutcome& rs, const LeastSquaresResult& ls, FitResult* r) {
+  r->evaluations = ls.evaluations;
+  r->failed_evaluations = ls.failed_evaluations;
+  r->termination = ls.termination;
+  if (rs.ok) {
+    r->surrogate_used = true;
+    r->surrogate_rounds = rs.rounds;
+    r->surrogate_check_simulations = rs.check_runs;
+    r->surrogate_check_max_relative_difference = rs.check_max_rel;
+    r->evaluations = rs.dem_runs;
+    r->failed_evaluations = 0;
+    for (double v : ls.predicted)
+      if (std::isnan(v)) ++r->failed_evaluations;
+  } else if (!rs.note.empty()) {
+    r->termination = rs.note + "; " + r->termination;
+  }
+}
+
+double SecondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOptions& o, const RowPredictor& predictor) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::string err;
+  if (!o.IsValid(&err)) throw std::invalid_argument("fit options: " + err);
+  if (!d.has_measured)
+    throw InputError::File(d.csv_path, 0,
+                           "no '" + std::string(d.Measured()) + "' column: nothing to fit");
+  if (d.RowCount() == 0) throw InputError::File(d.csv_path, 0, "file has no data rows");
+  const std::map<Pair, double> cf = ClosedFormEstimates(d);
+  const BenchTest test = d.test;
+  LeastSquaresProblem p;
+  std::map<Pair, int> index;
+  std::vector<Pair> pair_of;
+  AddPairParameters(cf, o, test, &p, &index, &pair_of);
+  AddDataRows(d, cf, index, &p);
   const VirtualTestOptions vo = o.virtual_options;
   std::shared_ptr<dem::Progress> direct_progress;  // the direct path: a count of DEM runs
   p.predict = [&d, &base, &predictor, &index, vo, test, &direct_progress](std::size_t i, const std::vector<double>& x) {
@@ -1045,98 +1284,18 @@ FitResult FitDataset(const Dataset& d, const ParameterSet& base, const FitOption
   r.bootstrap_interrupted = ls.bootstrap_interrupted;
   r.bootstrap_requested = o.solver.bootstrap_samples;
   r.bootstrap_done = ls.bootstrap_done;
+  r.model = base.contact.normal_model + "+" + base.contact.rolling_model;
   if (ls.interrupted) {  // nothing here is a fit (LeastSquaresResult::interrupted): no coefficients, no rows
-    r.model = base.contact.normal_model + "+" + base.contact.rolling_model;
     r.termination = ls.termination;
     r.evaluations = rs.ok ? rs.dem_runs : ls.evaluations;
     r.failed_evaluations = ls.failed_evaluations;
-    r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    r.wall_time_s = SecondsSince(t0);
     return r;
   }
-  r.model = base.contact.normal_model + "+" + base.contact.rolling_model;
-  r.fitted = base;
-  r.fitted.name = base.name + "_fit_" + std::string(ToString(test));
-  r.fitted.provenance = "fitted: demcal fit --test " + std::string(ToString(test)) + " to " + d.csv_path +
-                        " (base set '" + base.name + "')";
-  Uncertainty unc = base.uncertainty.value_or(Uncertainty{});
-  unc.present = true;
-  for (std::size_t k = 0; k < p.parameters.size(); ++k) {
-    FittedCoefficient fc;
-    fc.pair = pair_of[k];
-    fc.coefficient = std::string(FittedCoefficientName(test));
-    fc.value = ls.x[k];
-    fc.std_error = ls.std_error[k];
-    fc.ci_low = ls.ci_low[k];
-    fc.ci_high = ls.ci_high[k];
-    if (!ls.bootstrap_low.empty()) {
-      fc.has_bootstrap = true;
-      fc.bootstrap_low = ls.bootstrap_low[k];
-      fc.bootstrap_high = ls.bootstrap_high[k];
-    }
-    fc.closed_form = cf.at(fc.pair);
-    fc.difference = fc.value - fc.closed_form;
-    fc.relative_difference = fc.difference / fc.closed_form;
-    for (std::size_t i = 0; i < rows.size(); ++i)
-      if (RowPair(d, i) == fc.pair) ++fc.rows;
-    r.coefficients.push_back(fc);
-    CoefficientOf(r.fitted, fc.pair, test) = fc.value;
-    PairCoefficients& s = fc.pair == Pair::kPp ? unc.pp_std : unc.pw_std;
-    double& target = fc.coefficient == "restitution" ? s.restitution
-                     : fc.coefficient == "static_friction" ? s.static_friction
-                                                           : s.rolling_friction;
-    if (std::isfinite(fc.std_error)) target = fc.std_error;
-  }
-  r.fitted.uncertainty = unc;
-  r.measured = p.measured;
-  r.predicted = ls.predicted;
-  double s2 = 0, s2rel = 0;
-  int n = 0;
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    const double res = ls.predicted[i] - p.measured[i];
-    r.residual.push_back(res);
-    if (std::isnan(res)) continue;
-    s2 += res * res;
-    s2rel += (res / p.measured[i]) * (res / p.measured[i]);
-    ++n;
-  }
-  r.n = n;
-  r.loss = o.solver.loss;
-  r.loss_scale = ls.loss_scale;
-  r.robust_scale = ls.robust_scale;
-  r.standardized_residual = ls.standardized;
-  r.outlier_threshold = o.outlier_threshold;
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    const double z = ls.standardized[i];
-    if (!(std::abs(z) > o.outlier_threshold)) continue;
-    OutlierRow out;
-    out.row = i;
-    out.source_line = RowSourceLine(d, i);
-    out.measured = p.measured[i];
-    out.predicted = ls.predicted[i];
-    out.residual = ls.predicted[i] - p.measured[i];
-    out.standardized = z;
-    r.outliers.push_back(out);
-  }
-  std::sort(r.outliers.begin(), r.outliers.end(),
-            [](const OutlierRow& a, const OutlierRow& b) { return std::abs(a.standardized) > std::abs(b.standardized); });
-  r.rmse = n ? std::sqrt(s2 / n) : kNaN;
-  r.relative_rmse = n ? std::sqrt(s2rel / n) : kNaN;
-  r.evaluations = ls.evaluations;
-  r.failed_evaluations = ls.failed_evaluations;
-  r.termination = ls.termination;
-  if (rs.ok) {  // simulations: the DEM runs (the surrogate's own evaluations cost nothing)
-    r.surrogate_used = true;
-    r.surrogate_rounds = rs.rounds;
-    r.surrogate_check_simulations = rs.check_runs;
-    r.surrogate_check_max_relative_difference = rs.check_max_rel;
-    r.evaluations = rs.dem_runs;
-    r.failed_evaluations = 0;
-    for (double v : ls.predicted)
-      if (std::isnan(v)) ++r.failed_evaluations;
-  } else if (!rs.note.empty()) {
-    r.termination = rs.note + "; " + r.termination;
-  }
-  r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  FillCoefficients(d, base, pair_of, cf, ls, &r);
+  FillResiduals(d, o, p, ls, &r);
+  FillCounts(rs, ls, &r);
+  r.wall_time_s = SecondsSince(t0);
   return r;
 }
 

@@ -449,18 +449,61 @@ std::size_t Dataset::RowCount() const {
 
 // ---------- reading ----------
 
+namespace {
+
+// The header line: the form (a bounce train when a bounce column is there),
+// every column known and given once, the required ones present, and which
+// optional columns are given.
+void ReadHeader(BenchTest test, std::string_view line, std::size_t line_no, const std::string& path,
+                std::vector<std::string>& header, std::map<std::string, std::size_t>& index, Dataset& out) {
+  std::vector<std::string> allowed = InputColumns(test);
+  allowed.emplace_back(MeasuredColumn(test));
+  allowed.emplace_back("trial");
+  std::vector<std::string> required = InputColumns(test);
+  header = SplitFields(line);
+  if (test == BenchTest::kFreeFall) {
+    for (const auto& h : header) out.bounce_train = out.bounce_train || h == "bounce" || h == kBounceIntervalColumn;
+    if (out.bounce_train) {
+      allowed = {"pair", "bounce", kBounceIntervalColumn, "trial", "nominal_drop_height_m"};
+      required = {"pair", "bounce", kBounceIntervalColumn, "trial"};
+    }
+  }
+  const std::string forms = test == BenchTest::kFreeFall ? "; accepted forms: " + AcceptedForms(test) : "";
+  for (std::size_t i = 0; i < header.size(); ++i) {
+    const std::string& name = header[i];
+    bool known = false;
+    for (const auto& a : allowed) known = known || a == name;
+    if (!known) {
+      throw InputError(path, line_no, InputError::FieldKind::kColumn, name, "",
+                       "unknown column for " + std::string(ToString(test)) +
+                           " (allowed: " + Join(allowed) + forms + ")");
+    }
+    if (index.count(name)) {
+      throw InputError(path, line_no, InputError::FieldKind::kColumn, name, "",
+                       "duplicate column");
+    }
+    index[name] = i;
+  }
+  for (const auto& req : required) {
+    if (!index.count(req)) {
+      throw InputError(path, line_no, InputError::FieldKind::kColumn, req, "",
+                       "missing required column (header has: " + Join(header) + forms + ")");
+    }
+  }
+  out.has_measured = index.count(std::string(MeasuredColumn(test))) > 0;
+  out.has_trial = index.count("trial") > 0;
+  out.has_nominal_height = out.bounce_train && index.count("nominal_drop_height_m") > 0;
+}
+
+}  // namespace
+
 Dataset ParseDatasetCsv(BenchTest test, std::string_view text, const std::string& path) {
   Dataset out;
   out.test = test;
   out.csv_path = path;
   if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // UTF-8 BOM
 
-  std::vector<std::string> allowed = InputColumns(test);
-  allowed.emplace_back(MeasuredColumn(test));
-  allowed.emplace_back("trial");
-  std::vector<std::string> required = InputColumns(test);
   std::vector<RawBounce> raw_bounces;
-
   std::map<std::string, std::size_t> index;
   std::vector<std::string> header;
   std::size_t header_line = 0;
@@ -480,39 +523,7 @@ Dataset ParseDatasetCsv(BenchTest test, std::string_view text, const std::string
     }
     if (header_line == 0) {
       header_line = line_no;
-      header = SplitFields(line);
-      if (test == BenchTest::kFreeFall) {
-        for (const auto& h : header) out.bounce_train = out.bounce_train || h == "bounce" || h == kBounceIntervalColumn;
-        if (out.bounce_train) {
-          allowed = {"pair", "bounce", kBounceIntervalColumn, "trial", "nominal_drop_height_m"};
-          required = {"pair", "bounce", kBounceIntervalColumn, "trial"};
-        }
-      }
-      const std::string forms = test == BenchTest::kFreeFall ? "; accepted forms: " + AcceptedForms(test) : "";
-      for (std::size_t i = 0; i < header.size(); ++i) {
-        const std::string& name = header[i];
-        bool known = false;
-        for (const auto& a : allowed) known = known || a == name;
-        if (!known) {
-          throw InputError(path, line_no, InputError::FieldKind::kColumn, name, "",
-                           "unknown column for " + std::string(ToString(test)) +
-                               " (allowed: " + Join(allowed) + forms + ")");
-        }
-        if (index.count(name)) {
-          throw InputError(path, line_no, InputError::FieldKind::kColumn, name, "",
-                           "duplicate column");
-        }
-        index[name] = i;
-      }
-      for (const auto& req : required) {
-        if (!index.count(req)) {
-          throw InputError(path, line_no, InputError::FieldKind::kColumn, req, "",
-                           "missing required column (header has: " + Join(header) + forms + ")");
-        }
-      }
-      out.has_measured = index.count(std::string(MeasuredColumn(test))) > 0;
-      out.has_trial = index.count("trial") > 0;
-      out.has_nominal_height = out.bounce_train && index.count("nominal_drop_height_m") > 0;
+      ReadHeader(test, line, line_no, path, header, index, out);
       continue;
     }
     std::vector<std::string> fields = SplitFields(line);

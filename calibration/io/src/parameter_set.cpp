@@ -286,6 +286,31 @@ void WritePair(std::ostringstream& out, const char* header, const PairCoefficien
       << "rolling_friction = " << TomlNumber(c.rolling_friction) << "\n";
 }
 
+// [contact]: the model names (from the lists) and the optional numbers with their rules.
+void ReadContact(Reader& r, const toml::table& contact, const std::string& path, ContactModelChoice& c) {
+  const std::string p = "contact";
+  r.CheckKeys(contact, p,
+              {"normal_model", "rolling_model", "normal_stiffness_n_m", "young_modulus_pa",
+               "poisson_ratio", "tangential_stiffness_ratio", "characteristic_velocity_m_s",
+               "kk_reference_speed_m_s", "viscous_rolling_coefficient"});
+  std::size_t line = 0;
+  if (auto m = r.OptionalString(contact, p, "normal_model", &line)) {
+    Check(NameInRule(*m, NormalModelNames()), path, line, "contact.normal_model", QuoteToml(*m));
+    c.normal_model = *m;
+  }
+  if (auto m = r.OptionalString(contact, p, "rolling_model", &line)) {
+    Check(NameInRule(*m, RollingModelNames()), path, line, "contact.rolling_model", QuoteToml(*m));
+    c.rolling_model = *m;
+  }
+  ReadOptionalChecked(r, contact, p, "normal_stiffness_n_m", NonNegativeRule, c.normal_stiffness_n_m);
+  ReadOptionalChecked(r, contact, p, "young_modulus_pa", PositiveRule, c.young_modulus_pa);
+  ReadOptionalChecked(r, contact, p, "poisson_ratio", PoissonRule, c.poisson_ratio);
+  ReadOptionalChecked(r, contact, p, "tangential_stiffness_ratio", StiffnessRatioRule, c.tangential_stiffness_ratio);
+  ReadOptionalChecked(r, contact, p, "characteristic_velocity_m_s", PositiveRule, c.characteristic_velocity_m_s);
+  ReadOptionalChecked(r, contact, p, "kk_reference_speed_m_s", PositiveRule, c.kk_reference_speed_m_s);
+  ReadOptionalChecked(r, contact, p, "viscous_rolling_coefficient", NonNegativeRule, c.viscous_rolling_coefficient);
+}
+
 }  // namespace
 
 const std::vector<std::string>& NormalModelNames() {
@@ -328,34 +353,7 @@ ParameterSet ParseParameterSet(std::string_view toml_text, const std::string& pa
   set.pp = ReadPair(r, r.RequiredTable(root, "", "pp", 0), "pp", false);
   set.pw = ReadPair(r, r.RequiredTable(root, "", "pw", 0), "pw", false);
 
-  if (const toml::table* contact = r.OptionalTable(root, "", "contact")) {
-    const std::string p = "contact";
-    r.CheckKeys(*contact, p,
-                {"normal_model", "rolling_model", "normal_stiffness_n_m", "young_modulus_pa",
-                 "poisson_ratio", "tangential_stiffness_ratio", "characteristic_velocity_m_s",
-                 "kk_reference_speed_m_s", "viscous_rolling_coefficient"});
-    ContactModelChoice& c = set.contact;
-    std::size_t line = 0;
-    if (auto m = r.OptionalString(*contact, p, "normal_model", &line)) {
-      Check(NameInRule(*m, NormalModelNames()), path, line, "contact.normal_model", QuoteToml(*m));
-      c.normal_model = *m;
-    }
-    if (auto m = r.OptionalString(*contact, p, "rolling_model", &line)) {
-      Check(NameInRule(*m, RollingModelNames()), path, line, "contact.rolling_model", QuoteToml(*m));
-      c.rolling_model = *m;
-    }
-    ReadOptionalChecked(r, *contact, p, "normal_stiffness_n_m", NonNegativeRule, c.normal_stiffness_n_m);
-    ReadOptionalChecked(r, *contact, p, "young_modulus_pa", PositiveRule, c.young_modulus_pa);
-    ReadOptionalChecked(r, *contact, p, "poisson_ratio", PoissonRule, c.poisson_ratio);
-    ReadOptionalChecked(r, *contact, p, "tangential_stiffness_ratio", StiffnessRatioRule,
-                        c.tangential_stiffness_ratio);
-    ReadOptionalChecked(r, *contact, p, "characteristic_velocity_m_s", PositiveRule,
-                        c.characteristic_velocity_m_s);
-    ReadOptionalChecked(r, *contact, p, "kk_reference_speed_m_s", PositiveRule,
-                        c.kk_reference_speed_m_s);
-    ReadOptionalChecked(r, *contact, p, "viscous_rolling_coefficient", NonNegativeRule,
-                        c.viscous_rolling_coefficient);
-  }
+  if (const toml::table* contact = r.OptionalTable(root, "", "contact")) ReadContact(r, *contact, path, set.contact);
 
   if (const toml::table* std_table = r.OptionalTable(root, "", "std")) {
     r.CheckKeys(*std_table, "std", {"pp", "pw"});

@@ -26,65 +26,50 @@ const std::vector<std::string> kPerLoadArrays = {
     "bed.static_height", "bed.particle_count", "spouting.u_ms_measured",
     "spouting.u_ms_simulated_paper", "spouting.u_ms_deviation_paper"};
 
-ReferenceEntry ReadEntry(const toml::table& t, const std::string& key, const std::string& path) {
-  ReferenceEntry e;
-  e.key = key;
-  e.line = LineOf(t);
-  for (auto&& [k, node] : t) {
-    const std::string_view name = k.str();
-    const std::string field = key + "." + std::string(name);
-    const std::size_t line = LineOf(node);
-    if (name == "value") {
-      if (node.is_number()) {
-        e.kind = ReferenceEntry::Kind::kNumber;
-        e.number = *node.value<double>();
-        if (!std::isfinite(e.number))
-          throw InputError::Key(path, line, field, "", "must be a finite number");
-      } else if (node.is_string()) {
-        e.kind = ReferenceEntry::Kind::kText;
-        e.text = *node.value<std::string>();
-      } else if (const toml::array* arr = node.as_array()) {
-        e.kind = ReferenceEntry::Kind::kArray;
-        for (const toml::node& item : *arr) {
-          if (!item.is_number())
-            throw InputError::Key(path, line, field, "[...]", "array items must be numbers");
-          e.numbers.push_back(*item.value<double>());
-        }
-        if (e.numbers.empty()) throw InputError::Key(path, line, field, "[]", "must not be empty");
-      } else {
-        throw InputError::Key(path, line, field, "", "must be a number, array of numbers or text");
-      }
-    } else if (name == "unit" || name == "status" || name == "why" || name == "note") {
-      if (!node.is_string()) throw InputError::Key(path, line, field, "", "must be a string");
-      const std::string s = *node.value<std::string>();
-      if (name == "unit") e.unit = s;
-      if (name == "why") e.why = s;
-      if (name == "note") e.note = s;
-      if (name == "status") {
-        if (s == "published") e.status = Provenance::kPublished;
-        else if (s == "reconstructed") e.status = Provenance::kReconstructed;
-        else if (s == "assumed") e.status = Provenance::kAssumed;
-        else
-          throw InputError::Key(path, line, field, "\"" + s + "\"",
-                                "must be one of published, reconstructed, assumed");
-      }
-    } else if (name == "source") {
-      if (node.is_string()) {
-        e.sources.push_back(*node.value<std::string>());
-      } else if (const toml::array* arr = node.as_array()) {
-        for (const toml::node& item : *arr) {
-          if (!item.is_string())
-            throw InputError::Key(path, line, field, "[...]", "array items must be strings");
-          e.sources.push_back(*item.value<std::string>());
-        }
-      } else {
-        throw InputError::Key(path, line, field, "", "must be a sentence or array of sentences");
-      }
-    } else {
-      throw InputError::Key(path, k.source().begin.line, field, "",
-                            "unknown field (allowed: value, unit, status, source, why, note)");
+// An entry's value: a finite number, an array of numbers or text.
+void ReadEntryValue(const toml::node& node, const std::string& field, std::size_t line, const std::string& path,
+                    ReferenceEntry& e) {
+  if (node.is_number()) {
+    e.kind = ReferenceEntry::Kind::kNumber;
+    e.number = *node.value<double>();
+    if (!std::isfinite(e.number))
+      throw InputError::Key(path, line, field, "", "must be a finite number");
+  } else if (node.is_string()) {
+    e.kind = ReferenceEntry::Kind::kText;
+    e.text = *node.value<std::string>();
+  } else if (const toml::array* arr = node.as_array()) {
+    e.kind = ReferenceEntry::Kind::kArray;
+    for (const toml::node& item : *arr) {
+      if (!item.is_number())
+        throw InputError::Key(path, line, field, "[...]", "array items must be numbers");
+      e.numbers.push_back(*item.value<double>());
     }
+    if (e.numbers.empty()) throw InputError::Key(path, line, field, "[]", "must not be empty");
+  } else {
+    throw InputError::Key(path, line, field, "", "must be a number, array of numbers or text");
   }
+}
+
+// An entry's source: a sentence or an array of sentences.
+void ReadEntrySources(const toml::node& node, const std::string& field, std::size_t line, const std::string& path,
+                      ReferenceEntry& e) {
+  if (node.is_string()) {
+    e.sources.push_back(*node.value<std::string>());
+  } else if (const toml::array* arr = node.as_array()) {
+    for (const toml::node& item : *arr) {
+      if (!item.is_string())
+        throw InputError::Key(path, line, field, "[...]", "array items must be strings");
+      e.sources.push_back(*item.value<std::string>());
+    }
+  } else {
+    throw InputError::Key(path, line, field, "", "must be a sentence or array of sentences");
+  }
+}
+
+// The fields every entry needs, and the provenance rule: a published value
+// has its sentence, a reconstructed or assumed one its `why` and no sentence.
+void CheckEntryComplete(const toml::table& t, const std::string& key, const std::string& path,
+                        const ReferenceEntry& e) {
   if (!t.contains("value")) throw InputError::Key(path, e.line, key + ".value", "", "missing");
   if (!t.contains("status")) throw InputError::Key(path, e.line, key + ".status", "", "missing");
   if (!t.contains("unit")) throw InputError::Key(path, e.line, key + ".unit", "", "missing");
@@ -104,6 +89,40 @@ ReferenceEntry ReadEntry(const toml::table& t, const std::string& key, const std
       throw InputError::Key(path, e.line, key + ".source", "",
                             "only published values carry a paper sentence; use `why`");
   }
+}
+
+ReferenceEntry ReadEntry(const toml::table& t, const std::string& key, const std::string& path) {
+  ReferenceEntry e;
+  e.key = key;
+  e.line = LineOf(t);
+  for (auto&& [k, node] : t) {
+    const std::string_view name = k.str();
+    const std::string field = key + "." + std::string(name);
+    const std::size_t line = LineOf(node);
+    if (name == "value") {
+      ReadEntryValue(node, field, line, path, e);
+    } else if (name == "unit" || name == "status" || name == "why" || name == "note") {
+      if (!node.is_string()) throw InputError::Key(path, line, field, "", "must be a string");
+      const std::string s = *node.value<std::string>();
+      if (name == "unit") e.unit = s;
+      if (name == "why") e.why = s;
+      if (name == "note") e.note = s;
+      if (name == "status") {
+        if (s == "published") e.status = Provenance::kPublished;
+        else if (s == "reconstructed") e.status = Provenance::kReconstructed;
+        else if (s == "assumed") e.status = Provenance::kAssumed;
+        else
+          throw InputError::Key(path, line, field, "\"" + s + "\"",
+                                "must be one of published, reconstructed, assumed");
+      }
+    } else if (name == "source") {
+      ReadEntrySources(node, field, line, path, e);
+    } else {
+      throw InputError::Key(path, k.source().begin.line, field, "",
+                            "unknown field (allowed: value, unit, status, source, why, note)");
+    }
+  }
+  CheckEntryComplete(t, key, path, e);
   return e;
 }
 

@@ -285,6 +285,84 @@ PointRecord ParsePointRecord(std::string_view text) {
   return r;
 }
 
+namespace {
+
+// Scan (every rank, before anyone writes): the plan's points still to do
+// (not on disk, or failed with o.retry_failed); counts the done ones in rep.
+std::vector<int> PendingPoints(const StudyPlan& plan, const EvaluateOptions& o, EvaluateReport& rep) {
+  std::vector<int> pending;
+  for (int i = 0; i < rep.n_points; ++i) {
+    const auto r = ReadPoint(plan.points[i], o.out_dir);
+    if (r && (r->ok || !o.retry_failed))
+      ++rep.n_done_before;
+    else
+      pending.push_back(i);
+  }
+  return pending;
+}
+
+// Temporary files of a killed run (".<id>.json.tmp.<pid>"): nobody writes
+// before the barrier that follows, so they are all stale.
+void RemoveStaleTemporaries(const fs::path& dir) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.size() > 1 && n[0] == '.' && n.find(".json.tmp.") != std::string::npos) fs::remove(e.path(), ec);
+  }
+}
+
+// True when this rank stops before its next point (--stop-after reached or a stop request).
+bool StopBeforeNextPoint(const StudyComm& comm, const EvaluateOptions& o, EvaluateReport& rep) {
+  if (o.stop_after > 0 && rep.n_computed >= o.stop_after) {
+    rep.stopped_early = true;
+    Log(o, "rank " + std::to_string(comm.rank) + ": stopping after " + std::to_string(rep.n_computed) +
+               " points (--stop-after); rerun to resume");
+    return true;
+  }
+  if (dem::StopRequested()) {
+    rep.stop_signal = dem::StopSignal();
+    Log(o, "rank " + std::to_string(comm.rank) + ": interrupted (signal " + std::to_string(rep.stop_signal) +
+               ") after " + std::to_string(rep.n_computed) + " points; rerun the same command to resume");
+    return true;
+  }
+  return false;
+}
+
+// Evaluates one point and writes its file (a failure is recorded in it);
+// false when a stop request interrupted the point (no file: a rerun resumes it).
+bool EvaluatePoint(const StudyPoint& p, const Evaluator& evaluator, const StudyComm& comm, const EvaluateOptions& o,
+                   const fs::path& dir, EvaluateReport& rep) {
+  PointRecord r;
+  r.id = p.id;
+  r.x = p.x;
+  r.rank = comm.rank;
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    r.outputs = evaluator(p.x);
+  } catch (const std::exception& e) {
+    if (dem::StopRequested()) {  // interrupted part-way: no file, a rerun resumes it
+      rep.stop_signal = dem::StopSignal();
+      Log(o, "rank " + std::to_string(comm.rank) + ": point " + p.id + " interrupted (signal " +
+                 std::to_string(rep.stop_signal) + "): " + e.what() + "; rerun the same command to resume");
+      return false;
+    }
+    r.ok = false;
+    r.error = e.what();
+    r.outputs.clear();
+    ++rep.n_failed;
+    Log(o, "rank " + std::to_string(comm.rank) + ": point " + p.id + " failed: " + r.error);
+  }
+  r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  WriteAtomically(dir / (p.id + ".json"), PointRecordJson(r));
+  ++rep.n_computed;
+  char took[64];
+  std::snprintf(took, sizeof(took), " done in %.3g s", r.wall_time_s);
+  Log(o, "rank " + std::to_string(comm.rank) + ": point " + p.id + took);
+  return true;
+}
+
+}  // namespace
+
 EvaluateReport EvaluateStudyPoints(const StudyPlan& plan, const Evaluator& evaluator, const StudyComm& comm,
                                    const EvaluateOptions& o) {
   if (o.out_dir.empty()) throw InputError(kDesignFile, 0, InputError::FieldKind::kKey, "out_dir", "", "must not be empty");
@@ -295,26 +373,12 @@ EvaluateReport EvaluateStudyPoints(const StudyPlan& plan, const Evaluator& evalu
   fs::create_directories(dir, ec);
   if (ec && !fs::is_directory(dir)) throw std::runtime_error("cannot create " + dir.string() + ": " + ec.message());
 
-  // Scan (every rank, before anyone writes), then the barrier: all ranks see
-  // the same set of finished points and deal the same pending list.
+  // Scan, then the barrier: all ranks see the same set of finished points
+  // and deal the same pending list.
   EvaluateReport rep;
   rep.n_points = static_cast<int>(plan.points.size());
-  std::vector<int> pending;
-  for (int i = 0; i < rep.n_points; ++i) {
-    const auto r = ReadPoint(plan.points[i], o.out_dir);
-    if (r && (r->ok || !o.retry_failed))
-      ++rep.n_done_before;
-    else
-      pending.push_back(i);
-  }
-  if (comm.rank == 0) {
-    // Temporary files of a killed run (".<id>.json.tmp.<pid>"): nobody
-    // writes before the barrier below, so they are all stale.
-    for (const auto& e : fs::directory_iterator(dir, ec)) {
-      const std::string n = e.path().filename().string();
-      if (n.size() > 1 && n[0] == '.' && n.find(".json.tmp.") != std::string::npos) fs::remove(e.path(), ec);
-    }
-  }
+  const std::vector<int> pending = PendingPoints(plan, o, rep);
+  if (comm.rank == 0) RemoveStaleTemporaries(dir);
   if (comm.barrier) comm.barrier();
   if (comm.rank == 0)
     Log(o, "resuming: " + std::to_string(rep.n_done_before) + " of " + std::to_string(rep.n_points) +
@@ -326,49 +390,13 @@ EvaluateReport EvaluateStudyPoints(const StudyPlan& plan, const Evaluator& evalu
   rep.n_assigned = static_cast<int>(mine.size());
 
   for (std::size_t m = 0; m < mine.size(); ++m) {
-    if (o.stop_after > 0 && rep.n_computed >= o.stop_after) {
-      rep.stopped_early = true;
-      Log(o, "rank " + std::to_string(comm.rank) + ": stopping after " + std::to_string(rep.n_computed) +
-                 " points (--stop-after); rerun to resume");
-      break;
-    }
-    if (dem::StopRequested()) {
-      rep.stop_signal = dem::StopSignal();
-      Log(o, "rank " + std::to_string(comm.rank) + ": interrupted (signal " + std::to_string(rep.stop_signal) +
-                 ") after " + std::to_string(rep.n_computed) + " points; rerun the same command to resume");
-      break;
-    }
+    if (StopBeforeNextPoint(comm, o, rep)) break;
     const StudyPoint& p = plan.points[mine[m]];
     Log(o, "rank " + std::to_string(comm.rank) + "/" + std::to_string(comm.size) + ": point " +
                std::to_string(m + 1) + " of " + std::to_string(mine.size()) + " (" +
                std::to_string(pending.size()) + " pending, " + std::to_string(rep.n_points) + " in all) id " +
                p.id);
-    PointRecord r;
-    r.id = p.id;
-    r.x = p.x;
-    r.rank = comm.rank;
-    const auto t0 = std::chrono::steady_clock::now();
-    try {
-      r.outputs = evaluator(p.x);
-    } catch (const std::exception& e) {
-      if (dem::StopRequested()) {  // interrupted part-way: no file, a rerun resumes it
-        rep.stop_signal = dem::StopSignal();
-        Log(o, "rank " + std::to_string(comm.rank) + ": point " + p.id + " interrupted (signal " +
-                   std::to_string(rep.stop_signal) + "): " + e.what() + "; rerun the same command to resume");
-        break;
-      }
-      r.ok = false;
-      r.error = e.what();
-      r.outputs.clear();
-      ++rep.n_failed;
-      Log(o, "rank " + std::to_string(comm.rank) + ": point " + p.id + " failed: " + r.error);
-    }
-    r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    WriteAtomically(dir / (p.id + ".json"), PointRecordJson(r));
-    ++rep.n_computed;
-    char took[64];
-    std::snprintf(took, sizeof(took), " done in %.3g s", r.wall_time_s);
-    Log(o, "rank " + std::to_string(comm.rank) + ": point " + p.id + took);
+    if (!EvaluatePoint(p, evaluator, comm, o, dir, rep)) break;
   }
   if (comm.barrier) comm.barrier();
   return rep;
@@ -380,6 +408,107 @@ std::vector<std::optional<PointRecord>> ReadPointRecords(const StudyPlan& plan, 
   for (const auto& p : plan.points) out.push_back(ReadPoint(p, out_dir));
   return out;
 }
+
+namespace {
+
+// Output `out` of a plan point (NaN when its record is missing or lacks it).
+class PointOutputs {
+ public:
+  explicit PointOutputs(const std::vector<std::optional<PointRecord>>& records) : records_(records) {}
+  double operator()(int point, const std::string& out) const {
+    const auto& r = records_.at(point);
+    return r ? Get(r->outputs, out) : kNaN;
+  }
+
+ private:
+  const std::vector<std::optional<PointRecord>>& records_;
+};
+
+// One factor's OAT result: outputs at low and high, swing, the derivative
+// at the base and its normalised form.
+OatFactorResult OatFactor(const StudyDesign& d, const StudyPlan& plan, std::size_t i, const PointOutputs& y) {
+  const auto& f = d.factors[i];
+  OatFactorResult fr;
+  fr.factor = f.name;
+  fr.low = f.low;
+  fr.base = f.base;
+  fr.high = f.high;
+  const double hl = f.base - f.low, hh = f.high - f.base;
+  fr.one_sided = !(hl > 0 && hh > 0);
+  for (const auto& n : d.output_names) {
+    const double yl = y(plan.oat_low[i], n), yh = y(plan.oat_high[i], n), y0 = y(plan.oat_base, n);
+    fr.y_low[n] = yl;
+    fr.y_high[n] = yh;
+    fr.swing[n] = yh - yl;
+    double der;
+    if (hl > 0 && hh > 0)
+      // Three-point derivative at the base on unequal spacing, exact for
+      // a quadratic (reduces to (yh - yl) / (2h) for hl = hh = h).
+      der = (hl * hl * yh - hh * hh * yl + (hh * hh - hl * hl) * y0) / (hl * hh * (hl + hh));
+    else if (hh > 0)
+      der = (yh - y0) / hh;
+    else
+      der = (y0 - yl) / hl;
+    fr.derivative[n] = der;
+    fr.normalised[n] = (std::isfinite(der) && std::isfinite(y0) && y0 != 0) ? der * f.base / y0 : kNaN;
+  }
+  return fr;
+}
+
+// Each drag law other than the base's against the base point.
+void AddDragLawResults(const StudyDesign& d, const StudyPlan& plan, const PointOutputs& y, SensitivityResults& res) {
+  for (std::size_t l = 1; l < plan.oat_drag.size(); ++l) {
+    DragLawResult dr;
+    dr.drag_law = d.drag_laws[l];
+    for (const auto& n : d.output_names) {
+      const double yl = y(plan.oat_drag[l], n), y0 = y(plan.oat_base, n);
+      dr.y[n] = yl;
+      dr.difference[n] = yl - y0;
+      dr.relative[n] = (std::isfinite(y0) && y0 != 0) ? (yl - y0) / y0 : kNaN;
+    }
+    res.drag_laws.push_back(std::move(dr));
+  }
+}
+
+// Morris: the finite elementary effects of each factor along the
+// trajectories, then mu, mu* and sigma per output.
+void AddMorrisResults(const StudyDesign& d, const StudyPlan& plan, const PointOutputs& y, SensitivityResults& res) {
+  const auto& outs = d.output_names;
+  res.has_morris = true;
+  res.morris_delta = plan.morris_delta;
+  const std::size_t k = d.factors.size();
+  // effects[factor][output] -> finite elementary effects
+  std::vector<std::map<std::string, std::vector<double>>> ee(k);
+  for (std::size_t t = 0; t < plan.morris_points.size(); ++t) {
+    for (std::size_t s = 0; s < plan.morris_factor[t].size(); ++s) {
+      const int i = plan.morris_factor[t][s];
+      const double step = plan.morris_direction[t][s] * plan.morris_delta;
+      for (const auto& n : outs) {
+        const double e = (y(plan.morris_points[t][s + 1], n) - y(plan.morris_points[t][s], n)) / step;
+        if (std::isfinite(e)) ee[i][n].push_back(e);
+      }
+    }
+  }
+  for (std::size_t i = 0; i < k; ++i) {
+    MorrisFactorResult mr;
+    mr.factor = d.factors[i].name;
+    for (const auto& n : outs) {
+      const std::vector<double>& v = ee[i][n];
+      std::vector<double> a(v.size());
+      for (std::size_t j = 0; j < v.size(); ++j) a[j] = std::abs(v[j]);
+      const double mu = Mean(v);
+      double ss = 0;
+      for (double e : v) ss += (e - mu) * (e - mu);
+      mr.mu[n] = mu;
+      mr.mu_star[n] = Mean(a);
+      mr.sigma[n] = v.size() >= 2 ? std::sqrt(ss / static_cast<double>(v.size() - 1)) : kNaN;
+      mr.n_effects[n] = static_cast<int>(v.size());
+    }
+    res.morris.push_back(std::move(mr));
+  }
+}
+
+}  // namespace
 
 SensitivityResults AnalyseStudy(const StudyDesign& d, const StudyPlan& plan,
                                 const std::vector<std::optional<PointRecord>>& records) {
@@ -397,92 +526,16 @@ SensitivityResults AnalyseStudy(const StudyDesign& d, const StudyPlan& plan,
     if (!r) ++res.n_missing;
     else if (!r->ok) ++res.n_failed;
   }
-  auto y = [&](int point, const std::string& out) {
-    const auto& r = records.at(point);
-    return r ? Get(r->outputs, out) : kNaN;
-  };
-  const auto& outs = d.output_names;
-
+  const PointOutputs y(records);
   if (plan.oat_base >= 0) {
-    for (const auto& n : outs) res.oat_base[n] = y(plan.oat_base, n);
+    for (const auto& n : d.output_names) res.oat_base[n] = y(plan.oat_base, n);
   }
   if (d.oat) {
     res.has_oat = true;
-    for (std::size_t i = 0; i < d.factors.size(); ++i) {
-      const auto& f = d.factors[i];
-      OatFactorResult fr;
-      fr.factor = f.name;
-      fr.low = f.low;
-      fr.base = f.base;
-      fr.high = f.high;
-      const double hl = f.base - f.low, hh = f.high - f.base;
-      fr.one_sided = !(hl > 0 && hh > 0);
-      for (const auto& n : outs) {
-        const double yl = y(plan.oat_low[i], n), yh = y(plan.oat_high[i], n), y0 = y(plan.oat_base, n);
-        fr.y_low[n] = yl;
-        fr.y_high[n] = yh;
-        fr.swing[n] = yh - yl;
-        double der;
-        if (hl > 0 && hh > 0)
-          // Three-point derivative at the base on unequal spacing, exact for
-          // a quadratic (reduces to (yh - yl) / (2h) for hl = hh = h).
-          der = (hl * hl * yh - hh * hh * yl + (hh * hh - hl * hl) * y0) / (hl * hh * (hl + hh));
-        else if (hh > 0)
-          der = (yh - y0) / hh;
-        else
-          der = (y0 - yl) / hl;
-        fr.derivative[n] = der;
-        fr.normalised[n] = (std::isfinite(der) && std::isfinite(y0) && y0 != 0) ? der * f.base / y0 : kNaN;
-      }
-      res.oat.push_back(std::move(fr));
-    }
+    for (std::size_t i = 0; i < d.factors.size(); ++i) res.oat.push_back(OatFactor(d, plan, i, y));
   }
-  for (std::size_t l = 1; l < plan.oat_drag.size(); ++l) {
-    DragLawResult dr;
-    dr.drag_law = d.drag_laws[l];
-    for (const auto& n : outs) {
-      const double yl = y(plan.oat_drag[l], n), y0 = y(plan.oat_base, n);
-      dr.y[n] = yl;
-      dr.difference[n] = yl - y0;
-      dr.relative[n] = (std::isfinite(y0) && y0 != 0) ? (yl - y0) / y0 : kNaN;
-    }
-    res.drag_laws.push_back(std::move(dr));
-  }
-
-  if (d.morris) {
-    res.has_morris = true;
-    res.morris_delta = plan.morris_delta;
-    const std::size_t k = d.factors.size();
-    // effects[factor][output] -> finite elementary effects
-    std::vector<std::map<std::string, std::vector<double>>> ee(k);
-    for (std::size_t t = 0; t < plan.morris_points.size(); ++t) {
-      for (std::size_t s = 0; s < plan.morris_factor[t].size(); ++s) {
-        const int i = plan.morris_factor[t][s];
-        const double step = plan.morris_direction[t][s] * plan.morris_delta;
-        for (const auto& n : outs) {
-          const double e = (y(plan.morris_points[t][s + 1], n) - y(plan.morris_points[t][s], n)) / step;
-          if (std::isfinite(e)) ee[i][n].push_back(e);
-        }
-      }
-    }
-    for (std::size_t i = 0; i < k; ++i) {
-      MorrisFactorResult mr;
-      mr.factor = d.factors[i].name;
-      for (const auto& n : outs) {
-        const std::vector<double>& v = ee[i][n];
-        std::vector<double> a(v.size());
-        for (std::size_t j = 0; j < v.size(); ++j) a[j] = std::abs(v[j]);
-        const double mu = Mean(v);
-        double ss = 0;
-        for (double e : v) ss += (e - mu) * (e - mu);
-        mr.mu[n] = mu;
-        mr.mu_star[n] = Mean(a);
-        mr.sigma[n] = v.size() >= 2 ? std::sqrt(ss / static_cast<double>(v.size() - 1)) : kNaN;
-        mr.n_effects[n] = static_cast<int>(v.size());
-      }
-      res.morris.push_back(std::move(mr));
-    }
-  }
+  AddDragLawResults(d, plan, y, res);
+  if (d.morris) AddMorrisResults(d, plan, y, res);
   return res;
 }
 

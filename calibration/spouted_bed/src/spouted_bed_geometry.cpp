@@ -156,18 +156,11 @@ void SpoutedBedGeometry::BedProfile(std::vector<double>& z, std::vector<double>&
   }
 }
 
-SpoutedBedGeometry ParseSpoutedBedGeometry(std::string_view text, const std::string& path) {
-  const toml::table root = ParseTomlOrThrow(text, path);
-  SpoutedBedGeometry g;
-  g.source_path = path;
-  const double schema = ReadNumber(root, "schema_version", "schema_version", path);
-  if (schema != 1) throw InputError::Key(path, LineOf(*root.get("schema_version")), "schema_version", Num(schema), "must be 1");
-  g.name = ReadString(root, "name", "name", path, true);
-  g.provenance = ReadString(root, "provenance", "provenance", path, true);
-  g.bed_bottom_z_m = ReadNumber(root, "bed_bottom_z_m", "bed_bottom_z_m", path);
-  g.cone_top_z_m = ReadNumber(root, "cone_top_z_m", "cone_top_z_m", path);
-  g.pressure_section_z_m = ReadNumber(root, "pressure_section_z_m", "pressure_section_z_m", path);
+namespace {
 
+// [profile]: the points (z increasing, r > 0) and their provenance; returns
+// the table's line for later messages.
+std::size_t ReadProfile(const toml::table& root, const std::string& path, SpoutedBedGeometry& g) {
   const toml::table* prof = root["profile"].as_table();
   if (!prof) throw InputError::Key(path, 0, "profile", "", "table [profile] is required");
   g.z_m = ReadNumberArray(*prof, "z_m", "profile.z_m", path);
@@ -184,11 +177,16 @@ SpoutedBedGeometry ParseSpoutedBedGeometry(std::string_view text, const std::str
     if (!(g.r_m[i] > 0))
       throw InputError::Key(path, pline, "profile.r_m", Num(g.r_m[i]), "must be > 0 (point " + std::to_string(i) + ")");
   }
-  {
-    std::string st, why;
-    std::vector<std::string> src;
-    CheckProvenance(*prof, "profile", path, st, src, why);
-  }
+  std::string st, why;
+  std::vector<std::string> src;
+  CheckProvenance(*prof, "profile", path, st, src, why);
+  return pline;
+}
+
+// The levels on the profile (bed bottom and cone top at profile points, the
+// pressure section within it), the radii and the cone angle derived from
+// the profile, and the check that the cone is straight.
+void DeriveFromProfile(const toml::table& root, const std::string& path, std::size_t pline, SpoutedBedGeometry& g) {
   auto is_knot = [&](double z) {
     for (double x : g.z_m)
       if (std::abs(x - z) < 1e-9) return true;
@@ -220,10 +218,11 @@ SpoutedBedGeometry ParseSpoutedBedGeometry(std::string_view text, const std::str
     if (std::abs(a - g.cone_half_angle_deg) > kAngleTol)
       throw InputError::Key(path, pline, "profile.r_m", "", "the cone (bed_bottom_z_m to cone_top_z_m) must be straight");
   }
+}
 
-  const toml::table* dims = root["dimensions"].as_table();
-  if (!dims) throw InputError::Key(path, 0, "dimensions", "", "table [dimensions] is required");
-  for (auto&& [k, node] : *dims) {
+// [dimensions]: one table per dimension (value, unit, status, source|why, note).
+void ReadDimensions(const toml::table& dims, const std::string& path, SpoutedBedGeometry& g) {
+  for (auto&& [k, node] : dims) {
     const std::string key(k.str());
     const std::string prefix = "dimensions." + key;
     const toml::table* t = node.as_table();
@@ -242,7 +241,10 @@ SpoutedBedGeometry ParseSpoutedBedGeometry(std::string_view text, const std::str
     CheckProvenance(*t, prefix, path, d.status, d.sources, d.why);
     g.dimensions[key] = d;
   }
-  // Named dimensions that must agree with the profile.
+}
+
+// Named dimensions that must agree with the profile, and the bed voidage.
+void CheckDimensions(const toml::table& dims, const std::string& path, SpoutedBedGeometry& g) {
   struct Check {
     const char* key;
     double profile_value;
@@ -261,7 +263,7 @@ SpoutedBedGeometry ParseSpoutedBedGeometry(std::string_view text, const std::str
   for (const Check& c : checks) {
     const auto it = g.dimensions.find(c.key);
     if (it == g.dimensions.end())
-      throw InputError::Key(path, LineOf(*dims), std::string("dimensions.") + c.key, "", "is required");
+      throw InputError::Key(path, LineOf(dims), std::string("dimensions.") + c.key, "", "is required");
     if (std::abs(it->second.value - c.profile_value) > c.tol)
       throw InputError::Key(path, it->second.line, std::string("dimensions.") + c.key + ".value",
                             Num(it->second.value),
@@ -269,11 +271,32 @@ SpoutedBedGeometry ParseSpoutedBedGeometry(std::string_view text, const std::str
   }
   const auto ev = g.dimensions.find("bed_voidage");
   if (ev == g.dimensions.end())
-    throw InputError::Key(path, LineOf(*dims), "dimensions.bed_voidage", "", "is required");
+    throw InputError::Key(path, LineOf(dims), "dimensions.bed_voidage", "", "is required");
   g.bed_voidage = ev->second.value;
   if (!(g.bed_voidage > 0.2 && g.bed_voidage < 0.7))
     throw InputError::Key(path, ev->second.line, "dimensions.bed_voidage.value", Num(g.bed_voidage),
                           "must be in (0.2, 0.7)");
+}
+
+}  // namespace
+
+SpoutedBedGeometry ParseSpoutedBedGeometry(std::string_view text, const std::string& path) {
+  const toml::table root = ParseTomlOrThrow(text, path);
+  SpoutedBedGeometry g;
+  g.source_path = path;
+  const double schema = ReadNumber(root, "schema_version", "schema_version", path);
+  if (schema != 1) throw InputError::Key(path, LineOf(*root.get("schema_version")), "schema_version", Num(schema), "must be 1");
+  g.name = ReadString(root, "name", "name", path, true);
+  g.provenance = ReadString(root, "provenance", "provenance", path, true);
+  g.bed_bottom_z_m = ReadNumber(root, "bed_bottom_z_m", "bed_bottom_z_m", path);
+  g.cone_top_z_m = ReadNumber(root, "cone_top_z_m", "cone_top_z_m", path);
+  g.pressure_section_z_m = ReadNumber(root, "pressure_section_z_m", "pressure_section_z_m", path);
+  const std::size_t pline = ReadProfile(root, path, g);
+  DeriveFromProfile(root, path, pline, g);
+  const toml::table* dims = root["dimensions"].as_table();
+  if (!dims) throw InputError::Key(path, 0, "dimensions", "", "table [dimensions] is required");
+  ReadDimensions(*dims, path, g);
+  CheckDimensions(*dims, path, g);
   return g;
 }
 
@@ -325,106 +348,146 @@ double FrustumHeight_m(double r0, double t, double v) {
   return 0.5 * (lo + hi);
 }
 
+namespace {
+
+// The cone fit's model and its Levenberg-Marquardt solve in the unknowns
+// p = (ln r0, ln tan g), positive by construction; a third column of the
+// Jacobian (ln (1 - eps)) gives the identifiability check.
+class ConeFit {
+ public:
+  explicit ConeFit(const ConeFitInput& in) : in_(in), n_(in.height_m.size()), vb_(n_) {
+    for (std::size_t i = 0; i < n_; ++i) vb_[i] = in.solid_volume_m3[i] / (1.0 - in.voidage);
+  }
+
+  void Predict(double lr0, double lt, double l1e, std::vector<double>& h) const {
+    h.resize(n_);
+    const double scale = std::exp(l1e) / (1.0 - in_.voidage);  // (1-eps')/(1-eps)
+    for (std::size_t i = 0; i < n_; ++i) h[i] = FrustumHeight_m(std::exp(lr0), std::exp(lt), vb_[i] / scale);
+  }
+
+  double Ssr(double a, double b) {
+    Predict(a, b, l1e0_, h_);
+    double s = 0;
+    for (std::size_t i = 0; i < n_; ++i) s += (in_.height_m[i] - h_[i]) * (in_.height_m[i] - h_[i]);
+    return s;
+  }
+
+  // Central differences (step 1e-6 in the logs) in the first `cols` unknowns.
+  Eigen::MatrixXd Jacobian(double a, double b, int cols) {
+    Eigen::MatrixXd J(n_, cols);
+    const double eps = 1e-6;
+    const double p[3] = {a, b, l1e0_};
+    for (int c = 0; c < cols; ++c) {
+      double q[3] = {p[0], p[1], p[2]};
+      q[c] += eps;
+      Predict(q[0], q[1], q[2], hp_);
+      double qm[3] = {p[0], p[1], p[2]};
+      qm[c] -= eps;
+      Predict(qm[0], qm[1], qm[2], h_);
+      for (std::size_t i = 0; i < n_; ++i) J(i, c) = (hp_[i] - h_[i]) / (2 * eps);
+    }
+    return J;
+  }
+
+  // Levenberg-Marquardt from (p0, p1), at most 200 iterations; returns the
+  // iterations done.
+  int Solve(double& p0, double& p1) {
+    double lambda = 1e-3, ssr = Ssr(p0, p1);
+    int it = 0;
+    for (; it < 200; ++it) {
+      const Eigen::MatrixXd J = Jacobian(p0, p1, 2);
+      Predict(p0, p1, l1e0_, h_);
+      Eigen::VectorXd r(n_);
+      for (std::size_t i = 0; i < n_; ++i) r(i) = in_.height_m[i] - h_[i];
+      Eigen::Matrix2d A = J.transpose() * J;
+      const Eigen::Vector2d g = J.transpose() * r;
+      bool improved = false;
+      for (int k = 0; k < 30 && !improved; ++k) {
+        Eigen::Matrix2d Al = A;
+        Al.diagonal() *= (1.0 + lambda);
+        const Eigen::Vector2d d = Al.ldlt().solve(g);
+        const double s = Ssr(p0 + d(0), p1 + d(1));
+        if (s < ssr) {
+          p0 += d(0);
+          p1 += d(1);
+          const double rel = (ssr - s) / std::max(ssr, 1e-30);
+          ssr = s;
+          lambda = std::max(lambda * 0.3, 1e-12);
+          improved = true;
+          if (rel < 1e-14 || d.norm() < 1e-13) it = 1000;
+        } else {
+          lambda *= 10;
+        }
+      }
+      if (!improved) break;
+    }
+    return std::min(it, 200);
+  }
+
+  // Residuals in height and in volume at the fit; returns their sum of squares in height.
+  double Residuals(double p0, double p1, ConeFitResult& res) const {
+    Predict(p0, p1, l1e0_, res.height_pred_m);
+    res.height_residual_m.resize(n_);
+    res.volume_residual_rel.resize(n_);
+    double s2 = 0;
+    for (std::size_t i = 0; i < n_; ++i) {
+      res.height_residual_m[i] = in_.height_m[i] - res.height_pred_m[i];
+      res.volume_residual_rel[i] = (vb_[i] - FrustumVolume_m3(res.r0_m, res.tan_gamma, in_.height_m[i])) / vb_[i];
+      s2 += res.height_residual_m[i] * res.height_residual_m[i];
+    }
+    return s2;
+  }
+
+  // Standard deviations of r0 and gamma (from the stated height sigma, and
+  // from the residuals when there are degrees of freedom), the conditioning
+  // of the 2- and 3-unknown Jacobians.
+  void Uncertainty(double p0, double p1, double s2, ConeFitResult& res) {
+    const Eigen::MatrixXd J2 = Jacobian(p0, p1, 2);
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd2(J2);
+    res.condition_2 = svd2.singularValues()(0) / svd2.singularValues()(1);
+    const Eigen::Matrix2d cov_unit = (J2.transpose() * J2).inverse();  // per unit height variance, in log params
+    auto fill_sd = [&](double var_h, double& sd_r0, double& sd_g) {
+      const Eigen::Matrix2d c = cov_unit * var_h;
+      sd_r0 = res.r0_m * std::sqrt(c(0, 0));
+      // d gamma / d ln t = t / (1 + t^2)
+      sd_g = res.tan_gamma / (1 + res.tan_gamma * res.tan_gamma) * std::sqrt(c(1, 1)) * 180.0 / kPi;
+      res.corr_r0_gamma = c(0, 1) / std::sqrt(c(0, 0) * c(1, 1));
+    };
+    fill_sd(in_.height_sigma_m * in_.height_sigma_m, res.sd_r0_m, res.sd_gamma_deg);
+    if (res.dof > 0) fill_sd(s2 / res.dof, res.sd_r0_resid_m, res.sd_gamma_resid_deg);
+    const Eigen::MatrixXd J3 = Jacobian(p0, p1, 3);
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd3(J3);
+    for (int i = 0; i < svd3.singularValues().size(); ++i) res.singular_values_3.push_back(svd3.singularValues()(i));
+  }
+
+ private:
+  const ConeFitInput& in_;
+  const std::size_t n_;
+  std::vector<double> vb_;  // bulk volume of each load
+  const double l1e0_ = std::log(1.0 - in_.voidage);
+  std::vector<double> h_, hp_;
+};
+
+}  // namespace
+
 ConeFitResult FitConeToLoads(const ConeFitInput& in) {
   const std::size_t n = in.height_m.size();
   if (n < 2 || in.solid_volume_m3.size() != n)
     throw std::invalid_argument("FitConeToLoads: needs >= 2 (volume, height) pairs of equal count");
   if (!(in.voidage > 0 && in.voidage < 1)) throw std::invalid_argument("FitConeToLoads: voidage must be in (0, 1)");
-  std::vector<double> vb(n);
-  for (std::size_t i = 0; i < n; ++i) vb[i] = in.solid_volume_m3[i] / (1.0 - in.voidage);
-  // Unknowns p = (ln r0, ln tan g): positive by construction.
-  auto predict = [&](double lr0, double lt, double l1e, std::vector<double>& h) {
-    h.resize(n);
-    const double scale = std::exp(l1e) / (1.0 - in.voidage);  // (1-eps')/(1-eps)
-    for (std::size_t i = 0; i < n; ++i) h[i] = FrustumHeight_m(std::exp(lr0), std::exp(lt), vb[i] / scale);
-  };
-  const double l1e0 = std::log(1.0 - in.voidage);
+  ConeFit fit(in);
   // Start: a 30 deg cone whose mean radius fits the largest load.
   double p0 = std::log(0.02), p1 = std::log(std::tan(30.0 * kPi / 180.0));
   ConeFitResult res;
-  std::vector<double> h, hp;
-  auto ssr_of = [&](double a, double b) {
-    predict(a, b, l1e0, h);
-    double s = 0;
-    for (std::size_t i = 0; i < n; ++i) s += (in.height_m[i] - h[i]) * (in.height_m[i] - h[i]);
-    return s;
-  };
-  double lambda = 1e-3, ssr = ssr_of(p0, p1);
-  auto jac = [&](double a, double b, int cols) {
-    Eigen::MatrixXd J(n, cols);
-    const double eps = 1e-6;
-    const double p[3] = {a, b, l1e0};
-    for (int c = 0; c < cols; ++c) {
-      double q[3] = {p[0], p[1], p[2]};
-      q[c] += eps;
-      predict(q[0], q[1], q[2], hp);
-      double qm[3] = {p[0], p[1], p[2]};
-      qm[c] -= eps;
-      predict(qm[0], qm[1], qm[2], h);
-      for (std::size_t i = 0; i < n; ++i) J(i, c) = (hp[i] - h[i]) / (2 * eps);
-    }
-    return J;
-  };
-  int it = 0;
-  for (; it < 200; ++it) {
-    const Eigen::MatrixXd J = jac(p0, p1, 2);
-    predict(p0, p1, l1e0, h);
-    Eigen::VectorXd r(n);
-    for (std::size_t i = 0; i < n; ++i) r(i) = in.height_m[i] - h[i];
-    Eigen::Matrix2d A = J.transpose() * J;
-    const Eigen::Vector2d g = J.transpose() * r;
-    bool improved = false;
-    for (int k = 0; k < 30 && !improved; ++k) {
-      Eigen::Matrix2d Al = A;
-      Al.diagonal() *= (1.0 + lambda);
-      const Eigen::Vector2d d = Al.ldlt().solve(g);
-      const double s = ssr_of(p0 + d(0), p1 + d(1));
-      if (s < ssr) {
-        p0 += d(0);
-        p1 += d(1);
-        const double rel = (ssr - s) / std::max(ssr, 1e-30);
-        ssr = s;
-        lambda = std::max(lambda * 0.3, 1e-12);
-        improved = true;
-        if (rel < 1e-14 || d.norm() < 1e-13) it = 1000;
-      } else {
-        lambda *= 10;
-      }
-    }
-    if (!improved) break;
-  }
-  res.iterations = std::min(it, 200);
+  res.iterations = fit.Solve(p0, p1);
   res.r0_m = std::exp(p0);
   res.tan_gamma = std::exp(p1);
   res.gamma_deg = std::atan(res.tan_gamma) * 180.0 / kPi;
   res.voidage = in.voidage;
-  predict(p0, p1, l1e0, res.height_pred_m);
-  res.height_residual_m.resize(n);
-  res.volume_residual_rel.resize(n);
-  double s2 = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    res.height_residual_m[i] = in.height_m[i] - res.height_pred_m[i];
-    res.volume_residual_rel[i] = (vb[i] - FrustumVolume_m3(res.r0_m, res.tan_gamma, in.height_m[i])) / vb[i];
-    s2 += res.height_residual_m[i] * res.height_residual_m[i];
-  }
+  const double s2 = fit.Residuals(p0, p1, res);
   res.rms_residual_m = std::sqrt(s2 / n);
   res.dof = static_cast<int>(n) - 2;
-  const Eigen::MatrixXd J2 = jac(p0, p1, 2);
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd2(J2);
-  res.condition_2 = svd2.singularValues()(0) / svd2.singularValues()(1);
-  const Eigen::Matrix2d cov_unit = (J2.transpose() * J2).inverse();  // per unit height variance, in log params
-  auto fill_sd = [&](double var_h, double& sd_r0, double& sd_g) {
-    const Eigen::Matrix2d c = cov_unit * var_h;
-    sd_r0 = res.r0_m * std::sqrt(c(0, 0));
-    // d gamma / d ln t = t / (1 + t^2)
-    sd_g = res.tan_gamma / (1 + res.tan_gamma * res.tan_gamma) * std::sqrt(c(1, 1)) * 180.0 / kPi;
-    res.corr_r0_gamma = c(0, 1) / std::sqrt(c(0, 0) * c(1, 1));
-  };
-  fill_sd(in.height_sigma_m * in.height_sigma_m, res.sd_r0_m, res.sd_gamma_deg);
-  if (res.dof > 0) fill_sd(s2 / res.dof, res.sd_r0_resid_m, res.sd_gamma_resid_deg);
-  const Eigen::MatrixXd J3 = jac(p0, p1, 3);
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd3(J3);
-  for (int i = 0; i < svd3.singularValues().size(); ++i) res.singular_values_3.push_back(svd3.singularValues()(i));
+  fit.Uncertainty(p0, p1, s2, res);
   return res;
 }
 
