@@ -152,7 +152,10 @@ else
   # No stale study may stand in for this one: the holds, start states and
   # results go; the fill stays only when it was made with the same set.
   mkdir -p "$SPOUT_OUT"
-  if ! cmp -s "$SPOUT_PARAMS" "$SPOUT_OUT/fill_params.toml" 2>/dev/null; then
+  # A fill written by a demcal before 2026-12-20 (HDF5 superblock version 0,
+  # no metadata checksums, byte 8 of the file) is refused by the reader: fill again.
+  sb_version=$(od -An -tu1 -j8 -N1 "$SPOUT_OUT/bed_checkpoint.h5" 2>/dev/null | tr -d ' ' || true)
+  if ! cmp -s "$SPOUT_PARAMS" "$SPOUT_OUT/fill_params.toml" 2>/dev/null || [[ "${sb_version:-0}" -lt 2 ]]; then
     rm -f "$SPOUT_OUT"/bed_checkpoint.h5 "$SPOUT_OUT"/bed_fill.json
   fi
   rm -rf "$SPOUT_OUT"/holds "$SPOUT_OUT"/start

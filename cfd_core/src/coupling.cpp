@@ -717,7 +717,9 @@ void CfdDemCoupling::WriteCheckpoint(const std::string& prefix) const {
   const std::string path = prefix + ".gas.h5";
   const std::string tmp = dem::TemporaryPathFor(path);
   {
-    h5::Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+    h5::Handle fapl(dem::h5::ChecksummedFileAccess(), H5Pclose);
+    h5::Check(fapl, "checksummed file access for " + tmp);
+    h5::Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl), H5Fclose);
     h5::Check(file, "create " + tmp);
     const FlowState s = solver_.State();
     const hsize_t nc = s.pressure_pa.size();
@@ -745,6 +747,8 @@ void CfdDemCoupling::WriteCheckpoint(const std::string& prefix) const {
 
 void CfdDemCoupling::ReadCheckpoint(const std::string& prefix) {
   const std::string path = prefix + ".gas.h5";
+  if (const std::string problem = dem::h5::CheckpointFormatProblem(path); !problem.empty())
+    throw std::runtime_error(path + ": coupled checkpoint: " + problem);
   h5::Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (file < 0) throw std::runtime_error(path + ": cannot open coupled checkpoint");
   const std::string sig = h5::ReadString(file, "signature", path);

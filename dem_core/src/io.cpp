@@ -315,7 +315,8 @@ void WriteCheckpoint(const DemSystem& s, const std::string& path) {
   // never leaves a torn checkpoint.
   const std::string tmp = TemporaryPathFor(path);
   {
-    H5Handle f(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+    H5Handle fapl(h5::ChecksummedFileAccess(), H5Pclose);
+    H5Handle f(fapl < 0 ? -1 : H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl), H5Fclose);
     if (f < 0) throw SimulationError("cannot create checkpoint " + tmp);
     WriteStringAttr(f, "model_signature", ModelSignature(s));
     WriteDoubleAttr(f, "time_s", s.time_s());
@@ -358,6 +359,8 @@ void WriteCheckpoint(const DemSystem& s, const std::string& path) {
 }
 
 void ReadCheckpoint(DemSystem& s, const std::string& path) {
+  if (const std::string problem = h5::CheckpointFormatProblem(path); !problem.empty())
+    throw SimulationError("checkpoint " + path + ": " + problem);
   H5Handle f(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (f < 0) throw SimulationError("cannot open checkpoint " + path);
   const std::string sig = ReadStringAttr(f, "model_signature");

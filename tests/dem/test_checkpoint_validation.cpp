@@ -8,6 +8,7 @@
 #include <hdf5.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <limits>
@@ -157,6 +158,75 @@ TEST(CheckpointValidation, ANumberWhereTheSignatureStringBelongsIsRefused) {
                                H5Sclose(space);
                              }),
                 "not one fixed-length string");
+}
+
+// The file format: a checkpoint starts with the HDF5 signature and a
+// superblock of version 2 or later, the first with metadata checksums (HDF5
+// File Format Specification 3.0, section II.A), so libhdf5 verifies every
+// header it decodes.
+TEST(CheckpointValidation, TheCheckpointIsWrittenInTheFormatWithMetadataChecksums) {
+  const std::string path = WriteDamaged("format", [](hid_t) {});
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  ASSERT_NE(f, nullptr);
+  unsigned char head[9] = {};
+  ASSERT_EQ(std::fread(head, 1, 9, f), 9u);
+  std::fclose(f);
+  EXPECT_EQ(head[0], 0x89);
+  EXPECT_EQ(head[1], 'H');
+  EXPECT_GE(head[8], 2) << "superblock version";
+}
+
+// An HDF5 file in the format without checksums (superblock 0: what
+// H5Fcreate writes by default, and what demcal wrote before) is refused
+// before libhdf5 decodes it, with the way to convert it.
+TEST(CheckpointValidation, AFileWithoutMetadataChecksumsIsRefusedBeforeLibhdf5DecodesIt) {
+  const std::string path = (std::filesystem::temp_directory_path() / "demcal_ckpt_superblock0.h5").string();
+  const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  H5Fclose(f);
+  ExpectRefused(path, "superblock version 0 has no metadata checksums");
+  ExpectRefused(path, "h5repack --low=2 --high=2");
+  const std::string text = (std::filesystem::temp_directory_path() / "demcal_ckpt_text.h5").string();
+  std::FILE* t = std::fopen(text.c_str(), "wb");
+  std::fputs("position_m,1,2,3\n", t);
+  std::fclose(t);
+  ExpectRefused(text, "not an HDF5 file");
+}
+
+// One flipped byte anywhere in the file's metadata (the first 2 KiB: the
+// superblock, the root group's header with its attributes and links, the
+// first dataset headers) ends in a SimulationError or, where the byte lies
+// in unused space or in data the reader accepts, in a file that reads; never
+// in a crash, a hang or another exception (the checksums' job).
+TEST(CheckpointValidation, AFlippedByteInTheMetadataNeverCrashesTheReader) {
+  const std::string path = WriteDamaged("flip_source", [](hid_t) {});
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  ASSERT_NE(f, nullptr);
+  std::vector<unsigned char> bytes(1 << 16);
+  bytes.resize(std::fread(bytes.data(), 1, bytes.size(), f));
+  std::fclose(f);
+  ASSERT_GT(bytes.size(), 2048u);
+  const std::string flipped = (std::filesystem::temp_directory_path() / "demcal_ckpt_flipped.h5").string();
+  int refused = 0, read = 0;
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // libhdf5's own error stack printing, once per flip, is noise here
+  for (std::size_t at = 0; at < 2048; at += 7) {
+    std::vector<unsigned char> b = bytes;
+    b[at] ^= 0x5a;
+    std::FILE* o = std::fopen(flipped.c_str(), "wb");
+    std::fwrite(b.data(), 1, b.size(), o);
+    std::fclose(o);
+    auto s = MakePile();
+    try {
+      ReadCheckpoint(*s, flipped);
+      ++read;
+    } catch (const SimulationError&) {
+      ++refused;
+    } catch (const SetupError&) {
+      ++refused;  // the model signature attribute damaged: "a different model"
+    }
+  }
+  EXPECT_GT(refused, 0);
+  std::printf("[checkpoint] flipped bytes: %d refused, %d read\n", refused, read);
 }
 
 }  // namespace
