@@ -38,7 +38,7 @@ for t in "${TARGETS[@]}"; do
   # ASan (allocator_may_return_null=1: libhdf5 then reports an error).
   extra=(-timeout=10)
   asan=$ASAN_OPTIONS
-  [[ $t == fuzz_dem_checkpoint ]] && extra=(-detect_leaks=0 -timeout=60) && asan=$ASAN_OPTIONS:allocator_may_return_null=1
+  [[ $t == fuzz_dem_checkpoint ]] && extra=(-detect_leaks=0 -timeout=60) && asan=$ASAN_OPTIONS:allocator_may_return_null=1:detect_leaks=0
   echo "== $t: ${SECONDS_EACH} s, inputs up to $max_len bytes =="
   if ! (cd build-fuzz && ASAN_OPTIONS=$asan "./$t" "${extra[@]}" -max_total_time="$SECONDS_EACH" -max_len="$max_len" -print_final_stats=1 \
           -artifact_prefix="$PWD/crash-$t-" "corpus/$t" "../fuzz/corpus/$t" 2>&1 | tail -n 25); then

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 namespace demcal::dem {
 
@@ -58,7 +59,13 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
 void NeighborList::BinParticles(const ParticleArrays& p, double skin) {
   const std::size_t n = p.size();
   Vec3 lo = p.position_m[0], hi = p.position_m[0];
-  for (const Vec3& x : p.position_m) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3& x = p.position_m[i];
+    // cwiseMin/Max pass a NaN over, so the box alone cannot tell (a NaN
+    // position reached the int conversion below: fuzz_dem_checkpoint).
+    if (!x.allFinite())
+      throw SimulationError("neighbour list: the position of particle " + std::to_string(p.id[i]) +
+                            " is not finite (NaN or infinite)");
     lo = lo.cwiseMin(x);
     hi = hi.cwiseMax(x);
   }
