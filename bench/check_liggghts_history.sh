@@ -13,6 +13,7 @@
 # Needs liggghts (Debian package) and a built bench_settled_bed.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+source "$ROOT/bench/liggghts_start_state.sh"
 REF=${LIGGGHTS_REF:-$ROOT/../shared/bench/liggghts}
 BENCH_EXE=${BUILD_DIR:-$ROOT/build}/bench_settled_bed
 STEPS=${STEPS:-1000}
@@ -34,21 +35,7 @@ fi
 # (b) the start state and its springs, exported as compare_liggghts.sh does.
 grep -v '^run ' "$REF/bench.in" | sed -e "s/^read_restart .*/read_restart narrow.restart/" \
   -e "s/zcylinder 0.09 0. 0./zcylinder $CYL 0. 0./" >model.in
-cp model.in export.in
-cat >>export.in <<EOT
-write_dump all custom start.dump $DUMP_COLS $DUMP_FMT
-compute cpl all pair/gran/local id history
-dump dpl all local 1 pair_history.dump c_cpl[1] c_cpl[2] c_cpl[3] c_cpl[4] c_cpl[5] c_cpl[6]
-dump_modify dpl format "%.17g %.17g %.17g %.17g %.17g %.17g"
-dump dwh all custom 1 wall_history.dump id f_history_zwall[1] f_history_zwall[2] f_history_zwall[3] f_history_cwall[1] f_history_cwall[2] f_history_cwall[3]
-dump_modify dwh format "%d %.17g %.17g %.17g %.17g %.17g %.17g"
-run 0
-EOT
-liggghts -in export.in -log none -echo none >export.out
-awk 'f && NF == 6 {print} /^ITEM: ENTRIES/ {f = 1}' pair_history.dump >pair_history.txt
-awk 'f && NF == 7 { if ($2 != 0 || $3 != 0 || $4 != 0) print $1, $2, $3, $4, 0;
-                    if ($5 != 0 || $6 != 0 || $7 != 0) print $1, $5, $6, $7, 1 } /^ITEM: ATOMS/ {f = 1}' \
-  wall_history.dump >wall_history.txt
+liggghts_export_start_state
 # (c) STEPS steps in both codes.
 cp model.in run_np1.in
 { echo "run $STEPS"; echo "write_dump all custom liggghts_final.dump $DUMP_COLS $DUMP_FMT"; } >>run_np1.in

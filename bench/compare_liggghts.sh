@@ -29,6 +29,7 @@
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+source "$ROOT/bench/liggghts_start_state.sh"
 REF=${LIGGGHTS_REF:-$ROOT/../shared/bench/liggghts}
 WORK=$ROOT/bench/work
 RESULTS=$ROOT/bench/results
@@ -74,25 +75,7 @@ run_bed() {  # $1 = random | lattice
   # bench.in's model on this bed, without its run line.
   grep -v '^run ' "$REF/bench.in" | sed "s/^read_restart .*/read_restart $restart/" >model.in
   if [[ ! -f start.dump || ! -f pair_history.txt || ! -f wall_history.txt ]]; then
-    cp model.in export.in
-    # Wall springs: the primitive walls keep them in per-atom fixes
-    # history_zwall / history_cwall (compute wall/gran/local covers mesh walls only).
-    cat >>export.in <<EOF
-write_dump all custom start.dump $DUMP_COLS $DUMP_FMT
-compute cpl all pair/gran/local id history
-dump dpl all local 1 pair_history.dump c_cpl[1] c_cpl[2] c_cpl[3] c_cpl[4] c_cpl[5] c_cpl[6]
-dump_modify dpl format "%.17g %.17g %.17g %.17g %.17g %.17g"
-dump dwh all custom 1 wall_history.dump id f_history_zwall[1] f_history_zwall[2] f_history_zwall[3] f_history_cwall[1] f_history_cwall[2] f_history_cwall[3]
-dump_modify dwh format "%d %.17g %.17g %.17g %.17g %.17g %.17g"
-run 0
-EOF
-    liggghts -in export.in -log none -echo none >export.out
-    # pair_history.txt: "id1 id2 flag s1 s2 s3"; wall_history.txt: "id s1 s2 s3 facet"
-    # (demcal's bench walls: floor = facet slot 0, cylinder = slot 1).
-    awk 'f && NF == 6 {print} /^ITEM: ENTRIES/ {f = 1}' pair_history.dump >pair_history.txt
-    awk 'f && NF == 7 { if ($2 != 0 || $3 != 0 || $4 != 0) print $1, $2, $3, $4, 0;
-                        if ($5 != 0 || $6 != 0 || $7 != 0) print $1, $5, $6, $7, 1 } /^ITEM: ATOMS/ {f = 1}' \
-      wall_history.dump >wall_history.txt
+    liggghts_export_start_state  # bench/liggghts_start_state.sh
   fi
   for np in 1 2; do
     if [[ $np == 2 ]]; then sed 's/^units si$/units si\nprocessors 2 1 1/' model.in >bench_np2.in; else cp model.in bench_np1.in; fi
