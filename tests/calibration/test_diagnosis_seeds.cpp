@@ -46,8 +46,14 @@
 //                   10 (>= 7), mu_s, n, tau within tolerance 10 (>= 7);
 //                   friction drift no cause 10 (>= 9). 30 named seeds
 //                   DEM-checked, none rejected.
-//   launch ramp:    not measured with the CLI's centring (session 8 ran only the
-//                   near-clean case; docs/status.md).
+//   launch ramp:    (sessions 8-9, one run per scenario, each with
+//                   DEMCAL_DIAG_ONLY=<scenario>) none 9 (>= 9); air drag 10
+//                   (>= 9); viscous rolling 8 (>= 9: BELOW the stated rate;
+//                   1 none, 1 unexplained: the baseline's higher mu_r takes
+//                   up most of the effect, held-out error 0.0265 against
+//                   0.0272 and 0.0345 against 0.0314 in those seeds); joint
+//                   loss 10 (>= 8); rolling-friction drift no cause 10 (>= 9,
+//                   all unexplained); near-clean drift no cause 9 (>= 8).
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -16,6 +16,7 @@
 #include "demcal/cfd/grid.hpp"
 #include "demcal/cfd/solver.hpp"
 #include "demcal/dem/progress.hpp"
+#include "vessel_gas.hpp"
 
 namespace demcal::calib {
 namespace {
@@ -109,20 +110,13 @@ void WindowStatistics(const std::vector<std::pair<double, double>>& samples, Ves
 
 VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& o, double dx) {
   const auto w0 = std::chrono::steady_clock::now();
-  std::vector<std::pair<double, double>> zr;
-  for (std::size_t i = 0; i < geo.z_m.size(); ++i) zr.emplace_back(geo.z_m[i], geo.r_m[i]);
-  cfd::Grid grid = cfd::Grid::Covering(cfd::RevolutionProfile(zr), dx, 1);
+  cfd::Grid grid = VesselGrid(geo, dx);
   VesselGridRun run;
   run.cell_size_m = dx;
   run.nx = grid.nx(), run.ny = grid.ny(), run.nz = grid.nz();
   const double z_out = grid.origin().z() + grid.nz() * dx;
-  cfd::SolverOptions so;
-  so.density_kg_m3 = o.gas_density_kg_m3;
-  so.viscosity_pa_s = o.gas_viscosity_pa_s;
+  cfd::SolverOptions so = GasSolverOptions(o);
   so.inlet_velocity_m_s = o.inlet_velocity_m_s;
-  so.pressure_solver = o.pressure_solver;
-  so.turbulence_model = o.turbulence_model;
-  so.pressure_tolerance = o.pressure_tolerance;
   so.cut_faces = o.cut_faces;
   cfd::FlowSolver solver(std::move(grid), so);
   for (std::size_t c = 0; c < solver.grid().cell_count(); ++c) run.open_cells += solver.IsOpenCell(c) ? 1 : 0;

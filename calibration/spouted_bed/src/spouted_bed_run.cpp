@@ -30,6 +30,7 @@
 #include "demcal/dem/progress.hpp"
 #include "demcal/dem/types.hpp"
 #include "demcal/dem/io.hpp"
+#include "vessel_gas.hpp"
 
 namespace demcal::calib {
 namespace {
@@ -347,16 +348,9 @@ FillOptions FillOptionsFor(const ParameterSet& set, const SpoutRunOptions& o) {
 Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const SpoutRunOptions& o) {
   Model m;
   m.scene = MakeSpoutedBedScene(set, g, ParticleCount(o), FillOptionsFor(set, o));
-  std::vector<std::pair<double, double>> zr;
-  for (std::size_t i = 0; i < g.z_m.size(); ++i) zr.emplace_back(g.z_m[i], g.r_m[i]);
   const double dx = o.cell_size_m > 0 ? o.cell_size_m : kDefaultCellDiameters * set.particle.diameter_m;
-  cfd::Grid grid = cfd::Grid::Covering(cfd::RevolutionProfile(zr), dx, 1);
-  cfd::SolverOptions so;
-  so.density_kg_m3 = o.gas_density_kg_m3;
-  so.viscosity_pa_s = o.gas_viscosity_pa_s;
-  so.pressure_tolerance = o.pressure_tolerance;
-  so.pressure_solver = o.pressure_solver;
-  so.turbulence_model = o.turbulence_model;
+  cfd::Grid grid = VesselGrid(g, dx);
+  cfd::SolverOptions so = GasSolverOptions(o);
   so.gravity_m_s2 = Eigen::Vector3d(0.0, 0.0, -kSpoutedBedGravity_m_s2);
   so.inlet_velocity_m_s = o.protocol == SpoutProtocol::kPoints ? o.velocities_m_s.front()
                           : o.protocol == SpoutProtocol::kRamp ? o.u_low_m_s

@@ -1,0 +1,35 @@
+// The gas side both spouted-bed drivers (the CFD-DEM run and the vessel GCI)
+// set up the same way: the vessel's grid and the solver options that come
+// from their option structs under the same field names.
+#pragma once
+#include <utility>
+#include <vector>
+
+#include "demcal/calib/spouted_bed_geometry.hpp"
+#include "demcal/cfd/grid.hpp"
+#include "demcal/cfd/solver.hpp"
+
+namespace demcal::calib {
+
+// Cells of side dx covering the vessel's (z, r) profile, revolved about z.
+inline cfd::Grid VesselGrid(const SpoutedBedGeometry& g, double dx) {
+  std::vector<std::pair<double, double>> zr;
+  for (std::size_t i = 0; i < g.z_m.size(); ++i) zr.emplace_back(g.z_m[i], g.r_m[i]);
+  return cfd::Grid::Covering(cfd::RevolutionProfile(zr), dx, 1);
+}
+
+// The gas properties, pressure solve and turbulence model of a driver's
+// options (SpoutRunOptions, VesselGciOptions); the rest of SolverOptions is
+// the caller's.
+template <class DriverOptions>
+cfd::SolverOptions GasSolverOptions(const DriverOptions& o) {
+  cfd::SolverOptions so;
+  so.density_kg_m3 = o.gas_density_kg_m3;
+  so.viscosity_pa_s = o.gas_viscosity_pa_s;
+  so.pressure_tolerance = o.pressure_tolerance;
+  so.pressure_solver = o.pressure_solver;
+  so.turbulence_model = o.turbulence_model;
+  return so;
+}
+
+}  // namespace demcal::calib
