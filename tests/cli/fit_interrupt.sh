@@ -56,11 +56,22 @@ assert a["std"] == b["std"], (a["std"], b["std"])
 bs = b["bootstrap"]
 assert bs["requested"] == 5000 and 0 <= bs["done"] < 5000 and bs["interrupted_by_signal"] == 2, bs
 assert a["bootstrap"]["interrupted_by_signal"] is None and a["bootstrap"]["requested"] == 0, a["bootstrap"]
+# The partial interval is the percentile interval of the refits done: with
+# few of them it need not hold the estimate (2 refits: the estimate lies
+# outside their range with probability about one half: both refits on one
+# side of it), so only a well-formed
+# interval is required there, and the estimate inside it from 40 refits on
+# (where the 2.5-97.5 % range of the refits misses the estimate only for a
+# strongly skewed bootstrap distribution). Seen on the idle machine: 2
+# refits, restitution 0.73842 below [0.73989, 0.74103].
+import math
 if bs["done"] >= 2:
     for pair, coeffs in b["params"].items():
         for name, value in coeffs.items():
             lo, hi = (float(v) for v in b["bootstrap_ci95"][pair][name])
-            assert lo <= value <= hi, (pair, name, lo, value, hi)
+            assert math.isfinite(lo) and math.isfinite(hi) and lo <= hi, (pair, name, lo, hi)
+            if bs["done"] >= 40:
+                assert lo <= value <= hi, (pair, name, lo, value, hi)
 else:
     assert b["bootstrap_ci95"] == {}, b["bootstrap_ci95"]
 print("  bootstrap refits done before the signal:", bs["done"])
