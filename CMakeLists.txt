@@ -160,8 +160,8 @@ endif()
 
 # The fuzz targets link the reader libraries (calibration io + util, the DEM
 # core for the checkpoint); the geometry, hold-record and spout run-state / start readers are compiled
-# in on their own, so a fuzz build need not build the CFD core and the
-# spouted-bed driver.
+# in on their own, so a fuzz build need not build the spouted-bed driver;
+# only the gas-checkpoint target needs the CFD core.
 set(FUZZ_SOURCE_GEOMETRY calibration/spouted_bed/src/spouted_bed_geometry.cpp)
 set(FUZZ_SOURCE_HOLD_RECORD calibration/spouted_bed/src/spout_holds.cpp)
 set(FUZZ_SOURCE_SPOUT_RUN_STATE calibration/spouted_bed/src/spout_run_state.cpp)
@@ -175,6 +175,8 @@ function(demcal_fuzz_reader_target target fuzz_source)
   elseif(fname STREQUAL "fuzz_spout_run_state" OR fname STREQUAL "fuzz_spout_start")
     target_sources(${target} PRIVATE ${FUZZ_SOURCE_SPOUT_RUN_STATE})
     target_link_libraries(${target} PRIVATE demcal_calib_sensitivity nlohmann_json::nlohmann_json)
+  elseif(fname STREQUAL "fuzz_gas_checkpoint")
+    target_link_libraries(${target} PRIVATE demcal_cfd)  # the one target that needs the CFD core
   elseif(fname STREQUAL "fuzz_hold_record")
     target_sources(${target} PRIVATE ${FUZZ_SOURCE_HOLD_RECORD})
     target_link_libraries(${target} PRIVATE demcal_calib_sensitivity NLopt::nlopt nlohmann_json::nlohmann_json)

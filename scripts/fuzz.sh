@@ -14,7 +14,7 @@ cd "$(dirname "$0")/.."
 command -v clang++ > /dev/null || { echo "fuzz.sh: clang++ not found (bash scripts/install_deps.sh --fuzz)" >&2; exit 2; }
 SECONDS_EACH=${FUZZ_SECONDS:-60}
 TARGETS=("$@")
-[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(fuzz_dataset_csv fuzz_parameter_set fuzz_sidecar fuzz_geometry fuzz_reference_case fuzz_dem_checkpoint fuzz_hold_record fuzz_spout_run_state fuzz_spout_start)
+[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(fuzz_dataset_csv fuzz_parameter_set fuzz_sidecar fuzz_geometry fuzz_reference_case fuzz_dem_checkpoint fuzz_gas_checkpoint fuzz_hold_record fuzz_spout_run_state fuzz_spout_start)
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
   -DDEMCAL_SANITIZE=address,undefined -DDEMCAL_BUILD_FUZZERS=ON -DDEMCAL_BUILD_TESTS=OFF -DDEMCAL_BUILD_BENCH=OFF \
   -DDEMCAL_WITH_MPI=OFF ${CMAKE_CXX_COMPILER_LAUNCHER:+-DCMAKE_CXX_COMPILER_LAUNCHER=$CMAKE_CXX_COMPILER_LAUNCHER}
@@ -38,7 +38,7 @@ for t in "${TARGETS[@]}"; do
   # ASan (allocator_may_return_null=1: libhdf5 then reports an error).
   extra=(-timeout=10)
   asan=$ASAN_OPTIONS
-  [[ $t == fuzz_dem_checkpoint ]] && extra=(-detect_leaks=0 -timeout=60) && asan=$ASAN_OPTIONS:allocator_may_return_null=1:detect_leaks=0
+  [[ $t == fuzz_dem_checkpoint || $t == fuzz_gas_checkpoint ]] && extra=(-detect_leaks=0 -timeout=60) && asan=$ASAN_OPTIONS:allocator_may_return_null=1:detect_leaks=0
   echo "== $t: ${SECONDS_EACH} s, inputs up to $max_len bytes =="
   if ! (cd build-fuzz && ASAN_OPTIONS=$asan "./$t" "${extra[@]}" -max_total_time="$SECONDS_EACH" -max_len="$max_len" -print_final_stats=1 \
           -artifact_prefix="$PWD/crash-$t-" "corpus/$t" "../fuzz/corpus/$t" 2>&1 | tail -n 25); then

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -530,6 +531,7 @@ void CfdDemCoupling::EvaluateParticleDrag(const std::vector<Eigen::Vector3d>& u_
   const bool resistance = resistance_drag_;
   bool bad = false;
   std::size_t bad_i = 0;
+  std::string why;  // the drag law's own message, when it refused the particle's input
   const double cg = opt_.coarse_grain_ratio, cg3 = cg * cg * cg;
 #pragma omp parallel for schedule(static) if (np > dem::kParallelMin)
   for (std::size_t i = 0; i < np; ++i) {
@@ -544,17 +546,35 @@ void CfdDemCoupling::EvaluateParticleDrag(const std::vector<Eigen::Vector3d>& u_
     in.fluid_density_kg_m3 = so.density_kg_m3;
     in.fluid_viscosity_pa_s = so.viscosity_pa_s;
     in.slip_speed_m_s = (u_at_p_[i] - p.velocity_m_s[i]).norm();
-    const double b = map_.stencil_size(i) == 0 ? 0.0 : cg3 * law_->CoefficientPerParticle(in);
+    // An exception may not leave an OpenMP region (std::terminate): a law
+    // that refuses its input (a NaN or infinite slip after a diverging gas
+    // step, say) is caught here, the particle with the lowest index kept,
+    // and thrown after the loop.
+    double b = 0.0;
+    std::string refused;
+    if (map_.stencil_size(i) != 0) {
+      try {
+        b = cg3 * law_->CoefficientPerParticle(in);
+      } catch (const std::exception& e) {
+        refused = e.what();
+        b = std::numeric_limits<double>::quiet_NaN();
+      }
+    }
     if (!std::isfinite(b)) {
 #pragma omp critical
       {
+        if (!bad || i < bad_i) {
+          bad_i = i;
+          why = refused;
+        }
         bad = true;
-        bad_i = i;
       }
     }
     beta_p_[i] = b;
   }
-  if (bad) throw std::runtime_error("coupling: drag coefficient of particle " + std::to_string(bad_i) + " is not finite");
+  if (bad)
+    throw std::runtime_error("coupling: drag coefficient of particle " + std::to_string(bad_i) + " is not finite" +
+                             (why.empty() ? std::string() : " (" + why + ")"));
 }
 
 // Carman / Mehta & Hawley wall surface (CouplingOptions::wall_drag) added to
@@ -745,6 +765,33 @@ void CfdDemCoupling::WriteCheckpoint(const std::string& prefix) const {
   dem::CommitFile(tmp, path);
 }
 
+namespace {
+// A gas state read from a file holds finite numbers, fluid fractions in
+// [0, 1] and non-negative drag coefficients, as every state the solver
+// writes does; anything else is a damaged file (a NaN there would surface
+// steps later as a diverging drag, fuzz_gas_checkpoint).
+void RequirePlausibleGasState(const FlowState& s, const std::string& path) {
+  constexpr double kMax = std::numeric_limits<double>::max();
+  auto check = [&](const std::string& name, const std::vector<double>& v, double lo, double hi, const char* rule) {
+    for (std::size_t k = 0; k < v.size(); ++k)
+      if (!(v[k] >= lo && v[k] <= hi))  // false for NaN too
+        throw std::runtime_error(path + ": dataset '" + name + "' value " + std::to_string(k) + " = " + fmt(v[k]) + "; " + rule);
+  };
+  for (int a = 0; a < 3; ++a) check(std::string("velocity_") + "xyz"[a], s.velocity_m_s[a], -kMax, kMax, "must be finite");
+  check("pressure_pa", s.pressure_pa, -kMax, kMax, "must be finite");
+  check("fluid_fraction", s.fluid_fraction, 0.0, 1.0, "must lie in [0, 1]");
+  check("fluid_fraction_old", s.fluid_fraction_old, 0.0, 1.0, "must lie in [0, 1]");
+  check("beta_n_s_m4", s.beta_n_s_m4, 0.0, kMax, "must be finite and >= 0");
+  check("turbulent_kinetic_energy_m2_s2", s.turbulent_kinetic_energy_m2_s2, 0.0, kMax, "must be finite and >= 0");
+  check("dissipation_rate_m2_s3", s.dissipation_rate_m2_s3, 0.0, kMax, "must be finite and >= 0");
+  for (std::size_t c = 0; c < s.particle_velocity_m_s.size(); ++c)
+    if (!s.particle_velocity_m_s[c].allFinite())
+      throw std::runtime_error(path + ": dataset 'particle_velocity_m_s' row " + std::to_string(c) + "; must be finite");
+  if (!std::isfinite(s.time_s) || !std::isfinite(s.inlet_velocity_m_s))
+    throw std::runtime_error(path + ": 'scalars' time or inlet velocity is not finite");
+}
+}  // namespace
+
 void CfdDemCoupling::ReadCheckpoint(const std::string& prefix) {
   const std::string path = prefix + ".gas.h5";
   if (const std::string problem = dem::h5::CheckpointFormatProblem(path); !problem.empty())
@@ -781,6 +828,7 @@ void CfdDemCoupling::ReadCheckpoint(const std::string& prefix) {
   }
   if (!(sc[3] >= 0 && sc[3] <= 9007199254740992.0 && sc[3] == std::floor(sc[3])))
     throw std::runtime_error(path + ": 'scalars' step count " + std::to_string(sc[3]) + " is not a step count");
+  RequirePlausibleGasState(s, path);
   solver_.Restore(s);
   steps_ = static_cast<long>(sc[3]);
   fluid_fraction_initialized_ = true;
