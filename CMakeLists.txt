@@ -36,6 +36,16 @@ set(DEMCAL_SANITIZE "" CACHE STRING "comma list of sanitizers (address, undefine
 if(DEMCAL_SANITIZE)
   add_compile_options(-fsanitize=${DEMCAL_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all -g)
   add_link_options(-fsanitize=${DEMCAL_SANITIZE})
+  # Eigen allocates with its own aligned allocator when it sees
+  # __SANITIZE_ADDRESS__ (Eigen/src/Core/util/Memory.h) and with plain malloc
+  # otherwise; the prebuilt libraries we link (libceres) were built without
+  # ASan and export instantiations such as JacobiSVD<MatrixXd>::allocate, so
+  # a block allocated by their copy was freed by ours: heap-buffer-overflow
+  # in handmade_aligned_free (first sanitized run of the whole fast suite,
+  # session 9: SpoutedBedGeometry.Fit*, cli.gci_contract, the spout CLI
+  # tests). glibc's malloc is 16-byte aligned on x86-64, which is what the
+  # normal build already relies on, so the sanitized build does the same.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 # libFuzzer targets for the input readers (scripts/fuzz.sh; clang only).
 option(DEMCAL_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
