@@ -137,12 +137,7 @@ struct Schedule {
 };
 
 // Accumulators of one velocity bin of one branch.
-struct Bin {
-  double u_sum = 0, dp_sum = 0, dp_sq = 0;
-  int n = 0;
-  std::vector<double> phi_sum;  // central-plane solid fraction, nx * nz
-  int phi_n = 0;
-};
+using Bin = SpoutBinSums;  // spout_run_state.hpp
 
 struct RunState {
   std::map<std::pair<Branch, int>, Bin> bins;  // (branch, bin index)
@@ -170,16 +165,7 @@ RunState StateFromRecord(const SpoutRunStateRecord& r) {
   s.time_s = r.time_s;
   s.steps = r.steps;
   s.series = r.series;
-  for (const SpoutRunStateBin& b : r.bins) {
-    Bin v;
-    v.u_sum = b.u_sum;
-    v.dp_sum = b.dp_sum;
-    v.dp_sq = b.dp_sq;
-    v.n = b.n;
-    v.phi_sum = b.phi_sum;
-    v.phi_n = b.phi_n;
-    s.bins[{static_cast<Branch>(b.branch), b.index}] = std::move(v);
-  }
+  for (const SpoutRunStateBin& b : r.bins) s.bins[{static_cast<Branch>(b.branch), b.index}] = static_cast<const Bin&>(b);
   return s;
 }
 

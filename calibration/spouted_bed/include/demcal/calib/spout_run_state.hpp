@@ -13,13 +13,16 @@
 
 namespace demcal::calib {
 
-struct SpoutRunStateBin {
-  int branch = 0;  // 0 rising, 1 falling, 2 point (the run's Branch codes; held steps are not binned)
-  int index = 0;   // velocity bin index within the branch
+// The sums of one velocity bin (the run accumulates them, the state file keeps them).
+struct SpoutBinSums {
   double u_sum = 0, dp_sum = 0, dp_sq = 0;
   int n = 0;                    // samples
   std::vector<double> phi_sum;  // central-plane solid fraction sums, nx * nz (empty before the first plane)
   int phi_n = 0;                // planes summed
+};
+struct SpoutRunStateBin : SpoutBinSums {
+  int branch = 0;  // 0 rising, 1 falling, 2 point (the run's Branch codes; held steps are not binned)
+  int index = 0;   // velocity bin index within the branch
 };
 struct SpoutRunStateRecord {
   double time_s = 0;  // simulated time since the start of the run
