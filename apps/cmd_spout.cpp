@@ -350,7 +350,7 @@ struct SpoutArgs {
   std::string geometry, bed, out, protocol, drag = "gidaspow", mapping = "trilinear", turbulence = "laminar",
                                             pressure_solver = "amg_cg";
   bool quick = false, resume = false, no_fields = false, no_plots = false;
-  int particles = 0, interval = 0;
+  int particles = 0, interval = 0, sort_every = -1;
   double cg = 0, u_low = 0, u_high = 0, rate = 0, hold = -1, start = -1, bin = 0, point_time = 0, avg_time = 0;
   double max_speed = 0;
   double cell = 0, dt = 0, skin = 0, jump = 0, channel = 0, log_every = 0, ckpt_every = -1, stop_at = 0;
@@ -424,6 +424,10 @@ void AddModelOptions(CLI::App* sub, SpoutArgs* a) {
                   "divergence guard: stop (exit 4, DIR/diverged.json) when a particle is faster than this or not "
                   "finite (default r_min / dt, the contact-resolution bound; docs/dem.md)");
   sub->add_option("--coupling-interval", a->interval, "fluid step = N DEM steps (default 5, the reference paper's)");
+  sub->add_option("--dem-sort-every", a->sort_every,
+                  "reorder the particles along a space-filling curve every N fluid steps (cost only: memory "
+                  "locality in a mixing bed; 0: never)")
+      ->check(CLI::NonNegativeNumber);
 }
 
 // The case, the run's files and its control.
@@ -493,6 +497,7 @@ calib::SpoutRunOptions MakeSpoutOptions(const SpoutArgs& a) {
   Override(a.dt, a.dt > 0, &o.dem_time_step_s);
   Override(a.skin, a.skin > 0, &o.dem_skin_m);
   Override(a.interval, a.interval > 0, &o.coupling_interval);
+  Override(a.sort_every, a.sort_every >= 0, &o.dem_sort_every_steps);
   Override(a.max_speed, a.max_speed > 0, &o.max_particle_speed_m_s);
   Override(a.jump, a.jump > 0, &o.dp_jump_fraction);
   Override(a.channel, a.channel > 0, &o.channel_solid_fraction);

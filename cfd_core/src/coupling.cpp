@@ -409,6 +409,8 @@ bool CouplingOptions::IsValid(std::string* error) const {
     return bad("coupling_interval = " + std::to_string(coupling_interval) +
                "; must be an integer >= 1 (fluid step = N x DEM step)");
   if (probe_every < 1) return bad("probe_every = " + std::to_string(probe_every) + "; must be >= 1");
+  if (sort_every_steps < 0)
+    return bad("sort_every_steps = " + std::to_string(sort_every_steps) + "; must be >= 0 (0: never)");
   if (!(coarse_grain_ratio >= 1.0) || !std::isfinite(coarse_grain_ratio))
     return bad("coarse_grain_ratio = " + fmt(coarse_grain_ratio) + "; must be a finite number >= 1 (1: no coarse graining)");
   const bool lo = std::isnan(drop_low_m), hi = std::isnan(drop_high_m);
@@ -634,6 +636,13 @@ void CfdDemCoupling::ComputeParticleForces() {
 }
 
 StepReport CfdDemCoupling::Step() {
+  // Reordered before the mapping, so that every per-particle array of this
+  // step (stencils, beta_p, forces) is in the new order.
+  if (opt_.sort_every_steps > 0 && steps_ % opt_.sort_every_steps == 0) {
+    const auto t0 = Clock::now();
+    dem_->SortSpatially();
+    timings_.dem_s += seconds_since(t0);
+  }
   MapParticles();
   const double dt = fluid_time_step_s();
   // Convective limit: Courant number (|u|+|v|+|w|) dt / dx must stay <= 1.

@@ -189,4 +189,60 @@ void NeighborList::FillRows(const ParticleArrays& p, double skin, bool carry) {
   });
 }
 
+void NeighborList::Permute(const std::vector<std::size_t>& order, const std::vector<std::size_t>& new_of_old) {
+  const std::size_t n = order.size();
+  if (position_at_build_m.size() == n) {
+    const std::vector<Vec3> old = position_at_build_m;
+    for (std::size_t k = 0; k < n; ++k) position_at_build_m[k] = old[order[k]];
+  }
+  if (offset.size() != n + 1) return;  // no list built yet
+  std::vector<int> new_offset(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int k = offset[i]; k < offset[i + 1]; ++k)
+      ++new_offset[std::min(new_of_old[i], new_of_old[static_cast<std::size_t>(neighbor[k])]) + 1];
+  for (std::size_t r = 0; r < n; ++r) new_offset[r + 1] += new_offset[r];
+  std::vector<int> new_neighbor(neighbor.size());
+  std::vector<ContactHistory> new_history(history.size());
+  std::vector<uint8_t> new_active(active.size() == history.size() ? active.size() : 0);
+  std::vector<int> fill(new_offset.begin(), new_offset.end() - 1);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int k = offset[i]; k < offset[i + 1]; ++k) {
+      const std::size_t a = new_of_old[i], b = new_of_old[static_cast<std::size_t>(neighbor[k])];
+      const int slot = fill[std::min(a, b)]++;
+      new_neighbor[slot] = static_cast<int>(std::max(a, b));
+      ContactHistory h = history[k];
+      if (a > b) {  // the pair is now (j, i): the springs of i relative to j reverse
+        h.tangential_spring_m = -h.tangential_spring_m;
+        h.rolling_torque_n_m = -h.rolling_torque_n_m;
+      }
+      new_history[slot] = h;
+      if (!new_active.empty()) new_active[slot] = active[k];
+    }
+  // Rows sorted by j, as Build leaves them (the force pass and the carry rely on it).
+  std::vector<int> idx;
+  for (std::size_t r = 0; r < n; ++r) {
+    const int b0 = new_offset[r], b1 = new_offset[r + 1];
+    if (std::is_sorted(new_neighbor.begin() + b0, new_neighbor.begin() + b1)) continue;
+    idx.resize(b1 - b0);
+    for (int q = 0; q < b1 - b0; ++q) idx[q] = b0 + q;
+    std::sort(idx.begin(), idx.end(), [&](int x, int y) { return new_neighbor[x] < new_neighbor[y]; });
+    std::vector<int> nb(b1 - b0);
+    std::vector<ContactHistory> hs(b1 - b0);
+    std::vector<uint8_t> ac(new_active.empty() ? 0 : b1 - b0);
+    for (int q = 0; q < b1 - b0; ++q) {
+      nb[q] = new_neighbor[idx[q]];
+      hs[q] = new_history[idx[q]];
+      if (!ac.empty()) ac[q] = new_active[idx[q]];
+    }
+    std::copy(nb.begin(), nb.end(), new_neighbor.begin() + b0);
+    std::copy(hs.begin(), hs.end(), new_history.begin() + b0);
+    if (!ac.empty()) std::copy(ac.begin(), ac.end(), new_active.begin() + b0);
+  }
+  offset = std::move(new_offset);
+  neighbor = std::move(new_neighbor);
+  history = std::move(new_history);
+  if (!new_active.empty()) active = std::move(new_active);
+  else RefreshActive();
+}
+
 }  // namespace demcal::dem

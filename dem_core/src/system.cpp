@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cstdio>
 #include <sstream>
+#include <stdexcept>
+#include <string>
+#include <utility>
 
 #include <Eigen/Eigenvalues>
 
@@ -243,6 +246,73 @@ void DemSystem::KickHalfClumps() {
 int DemSystem::ForceParts() const {
   const int nt = omp_get_max_threads();
   return (nt > 1 && p_.size() > kParallelMin) ? nt : 1;
+}
+
+void DemSystem::Reorder(const std::vector<std::size_t>& order) {
+  const std::size_t n = p_.size();
+  std::vector<std::size_t> new_of_old(n, n);
+  if (order.size() != n) throw std::invalid_argument("DemSystem::Reorder: order of " + std::to_string(order.size()) +
+                                                     " slots for " + std::to_string(n) + " particles");
+  for (std::size_t k = 0; k < n; ++k) {
+    if (order[k] >= n || new_of_old[order[k]] != n)
+      throw std::invalid_argument("DemSystem::Reorder: order is not a permutation (slot " + std::to_string(k) + ")");
+    new_of_old[order[k]] = k;
+  }
+  p_.Permute(order);
+  if (total_wall_facets_ > 0 && wall_history_.size() == n * static_cast<std::size_t>(total_wall_facets_)) {
+    const std::vector<ContactHistory> old = wall_history_;
+    const std::size_t nf = static_cast<std::size_t>(total_wall_facets_);
+    for (std::size_t k = 0; k < n; ++k)
+      std::copy_n(old.begin() + order[k] * nf, nf, wall_history_.begin() + k * nf);
+  }
+  if (near_static_wall_.size() == n) {
+    const std::vector<uint8_t> old = near_static_wall_;
+    for (std::size_t k = 0; k < n; ++k) near_static_wall_[k] = old[order[k]];
+  }
+  for (Clump& c : clumps_)
+    for (int& m : c.members) m = static_cast<int>(new_of_old[static_cast<std::size_t>(m)]);
+  nl_.Permute(order, new_of_old);
+  UpdatePartition();
+}
+
+bool DemSystem::SortSpatially() {
+  const std::size_t n = p_.size();
+  if (n < 2) return false;
+  Vec3 lo = p_.position_m[0], hi = lo;
+  for (const Vec3& x : p_.position_m) {
+    if (!x.allFinite()) return false;  // the divergence guard names it
+    lo = lo.cwiseMin(x);
+    hi = hi.cwiseMax(x);
+  }
+  const double cell = 2.0 * p_.MaxRadius_m() + cfg_.skin_m;
+  if (!(cell > 0.0)) return false;
+  // 21 bits per axis: 2 million cells along each, far beyond any bed here.
+  auto spread = [](uint64_t v) {  // bits of v at every third position
+    v &= 0x1fffff;
+    v = (v | v << 32) & 0x1f00000000ffffULL;
+    v = (v | v << 16) & 0x1f0000ff0000ffULL;
+    v = (v | v << 8) & 0x100f00f00f00f00fULL;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+    v = (v | v << 2) & 0x1249249249249249ULL;
+    return v;
+  };
+  std::vector<std::pair<uint64_t, std::size_t>> key(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    uint64_t c[3];
+    for (int d = 0; d < 3; ++d)
+      c[d] = static_cast<uint64_t>(std::min((p_.position_m[i][d] - lo[d]) / cell, 2097151.0));
+    key[i] = {spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2, i};
+  }
+  std::sort(key.begin(), key.end());
+  std::vector<std::size_t> order(n);
+  bool identity = true;
+  for (std::size_t k = 0; k < n; ++k) {
+    order[k] = key[k].second;
+    identity = identity && order[k] == k;
+  }
+  if (identity) return false;
+  Reorder(order);
+  return true;
 }
 
 void DemSystem::UpdatePartition() {

@@ -288,6 +288,8 @@ void Validate(const SpoutRunOptions& o) {
   if (!(o.dem_skin_m >= 0)) throw OptionError("dem_skin_m", Num(o.dem_skin_m), "must be >= 0 (0: default)");
   if (o.coupling_interval < 1)
     throw OptionError("coupling_interval", std::to_string(o.coupling_interval), "must be an integer >= 1");
+  if (o.dem_sort_every_steps < 0)
+    throw OptionError("dem_sort_every_steps", std::to_string(o.dem_sort_every_steps), "must be >= 0 (0: never)");
   if (!(o.dp_jump_fraction > 0)) throw OptionError("dp_jump_fraction", Num(o.dp_jump_fraction), "must be > 0");
   if (!(o.channel_solid_fraction > 0 && o.channel_solid_fraction < 0.6))
     throw OptionError("channel_solid_fraction", Num(o.channel_solid_fraction), "must be in (0, 0.6)");
@@ -348,6 +350,7 @@ Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const Spo
   cfd::CouplingOptions co;
   co.drag_law = o.drag_law;
   co.coupling_interval = o.coupling_interval;
+  co.sort_every_steps = o.dem_sort_every_steps;
   co.mapping.method = cfd::ParseMappingMethod(o.mapping);
   co.coarse_grain_ratio = o.coarse_grain_ratio;
   co.mapping.ignore_above_top = true;  // the column continues above the gas outlet (docs/spouted_bed.md)

@@ -27,6 +27,13 @@ class NeighborList {
   // derives it from the histories (after a checkpoint restore or an import).
   std::vector<uint8_t> active;
   void RefreshActive();
+  // The same pairs after the particles were reordered (slot k now holds the
+  // particle of old slot order[k]; new_of_old is the inverse): rows and
+  // histories carried over, a pair whose ends swap order stored in the lower
+  // row with its history reversed (the tangential spring and the rolling
+  // spring torque are of i relative to j). No search: the list stays as
+  // current as it was.
+  void Permute(const std::vector<std::size_t>& order, const std::vector<std::size_t>& new_of_old);
   std::vector<Vec3> position_at_build_m;
   double skin_m = 0;
 

@@ -81,6 +81,31 @@ struct ParticleArrays {
     for (double x : radius_m) r = std::max(r, x);
     return r;
   }
+
+  // Reorders every per-particle array: slot k takes what slot order[k] held
+  // (order is a permutation of 0..size()-1; DemSystem::Reorder checks it).
+  // A field added to this struct must be added here too.
+  void Permute(const std::vector<std::size_t>& order) {
+    auto apply = [&order](auto& v) {
+      auto old = v;
+      for (std::size_t k = 0; k < order.size(); ++k) v[k] = old[order[k]];
+    };
+    apply(position_m);
+    apply(velocity_m_s);
+    apply(angular_velocity_rad_s);
+    apply(force_n);
+    apply(torque_n_m);
+    apply(external_force_n);
+    apply(external_torque_n_m);
+    apply(radius_m);
+    apply(mass_kg);
+    apply(inertia_kg_m2);
+    apply(contact_mass_kg);
+    apply(material);
+    apply(clump);
+    apply(frozen);
+    apply(id);
+  }
 };
 
 }  // namespace demcal::dem

@@ -113,6 +113,20 @@ class DemSystem {
     for (long s = 0; s < steps; ++s) Step();
   }
 
+  // Reorders the particles: slot k takes the particle of slot order[k]
+  // (a permutation of 0..N-1; throws std::invalid_argument otherwise). The
+  // particle arrays, the neighbour list with its contact histories, the wall
+  // contact histories and the clump members follow, so the dynamics are the
+  // same up to the order of floating-point sums. Anything a caller keeps by
+  // slot must be remapped (ParticleArrays::id is the stable identity).
+  void Reorder(const std::vector<std::size_t>& order);
+  // Reorders the particles along a Morton (Z-order) curve over cells of the
+  // neighbour-list size, so that particles close in space are close in
+  // memory (the pair loop and the list build read neighbours' data). Ties
+  // keep their order: deterministic. Returns false (nothing done) when the
+  // order is already that one.
+  bool SortSpatially();
+
   double time_s() const { return time_s_; }
   long step_count() const { return step_; }
   double KineticEnergy_j() const;
