@@ -107,11 +107,6 @@ void NeighborList::BinParticles(const ParticleArrays& p, double skin) {
   cell_particles_.resize(n);
   std::vector<int> fill(cell_start_.begin(), cell_start_.end() - 1);
   for (std::size_t i = 0; i < n; ++i) cell_particles_[fill[cell_of_[i]]++] = static_cast<int>(i);
-  binned_.resize(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const int j = cell_particles_[k];
-    binned_[k] = Binned{p.position_m[j], p.radius_m[j], j, p.clump[j], p.frozen[j] != 0};
-  }
 }
 
 // Calls fn(j) for every j > i in the 27 cells around i's that lies within
@@ -132,13 +127,12 @@ inline void NeighborList::ForEachCandidate(const ParticleArrays& p, double skin,
       const int k0 = cell_start_[row + std::max(0, cx - 1)];
       const int k1 = cell_start_[row + std::min(nc.x() - 1, cx + 1) + 1];
       for (int k = k0; k < k1; ++k) {
-        const Binned& b = binned_[k];
-        const int j = b.index;
+        const int j = cell_particles_[k];
         if (j <= static_cast<int>(i)) continue;
-        if (ci >= 0 && b.clump == ci) continue;  // members of one rigid body
-        if (fi && b.frozen) continue;
-        const double cut = ri + b.radius_m + skin;
-        if ((b.position_m - xi).squaredNorm() < cut * cut) fn(j);
+        if (ci >= 0 && p.clump[j] == ci) continue;  // members of one rigid body
+        if (fi && p.frozen[j]) continue;
+        const double cut = ri + p.radius_m[j] + skin;
+        if ((p.position_m[j] - xi).squaredNorm() < cut * cut) fn(j);
       }
     }
 }

@@ -51,18 +51,6 @@ class NeighborList {
   std::vector<ContactHistory> old_history_;
   std::vector<uint8_t> old_active_;
   std::vector<int> cell_of_, cell_start_, cell_particles_, scratch_;
-  // What the candidate search reads of particle j, copied in cell order at
-  // each build: the 27-cell scan then walks contiguous memory instead of
-  // five per-particle arrays at random indices (in a mixed spouting bed the
-  // particle order decays, and those reads were most of the build's time).
-  struct Binned {
-    Vec3 position_m;
-    double radius_m;
-    int index;
-    int clump;
-    bool frozen;
-  };
-  std::vector<Binned> binned_;
 };
 
 }  // namespace demcal::dem
