@@ -425,8 +425,8 @@ void AddModelOptions(CLI::App* sub, SpoutArgs* a) {
                   "finite (default r_min / dt, the contact-resolution bound; docs/dem.md)");
   sub->add_option("--coupling-interval", a->interval, "fluid step = N DEM steps (default 5, the reference paper's)");
   sub->add_option("--dem-sort-every", a->sort_every,
-                  "reorder the particles along a space-filling curve every N fluid steps (cost only: memory "
-                  "locality in a mixing bed; 0: never)")
+                  "reorder the particles by position every N fluid steps (cost only: memory locality in a "
+                  "mixing bed; default 100; 0: never)")
       ->check(CLI::NonNegativeNumber);
 }
 

@@ -286,22 +286,17 @@ bool DemSystem::SortSpatially() {
   }
   const double cell = 2.0 * p_.MaxRadius_m() + cfg_.skin_m;
   if (!(cell > 0.0)) return false;
-  // 21 bits per axis: 2 million cells along each, far beyond any bed here.
-  auto spread = [](uint64_t v) {  // bits of v at every third position
-    v &= 0x1fffff;
-    v = (v | v << 32) & 0x1f00000000ffffULL;
-    v = (v | v << 16) & 0x1f0000ff0000ffULL;
-    v = (v | v << 8) & 0x100f00f00f00f00fULL;
-    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-    v = (v | v << 2) & 0x1249249249249249ULL;
-    return v;
-  };
-  std::vector<std::pair<uint64_t, std::size_t>> key(n);
+  // Cells of the list's size, numbered x fastest, then y, then z (the order
+  // a layer-by-layer fill leaves; measured faster in the pair loop than a
+  // Morton curve, docs/performance.md). Capped per axis so the key fits.
+  long long dims[3];
+  for (int d = 0; d < 3; ++d) dims[d] = std::min<long long>(static_cast<long long>((hi[d] - lo[d]) / cell) + 1, 1 << 20);
+  std::vector<std::pair<long long, std::size_t>> key(n);
   for (std::size_t i = 0; i < n; ++i) {
-    uint64_t c[3];
+    long long c[3];
     for (int d = 0; d < 3; ++d)
-      c[d] = static_cast<uint64_t>(std::min((p_.position_m[i][d] - lo[d]) / cell, 2097151.0));
-    key[i] = {spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2, i};
+      c[d] = std::min(dims[d] - 1, static_cast<long long>((p_.position_m[i][d] - lo[d]) / cell));
+    key[i] = {(c[2] * dims[1] + c[1]) * dims[0] + c[0], i};
   }
   std::sort(key.begin(), key.end());
   std::vector<std::size_t> order(n);

@@ -6,13 +6,12 @@
 //     same after a permutation (reversed when the pair's ends swap order),
 // (3) a run with reorders follows the run without them to round-off: the
 //     only change is the order of floating-point sums,
-// (4) the Morton sort brings list neighbours close in memory.
+// (4) the spatial sort brings list neighbours close in memory.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <map>
 #include <numeric>
-#include <cstdio>
 #include <random>
 
 #include "scene.hpp"
@@ -152,13 +151,12 @@ TEST(Reorder, RunWithReordersFollowsTheRunWithoutThemToRoundOff) {
   // through the contacts; 1e-9 m is 3e-7 of a diameter, far below any
   // physical change (a wrong history or a lost pair moves spheres by
   // micrometres in a few hundred steps).
-  std::printf("reorder run: worst dx %.3g m, dv %.3g m/s, v_max %.3g\n", worst_x, worst_v, v_max);
   EXPECT_LT(worst_x, 1e-9) << "largest position difference (m)";
   EXPECT_LT(worst_v, 1e-6 * std::max(v_max, 1e-3)) << "largest velocity difference (m/s)";
   EXPECT_NEAR(sorted->KineticEnergy_j(), plain->KineticEnergy_j(), 1e-6 * plain->KineticEnergy_j());
 }
 
-TEST(Reorder, MortonSortBringsListNeighboursCloseInMemory) {
+TEST(Reorder, SpatialSortBringsListNeighboursCloseInMemory) {
   auto sys = MakePouredCone();
   auto median_gap = [&] {
     const NeighborList& nl = sys->neighbor_list();
@@ -168,12 +166,16 @@ TEST(Reorder, MortonSortBringsListNeighboursCloseInMemory) {
     std::nth_element(gap.begin(), gap.begin() + gap.size() / 2, gap.end());
     return gap[gap.size() / 2];
   };
+  const int filled = median_gap();  // the lattice's layer-by-layer order, spatial by construction
   sys->Reorder(RandomOrder(sys->particles().size(), 4));
   const int shuffled = median_gap();
-  EXPECT_GT(shuffled, 200);  // a random order: about N / 3 apart
+  EXPECT_GT(shuffled, 300);  // a random order: about N / 3 = 500 apart
   EXPECT_TRUE(sys->SortSpatially());
-  const int morton = median_gap();
-  EXPECT_LT(morton, shuffled / 5) << "median |j - i| of the listed pairs: shuffled " << shuffled;
+  const int sorted = median_gap();
+  // Cells in x-y-z order: the pairs across a z layer are a layer of cells
+  // apart (about 100 spheres in this cone), the others a few.
+  EXPECT_LT(sorted, shuffled / 3) << "median |j - i| of the listed pairs: shuffled " << shuffled;
+  EXPECT_LT(sorted, 1.5 * filled) << "median |j - i|: the fill's own order " << filled;
   EXPECT_FALSE(sys->SortSpatially()) << "a second sort of the same positions changes nothing";
 }
 

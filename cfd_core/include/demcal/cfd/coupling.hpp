@@ -222,7 +222,7 @@ struct CouplingOptions {
   double drop_high_m = std::numeric_limits<double>::quiet_NaN();
   int probe_every = 1;  // record every this many coupling steps
   // Every this many coupling steps (at the start of the step, before the
-  // mapping) the DEM particles are reordered along a space-filling curve
+  // mapping) the DEM particles are reordered by position
   // (dem::DemSystem::SortSpatially): a cost parameter (memory locality in a
   // bed that mixes); the physics is the same up to the order of sums. 0: never.
   int sort_every_steps = 0;

@@ -120,11 +120,13 @@ class DemSystem {
   // same up to the order of floating-point sums. Anything a caller keeps by
   // slot must be remapped (ParticleArrays::id is the stable identity).
   void Reorder(const std::vector<std::size_t>& order);
-  // Reorders the particles along a Morton (Z-order) curve over cells of the
-  // neighbour-list size, so that particles close in space are close in
-  // memory (the pair loop and the list build read neighbours' data). Ties
-  // keep their order: deterministic. Returns false (nothing done) when the
-  // order is already that one.
+  // Reorders the particles by the cell of the neighbour-list size they lie
+  // in (cells numbered x fastest, then y, then z), so that particles close
+  // in space are close in memory: the pair loop reads its neighbours' data.
+  // Ties keep their order: deterministic. Returns false (nothing done) when
+  // the order is already that one. Measured on the full-scale spouted bed
+  // (docs/performance.md): a random order costs 1.7x the DEM time of a
+  // sorted one, and a spouting bed drifts towards it as it mixes.
   bool SortSpatially();
 
   double time_s() const { return time_s_; }

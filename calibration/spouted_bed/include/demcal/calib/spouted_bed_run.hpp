@@ -86,9 +86,12 @@ struct SpoutRunOptions {
   // rebuild a 0.1 d list every few steps).
   double dem_skin_m = 0;
   int coupling_interval = 5;        // fluid step = N x DEM step (reference paper: 5)
-  // Particles reordered along a space-filling curve every this many fluid
-  // steps (cfd::CouplingOptions::sort_every_steps): cost only. 0: never.
-  int dem_sort_every_steps = 0;
+  // Particles reordered by position (dem::DemSystem::SortSpatially) every
+  // this many fluid steps (cfd::CouplingOptions::sort_every_steps): cost
+  // only, the physics the same up to the order of sums. 0: never. 100
+  // (500 DEM steps at the reference interval; LIGGGHTS sorts every 1,000
+  // steps by default): measured in docs/performance.md.
+  int dem_sort_every_steps = 100;
   double dp_jump_fraction = 0.10;   // pressure criterion threshold
   double channel_solid_fraction = 0.25;  // solid-fraction criterion threshold
   int channel_closed_bins = 2;      // solid-fraction criterion: closed bins in a row that make a collapse
