@@ -171,6 +171,7 @@ int main(int argc, char** argv) {
   std::string dump_path = "bench/work/settled.dump", out_path, contacts_path, wall_contacts_path;
   long steps = 5000;
   int replicate = 1;         // stacked copies of the bed (scaling table)
+  long sort_every = 0;       // > 0: particles sorted by position at the start and every N steps (as LIGGGHTS' atom_modify sort)
   double core_radius_m = 0;  // > 0: keep only the spheres within this radius of the axis (scaling table)
   double density = 1053.0, young = 5.0e6, poisson = 0.35, restitution = 0.7, mu_s = 0.5, mu_r = 0.05;
   double dt = 5.0e-6, skin = 0.6e-3, cyl_radius = 0.09, v_char = 2.0;
@@ -191,10 +192,11 @@ int main(int argc, char** argv) {
     else if (k == "--replicate") replicate = std::stoi(next());
     else if (k == "--core-radius-m") core_radius_m = std::stod(next());
     else if (k == "--cylinder-radius-m") cyl_radius = std::stod(next());  // a bed poured in another cylinder
+    else if (k == "--sort-every") sort_every = std::stol(next());
     else {
       std::cerr << "usage: bench_settled_bed [--dump settled.dump] [--steps 5000] [--out final.dump]\n"
                    "         [--contacts pair_history.txt] [--wall-contacts wall_history.txt]\n"
-                   "         [--replicate K] [--core-radius-m R] [--cylinder-radius-m R]\n";
+                   "         [--replicate K] [--core-radius-m R] [--cylinder-radius-m R] [--sort-every N]\n";
       return 2;
     }
   }
@@ -262,7 +264,14 @@ int main(int argc, char** argv) {
   const std::clock_t c0 = std::clock();
   const auto t0 = std::chrono::steady_clock::now();
   const int builds0 = sys.neighbor_list().builds();
-  sys.Run(steps);
+  if (sort_every > 0) {
+    for (long done = 0; done < steps; done += sort_every) {
+      sys.SortSpatially();
+      sys.Run(std::min(sort_every, steps - done));
+    }
+  } else {
+    sys.Run(steps);
+  }
   const auto t1 = std::chrono::steady_clock::now();
   const double loop_cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;  // all threads
   const double loop_s = std::chrono::duration<double>(t1 - t0).count();
@@ -280,10 +289,10 @@ int main(int argc, char** argv) {
       "\"ke_end_j\": %.6e, \"neighbor_builds\": %d, \"list_pairs\": %zu, \"k_n_pp_n_m\": %.6f, "
       "\"k_n_pw_n_m\": %.6f, \"percent_of_rayleigh\": %.3f, \"steps_per_collision\": %.3f, "
       "\"history_pairs_read\": %ld, \"history_pairs_matched\": %ld, \"history_walls_read\": %ld, "
-      "\"history_walls_matched\": %ld}\n",
+      "\"history_walls_matched\": %ld, \"sort_every\": %ld}\n",
       omp_get_max_threads(), p.size(), steps, loop_s, loop_cpu_s, setup_s, 1e3 * loop_s / steps, 1e9 * loop_s / (steps * n), ke0,
       ke1, sys.neighbor_list().builds() - builds0, sys.neighbor_list().num_pairs(), pp.k_linear_n_m, pw.k_linear_n_m,
       rep.percent_of_rayleigh, rep.steps_per_collision, imported.pairs_read, imported.pairs_matched,
-      imported.walls_read, imported.walls_matched);
+      imported.walls_read, imported.walls_matched, sort_every);
   return 0;
 }

@@ -24,6 +24,9 @@
 # Prints as its last line (contract, ../shared/design.md 6a):
 #   speedup_vs_liggghts 1t=X 2t=Y     (LIGGGHTS time / demcal time, random bed)
 # BASE_EXE=path: also time an earlier bench_settled_bed build (before/after).
+# DEMCAL_ARGS: extra bench_settled_bed options for the demcal runs (e.g.
+# "--sort-every 1000": sorted by position every 1,000 steps, as LIGGGHTS'
+# default atom_modify sort does).
 # Needs an otherwise idle machine: a figure taken while anything else runs is
 # not a figure (the script prints `uptime` before and after).
 set -euo pipefail
@@ -84,7 +87,7 @@ run_bed() {  # $1 = random | lattice
       echo "write_dump all custom liggghts_final_np$np.dump $DUMP_COLS $DUMP_FMT"
     } >>bench_np$np.in
   done
-  local hist_args=(--contacts pair_history.txt --wall-contacts wall_history.txt)
+  local hist_args=(--contacts pair_history.txt --wall-contacts wall_history.txt ${DEMCAL_ARGS:-})
   UPTIME_BEFORE=$(uptime)
   echo "== $bed bed, uptime before: $UPTIME_BEFORE"
   : >times.txt
