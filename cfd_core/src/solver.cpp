@@ -773,6 +773,12 @@ void FlowSolver::Project(const std::array<std::vector<double>, 3>& star, double 
     change = std::max(change, ch);
     speed = std::max(speed, sp);
   }
+  rep->max_velocity_change_m_s = change;
+  rep->max_speed_m_s = speed;
+  if (!opt_.report_divergence) {
+    rep->max_relative_divergence = rep->max_divergence_per_s = std::numeric_limits<double>::quiet_NaN();
+    return;
+  }
   DivergenceOf(vel_, dt_eps, div, abs_sum, &face_eps_);
   {
     double worst = 0.0, scale = 0.0;
@@ -787,8 +793,6 @@ void FlowSolver::Project(const std::array<std::vector<double>, 3>& star, double 
     if (cell_unknown_[c] >= 0)
       rep->max_divergence_per_s =
           std::max(rep->max_divergence_per_s, std::abs(div[cell_unknown_[c]]) / (kappa[c] * h * h * h));
-  rep->max_velocity_change_m_s = change;
-  rep->max_speed_m_s = speed;
 }
 
 StepReport FlowSolver::Step(double dt) {

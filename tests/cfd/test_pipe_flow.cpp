@@ -161,3 +161,33 @@ TEST(FlowSolverOptions, InvalidOptionsNameTheField) {
 }
 
 }  // namespace
+
+namespace {
+// report_divergence = false skips the measurement only: 50 steps of the
+// pipe give the same pressures and velocities bit for bit, the report's two
+// divergence fields NaN instead of measured.
+TEST(PipeFlow, DivergenceReportOffChangesNothingButTheReport) {
+  const double dx = 3e-3, diameter = 11 * dx;
+  SolverOptions opt;
+  opt.density_kg_m3 = kRho;
+  opt.viscosity_pa_s = kMu;
+  opt.gravity_m_s2 = Eigen::Vector3d::Zero();
+  opt.inlet_velocity_m_s = 100.0 * kMu / (kRho * diameter);
+  FlowSolver with(pipe_grid(diameter, 13, dx, 40), opt);
+  opt.report_divergence = false;
+  FlowSolver without(pipe_grid(diameter, 13, dx, 40), opt);
+  const double dt = with.StableTimeStep();
+  demcal::cfd::StepReport a, b;
+  for (int s = 0; s < 50; ++s) {
+    a = with.Step(dt);
+    b = without.Step(dt);
+  }
+  EXPECT_LT(a.max_relative_divergence, 1e-6);
+  EXPECT_TRUE(std::isnan(b.max_relative_divergence));
+  EXPECT_TRUE(std::isnan(b.max_divergence_per_s));
+  EXPECT_EQ(a.max_velocity_change_m_s, b.max_velocity_change_m_s);
+  const auto sa = with.State(), sb = without.State();
+  EXPECT_EQ(sa.pressure_pa, sb.pressure_pa);
+  for (int d = 0; d < 3; ++d) EXPECT_EQ(sa.velocity_m_s[d], sb.velocity_m_s[d]);
+}
+}  // namespace

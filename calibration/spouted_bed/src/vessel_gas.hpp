@@ -29,6 +29,7 @@ cfd::SolverOptions GasSolverOptions(const DriverOptions& o) {
   so.pressure_tolerance = o.pressure_tolerance;
   so.pressure_solver = o.pressure_solver;
   so.turbulence_model = o.turbulence_model;
+  so.report_divergence = false;  // nothing in the spout or GCI runs reads it; tests/cfd check the projection
   return so;
 }
 

@@ -127,6 +127,11 @@ struct SolverOptions {
   // changes every step, as in CFD-DEM runs). Both stop at the same relative
   // residual pressure_tolerance.
   std::string pressure_solver = "ic_cg";
+  // The divergence of the projected velocity, measured after every step
+  // into StepReport (a second pass over all cells, about 3 % of a
+  // full-scale CFD-DEM step: docs/performance.md, session 10). false: not
+  // measured, the two StepReport fields NaN; the velocity is the same.
+  bool report_divergence = true;
   // Turbulence: "laminar" (default) or "k_epsilon" (see the file comment).
   std::string turbulence_model = "laminar";
   // Inlet turbulence intensity I (k_in = 3/2 (I U_in)^2), in (0, 1].
@@ -146,6 +151,7 @@ struct StepReport {
   int pressure_iterations = 0;
   double pressure_residual = 0.0;     // CG relative residual reached
   // max over cells of |sum of face volume fluxes| / (open cell volume) [1/s]
+  // (this and the next: NaN with SolverOptions::report_divergence false)
   double max_divergence_per_s = 0.0;
   // max over cells of |net volume flux| / max over cells of the sum of
   // |face fluxes| (a cell's throughput): 0 = exactly divergence-free
