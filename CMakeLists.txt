@@ -110,6 +110,7 @@ if(DEMCAL_BUILD_TESTS)
   set(ACCEPTANCE_TESTS_cfd "")
   set(ACCEPTANCE_TESTS_calibration "DiagnosisSlow.*")
   # Slow command-line tests (names after cli.).
+  set(MPI_CLI_TESTS sensitivity_mpi spout_holds spout_holds_bed export_liggghts)  # the ones that call mpirun
   set(SLOW_CLI_TESTS spout_contract spout_holds_bed diagnose_contract export_liggghts export_liggghts_match spout_interrupt tutorial)
   set(TEST_ENV "OMP_NUM_THREADS=2;OMP_WAIT_POLICY=passive")
   # Test timeouts (120 s fast, 900 s slow, 7200 s acceptance) are for the
@@ -171,6 +172,14 @@ endforeach()
     add_test(NAME cli.${name} COMMAND bash ${t} $<TARGET_FILE:demcal> ${CMAKE_SOURCE_DIR})
     # Exit 77: the test skipped itself (e.g. LIGGGHTS absent) and said why.
     set_tests_properties(cli.${name} PROPERTIES SKIP_RETURN_CODE 77)
+    # Under LeakSanitizer, OpenMPI's and PMIx's runtime blocks are matched to
+    # their libraries by scripts/lsan.supp only with full allocation stacks
+    # (those libraries have no frame pointers) and with their components
+    # left loaded at exit (a dlclose'd component is an "unknown module").
+    if(DEMCAL_SANITIZE AND name IN_LIST MPI_CLI_TESTS)
+      set_tests_properties(cli.${name} PROPERTIES ENVIRONMENT
+        "LSAN_OPTIONS=suppressions=${CMAKE_SOURCE_DIR}/scripts/lsan.supp:print_suppressions=0:fast_unwind_on_malloc=0;OMPI_MCA_mca_base_component_disable_dlclose=1;PMIX_MCA_mca_base_component_disable_dlclose=1")
+    endif()
     if(name IN_LIST SLOW_CLI_TESTS)
       set_tests_properties(cli.${name} PROPERTIES LABELS slow TIMEOUT ${TIMEOUT_SLOW})
     else()
