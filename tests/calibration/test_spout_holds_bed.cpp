@@ -9,9 +9,9 @@
 // U_ms is about 12 m/s (docs/validation.md): developed spouting at 18 m/s
 // for 0.15 s, then holds at 18 m/s (1.5 x) and 6 m/s (0.5 x). To keep the
 // test to a few minutes the hold is SHORTENED: blocks of 0.02 s (not the
-// 0.1 s pulsation period the study assumes), 10 of them, after 0.15 s of
+// 0.1 s pulsation period the study assumes), 10 of them, after 0.25 s of
 // settling (the fountain's particles fall back from a few cm in about
-// 0.1 s). The pressure criterion is printed, not asserted: its reference is
+// 0.1 s; the collapsed bed's surface takes longer to come to rest). The pressure criterion is printed, not asserted: its reference is
 // the spouting drop at 18 m/s, and a collapsed loose bed need not exceed it
 // by 10 % (docs/validation.md: it finds no collapse in the quick runs).
 #include <gtest/gtest.h>
@@ -72,9 +72,15 @@ TEST(SpoutHoldsBed, TinyBedSpoutsWellAboveAndNotWellBelowItsTransition) {
 
   SpoutHoldOptions ho;
   ho.period_s = 0.02;
-  ho.settle_s = 0.15;
+  ho.settle_s = 0.25;
   ho.window_blocks = 10;
-  ho.max_extension_blocks = 3;
+  // After the step down to 6 m/s the collapsing bed's surface can still be
+  // falling when a 0.15 s settle ends (session 10: a realisation with the
+  // particles sorted gave an undecided fountain after 3 extensions, 5.5 mm
+  // against the 1 cm threshold, its halves on both sides; with 10
+  // extensions it was decided at the last): 0.25 s of settling, and
+  // extensions until the window is decided, as in a study.
+  ho.max_extension_blocks = 10;
   for (const double u : {18.0, 6.0}) {
     HoldPlanItem it;
     it.index = u > 10 ? 0 : 1;
@@ -89,7 +95,7 @@ TEST(SpoutHoldsBed, TinyBedSpoutsWellAboveAndNotWellBelowItsTransition) {
     EXPECT_EQ(r.criteria[0].cls, want) << "fountain at " << u << " m/s";
     EXPECT_EQ(r.criteria[1].cls, want) << "channel at " << u << " m/s";
     EXPECT_GE(r.blocks.size(), 10u);
-    // Settle and blocks are whole fluid steps (1.2e-4 s): 0.15 s and 0.02004 s here.
+    // Settle and blocks are whole fluid steps (1.2e-4 s): 0.25 s and 0.02004 s here.
     EXPECT_NEAR(r.settle_s, ho.settle_s, 0.5 * 8 * 1.5e-5);
     EXPECT_NEAR(r.block_s, ho.period_s, 0.5 * 8 * 1.5e-5);
     EXPECT_NEAR(r.duration_s, r.settle_s + r.blocks.size() * r.block_s, 1e-9);
