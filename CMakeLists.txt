@@ -240,6 +240,15 @@ if(DEMCAL_BUILD_TESTS AND NOT DEMCAL_BUILD_FUZZERS)
     add_test(NAME fuzz_corpus.${name} COMMAND replay_${name} ${CMAKE_SOURCE_DIR}/fuzz/corpus/${name})
     set_tests_properties(fuzz_corpus.${name} PROPERTIES LABELS fast TIMEOUT 120
       ENVIRONMENT "DEMCAL_FUZZ_REFERENCE_CASE=${CMAKE_SOURCE_DIR}/experiments_data/reference_case.toml")
+    # A short, seeded mutation pass from the same corpus in every CI run
+    # (5 s per target; replay_main.cpp): the live, coverage-guided fuzzing
+    # needs clang and an instrumented build (scripts/fuzz.sh).
+    set(short_dir ${CMAKE_BINARY_DIR}/fuzz_short/${name})
+    file(MAKE_DIRECTORY ${short_dir})
+    add_test(NAME fuzz_short.${name} COMMAND replay_${name} --mutate-s 5 --seed 1 ${CMAKE_SOURCE_DIR}/fuzz/corpus/${name}
+      WORKING_DIRECTORY ${short_dir})
+    set_tests_properties(fuzz_short.${name} PROPERTIES LABELS fast TIMEOUT ${TIMEOUT_FAST}
+      ENVIRONMENT "DEMCAL_FUZZ_REFERENCE_CASE=${CMAKE_SOURCE_DIR}/experiments_data/reference_case.toml")
   endforeach()
 endif()
 
