@@ -19,35 +19,9 @@ namespace {
 constexpr double kConeBottomR = 0.02, kConeTan = 0.57735;  // 30 deg half angle
 constexpr double kDt = 1e-5;
 
-std::unique_ptr<DemSystem> MakeConeBed() {
-  DemConfig cfg;
-  cfg.time_step_s = kDt;
-  cfg.law.rolling = RollingModel::kA;
-  Scene s = MakeScene(cfg, Coeffs(0.5, 0.5, 0.05), Coeffs(0.5, 0.5, 0.05));
-  s.sys->AddWall(MakeConeWall(s.wall, 0.0, kConeBottomR, 0.2, kConeBottomR + 0.2 * kConeTan));
-  s.sys->AddWall(std::make_unique<PlaneWall>(s.wall, Vec3::Zero(), Vec3::UnitZ(), "floor"));
-  // Square lattice (pitch 3.5 mm) inside the cone, layer by layer, with a
-  // small seeded jitter so the packing is random.
-  std::mt19937 rng(2026);
-  std::uniform_real_distribution<double> jitter(-2e-4, 2e-4);
-  const double pitch = 3.5e-3;
-  int placed = 0;
-  for (int layer = 0; placed < 5000; ++layer) {
-    const double z = 0.004 + layer * pitch;
-    const double r_max = kConeBottomR + z * kConeTan - kRadius_m - 1e-3;
-    const int n = static_cast<int>(r_max / pitch);
-    for (int i = -n; i <= n && placed < 5000; ++i)
-      for (int j = -n; j <= n && placed < 5000; ++j) {
-        const double x = i * pitch, y = j * pitch;
-        if (x * x + y * y > r_max * r_max) continue;
-        s.sys->particles().AddSphere(Vec3(x + jitter(rng), y + jitter(rng), z + jitter(rng)), kRadius_m,
-                                     kDensity_kg_m3, s.abs);
-        ++placed;
-      }
-  }
-  s.sys->Setup();
-  return std::move(s.sys);
-}
+// Square lattice (pitch 3.5 mm) inside the cone, layer by layer, with a
+// small seeded jitter so the packing is random (scene.hpp).
+std::unique_ptr<DemSystem> MakeConeBed() { return MakeJitteredConeBed(kConeBottomR, kConeTan, 5000, 2026, kDt); }
 
 double CoreSolidFraction(const DemSystem& sys, double z_lo, double z_hi, double r_core) {
   double v = 0;

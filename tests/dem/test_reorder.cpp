@@ -25,32 +25,9 @@ constexpr double kDt = 1e-5;
 // with rolling model A and friction: after the pour the list holds loaded
 // tangential and wall springs.
 std::unique_ptr<DemSystem> MakePouredCone() {
-  DemConfig cfg;
-  cfg.time_step_s = kDt;
-  cfg.law.rolling = RollingModel::kA;
-  Scene s = MakeScene(cfg, Coeffs(0.5, 0.5, 0.05), Coeffs(0.5, 0.5, 0.05));
-  s.sys->AddWall(MakeConeWall(s.wall, 0.0, 0.015, 0.2, 0.015 + 0.2 * 0.57735));
-  s.sys->AddWall(std::make_unique<PlaneWall>(s.wall, Vec3::Zero(), Vec3::UnitZ(), "floor"));
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<double> jitter(-2e-4, 2e-4);
-  const double pitch = 3.5e-3;
-  int placed = 0;
-  for (int layer = 0; placed < 1500; ++layer) {
-    const double z = 0.004 + layer * pitch;
-    const double r_max = 0.015 + z * 0.57735 - kRadius_m - 1e-3;
-    const int n = static_cast<int>(r_max / pitch);
-    for (int i = -n; i <= n && placed < 1500; ++i)
-      for (int j = -n; j <= n && placed < 1500; ++j) {
-        const double x = i * pitch, y = j * pitch;
-        if (x * x + y * y > r_max * r_max) continue;
-        s.sys->particles().AddSphere(Vec3(x + jitter(rng), y + jitter(rng), z + jitter(rng)), kRadius_m,
-                                     kDensity_kg_m3, s.abs);
-        ++placed;
-      }
-  }
-  s.sys->Setup();
-  s.sys->Run(4000);  // 0.04 s: the lower layers have landed and pressed together
-  return std::move(s.sys);
+  auto sys = MakeJitteredConeBed(0.015, 0.57735, 1500, 7, kDt);
+  sys->Run(4000);  // 0.04 s: the lower layers have landed and pressed together
+  return sys;
 }
 
 std::vector<std::size_t> RandomOrder(std::size_t n, unsigned seed) {
@@ -123,7 +100,9 @@ TEST(Reorder, SpringsFollowTheirPairsByIdAndReverseWhenTheEndsSwap) {
   for (std::size_t i = 0; i + 1 < nl.offset.size(); ++i)
     for (int k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
       ASSERT_GT(nl.neighbor[k], static_cast<int>(i));
-      if (k > nl.offset[i]) ASSERT_LT(nl.neighbor[k - 1], nl.neighbor[k]);
+      if (k > nl.offset[i]) {
+        ASSERT_LT(nl.neighbor[k - 1], nl.neighbor[k]);
+      }
     }
 }
 
