@@ -5,7 +5,8 @@
 // the wall-corrected Ergun (Eisfeld & Schnitzlein 2001 factor).
 //
 // Usage: fixed_bed_table D_m H_m "U1,U2,..." "case1;case2;..." [seed]
-//   a case is mapping:cell_size_m[:kernel_length_m[:cut_faces[:face_drag[:drag_evaluation[:wall|nowall]]]]], e.g.
+//   a case is mapping:cell_size_m[:kernel_length_m[:cut_faces[:face_drag[:drag_evaluation[:wall|pwall|nowall
+//   [:interpolated|centred[:particle_voidage_length_m[:top|notop]]]]]]]]], e.g.
 //   "trilinear:0.00879;kernel:0.00586:0.00586;trilinear:0.00879:0:closed"
 // Rows (stdout): D_m,D_over_d,H_target_m,H_m,voidage,particles,mapping,
 //   cell_m,kernel_m,cut_faces,face_drag,drag_evaluation,wall_drag,open_area,U_m_s,Re_p,
@@ -23,6 +24,7 @@
 #include "demcal/cfd/coupling.hpp"
 #include "demcal/cfd/drag.hpp"
 #include "demcal/cfd/packed_bed.hpp"
+#include "demcal/cfd/particle_voidage.hpp"
 
 using namespace demcal::cfd;
 
@@ -251,9 +253,91 @@ static int Probe(int argc, char** argv) {
   }
   return 0;
 }
+
+// ---- pvoid mode (the particle-centred voidage alone; docs/cfd.md "Session 10") ----
+// fixed_bed_table pvoid D_m H_m U_m_s "L1:shepard1,L2:shepard2,..." [seed]
+// One packing; for each estimator (kernel half-width L [m], Shepard passes)
+// the particle-centred eps_p of every particle (floor at z = 0, the column
+// wall) and the 1-D drop a solver that sums the particles' resistances
+// beta_p(eps_p, U/eps_p)/eps_p^2 would give (Gidaspow), over Ergun at the
+// bed's voidage x the equivalent height (= N x the same resistance at the
+// bed's voidage). Printed: that ratio - 1 for all particles, for the core
+// slab's particles, and for the bottom / top 3 d; the core particles' mean
+// and standard deviation of eps_p.
+static int ParticleVoidageDiagnostic(int argc, char** argv) {
+  FixedBedOptions o;
+  o.column_diameter_m = std::atof(argv[2]);
+  o.bed_height_m = std::atof(argv[3]);
+  const double U = std::atof(argv[4]);
+  o.superficial_velocity_m_s = U;
+  if (argc > 6) o.seed = static_cast<std::uint32_t>(std::atol(argv[6]));
+  PackedFixedBed bed = PackFixedBed(o);
+  const auto& p = bed.system->particles();
+  const BedVoidage& bv = bed.voidage;
+  const double d = o.particle_diameter_m, R = 0.5 * o.column_diameter_m;
+  auto law = MakeDragLaw("gidaspow");
+  auto resistance = [&](double e) {
+    DragInput in;
+    in.fluid_fraction = e;
+    in.diameter_m = d;
+    in.fluid_density_kg_m3 = o.gas_density_kg_m3;
+    in.fluid_viscosity_pa_s = o.gas_viscosity_pa_s;
+    in.slip_speed_m_s = U / e;
+    return law->CoefficientPerParticle(in) / (e * e);
+  };
+  const double r_ref = resistance(bv.voidage);
+  double top = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) top = std::max(top, p.position_m[i].z() + p.radius_m[i]);
+  std::printf("# D %.4g m (D/d %.3g) H_eq %.4f m voidage %.4f particles %zu seed %u U %.4g Re_p %.3g\n",
+              o.column_diameter_m, o.column_diameter_m / d, bv.bed_height_m, bv.voidage, p.size(), o.seed, U,
+              o.gas_density_kg_m3 * U * d / o.gas_viscosity_pa_s);
+  std::printf("# slab voidage (d/2 slabs, whole cross-section) from the floor:");
+  for (double z = 0; z < top; z += 0.5 * d)
+    std::printf(" %.3f", 1 - SolidVolumeInSlab_m3(p, z, z + 0.5 * d) / (std::numbers::pi * R * R * 0.5 * d));
+  std::printf("\n# top of highest particle %.5f m, H_eq %.5f m\n", top, bv.bed_height_m);
+  std::printf("L_m,L_over_d,shepard,top_cut,dev_all,dev_core,dev_bottom3d,dev_top3d,eps_core_mean,eps_core_std,n_core\n");
+  const RevolutionProfile vessel = RevolutionProfile::Cylinder(R, -1.0, 1.0);
+  for (const auto& c : Split(argv[5], ',')) {
+    const auto f = Split(c, ':');
+    ParticleVoidageOptions po;
+    po.kernel_length_m = std::atof(f.at(0).c_str());
+    po.floor_m = 0.0;
+    if (f.size() > 1) po.shepard_steps = std::atoi(f[1].c_str());
+    if (f.size() > 2) po.cut_at_packing_top = f[2] == "top";
+    const std::vector<double> eps = ParticleCentredVoidage(p, vessel, po);
+    double all = 0, core = 0, bot = 0, tp = 0, se = 0, se2 = 0;
+    int nc = 0, nb = 0, nt = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const double z = p.position_m[i].z(), r = resistance(eps[i]);
+      all += r;
+      if (z > bv.slab_low_m && z < bv.slab_high_m) {
+        core += r;
+        se += eps[i];
+        se2 += eps[i] * eps[i];
+        ++nc;
+      }
+      if (z < 3 * d) bot += r, ++nb;
+      if (z > top - 3 * d) tp += r, ++nt;
+    }
+    const double m = se / std::max(nc, 1);
+    std::printf("%.5g,%.3g,%d,%d,%+.4f,%+.4f,%+.4f,%+.4f,%.4f,%.4f,%d\n", po.kernel_length_m, po.kernel_length_m / d,
+                po.shepard_steps, po.cut_at_packing_top ? 1 : 0, all / (p.size() * r_ref) - 1, core / (nc * r_ref) - 1, bot / (nb * r_ref) - 1,
+                tp / (nt * r_ref) - 1, m, std::sqrt(std::max(0.0, se2 / std::max(nc, 1) - m * m)), nc);
+    std::fflush(stdout);
+  }
+  return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 6 && std::string(argv[1]) == "pvoid") {
+    try {
+      return ParticleVoidageDiagnostic(argc, argv);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "fixed_bed_table pvoid: %s\n", e.what());
+      return 2;
+    }
+  }
   if (argc >= 7 && std::string(argv[1]) == "probe") {
     try {
       return Probe(argc, argv);
@@ -279,7 +363,7 @@ int main(int argc, char** argv) {
                  bed.system->particles().size(), o.column_diameter_m, bed.voidage.voidage, bed.voidage.bed_height_m,
                  bed.pack_time_s);
     std::printf("D_m,D_over_d,H_target_m,H_m,voidage,particles,mapping,cell_m,kernel_m,cut_faces,face_drag,drag_evaluation,wall_drag,"
-                "open_area,U_m_s,Re_p,"
+                "pvoid,pvoid_L_m,top_cut,open_area,U_m_s,Re_p,"
                 "dp_pa,ergun_pa,dev,wall_factor,dev_wall,steps,converged,clamped\n");
     for (const auto& c : Split(argv[4], ';')) {
       const auto f = Split(c, ':');
@@ -290,14 +374,19 @@ int main(int argc, char** argv) {
       if (f.size() > 3) oc.cut_faces = f[3];
       if (f.size() > 4) oc.face_drag = f[4];
       if (f.size() > 5) oc.drag_evaluation = f[5];
-      if (f.size() > 6) oc.wall_drag = f[6] == "wall";
+      if (f.size() > 6) oc.wall_drag = f[6] == "wall" || f[6] == "pwall";
+      if (f.size() > 6 && f[6] == "pwall") oc.wall_drag_at = "particle";
+      if (f.size() > 7) oc.particle_voidage = f[7];
+      if (f.size() > 8) oc.particle_voidage_length_m = std::atof(f[8].c_str());
+      if (f.size() > 9) oc.particle_voidage_top_cut = f[9] == "top";
       const std::vector<FixedBedResult> rs = SolveFixedBed(bed, oc, us);
       for (std::size_t k = 0; k < rs.size(); ++k) {
         const FixedBedResult& r = rs[k];
-        std::printf("%.4g,%.3g,%.4g,%.5f,%.4f,%d,%s,%.5g,%.5g,%s,%s,%s,%d,%.4f,%.4g,%.3g,%.5g,%.5g,%+.4f,%.4f,%+.4f,%d,%d,%d\n",
+        std::printf("%.4g,%.3g,%.4g,%.5f,%.4f,%d,%s,%.5g,%.5g,%s,%s,%s,%d,%s,%.5g,%d,%.4f,%.4g,%.3g,%.5g,%.5g,%+.4f,%.4f,%+.4f,%d,%d,%d\n",
                     o.column_diameter_m, o.column_diameter_m / o.particle_diameter_m, o.bed_height_m, r.bed_height_m,
                     r.bed_voidage, r.particle_count, f[0].c_str(), r.cell_size_m, r.kernel_length_m,
-                    oc.cut_faces.c_str(), oc.face_drag.c_str(), oc.drag_evaluation.c_str(), oc.wall_drag ? 1 : 0, r.open_area_fraction, us[k], r.particle_reynolds_number, r.pressure_drop_pa,
+                    oc.cut_faces.c_str(), oc.face_drag.c_str(), oc.drag_evaluation.c_str(), oc.wall_drag ? (oc.wall_drag_at == "particle" ? 2 : 1) : 0, oc.particle_voidage.c_str(),
+                    oc.particle_voidage_length_m, oc.particle_voidage_top_cut ? 1 : 0, r.open_area_fraction, us[k], r.particle_reynolds_number, r.pressure_drop_pa,
                     r.ergun_pa, r.pressure_drop_pa / r.ergun_pa - 1.0, r.wall_factor,
                     r.pressure_drop_pa / r.ergun_wall_corrected_pa - 1.0, r.gas_steps, r.converged ? 1 : 0,
                     r.clamped_cells);

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "demcal/cfd/particle_voidage.hpp"
 #include "demcal/dem/durable_file.hpp"
 #include "demcal/dem/io.hpp"
 #include "h5_util.hpp"
@@ -417,6 +418,14 @@ bool CouplingOptions::IsValid(std::string* error) const {
     return bad("drop_high_m = " + fmt(drop_high_m) + "; must be above drop_low_m = " + fmt(drop_low_m));
   if (!FindOption(kDragEvaluation, drag_evaluation))
     return bad("drag_evaluation = \"" + drag_evaluation + "\"; must be " + OptionNames(kDragEvaluation, true, " or "));
+  if (particle_voidage != "interpolated" && particle_voidage != "centred")
+    return bad("particle_voidage = \"" + particle_voidage + "\"; must be \"interpolated\" or \"centred\"");
+  if (!(particle_voidage_length_m >= 0.0) || !std::isfinite(particle_voidage_length_m))
+    return bad("particle_voidage_length_m = " + fmt(particle_voidage_length_m) + "; must be finite and >= 0 (0: 2 d)");
+  if (wall_drag_at != "cell" && wall_drag_at != "particle")
+    return bad("wall_drag_at = \"" + wall_drag_at + "\"; must be \"cell\" or \"particle\"");
+  if (std::isinf(particle_voidage_floor_m))
+    return bad("particle_voidage_floor_m = " + fmt(particle_voidage_floor_m) + "; must be finite or NaN (none)");
   std::string merr;
   if (!mapping.IsValid(&merr)) return bad(merr);
   try {
@@ -445,6 +454,7 @@ CfdDemCoupling::CfdDemCoupling(FlowSolver solver, dem::DemSystem& dem, CouplingO
     throw std::invalid_argument("coupling: DEM time_step_s = " + fmt(dem.config().time_step_s) + "; must be > 0");
   law_ = MakeDragLaw(opt_.drag_law);
   resistance_drag_ = FindOption(kDragEvaluation, opt_.drag_evaluation) == DragEvaluationKind::kResistance;
+  centred_voidage_ = opt_.particle_voidage == "centred";
   // The map points into solver_'s grid: rebuild it now that solver_ is in place.
   map_ = VoidFractionMap(solver_.grid(), open_cells(solver_), opt_.mapping);
   if (opt_.wall_drag) {
@@ -471,6 +481,30 @@ CfdDemCoupling::CfdDemCoupling(FlowSolver solver, dem::DemSystem& dem, CouplingO
 void CfdDemCoupling::MapParticles() {
   auto t0 = Clock::now();
   map_.Build(dem_->particles());
+  const bool wall_at_particles = opt_.wall_drag && opt_.wall_drag_at == "particle";
+  if (centred_voidage_ || wall_at_particles) {
+    const auto& p = dem_->particles();
+    if (!(eps_p_length_m_ > 0.0)) {
+      double dmax = 0.0;
+      for (double r : p.radius_m) dmax = std::max(dmax, 2.0 * r);
+      eps_p_length_m_ = opt_.particle_voidage_length_m > 0.0 ? opt_.particle_voidage_length_m : 2.0 * dmax;
+    }
+    if (wall_at_particles) {
+      wall_aw_p_.resize(p.size());
+      for (std::size_t i = 0; i < p.size(); ++i)
+        wall_aw_p_[i] = KernelWallSurface_1_m(p.position_m[i], eps_p_length_m_, solver_.grid().vessel(),
+                                              opt_.particle_voidage_floor_m);
+    }
+  }
+  if (centred_voidage_) {
+    const auto& p = dem_->particles();
+    ParticleVoidageOptions po;
+    po.kernel_length_m = eps_p_length_m_;
+    po.floor_m = opt_.particle_voidage_floor_m;
+    po.cut_at_packing_top = opt_.particle_voidage_top_cut;
+    po.min_fluid_fraction = opt_.mapping.min_fluid_fraction;
+    if (p.size() > 0) eps_p_ = ParticleCentredVoidage(p, solver_.grid().vessel(), po);
+  }
   if (fluid_fraction_initialized_) {
     solver_.set_fluid_fraction(map_.fluid_fraction());
   } else {
@@ -490,8 +524,10 @@ void CfdDemCoupling::EvaluateDragCoefficients() {
   const bool resistance = resistance_drag_;
   const std::vector<Eigen::Vector3d> u_cell = resistance ? solver_.CellSuperficialVelocity() : solver_.CellVelocity();
   const std::vector<double>& eps = map_.fluid_fraction();
-  std::vector<double> eps_at_p(resistance ? np : 0);
+  std::vector<double> eps_at_p(np);
   EvaluateParticleDrag(u_cell, eps, eps_at_p);
+  const bool wall_at_particles = opt_.wall_drag && opt_.wall_drag_at == "particle";
+  const SolverOptions& so = solver_.options();
   // Cell fields: beta_c = sum w beta_p / (kappa V), v_c = sum w beta_p v_p / sum w beta_p.
   std::vector<double> beta(g.cell_count(), 0.0);
   std::vector<Eigen::Vector3d> vsum(g.cell_count(), Eigen::Vector3d::Zero());
@@ -502,6 +538,19 @@ void CfdDemCoupling::EvaluateDragCoefficients() {
       const double wb = resistance ? w[s] * beta_p_[i] / (eps_at_p[i] * eps_at_p[i]) : w[s] * beta_p_[i];
       beta[c[s]] += wb;
       vsum[c[s]] += wb * p.velocity_m_s[i];
+    }
+    if (wall_at_particles && wall_aw_p_[i] > 0.0 && map_.stencil_size(i) > 0) {
+      // Carman / Mehta & Hawley wall surface seen by the particle's kernel
+      // (CouplingOptions::wall_drag_at); towards the wall at rest.
+      const double e = eps_at_p[i], solid = 1.0 - e;
+      const double dp = 2.0 * p.radius_m[i] / opt_.coarse_grain_ratio;
+      const double m = 1.0 + wall_aw_p_[i] * dp / (6.0 * solid);
+      const double slip = (u_at_p_[i] - p.velocity_m_s[i]).norm();
+      const double per_volume = 150.0 * so.viscosity_pa_s * solid * solid * (m * m - 1.0) / (e * dp * dp) +
+                                1.75 * so.density_kg_m3 * solid * (m - 1.0) * slip / dp;
+      const double extra = per_volume * dem::SphereVolume_m3(p.radius_m[i]) / solid;
+      for (int s = 0; s < map_.stencil_size(i); ++s)
+        beta[c[s]] += resistance ? w[s] * extra / (e * e) : w[s] * extra;
     }
   }
   const auto& kappa = g.cell_open_fraction();
@@ -514,7 +563,7 @@ void CfdDemCoupling::EvaluateDragCoefficients() {
       if (resistance) beta[c] *= eps[c] * eps[c];
     }
   }
-  if (opt_.wall_drag) AddWallDrag(eps, beta);
+  if (opt_.wall_drag && !wall_at_particles) AddWallDrag(eps, beta);
   solver_.set_particle_drag(std::move(beta), std::move(vp));
 }
 
@@ -536,12 +585,11 @@ void CfdDemCoupling::EvaluateParticleDrag(const std::vector<Eigen::Vector3d>& u_
 #pragma omp parallel for schedule(static) if (np > dem::kParallelMin)
   for (std::size_t i = 0; i < np; ++i) {
     DragInput in;
-    in.fluid_fraction = std::clamp(map_.Interpolate(i, eps), opt_.mapping.min_fluid_fraction, 1.0);
+    in.fluid_fraction = centred_voidage_ ? eps_p_[i]
+                                         : std::clamp(map_.Interpolate(i, eps), opt_.mapping.min_fluid_fraction, 1.0);
     u_at_p_[i] = map_.Interpolate(i, u_cell);
-    if (resistance) {
-      u_at_p_[i] /= in.fluid_fraction;  // superficial -> interstitial at the particle
-      eps_at_p[i] = in.fluid_fraction;
-    }
+    if (resistance) u_at_p_[i] /= in.fluid_fraction;  // superficial -> interstitial at the particle
+    eps_at_p[i] = in.fluid_fraction;
     in.diameter_m = 2.0 * p.radius_m[i] / cg;
     in.fluid_density_kg_m3 = so.density_kg_m3;
     in.fluid_viscosity_pa_s = so.viscosity_pa_s;
@@ -623,7 +671,9 @@ void CfdDemCoupling::ComputeParticleForces() {
   for (std::size_t i = 0; i < np; ++i) {
     u_at_p_[i] = map_.Interpolate(i, u_cell);
     if (resistance)
-      u_at_p_[i] /= std::clamp(map_.Interpolate(i, map_.fluid_fraction()), opt_.mapping.min_fluid_fraction, 1.0);
+      u_at_p_[i] /= centred_voidage_
+                        ? eps_p_[i]
+                        : std::clamp(map_.Interpolate(i, map_.fluid_fraction()), opt_.mapping.min_fluid_fraction, 1.0);
     drag_f_[i] = beta_p_[i] * (u_at_p_[i] - p.velocity_m_s[i]);
     press_f_[i] = opt_.pressure_gradient_force ? Eigen::Vector3d(-dem::SphereVolume_m3(p.radius_m[i]) *
                                                                  map_.Interpolate(i, grad))

@@ -374,6 +374,11 @@ CouplingOptions FixedBedCouplingOptions(const FixedBedOptions& o, const FixedBed
   co.drag_law = o.drag_law;
   co.drag_evaluation = o.drag_evaluation;
   co.wall_drag = o.wall_drag;
+  co.particle_voidage = o.particle_voidage;
+  co.particle_voidage_length_m = o.particle_voidage_length_m;
+  co.particle_voidage_floor_m = kFixedBedFloor_m;
+  co.particle_voidage_top_cut = o.particle_voidage_top_cut;
+  co.wall_drag_at = o.wall_drag_at;
   co.mapping.method = o.mapping;
   if (l.kernel) {
     co.mapping.kernel_length_m = l.kernel_l;

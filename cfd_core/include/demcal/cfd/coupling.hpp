@@ -214,6 +214,31 @@ struct CouplingOptions {
   // from the secondary sources of packed_bed.hpp), its cell-local use is our
   // reconstruction.
   bool wall_drag = false;
+  // Where the wall-surface drag sits: "cell" (default, as above) or
+  // "particle": each particle's kernel (particle_voidage_length_m) sees the
+  // wall's area per domain volume a_w,p = KernelWallSurface_1_m
+  // (particle_voidage.hpp; its cross-section mean is Carman's 4/D), M_p = 1 +
+  // a_w,p d / (6 (1 - eps_p)), and the particle's resistance in the gas's
+  // cell sum grows by the same Ergun terms x (M_p^2 - 1) and (M_p - 1) per
+  // particle, V_p/(1-eps_p) x [150 mu (1-eps_p)^2 (M_p^2-1)/(eps_p d^2) + 1.75
+  // rho (1-eps_p)(M_p-1)|u - v_p|/d], acting on the gas towards the wall at
+  // rest (not a force on the particle); so the wall's friction follows the
+  // particles next to it on any grid instead of the cut cells.
+  std::string wall_drag_at = "cell";
+  // The fluid fraction eps_p each particle's drag law sees (and, with
+  // drag_evaluation "resistance", divides its resistance and slip by).
+  // "interpolated" (default, as before): the cell field interpolated with the
+  // particle's mapping weights. "centred": the particle's own packing,
+  // ParticleCentredVoidage (particle_voidage.hpp): a biweight kernel of
+  // half-width particle_voidage_length_m centred on the particle, over its
+  // neighbours' volumes, divided by the kernel's mass inside the vessel (and
+  // above particle_voidage_floor_m): independent of the gas cell, so that the
+  // "resistance" sum of a bed is the sum of its particles' resistances at
+  // their own packing on every grid.
+  std::string particle_voidage = "interpolated";
+  double particle_voidage_length_m = 0.0;  // 0: 2 x the largest particle diameter (first map)
+  double particle_voidage_floor_m = std::numeric_limits<double>::quiet_NaN();
+  bool particle_voidage_top_cut = false;   // ParticleVoidageOptions::cut_at_packing_top
   // Probes, recorded after every coupling step: section-average pressure at
   // these heights, and the drop p(low) - p(high) between two sections (both
   // NaN: no drop recorded).
@@ -284,6 +309,8 @@ class CfdDemCoupling {
   const std::vector<Eigen::Vector3d>& drag_force_n() const { return drag_f_; }
   const std::vector<Eigen::Vector3d>& pressure_force_n() const { return press_f_; }
   const std::vector<Eigen::Vector3d>& fluid_velocity_at_particles_m_s() const { return u_at_p_; }
+  // particle_voidage "centred": each particle's voidage of the last map (else empty).
+  const std::vector<double>& particle_centred_voidage() const { return eps_p_; }
 
   // Probes.
   void RecordProbes();
@@ -314,6 +341,10 @@ class CfdDemCoupling {
   dem::DemSystem* dem_;
   CouplingOptions opt_;
   bool resistance_drag_ = false;  // drag_evaluation == resistance (options.hpp), decided once
+  bool centred_voidage_ = false;  // particle_voidage == centred, decided once
+  std::vector<double> eps_p_;     // centred: every particle's own voidage (MapParticles)
+  double eps_p_length_m_ = 0.0;   // centred: the kernel half-width in use
+  std::vector<double> wall_aw_p_; // wall_drag_at particle: a_w,p [1/m] (MapParticles)
   std::unique_ptr<DragLaw> law_;
   VoidFractionMap map_;
   std::vector<double> beta_p_;

@@ -143,6 +143,13 @@ struct FixedBedOptions {
   std::string face_drag = "mean";        // SolverOptions::face_drag: mean (default) | series
   std::string drag_evaluation = "particle";  // CouplingOptions::drag_evaluation: particle (default) | resistance
   bool wall_drag = false;                    // CouplingOptions::wall_drag (Carman / Mehta & Hawley wall surface)
+  // CouplingOptions::particle_voidage: interpolated (default) | centred (the
+  // particle's own packing, kernel half-width particle_voidage_length_m, 0: 2 d;
+  // the floor and the column wall bound it).
+  std::string particle_voidage = "interpolated";
+  double particle_voidage_length_m = 0.0;
+  bool particle_voidage_top_cut = false;
+  std::string wall_drag_at = "cell";         // CouplingOptions::wall_drag_at: cell (default) | particle
   std::uint32_t seed = 2026;
   double steady_tolerance = 1e-6;
   int max_gas_steps = 5000;

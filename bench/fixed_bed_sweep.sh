@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# The parameterised fixed bed beyond the fast suite (issue 13 point 1; docs/cfd.md
+# "Session 10"): for each (column D, bed height H) one packing (seed 2026), the
+# gas on three grids (3 d = default, 2 d, 1.5 d) at Re_p 1, 19.5, 58.5 and 200,
+# with the particle-centred voidage (kernel half-width 2 d) in the resistance
+# sum, the wall drag seen by the same kernel (wall_drag_at particle), open
+# cut faces, the series face rule and the kernel mapping of half-width 2 d
+# (every length fixed in particle diameters, none in cells); one comparison
+# case per bed: the session-7 path (interpolated voidage, cell wall drag,
+# kernel mapping of half-width d) on the default grid. Prints fixed_bed_table's CSV rows
+# (dev: against Ergun at the bed's voidage; dev_wall: against Ergun x the
+# Eisfeld & Schnitzlein 2001 factor, the reference where D/d < 20) and
+# a PASS/FAIL line per row against 5 %.
+# Usage: bench/fixed_bed_sweep.sh BUILD_DIR ["D:H D:H ..."]  (niced; hours for all beds)
+set -euo pipefail
+build=${1:-build}
+beds=${2:-"0.0234:0.05 0.08:0.05 0.05:0.02 0.0234:0.02 0.117:0.02 0.03:0.06 0.05:0.05 0.117:0.06"}
+d=0.00293
+us="0.00513,0.1,0.3,1.026"
+for bed in $beds; do
+  D=${bed%%:*}; H=${bed##*:}
+  cases=""
+  for dx in 0.00879 0.00586 0.0044; do
+    cases="${cases}kernel:${dx}:0.00586:open:series:resistance:pwall:centred:0.00586:notop;"
+  done
+  cases="${cases}kernel:0.00879:${d}:open:series:resistance:wall:interpolated"
+  nice -n 10 "$build/fixed_bed_table" "$D" "$H" "$us" "$cases" 2026 |
+    awk -F, 'NR==1{print $0",ref,pass5"; next}
+             {ref = ($2 < 20) ? $24 : $22; a = ref < 0 ? -ref : ref;
+              print $0 "," (($2 < 20) ? "ergun_x_es" : "ergun") "," ((a <= 0.05) ? "PASS" : "FAIL")}'
+done

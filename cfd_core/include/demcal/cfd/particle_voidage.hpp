@@ -1,0 +1,96 @@
+// Particle-centred voidage of a fixed length (issue 13 point 1).
+//
+// The fluid fraction a particle's drag law sees, estimated from the particle's
+// own neighbourhood instead of being interpolated from the gas cells, so that
+// it depends on the packing and a length L only, not on the cell:
+//
+//   phi_p = sum_q V_q K_L(x_q - x_p) / N_p,        eps_p = 1 - phi_p,
+//
+// K_L the product over the axes of the 1-D biweight of half-width L (the
+// kernel of the `kernel` mapping, coupling.hpp: 15/(16 L) (1 - (s/L)^2)^2,
+// |s| < L), q over all particles (p included), V_q the sphere volumes, and
+// N_p = integral of K_L(y - x_p) over the gas domain: the part of the kernel
+// inside the vessel (r < R(z_p), the vessel's radius at the particle's height)
+// and above an optional floor plane (the distributor a fixed bed rests on).
+// That denominator is the standard renormalisation of a kernel density
+// estimate at a boundary (the estimate divided by the kernel mass inside the
+// support; Jones 1993, "Simple boundary correction for kernel density
+// estimation", Statistics and Computing 3, 135, cited from memory): a
+// uniform packing gives its voidage right up to the side wall and the floor,
+// and the real looser layer along a wall shows as the looser layer it is.
+// With point particles the estimate is the kernel-weighted mean of the exact
+// solid fraction inside the domain up to O((r/L)^2) (a sphere's volume put
+// at its centre).
+//
+// A free surface (the top of a bed) is not a boundary of the domain: a
+// particle there has half its kernel in empty gas and gets about twice its
+// packing's voidage deficit. Optional Shepard passes (Shepard 1968, "A
+// two-dimensional interpolation function for irregularly-spaced data",
+// Proc. 23rd ACM National Conference, 517; as used to correct the density of
+// SPH particles at free surfaces, e.g. Colagrossi & Landrini 2003, J. Comput.
+// Phys. 191, 448, both cited from memory) divide instead by the kernel mass
+// the neighbours' own volumes cover:
+//
+//   phi_p <- sum_q V_q K_L(x_q - x_p) / sum_q (V_q / phi_q) K_L(x_q - x_p),
+//
+// which leaves a uniform packing unchanged, takes out the empty gas above a
+// surface (only particles' volumes count) and, a particle in a packing of
+// any density getting that packing's fraction, keeps dilute regions dilute
+// (an isolated particle keeps its first estimate). The pass is homogeneous
+// of degree one in phi, so it is applied a fixed small number of times, not
+// iterated to a fixed point (every multiple of a fixed point is one).
+//
+// Units SI. Cost: a cell list of bin L; each particle visits the 27 bins
+// around it.
+#pragma once
+
+#include <Eigen/Core>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "demcal/cfd/grid.hpp"
+#include "demcal/dem/particles.hpp"
+
+namespace demcal::cfd {
+
+struct ParticleVoidageOptions {
+  double kernel_length_m = 0.0;  // half-width L of the biweight, > 0
+  // Horizontal plane (z [m]) below which the domain ends for the estimate
+  // (a fixed bed's floor); NaN: none.
+  double floor_m = std::numeric_limits<double>::quiet_NaN();
+  // Free surface: the kernel's part above the top of the highest particle
+  // within its support is left out of N_p.
+  bool cut_at_packing_top = false;
+  int shepard_steps = 0;            // Shepard passes (free surface), 0..8
+  double min_fluid_fraction = 0.3;  // eps_p is clamped to [this, 1]
+  bool IsValid(std::string* error) const;
+};
+
+// The fraction of the kernel K_L centred at x that lies inside the domain
+// (vessel radius R(x_z), above floor_m if not NaN), in [0, 1]: exact in z,
+// in x-y 4 x 8-point Gauss-Legendre over x of the exact chord integral in y
+// (relative error < 1e-6 for R >= L).
+double KernelDomainFraction(const Eigen::Vector3d& x, double kernel_length_m, const RevolutionProfile& vessel,
+                            double floor_m);
+
+// The vessel wall's area per unit volume as the particle's kernel sees it
+// [1/m]: a_w(x) = 2 x (integral of K_L(y - x) over the side wall r = R(x_z)),
+// the wall's surface density smoothed by the kernel reflected at the wall
+// (method of images: the factor 2), so that its integral over the domain is
+// the wall's area (exact for a flat wall: the integral over the distance s
+// of 2 K_1(s) from 0 to L is 1; O(L/R) for a curved one), i.e. its
+// cross-section mean is the 4/D of Carman's (1937) S = 6 (1-eps)/d + 4/D.
+// The kernel is also reflected at the floor (the wall's z-integral is then
+// 1: floor_m is accepted for symmetry and not needed); the floor itself, a
+// distributor the gas crosses, adds no surface. Arc integral: 8 x 8-point
+// Gauss-Legendre over the part of the circle within the support.
+double KernelWallSurface_1_m(const Eigen::Vector3d& x, double kernel_length_m, const RevolutionProfile& vessel,
+                             double floor_m);
+
+// eps_p of every particle (size particles.size()). Throws
+// std::invalid_argument on invalid options.
+std::vector<double> ParticleCentredVoidage(const dem::ParticleArrays& particles, const RevolutionProfile& vessel,
+                                           const ParticleVoidageOptions& options);
+
+}  // namespace demcal::cfd

@@ -1,0 +1,209 @@
+// Particle-centred voidage of a fixed length. See particle_voidage.hpp.
+#include "demcal/cfd/particle_voidage.hpp"
+#include "format_number.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+
+#include "demcal/dem/types.hpp"
+
+namespace demcal::cfd {
+namespace {
+
+using internal::fmt;
+
+// 1-D biweight of half-width L: density and cumulative distribution.
+inline double Biweight(double s, double L) {
+  const double u = s / L;
+  if (!(std::abs(u) < 1.0)) return 0.0;
+  const double a = 1.0 - u * u;
+  return 15.0 / (16.0 * L) * a * a;
+}
+inline double BiweightCdf(double s, double L) {
+  const double u = std::clamp(s / L, -1.0, 1.0), u2 = u * u;
+  return 0.5 + 15.0 / 16.0 * u * (1.0 - u2 * (2.0 / 3.0 - u2 / 5.0));
+}
+
+// 8-point Gauss-Legendre on [-1, 1] (nodes and weights to 16 digits).
+constexpr std::array<double, 8> kGaussX{-0.9602898564975363, -0.7966664774136267, -0.5255324099163290,
+                                        -0.1834346424956498, 0.1834346424956498,  0.5255324099163290,
+                                        0.7966664774136267,  0.9602898564975363};
+constexpr std::array<double, 8> kGaussW{0.1012285362903763, 0.2223810344533745, 0.3137066458778873,
+                                        0.3626837833783620, 0.3626837833783620, 0.3137066458778873,
+                                        0.2223810344533745, 0.1012285362903763};
+
+// Kernel mass of K_L(X - x) K_L(Y - y) over the disc X^2 + Y^2 < R^2: the
+// chord integral in Y is exact (the cumulative distribution), the X integral
+// runs in theta, X = R sin(theta), which keeps the chord R cos(theta) smooth
+// at the disc's edge.
+double DiscFraction(double x, double y, double R, double L) {
+  if (std::hypot(x, y) + std::sqrt(2.0) * L <= R) return 1.0;
+  const double a = std::max(x - L, -R), b = std::min(x + L, R);
+  if (!(b > a)) return 0.0;
+  const double ta = std::asin(std::clamp(a / R, -1.0, 1.0)), tb = std::asin(std::clamp(b / R, -1.0, 1.0));
+  double sum = 0.0;
+  constexpr int kPieces = 4;
+  const double h = (tb - ta) / kPieces;
+  for (int k = 0; k < kPieces; ++k) {
+    const double c = ta + (k + 0.5) * h;
+    for (std::size_t g = 0; g < kGaussX.size(); ++g) {
+      const double t = c + 0.5 * h * kGaussX[g];
+      const double X = R * std::sin(t), half = R * std::cos(t);
+      sum += 0.5 * h * kGaussW[g] * half * Biweight(X - x, L) * (BiweightCdf(half - y, L) - BiweightCdf(-half - y, L));
+    }
+  }
+  return std::clamp(sum, 0.0, 1.0);
+}
+
+// Cell list of bin size L over the particles' bounding box (counting sort).
+struct CellList {
+  Eigen::Vector3d lo;
+  double bin = 0.0;
+  int n[3] = {1, 1, 1};
+  std::vector<int> start, items;
+  int BinOf(double v, int d) const {
+    return std::clamp(static_cast<int>(std::floor((v - lo[d]) / bin)), 0, n[d] - 1);
+  }
+  std::size_t Index(int i, int j, int k) const {
+    return static_cast<std::size_t>(i) + static_cast<std::size_t>(n[0]) * (j + static_cast<std::size_t>(n[1]) * k);
+  }
+};
+
+CellList BuildCellList(const std::vector<dem::Vec3>& x, double bin) {
+  CellList cl;
+  cl.bin = bin;
+  Eigen::Vector3d lo = x.front(), hi = x.front();
+  for (const auto& p : x) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  cl.lo = lo;
+  for (int d = 0; d < 3; ++d) cl.n[d] = std::max(1, static_cast<int>(std::floor((hi[d] - lo[d]) / bin)) + 1);
+  const std::size_t nb = static_cast<std::size_t>(cl.n[0]) * cl.n[1] * cl.n[2];
+  std::vector<std::size_t> key(x.size());
+  cl.start.assign(nb + 1, 0);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    key[i] = cl.Index(cl.BinOf(x[i].x(), 0), cl.BinOf(x[i].y(), 1), cl.BinOf(x[i].z(), 2));
+    ++cl.start[key[i] + 1];
+  }
+  for (std::size_t b = 0; b < nb; ++b) cl.start[b + 1] += cl.start[b];
+  cl.items.resize(x.size());
+  std::vector<int> fill(cl.start.begin(), cl.start.end() - 1);
+  for (std::size_t i = 0; i < x.size(); ++i) cl.items[fill[key[i]]++] = static_cast<int>(i);
+  return cl;
+}
+
+// sum_q f(q) K_L(x_q - x_p) over the neighbours q of p (p included).
+template <class F>
+double KernelSum(const CellList& cl, const std::vector<dem::Vec3>& x, std::size_t p, double L, F&& f) {
+  const int b[3] = {cl.BinOf(x[p].x(), 0), cl.BinOf(x[p].y(), 1), cl.BinOf(x[p].z(), 2)};
+  double s = 0.0;
+  for (int k = std::max(0, b[2] - 1); k <= std::min(cl.n[2] - 1, b[2] + 1); ++k)
+    for (int j = std::max(0, b[1] - 1); j <= std::min(cl.n[1] - 1, b[1] + 1); ++j)
+      for (int i = std::max(0, b[0] - 1); i <= std::min(cl.n[0] - 1, b[0] + 1); ++i) {
+        const std::size_t bin = cl.Index(i, j, k);
+        for (int t = cl.start[bin]; t < cl.start[bin + 1]; ++t) {
+          const auto q = static_cast<std::size_t>(cl.items[t]);
+          const dem::Vec3 r = x[q] - x[p];
+          const double w = Biweight(r.x(), L) * Biweight(r.y(), L) * Biweight(r.z(), L);
+          if (w > 0.0) s += f(q) * w;
+        }
+      }
+  return s;
+}
+
+}  // namespace
+
+bool ParticleVoidageOptions::IsValid(std::string* error) const {
+  auto bad = [error](const std::string& m) {
+    if (error) *error = "particle voidage options: " + m;
+    return false;
+  };
+  if (!(kernel_length_m > 0.0) || !std::isfinite(kernel_length_m))
+    return bad("kernel_length_m = " + fmt(kernel_length_m) + "; must be finite and > 0");
+  if (std::isinf(floor_m)) return bad("floor_m = " + fmt(floor_m) + "; must be finite (a plane z) or NaN (none)");
+  if (shepard_steps < 0 || shepard_steps > 8)
+    return bad("shepard_steps = " + std::to_string(shepard_steps) + "; must be in 0..8");
+  if (!(min_fluid_fraction > 0.0 && min_fluid_fraction < 1.0))
+    return bad("min_fluid_fraction = " + fmt(min_fluid_fraction) + "; must be in (0, 1)");
+  if (error) error->clear();
+  return true;
+}
+
+double KernelDomainFraction(const Eigen::Vector3d& x, double L, const RevolutionProfile& vessel, double floor_m) {
+  const double fz = std::isnan(floor_m) ? 1.0 : 1.0 - BiweightCdf(floor_m - x.z(), L);
+  if (!(fz > 0.0)) return 0.0;
+  return fz * DiscFraction(x.x(), x.y(), vessel.RadiusAt(x.z()), L);
+}
+
+double KernelWallSurface_1_m(const Eigen::Vector3d& x, double L, const RevolutionProfile& vessel, double floor_m) {
+  (void)floor_m;  // reflected at the floor, the wall's z-integral is 1 (header)
+  const double R = vessel.RadiusAt(x.z());
+  const double rho = std::hypot(x.x(), x.y());
+  if (rho + std::sqrt(2.0) * L <= R || !(R > 0.0)) return 0.0;
+  // The arc of the circle inside the kernel's square support lies within
+  // +-half of the particle's azimuth (chord up to 2 sqrt(2) L).
+  const double theta_p = std::atan2(x.y(), x.x());
+  const double half = std::min(std::numbers::pi, 2.0 * std::asin(std::min(1.0, std::sqrt(2.0) * L / R)) + 1e-9);
+  constexpr int kPieces = 8;
+  const double h = 2.0 * half / kPieces;
+  double sum = 0.0;
+  for (int k = 0; k < kPieces; ++k) {
+    const double c = theta_p - half + (k + 0.5) * h;
+    for (std::size_t g = 0; g < kGaussX.size(); ++g) {
+      const double t = c + 0.5 * h * kGaussX[g];
+      sum += 0.5 * h * kGaussW[g] * R * Biweight(R * std::cos(t) - x.x(), L) * Biweight(R * std::sin(t) - x.y(), L);
+    }
+  }
+  return 2.0 * sum;
+}
+
+std::vector<double> ParticleCentredVoidage(const dem::ParticleArrays& p, const RevolutionProfile& vessel,
+                                           const ParticleVoidageOptions& o) {
+  std::string err;
+  if (!o.IsValid(&err)) throw std::invalid_argument(err);
+  const std::size_t np = p.size();
+  std::vector<double> phi(np, 0.0);
+  if (np == 0) return phi;
+  const double L = o.kernel_length_m;
+  const CellList cl = BuildCellList(p.position_m, L);
+  std::vector<double> vol(np);
+  for (std::size_t i = 0; i < np; ++i) vol[i] = dem::SphereVolume_m3(p.radius_m[i]);
+#pragma omp parallel for schedule(static) if (np > dem::kParallelMin)
+  for (std::size_t i = 0; i < np; ++i) {
+    double n = KernelDomainFraction(p.position_m[i], L, vessel, o.floor_m);
+    double z_hi = -std::numeric_limits<double>::infinity();
+    const double s = KernelSum(cl, p.position_m, i, L, [&](std::size_t q) {
+      z_hi = std::max(z_hi, p.position_m[q].z() + p.radius_m[q]);
+      return vol[q];
+    });
+    if (o.cut_at_packing_top) {
+      // The kernel's part above the highest particle top in its support is
+      // not counted (free surface as a boundary of the packing).
+      const double above = 1.0 - BiweightCdf(z_hi - p.position_m[i].z(), L);
+      const double fz_floor = std::isnan(o.floor_m) ? 1.0 : 1.0 - BiweightCdf(o.floor_m - p.position_m[i].z(), L);
+      if (fz_floor > 1e-12) n *= std::max(0.0, fz_floor - above) / fz_floor;
+    }
+    // n > 0 for a particle inside the domain; one outside it keeps its raw sum.
+    phi[i] = n > 1e-12 ? s / n : s;
+  }
+  std::vector<double> next(np);
+  for (int step = 0; step < o.shepard_steps; ++step) {
+#pragma omp parallel for schedule(static) if (np > dem::kParallelMin)
+    for (std::size_t i = 0; i < np; ++i) {
+      const double num = KernelSum(cl, p.position_m, i, L, [&](std::size_t q) { return vol[q]; });
+      const double den = KernelSum(cl, p.position_m, i, L, [&](std::size_t q) { return vol[q] / phi[q]; });
+      next[i] = num / den;
+    }
+    phi.swap(next);
+  }
+  std::vector<double> eps(np);
+  for (std::size_t i = 0; i < np; ++i) eps[i] = std::clamp(1.0 - phi[i], o.min_fluid_fraction, 1.0);
+  return eps;
+}
+
+}  // namespace demcal::cfd
