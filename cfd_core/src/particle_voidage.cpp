@@ -46,7 +46,7 @@ double DiscFraction(double x, double y, double R, double L) {
   if (!(b > a)) return 0.0;
   const double ta = std::asin(std::clamp(a / R, -1.0, 1.0)), tb = std::asin(std::clamp(b / R, -1.0, 1.0));
   double sum = 0.0;
-  constexpr int kPieces = 4;
+  constexpr int kPieces = 16;
   const double h = (tb - ta) / kPieces;
   for (int k = 0; k < kPieces; ++k) {
     const double c = ta + (k + 0.5) * h;

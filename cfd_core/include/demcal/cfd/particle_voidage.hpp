@@ -69,8 +69,8 @@ struct ParticleVoidageOptions {
 
 // The fraction of the kernel K_L centred at x that lies inside the domain
 // (vessel radius R(x_z), above floor_m if not NaN), in [0, 1]: exact in z,
-// in x-y 4 x 8-point Gauss-Legendre over x of the exact chord integral in y
-// (relative error < 1e-6 for R >= L).
+// in x-y the exact chord integral in y, integrated over x
+// (16 x 8-point Gauss-Legendre in theta, X = R sin(theta); error < 1e-5).
 double KernelDomainFraction(const Eigen::Vector3d& x, double kernel_length_m, const RevolutionProfile& vessel,
                             double floor_m);
 
