@@ -12,18 +12,22 @@
 # Eisfeld & Schnitzlein 2001 factor, the reference where D/d < 20) and
 # a PASS/FAIL line per row against 5 %.
 # Usage: bench/fixed_bed_sweep.sh BUILD_DIR ["D:H D:H ..."]  (niced; hours for all beds)
+# Environment: FIXED_BED_US (superficial velocities, default Re_p 1, 19.5,
+# 58.5, 200), FIXED_BED_COMPARE=0 leaves the session-7 comparison case out.
 set -euo pipefail
 build=${1:-build}
 beds=${2:-"0.0234:0.05 0.08:0.05 0.05:0.02 0.0234:0.02 0.117:0.02 0.03:0.06 0.05:0.05 0.117:0.06"}
 d=0.00293
-us="0.00513,0.1,0.3,1.026"
+us=${FIXED_BED_US:-"0.00513,0.1,0.3,1.026"}
 for bed in $beds; do
   D=${bed%%:*}; H=${bed##*:}
   cases=""
   for dx in 0.00879 0.00586 0.0044; do
     cases="${cases}kernel:${dx}:0.00586:open:series:resistance:pwall:centred:0.00586:notop;"
   done
-  cases="${cases}kernel:0.00879:${d}:open:series:resistance:wall:interpolated"
+  if [ "${FIXED_BED_COMPARE:-1}" != 0 ]; then
+    cases="${cases}kernel:0.00879:${d}:open:series:resistance:wall:interpolated"
+  fi
   nice -n 10 "$build/fixed_bed_table" "$D" "$H" "$us" "$cases" 2026 |
     awk -F, 'NR==1{print $0",ref,pass5"; next}
              {ref = ($2 < 20) ? $24 : $22; a = ref < 0 ? -ref : ref;
