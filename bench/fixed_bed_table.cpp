@@ -9,8 +9,10 @@
 //   [:interpolated|centred[:particle_voidage_length_m[:top|notop]]]]]]]]], e.g.
 //   "trilinear:0.00879;kernel:0.00586:0.00586;trilinear:0.00879:0:closed"
 // Rows (stdout): D_m,D_over_d,H_target_m,H_m,voidage,particles,mapping,
-//   cell_m,kernel_m,cut_faces,face_drag,drag_evaluation,wall_drag,open_area,U_m_s,Re_p,
+//   cell_m,kernel_m,cut_faces,face_drag,drag_evaluation,wall_drag (0 none, 1 cells, 2 particles),
+//   pvoid,pvoid_L_m,top_cut,open_area,U_m_s,Re_p,
 //   dp_pa,ergun_pa,dev,wall_factor,dev_wall,steps,converged,clamped
+// fixed_bed_table pvoid ...: the particle-centred voidage alone (below).
 // Reference spheres and air (cfd_core defaults); one packing per call.
 #include <cstdio>
 #include <cstdlib>
