@@ -380,6 +380,7 @@ CouplingOptions FixedBedCouplingOptions(const FixedBedOptions& o, const FixedBed
   co.particle_voidage_top_cut = o.particle_voidage_top_cut;
   co.wall_drag_at = o.wall_drag_at;
   co.mapping.method = o.mapping;
+  co.mapping.min_fluid_fraction = o.min_fluid_fraction;
   if (l.kernel) {
     co.mapping.kernel_length_m = l.kernel_l;
     co.mapping.kernel_reflect_below_m = kFixedBedFloor_m;
