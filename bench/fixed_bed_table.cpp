@@ -6,7 +6,7 @@
 //
 // Usage: fixed_bed_table D_m H_m "U1,U2,..." "case1;case2;..." [seed]
 //   a case is mapping:cell_size_m[:kernel_length_m[:cut_faces[:face_drag[:drag_evaluation[:wall|pwall|nowall
-//   [:interpolated|centred[:particle_voidage_length_m[:top|notop[:min_fluid_fraction]]]]]]]]]], e.g.
+//   [:interpolated|centred[:particle_voidage_length_m[:top|notop[:min_fluid_fraction[:sidewall]]]]]]]]]]], e.g.
 //   "trilinear:0.00879;kernel:0.00586:0.00586;trilinear:0.00879:0:closed"
 // Rows (stdout): D_m,D_over_d,H_target_m,H_m,voidage,particles,mapping,
 //   cell_m,kernel_m,cut_faces,face_drag,drag_evaluation,wall_drag (0 none, 1 cells, 2 particles),
@@ -382,6 +382,7 @@ int main(int argc, char** argv) {
       if (f.size() > 8) oc.particle_voidage_length_m = std::atof(f[8].c_str());
       if (f.size() > 9) oc.particle_voidage_top_cut = f[9] == "top";
       if (f.size() > 10) oc.min_fluid_fraction = std::atof(f[10].c_str());
+      if (f.size() > 11) oc.kernel_reflect_side_wall = f[11] == "sidewall";
       const std::vector<FixedBedResult> rs = SolveFixedBed(bed, oc, us);
       for (std::size_t k = 0; k < rs.size(); ++k) {
         const FixedBedResult& r = rs[k];

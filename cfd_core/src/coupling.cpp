@@ -107,6 +107,16 @@ struct StencilSlots {
     sum += w[m];
     ++m;
   }
+  // Adds to cell cc's slot if it has one (linear search), else a new slot.
+  void Merge(std::size_t cc, double wt) {
+    for (int k = 0; k < m; ++k)
+      if (cells[k] == cc) {
+        w[k] += wt;
+        sum += wt;
+        return;
+      }
+    Add(cc, wt);
+  }
 };
 
 // What the stencil stages read of the map: its grid, open cells and options,
@@ -235,7 +245,9 @@ void KernelAxisWeights(const StencilContext& ctx, const Eigen::Vector3d& x, std:
   }
 }
 
-void KernelStencil(const StencilContext& ctx, const Eigen::Vector3d& x, std::size_t p, StencilSlots& s) {
+// The kernel's cell weights (exact integrals x kappa) of a particle at x; with
+// merge, added to existing slots (the side-wall image).
+void AddKernelCells(const StencilContext& ctx, const Eigen::Vector3d& x, std::size_t p, bool merge, StencilSlots& s) {
   const Grid& g = ctx.g;
   const auto& kappa = g.cell_open_fraction();
   int first[3], count[3];
@@ -251,10 +263,27 @@ void KernelStencil(const StencilContext& ctx, const Eigen::Vector3d& x, std::siz
         if (!(wt > 0.0)) continue;
         const std::size_t cc = g.cell(first[0] + qi, first[1] + qj, first[2] + qk);
         if (!ctx.open[cc]) continue;
-        s.Add(cc, wt * kappa[cc]);
+        if (merge)
+          s.Merge(cc, wt * kappa[cc]);
+        else
+          s.Add(cc, wt * kappa[cc]);
       }
     }
   }
+}
+
+void KernelStencil(const StencilContext& ctx, const Eigen::Vector3d& x, std::size_t p, StencilSlots& s) {
+  AddKernelCells(ctx, x, p, false, s);
+  if (!ctx.opt.kernel_reflect_side_wall) return;
+  // Side-wall image (method of images, as at the floor plane): the particle
+  // mirrored radially in the vessel wall at its height, r' = 2 R - r; its
+  // kernel mass inside the vessel is the original's mass outside it, to
+  // first order in L / R.
+  const double R = ctx.g.vessel().RadiusAt(x.z()), r = std::hypot(x.x(), x.y());
+  const double L = ctx.kernel_length_m;
+  if (!(r > 1e-12) || r + std::sqrt(2.0) * L <= R) return;
+  const double f = (2.0 * R - r) / r;
+  AddKernelCells(ctx, Eigen::Vector3d(f * x.x(), f * x.y(), x.z()), p, true, s);
 }
 
 void GaussianStencil(const StencilContext& ctx, const Eigen::Vector3d& x, const int own[3], StencilSlots& s) {
@@ -334,6 +363,7 @@ void VoidFractionMap::Build(const dem::ParticleArrays& p) {
     }
     const std::size_t per_axis = static_cast<std::size_t>(std::floor(2.0 * kernel_length_ / grid_->dx())) + 2;
     stride_ = std::max<std::size_t>(per_axis * per_axis * per_axis, 1);
+    if (opt_.kernel_reflect_side_wall) stride_ *= 2;  // the image's cells
   }
   cells_.resize(np * stride_);
   weights_.resize(np * stride_);

@@ -381,6 +381,7 @@ CouplingOptions FixedBedCouplingOptions(const FixedBedOptions& o, const FixedBed
   co.wall_drag_at = o.wall_drag_at;
   co.mapping.method = o.mapping;
   co.mapping.min_fluid_fraction = o.min_fluid_fraction;
+  co.mapping.kernel_reflect_side_wall = o.kernel_reflect_side_wall;
   if (l.kernel) {
     co.mapping.kernel_length_m = l.kernel_l;
     co.mapping.kernel_reflect_below_m = kFixedBedFloor_m;

@@ -130,6 +130,68 @@ TEST(VoidFractionMapping, KernelConservesSolidVolumeOnCoarseAndFineCells) {
   }
 }
 
+// The side-wall image of the kernel mapping (MappingOptions::
+// kernel_reflect_side_wall; issue 13): still conservative to round-off with
+// weights summing to 1 and no cell twice in a stencil; and, as the image at
+// a plane does, it keeps a field that is uniform up to the wall uniform in
+// the cut cells (to O(L / R) for a curved wall), where the renormalisation
+// (a wall particle's missing kernel mass spread over all its cells) does
+// not. Point-like spheres (r 0.1 mm) on a 1 mm lattice filling r < R, cells
+// of 3 mm, L = 4 mm; compared: the kappa-weighted mean solid fraction of
+// the cut cells over that of the full cells, between z = L and H - L.
+TEST(VoidFractionMapping, KernelSideWallImageConservesAndKeepsAUniformFieldUniformAtTheWall) {
+  const double radius = 0.015, height = 0.02, a = 1e-3, L = 4e-3;
+  dem::ParticleArrays p;
+  for (double z = 0.5 * a; z < height; z += a)
+    for (double y = -radius + 0.5 * a; y < radius; y += a)
+      for (double x = -radius + 0.5 * a; x < radius; x += a)
+        if (x * x + y * y < radius * radius) p.AddSphere(dem::Vec3(x, y, z), 1e-4, 1000.0, 0);
+  const Grid g = Grid::Covering(RevolutionProfile::Cylinder(radius, 0.0, height), 3e-3, 1);
+  double ratio[2] = {0.0, 0.0};
+  for (const bool image : {false, true}) {
+    MappingOptions o;
+    o.method = MappingMethod::kKernel;
+    o.kernel_length_m = L;
+    o.kernel_reflect_below_m = 0.0;
+    o.kernel_reflect_side_wall = image;
+    VoidFractionMap map(g, all_open_inside(g), o);
+    map.Build(p);
+    const double rel = std::abs(map.MappedSolidVolume_m3() - map.particle_volume_m3()) / map.particle_volume_m3();
+    EXPECT_LT(rel, 1e-10);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      double s = 0;
+      for (int k = 0; k < map.stencil_size(i); ++k) {
+        s += map.stencil_weights(i)[k];
+        for (int m = 0; m < k; ++m) ASSERT_NE(map.stencil_cells(i)[m], map.stencil_cells(i)[k]);
+      }
+      ASSERT_NEAR(s, 1.0, 1e-13);
+    }
+    double cut = 0.0, cut_v = 0.0, full = 0.0, full_v = 0.0;
+    for (int k = 0; k < g.nz(); ++k) {
+      const double zc = g.origin().z() + (k + 0.5) * g.dx();
+      if (zc < L || zc > height - L) continue;
+      for (int j = 0; j < g.ny(); ++j)
+        for (int i = 0; i < g.nx(); ++i) {
+          const std::size_t c = g.cell(i, j, k);
+          const double kap = g.cell_open_fraction()[c];
+          if (kap < 1e-3) continue;
+          if (kap < 1.0 - 1e-9) {
+            cut += map.solid_volume_m3()[c];
+            cut_v += kap * g.cell_volume_m3();
+          } else {
+            full += map.solid_volume_m3()[c];
+            full_v += g.cell_volume_m3();
+          }
+        }
+    }
+    ratio[image ? 1 : 0] = (cut / cut_v) / (full / full_v);
+  }
+  std::printf("[ measured ] uniform field: cut cells' solid fraction over the full cells': renormalised %.4f, "
+              "side-wall image %.4f\n", ratio[0], ratio[1]);
+  EXPECT_NEAR(ratio[1], 1.0, 0.05);
+  EXPECT_GT(std::abs(ratio[0] - 1.0), std::abs(ratio[1] - 1.0));
+}
+
 // The continuous field the kernel mapping samples: solid fraction
 // sum_p V_p prod_d K(x_d - x_p,d), K(s) = 15/(16 L) (1 - (s/L)^2)^2.
 double SmoothedSolidFraction(const dem::ParticleArrays& p, const Eigen::Vector3d& x, double L) {

@@ -107,6 +107,12 @@ struct MappingOptions {
   // kernel mapping: a horizontal plane (z [m]) the kernel is reflected at,
   // e.g. a fixed bed's floor; NaN: none.
   double kernel_reflect_below_m = std::numeric_limits<double>::quiet_NaN();
+  // kernel mapping: a particle whose kernel reaches the vessel wall also
+  // adds its radial image (r' = 2 R(z) - r) inside the vessel, so that the
+  // kernel mass beyond the wall comes back next to the wall instead of being
+  // spread over all the particle's cells by the renormalisation (off by
+  // default).
+  bool kernel_reflect_side_wall = false;
   // Clamp rule: eps below this (under-resolved clusters, tiny cut cells) is
   // raised to it. 0.3 lies below random close packing (0.36) so a resolved
   // packed bed is never clamped.

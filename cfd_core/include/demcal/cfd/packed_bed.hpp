@@ -151,6 +151,7 @@ struct FixedBedOptions {
   bool particle_voidage_top_cut = false;
   std::string wall_drag_at = "cell";         // CouplingOptions::wall_drag_at: cell (default) | particle
   double min_fluid_fraction = 0.3;           // MappingOptions::min_fluid_fraction (the clamp of the mapped eps)
+  bool kernel_reflect_side_wall = false;     // MappingOptions::kernel_reflect_side_wall
   std::uint32_t seed = 2026;
   double steady_tolerance = 1e-6;
   int max_gas_steps = 5000;
