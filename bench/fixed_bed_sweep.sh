@@ -5,7 +5,8 @@
 # with the particle-centred voidage (kernel half-width 2 d) in the resistance
 # sum, the wall drag seen by the same kernel (wall_drag_at particle), open
 # cut faces, the series face rule and the kernel mapping of half-width 2 d
-# (every length fixed in particle diameters, none in cells); one comparison
+# (every length fixed in particle diameters, none in cells) with its
+# side-wall image (MappingOptions::kernel_reflect_side_wall); one comparison
 # case per bed: the session-7 path (interpolated voidage, cell wall drag,
 # kernel mapping of half-width d) on the default grid. Prints fixed_bed_table's CSV rows
 # (dev: against Ergun at the bed's voidage; dev_wall: against Ergun x the
@@ -23,7 +24,7 @@ for bed in $beds; do
   D=${bed%%:*}; H=${bed##*:}
   cases=""
   for dx in 0.00879 0.00586 0.0044; do
-    cases="${cases}kernel:${dx}:0.00586:open:series:resistance:pwall:centred:0.00586:notop;"
+    cases="${cases}kernel:${dx}:0.00586:open:series:resistance:pwall:centred:0.00586:notop:0.3:${FIXED_BED_SIDEWALL:-sidewall};"
   done
   if [ "${FIXED_BED_COMPARE:-1}" != 0 ]; then
     cases="${cases}kernel:0.00879:${d}:open:series:resistance:wall:interpolated"
