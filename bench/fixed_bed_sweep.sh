@@ -14,7 +14,9 @@
 # a PASS/FAIL line per row against 5 %.
 # Usage: bench/fixed_bed_sweep.sh BUILD_DIR ["D:H D:H ..."]  (niced; hours for all beds)
 # Environment: FIXED_BED_US (superficial velocities, default Re_p 1, 19.5,
-# 58.5, 200), FIXED_BED_COMPARE=0 leaves the session-7 comparison case out.
+# 58.5, 200), FIXED_BED_COMPARE=0 leaves the session-7 comparison case out,
+# FIXED_BED_SIDEWALL=renormalise drops the mapping's side-wall image (the
+# first gas table of docs/cfd.md "Session 10"; default: with it, the last).
 set -euo pipefail
 build=${1:-build}
 beds=${2:-"0.0234:0.05 0.08:0.05 0.05:0.02 0.0234:0.02 0.117:0.02 0.03:0.06 0.05:0.05 0.117:0.06"}
