@@ -11,6 +11,7 @@
 //  - the cheap member of the parameterised fixed bed (D/d 8 with the repairs).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -208,6 +209,59 @@ TEST(FixedBedParticleCentred, NarrowColumnWithinFivePercentOfWallCorrectedErgunO
       EXPECT_NEAR(dev_w, 0.0, 0.05) << "dx " << dx << " Re_p " << r.particle_reynolds_number;
     }
   }
+}
+
+}  // namespace
+
+namespace {
+
+// The same path with the kernel mapping's side-wall image, where it meets
+// the 5 % (docs/cfd.md "Session 10", last gas table; one packing each, seed
+// 2026, Re_p 58.5, grids 3 d / 2 d / 1.5 d): D/d 8.0 at H 2.1 cm (measured
+// -1.0 / -0.7 / -0.7 %) and D/d 10.2 at H 6.1 cm (+3.4 / +4.4 / +4.1 %),
+// against Ergun x Eisfeld & Schnitzlein, tolerance 5 %; and the three grids
+// within 2 points of each other (the grid independence the image gives:
+// measured 0.3 and 1.0 point). D/d 8.0 at 5.3 cm (+6.4..+7.8 %) and D/d
+// 17.1 at 2 cm (-11.5..-11.8 %) fail and are not here.
+void ExpectSideWallImagePathWithinFivePercent(double column_m, double height_m) {
+  FixedBedOptions o;
+  o.column_diameter_m = column_m;
+  o.bed_height_m = height_m;
+  o.superficial_velocity_m_s = 0.3;
+  const double d = o.particle_diameter_m;
+  PackedFixedBed bed = PackFixedBed(o);
+  double lo = 1e9, hi = -1e9;
+  for (const double dx : {3.0 * d, 2.0 * d, 1.5 * d}) {
+    FixedBedOptions c = o;
+    c.mapping = MappingMethod::kKernel;
+    c.cell_size_m = dx;
+    c.kernel_length_m = 2.0 * d;
+    c.kernel_reflect_side_wall = true;
+    c.cut_faces = "open";
+    c.face_drag = "series";
+    c.drag_evaluation = "resistance";
+    c.wall_drag = true;
+    c.wall_drag_at = "particle";
+    c.particle_voidage = "centred";
+    c.particle_voidage_length_m = 2.0 * d;
+    const FixedBedResult r = SolveFixedBed(bed, c, {0.3}).front();
+    const double dev_w = r.pressure_drop_pa / r.ergun_wall_corrected_pa - 1.0;
+    std::printf("[ measured ] D/d %.2f, H %.4f m, dx %.2f d: dev_w %+.4f, clamped cells %d\n", column_m / d,
+                r.bed_height_m, dx / d, dev_w, r.clamped_cells);
+    EXPECT_TRUE(r.converged);
+    EXPECT_NEAR(dev_w, 0.0, 0.05) << "dx " << dx;
+    lo = std::min(lo, dev_w);
+    hi = std::max(hi, dev_w);
+  }
+  EXPECT_LT(hi - lo, 0.02);
+}
+
+TEST(FixedBedParticleCentred, ShortNarrowBedWithSideWallImageWithinFivePercentOnThreeGrids) {
+  ExpectSideWallImagePathWithinFivePercent(0.0234, 0.02);
+}
+
+TEST(FixedBedParticleCentred, TenDiameterColumnWithSideWallImageWithinFivePercentOnThreeGrids) {
+  ExpectSideWallImagePathWithinFivePercent(0.03, 0.06);
 }
 
 }  // namespace
