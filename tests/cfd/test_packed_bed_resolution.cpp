@@ -221,8 +221,10 @@ namespace {
 // -1.0 / -0.7 / -0.7 %) and D/d 10.2 at H 6.1 cm (+3.4 / +4.4 / +4.1 %),
 // against Ergun x Eisfeld & Schnitzlein, tolerance 5 %; and the three grids
 // within 2 points of each other (the grid independence the image gives:
-// measured 0.3 and 1.0 point). D/d 8.0 at 5.3 cm (+6.4..+7.8 %) and D/d
-// 17.1 at 2 cm (-11.5..-11.8 %) fail and are not here.
+// measured 0.3 and 1.0 point). D/d 8.0 at 5.3 cm (+6.4..+7.8 %), D/d 17.1
+// at 2 cm (-11.5..-11.8 %) and D/d 10.2 at Re_p 1 on 2 d (+5.1 %) fail and
+// are not here; D/d 17.1 at 5 cm passes (-0.3..-0.9 %) but its packing is
+// too slow for the fast suite (bench/fixed_bed_sweep.sh).
 void ExpectSideWallImagePathWithinFivePercent(double column_m, double height_m) {
   FixedBedOptions o;
   o.column_diameter_m = column_m;
