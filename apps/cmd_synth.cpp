@@ -20,6 +20,7 @@ struct SynthArgs {
   int trials = 50, bounces = 8;
   bool air = false;
   std::string form = "drop_height";
+  std::string ramp_heights = "uniform";
 };
 
 void AddSynthOptions(CLI::App* sub, SynthArgs* a) {
@@ -44,6 +45,9 @@ void AddSynthOptions(CLI::App* sub, SynthArgs* a) {
                   "free fall only: drop_height (pair,drop_height_m,rebound_height_m) | bounce_train "
                   "(pair,bounce,interval_s,trial; first interval 0.35-0.80 s)");
   sub->add_option("--bounces", a->bounces, "intervals per trial of a bounce train (default 8)");
+  sub->add_option("--ramp-heights", a->ramp_heights,
+                  "launch ramp only: uniform (release heights uniform in 5 mm - top, the default) | ends (each run at "
+                  "5 mm or at the top: the widest spread of launch speeds, for a speed-dependent rolling loss)");
 }
 
 // NAME=NUMBER pairs of --effect-param.
@@ -87,6 +91,11 @@ calib::SynthOptions MakeSynthOptions(const SynthArgs& a) {
   } else if (a.form != "drop_height") {
     throw InputError::Key("", 0, "form", "\"" + a.form + "\"", "must be drop_height or bounce_train");
   }
+  if (a.ramp_heights == "ends") {
+    o.ramp_heights = calib::SynthOptions::RampHeights::kEnds;
+  } else if (a.ramp_heights != "uniform") {
+    throw InputError::Key("", 0, "ramp-heights", "\"" + a.ramp_heights + "\"", "must be uniform or ends");
+  }
   if (a.pair != "both") o.pairs = ParsePairChoice(a.pair);
   std::string err;
   if (!o.IsValid(&err)) throw InputError::Key("", 0, "synth", "", err);
@@ -101,6 +110,7 @@ std::string CommandLine(const SynthArgs& a, bool bounce_train) {
   cmd << " --noise-rel " << a.noise_rel << " --trials " << a.trials << " --pair " << a.pair << " --hidden-effect "
       << a.hidden << " --effect-size " << a.effect_size << (a.air ? " --air" : "");
   if (bounce_train) cmd << " --form bounce_train --bounces " << a.bounces;
+  if (a.ramp_heights != "uniform") cmd << " --ramp-heights " << a.ramp_heights;
   for (const auto& kv : a.effect_params) cmd << " --effect-param " << kv;
   return cmd.str();
 }

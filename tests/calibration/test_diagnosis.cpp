@@ -182,5 +182,43 @@ TEST(SynthHiddenEffects, HeaderRecordsTheEffectAndDriftFollowsTrialOrder) {
   EXPECT_NEAR(last.rebound_height_m / last.drop_height_m, std::pow(1.03 * e, 2), 0.003);
 }
 
+// The launch ramp's "ends" design (SynthOptions::RampHeights::kEnds): the
+// same angles as the uniform design of the same design seed, each release at
+// 5 mm or at the top (0.9 x ramp length x sin angle, at most 60 mm), and so a
+// wider spread of launch speeds: the standard deviation of sqrt(h) (the
+// speed's shape) at least 1.5x the uniform design's (about 1.8x expected).
+TEST(SynthDesign, RampEndsReleasesAtFiveMillimetresOrTheTopWithTheSameAngles) {
+  SynthOptions o;
+  o.test = BenchTest::kLaunchRamp;
+  o.trials = 200;
+  o.pairs = {Pair::kPw};
+  o.design_seed = 2025;
+  const Dataset uniform = SynthesizeDesign(o, Conditions());
+  o.ramp_heights = SynthOptions::RampHeights::kEnds;
+  const Dataset ends = SynthesizeDesign(o, Conditions());
+  ASSERT_EQ(ends.launch_ramp.size(), uniform.launch_ramp.size());
+  auto sd_sqrt_h = [](const Dataset& d) {
+    double s = 0, s2 = 0;
+    for (const auto& r : d.launch_ramp) s += std::sqrt(r.release_height_m), s2 += r.release_height_m;
+    const double n = double(d.launch_ramp.size());
+    return std::sqrt(s2 / n - (s / n) * (s / n));
+  };
+  int low = 0;
+  for (std::size_t i = 0; i < ends.launch_ramp.size(); ++i) {
+    const auto& r = ends.launch_ramp[i];
+    EXPECT_EQ(r.ramp_angle_deg, uniform.launch_ramp[i].ramp_angle_deg);
+    const double top = std::min(0.060, 0.9 * 0.1 * std::sin(r.ramp_angle_deg * dem::kPi / 180));
+    EXPECT_TRUE(r.release_height_m == 0.005 || std::abs(r.release_height_m - top) < 1e-12) << r.release_height_m;
+    low += r.release_height_m == 0.005;
+  }
+  EXPECT_GT(low, 70);  // about half of 200 (binomial sd 7)
+  EXPECT_LT(low, 130);
+  EXPECT_GT(sd_sqrt_h(ends), 1.5 * sd_sqrt_h(uniform));
+  std::string err;
+  o.test = BenchTest::kFreeFall;  // a ramp design on another test is refused
+  EXPECT_FALSE(o.IsValid(&err));
+  EXPECT_NE(err.find("ramp_heights"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace demcal::calib

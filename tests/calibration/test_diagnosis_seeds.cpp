@@ -110,6 +110,10 @@ SynthOptions PoolOptions(BenchTest t) {
   // contacts in dem_core (the onset decided by the DEM from the contacts'
   // own loads), not through the diagnosis's body-level law.
   so.virtual_options.contact_level_load_friction = t == BenchTest::kInclinedPlane;
+  // Launch ramp (session 10): each run released at 5 mm or at the top of the
+  // ramp (SynthOptions::RampHeights::kEnds), the widest spread of launch
+  // speeds the 0.1 m ramp allows; see the head comment.
+  so.ramp_heights = SynthOptions::RampHeights::kEnds;
   return so;
 }
 

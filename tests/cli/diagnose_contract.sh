@@ -45,4 +45,23 @@ printf 'pair,drop_height_m\npw,0.5\n' > "$TMP/nomeas.csv"
 [ $rc -eq 2 ] && grep -q "nomeas.csv" "$TMP/e.err" || { echo "FAIL bad input rc=$rc"; cat "$TMP/e.err"; fail=1; }
 "$DEMCAL" synth --test launch_ramp --params "$SETS/measured.toml" --out "$TMP/x.csv" --hidden-effect tilt_rate_lag > /dev/null 2> "$TMP/s.err"; rc=$?
 [ $rc -eq 2 ] && grep -q "ramp_transition_loss" "$TMP/s.err" || { echo "FAIL synth bad effect rc=$rc"; cat "$TMP/s.err"; fail=1; }
+# The launch ramp's ends design: every release at 5 mm or at the top of the
+# 0.1 m ramp (0.9 x 0.1 m x sin angle), recorded in the header; a bad value
+# and a ramp design on another test exit 2 naming the option.
+"$DEMCAL" synth --test launch_ramp --params "$SETS/measured.toml" --out "$TMP/ends.csv" --trials 6 --pair pw \
+  --ramp-heights ends > /dev/null 2>&1 || { echo "FAIL synth --ramp-heights ends"; fail=1; }
+grep -q -- "--ramp-heights ends" "$TMP/ends.csv" || { echo "FAIL ends design not in the header"; fail=1; }
+$PY - "$TMP/ends.csv" <<'EOF' || { echo "FAIL ends design heights"; fail=1; }
+import csv, math, sys
+rows = list(csv.DictReader(l for l in open(sys.argv[1]) if not l.startswith("#")))
+assert len(rows) == 6, len(rows)
+for r in rows:
+    h, a = float(r["release_height_m"]), float(r["ramp_angle_deg"])
+    top = min(0.06, 0.9 * 0.1 * math.sin(math.radians(a)))
+    assert abs(h - 0.005) < 1e-9 or abs(h - top) < 1e-6, (h, a, top)
+EOF
+"$DEMCAL" synth --test launch_ramp --params "$SETS/measured.toml" --out "$TMP/y.csv" --ramp-heights middle > /dev/null 2> "$TMP/r.err"; rc=$?
+[ $rc -eq 2 ] && grep -q "ramp-heights" "$TMP/r.err" || { echo "FAIL --ramp-heights middle rc=$rc"; cat "$TMP/r.err"; fail=1; }
+"$DEMCAL" synth --test free_fall --params "$SETS/measured.toml" --out "$TMP/y.csv" --ramp-heights ends > /dev/null 2> "$TMP/r.err"; rc=$?
+[ $rc -eq 2 ] && grep -q "ramp_heights" "$TMP/r.err" || { echo "FAIL --ramp-heights on free_fall rc=$rc"; cat "$TMP/r.err"; fail=1; }
 exit $fail

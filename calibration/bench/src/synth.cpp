@@ -87,6 +87,8 @@ bool SynthOptions::IsValid(std::string* error) const {
     os << "effect_size = " << effect_size << ": must be >= 0";
   } else if (bounce_train && test != BenchTest::kFreeFall) {
     os << "bounce_train: only for the free_fall test";
+  } else if (ramp_heights != RampHeights::kUniform && test != BenchTest::kLaunchRamp) {
+    os << "ramp_heights: only for the launch_ramp test";
   } else if (bounce_train && bounces < 2) {
     os << "bounces = " << bounces << ": must be >= 2";
   } else if (bounce_train && !(first_interval_min_s > 0 && first_interval_max_s >= first_interval_min_s)) {
@@ -154,7 +156,9 @@ Dataset SynthesizeDesign(const SynthOptions& o, const DatasetConditions& cond) {
           r.ramp_angle_deg = uni(10.0, 40.0);
           const double length = cond.ramp_length_m > 0 ? cond.ramp_length_m : 0.10;
           const double top = std::min(0.060, 0.9 * length * std::sin(r.ramp_angle_deg * dem::kPi / 180.0));
-          r.release_height_m = uni(0.005, std::max(top, 0.006));
+          r.release_height_m = o.ramp_heights == SynthOptions::RampHeights::kEnds
+                                   ? (u(rng) < 0.5 ? 0.005 : std::max(top, 0.006))
+                                   : uni(0.005, std::max(top, 0.006));
           r.trial = trial;
           d.launch_ramp.push_back(r);
           break;

@@ -61,6 +61,17 @@ struct SynthOptions {
   bool bounce_train = false;
   int bounces = 8;
   double first_interval_min_s = 0.35, first_interval_max_s = 0.80;
+  // Launch ramp release heights (angles uniform in 10-40 deg either way):
+  // kUniform, uniform in [5 mm, top]; kEnds, each run at 5 mm or at the top
+  // (probability 1/2 each), top = min(60 mm, 0.9 x ramp length x sin angle).
+  // kEnds spreads the launch speeds sqrt(10/7 g h) as widely as the ramp
+  // allows (the standard deviation of sqrt(h) about 1.8x the uniform
+  // design's), which a speed-dependent loss (viscous rolling resistance,
+  // model B) needs to be told from a higher constant rolling friction
+  // (docs/diagnosis.md). Both draw one number per run, so a design seed gives
+  // the same angles in both.
+  enum class RampHeights { kUniform, kEnds };
+  RampHeights ramp_heights = RampHeights::kUniform;
   bool IsValid(std::string* error) const;   // names the field, value and rule
 };
 
