@@ -3,7 +3,13 @@
 // Designs: each bench test has a pool of 2x the rows of one laboratory
 // design (pw pair, design seed 2025); every seed draws its own design, the
 // test's row count drawn at random without replacement from the pool (its
-// own seed), so that no rate rests on one design. The truth of each hidden
+// own seed), so that no rate rests on one design. Launch ramp since session
+// 10: the pool's angles are the uniform design's (10-40 deg) and each run is
+// released at 5 mm or at the top of the 0.1 m ramp (RampHeights::kEnds,
+// probability 1/2 each), the widest spread of launch speeds the ramp allows
+// (their standard deviation 1.7x the uniform 5 mm - top design's): viscous
+// rolling resistance is told from a higher rolling friction only by how d/h
+// changes with the speed. The truth of each hidden
 // effect is simulated on the whole pool with the full DEM virtual test
 // (demcal synth's SynthesizeDataset, noise 0); each seed adds its own 2 %
 // multiplicative Gaussian noise to its rows. The diagnosis, which is not
@@ -46,14 +52,17 @@
 //                   10 (>= 7), mu_s, n, tau within tolerance 10 (>= 7);
 //                   friction drift no cause 10 (>= 9). 30 named seeds
 //                   DEM-checked, none rejected.
-//   launch ramp:    (sessions 8-9, one run per scenario, each with
-//                   DEMCAL_DIAG_ONLY=<scenario>) none 9 (>= 9); air drag 10
-//                   (>= 9); viscous rolling 8 (>= 9: BELOW the stated rate;
-//                   1 none, 1 unexplained: the baseline's higher mu_r takes
-//                   up most of the effect, held-out error 0.0265 against
-//                   0.0272 and 0.0345 against 0.0314 in those seeds); joint
-//                   loss 10 (>= 8); rolling-friction drift no cause 10 (>= 9,
-//                   all unexplained); near-clean drift no cause 9 (>= 8).
+//   launch ramp:    session 10, the ends design above (one run per
+//                   scenario, each with DEMCAL_DIAG_ONLY=<scenario>):
+//                   RAMP_HEAD_PENDING
+//                   Before, on the uniform design (sessions 8-9, one run
+//                   per scenario): none 9 (>= 9); air drag 10 (>= 9);
+//                   viscous rolling 8 (>= 9: below the stated rate; 1 none,
+//                   1 unexplained: the baseline's higher mu_r took up most
+//                   of the effect, held-out error 0.0265 against 0.0272 and
+//                   0.0345 against 0.0314 in those seeds); joint loss 10
+//                   (>= 8); rolling-friction drift no cause 10 (>= 9, all
+//                   unexplained); near-clean drift no cause 9 (>= 8).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -277,7 +286,12 @@ Tally RunSeeds(BenchTest t, const std::string& effect, const std::function<bool(
                     dg.dem_verification->dem_gain, dg.dem_verification->surrogate_gain,
                     dg.dem_verification->confirmed ? "confirmed" : "rejected");
       std::printf("\n");
+    } else {
+      std::printf("[diagnosis] %s '%s' seed %d: cause %s (correct)\n", std::string(ToString(t)).c_str(),
+                  effect.c_str(), seed, dg.cause.c_str());
     }
+    std::fflush(stdout);  // a seed's result is seen when it is made (a scenario takes 10+ minutes)
+    csv.flush();
   }
   std::printf("[diagnosis] %s '%s': correct %d/%d; named:", std::string(ToString(t)).c_str(), effect.c_str(),
               tally.correct, kSeeds);
