@@ -54,7 +54,10 @@
 //                   DEM-checked, none rejected.
 //   launch ramp:    session 10, the ends design above (one run per
 //                   scenario, each with DEMCAL_DIAG_ONLY=<scenario>):
-//                   RAMP_HEAD_PENDING
+//                   viscous rolling 10 (>= 9; held-out better
+//                   and mu_r within 3 % in all 10); none 10 (>= 9); ramp_transition_loss: RTL_PENDING.
+//                   air drag, rolling-friction drift and the near-clean
+//                   drift not yet rerun on this design.
 //                   Before, on the uniform design (sessions 8-9, one run
 //                   per scenario): none 9 (>= 9); air drag 10 (>= 9);
 //                   viscous rolling 8 (>= 9: below the stated rate; 1 none,
