@@ -55,9 +55,8 @@
 //   launch ramp:    session 10, the ends design above (one run per
 //                   scenario, each with DEMCAL_DIAG_ONLY=<scenario>):
 //                   viscous rolling 10 (>= 9; held-out better
-//                   and mu_r within 3 % in all 10); none 10 (>= 9); joint loss 8 of the first 9 seeds
-//                   (>= 8; 1 unexplained, delta BIC -9.8; the run did not
-//                   finish in the session);
+//                   and mu_r within 3 % in all 10); none 10 (>= 9); joint loss 9
+//                   (>= 8; 1 unexplained, delta BIC -9.8);
 //                   air drag, rolling-friction drift and the near-clean
 //                   drift not yet rerun on this design.
 //                   Before, on the uniform design (sessions 8-9, one run
