@@ -58,8 +58,8 @@
 //                   and mu_r within 3 % in all 10); none 10 (>= 9); joint loss 9
 //                   (>= 8; 1 unexplained, delta BIC -9.8);
 //                   rolling-friction drift no cause 9 (>= 9; 1 named
-//                   viscous rolling); air drag 10 (>= 9); the near-clean
-//                   drift not yet rerun on this design.
+//                   viscous rolling); air drag 10 (>= 9); near-clean
+//                   drift no cause 10 (>= 8).
 //                   Before, on the uniform design (sessions 8-9, one run
 //                   per scenario): none 9 (>= 9); air drag 10 (>= 9);
 //                   viscous rolling 8 (>= 9: below the stated rate; 1 none,
