@@ -23,7 +23,9 @@
 #      run; table; bench/results/compare_liggghts_<bed>.json.
 # Prints as its last line (contract, ../shared/design.md 6a):
 #   speedup_vs_liggghts 1t=X 2t=Y     (LIGGGHTS time / demcal time, random bed)
-# BASE_EXE=path: also time an earlier bench_settled_bed build (before/after).
+# BASE_EXE=path: also time an earlier bench_settled_bed build (before/after);
+# BASE_ARGS: its options (default: DEMCAL_ARGS), so that BASE_EXE set to the
+# same binary with other options times a variant side by side.
 # DEMCAL_ARGS: extra bench_settled_bed options for the demcal runs (e.g.
 # "--sort-every 1000": sorted by position every 1,000 steps, as LIGGGHTS'
 # default atom_modify sort does).
@@ -102,7 +104,9 @@ run_bed() {  # $1 = random | lattice
     echo "demcal 2 $(demcal_loop demcal_t2.json)" | tee -a times.txt
     if [[ -n ${BASE_EXE:-} ]]; then  # an earlier demcal build, for a before/after figure in the same run
       for t in 1 2; do
-        OMP_NUM_THREADS=$t "$BASE_EXE" --dump start.dump "${hist_args[@]}" --steps "$STEPS" >base_t$t.json
+        # shellcheck disable=SC2086
+        OMP_NUM_THREADS=$t "$BASE_EXE" --dump start.dump --contacts pair_history.txt --wall-contacts wall_history.txt \
+          ${BASE_ARGS-${DEMCAL_ARGS:-}} --steps "$STEPS" >base_t$t.json
         echo "base $t $(demcal_loop base_t$t.json)" | tee -a times.txt
       done
     fi

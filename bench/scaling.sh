@@ -5,6 +5,7 @@
 # (bench/work/random/start.dump and its contact histories).
 #
 #   bench/scaling.sh            # THREADS="1 2" STEPS=400
+#   DEMCAL_ARGS="--sort-every 1000" bench/scaling.sh   # extra bench_settled_bed options
 #
 # Beds: cores of the random bed cut at radius R (the spheres within R of the
 # axis, in a cylinder of radius R: 1k, 3k, 10k spheres), the whole bed
@@ -33,7 +34,7 @@ for t in $THREADS; do
   for c in "${CASES[@]}"; do
     # shellcheck disable=SC2086
     OMP_NUM_THREADS=$t "$EXE" --dump start.dump --contacts pair_history.txt --wall-contacts wall_history.txt \
-      --steps "$STEPS" $c >case.json
+      --steps "$STEPS" $c ${DEMCAL_ARGS:-} >case.json
     python3 - "$t" "$c" <<'EOF' | tee -a scaling.txt
 import json, sys
 d = json.load(open("case.json"))

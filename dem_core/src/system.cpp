@@ -325,6 +325,7 @@ void DemSystem::UpdatePartition() {
   spill_hi_.assign(parts, n);
   spill_force_.resize(parts);
   spill_torque_.resize(parts);
+  touching_.resize(parts);
   if (parts == 1 || n == 0) {
     part_begin_[1] = n;
     return;
@@ -464,25 +465,42 @@ void DemSystem::ForcePass(bool kick) {
     const std::size_t lo = spill_lo_[part];
     std::fill(spill_force_[part].begin(), spill_force_[part].end(), Vec3::Zero());
     std::fill(spill_torque_[part].begin(), spill_torque_[part].end(), Vec3::Zero());
+    std::vector<int>& touching = touching_[part];
     for (std::size_t i = b; i < e; ++i) {
       const Vec3 xi = x[i];
       const double ri = rad[i];
       const int mi = mat[i];
       Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
-      for (int k = offset[i]; k < offset[i + 1]; ++k) {
+      // Two passes over the row. First the touch test of every listed pair,
+      // without a branch on its outcome: in a packed bed about half of the
+      // listed pairs touch, in no pattern a branch predictor can learn, and a
+      // mispredicted branch per pair cost more than the test itself. A pair
+      // that separated has its history reset once (rare: predictable); the
+      // flag spares reading the 48-byte history of every pair that does not
+      // touch. NaN distances count as touching, as before (the divergence
+      // guard names them). Then the contacts, in list order: the same
+      // arithmetic in the same order as one pass.
+      const int k_begin = offset[i], k_end = offset[i + 1];
+      if (touching.size() < static_cast<std::size_t>(k_end - k_begin)) touching.resize(k_end - k_begin);
+      int n_touching = 0;
+      for (int k = k_begin; k < k_end; ++k) {
+        const int j = nbr[k];
+        const Vec3 d = x[j] - xi;
+        const double rsum = ri + rad[j];
+        const int touch = !(d.squaredNorm() >= rsum * rsum);
+        touching[n_touching] = k;
+        n_touching += touch;
+        if (active[k] & (touch ^ 1)) {
+          hist[k] = ContactHistory{};
+          active[k] = 0;
+        }
+      }
+      for (int q = 0; q < n_touching; ++q) {
+        const int k = touching[q];
         const int j = nbr[k];
         const Vec3 d = x[j] - xi;
         const double rsum = ri + rad[j];
         const double r2 = d.squaredNorm();
-        if (r2 >= rsum * rsum) {
-          // Separated: the history is reset once (the flag spares reading
-          // the 48-byte history of every listed pair that does not touch).
-          if (active[k]) {
-            hist[k] = ContactHistory{};
-            active[k] = 0;
-          }
-          continue;
-        }
         ContactHistory& hk = hist[k];
         active[k] = 1;
         const double dist = std::sqrt(r2);

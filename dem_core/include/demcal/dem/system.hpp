@@ -186,6 +186,7 @@ class DemSystem {
   std::vector<std::size_t> part_begin_;          // parts + 1 row boundaries
   std::vector<std::size_t> spill_lo_, spill_hi_; // j range a part writes into its spill buffers
   std::vector<std::vector<Vec3>> spill_force_, spill_torque_;
+  std::vector<std::vector<int>> touching_;  // per part: list entries of the current row that touch
   std::function<void(ParticleArrays&, double)> hook_;
   double time_s_ = 0;
   long step_ = 0;
