@@ -609,8 +609,15 @@ void DemSystem::ForcePass(bool kick) {
       force[i] += f;
       torque[i] += tq;
       if (kick && p_.clump[i] < 0) {
-        p_.velocity_m_s[i] += (h / mass[i]) * force[i];
-        p_.angular_velocity_rad_s[i] += (h / inertia[i]) * torque[i];
+        // Component by component: GCC left Eigen's `v += s * f` here as an
+        // out-of-line call per particle (4 % of the pass); same arithmetic.
+        const double a_v = h / mass[i], a_w = h / inertia[i];
+        Vec3& vi = p_.velocity_m_s[i];
+        Vec3& wi = p_.angular_velocity_rad_s[i];
+        for (int c = 0; c < 3; ++c) {
+          vi[c] += a_v * force[i][c];
+          wi[c] += a_w * torque[i][c];
+        }
       }
     }
   };
