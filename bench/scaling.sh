@@ -51,6 +51,6 @@ worst = 0.0
 for n, t, ms, ns, pairs, c in rows:
     r = float(ns) / ref[t]
     worst = max(worst, abs(r - 1))
-    print(f"{int(n):>10} {t:>7} {float(ms):>9.3f} {float(ns):>17.1f} {r:>9.2f}  {c.strip(chr(39))}")
+    print(f"{int(n):>10} {t:>7} {float(ms):>9.3f} {float(ns):>17.1f} {r:>9.2f}  {c.strip().strip(chr(39))}")
 print(f"largest deviation of the time per particle-step from the 29,776-sphere bed: {100 * worst:.0f} %")
 EOF
