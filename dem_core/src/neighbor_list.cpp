@@ -58,17 +58,13 @@ void NeighborList::Build(const ParticleArrays& p, double skin) {
 // cell_start_ (CSR offsets per cell) and cell_particles_.
 void NeighborList::BinParticles(const ParticleArrays& p, double skin) {
   const std::size_t n = p.size();
-  Vec3 lo = p.position_m[0], hi = p.position_m[0];
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec3& x = p.position_m[i];
-    // cwiseMin/Max pass a NaN over, so the box alone cannot tell (a NaN
-    // position reached the int conversion below: fuzz_dem_checkpoint).
-    if (!x.allFinite())
-      throw SimulationError("neighbour list: the position of particle " + std::to_string(p.id[i]) +
-                            " is not finite (NaN or infinite)");
-    lo = lo.cwiseMin(x);
-    hi = hi.cwiseMax(x);
-  }
+  Vec3 lo, hi;
+  std::size_t bad = 0;
+  // A NaN position reached the int conversion below before the box checked
+  // every centre (fuzz_dem_checkpoint).
+  if (!p.CentreBox(lo, hi, &bad))
+    throw SimulationError("neighbour list: the position of particle " + std::to_string(p.id[bad]) +
+                          " is not finite (NaN or infinite)");
   double cell = 2.0 * p.MaxRadius_m() + skin;
   Vec3 extent = hi - lo;
   // A span that is not finite (a NaN, or positions so far apart that their

@@ -278,12 +278,8 @@ void DemSystem::Reorder(const std::vector<std::size_t>& order) {
 bool DemSystem::SortSpatially() {
   const std::size_t n = p_.size();
   if (n < 2) return false;
-  Vec3 lo = p_.position_m[0], hi = lo;
-  for (const Vec3& x : p_.position_m) {
-    if (!x.allFinite()) return false;  // the divergence guard names it
-    lo = lo.cwiseMin(x);
-    hi = hi.cwiseMax(x);
-  }
+  Vec3 lo, hi;
+  if (!p_.CentreBox(lo, hi)) return false;  // a position not finite: the divergence guard names it
   const double cell = 2.0 * p_.MaxRadius_m() + cfg_.skin_m;
   if (!(cell > 0.0)) return false;
   // Cells of the list's size, numbered x fastest, then y, then z (the order

@@ -82,6 +82,24 @@ struct ParticleArrays {
     return r;
   }
 
+  // Bounding box of the centres (the neighbour list's cell grid, the
+  // spatial sort). False, with *first_bad the slot, at the first position
+  // that is not finite: cwiseMin/Max would pass a NaN over silently.
+  bool CentreBox(Vec3& lo, Vec3& hi, std::size_t* first_bad = nullptr) const {
+    if (position_m.empty()) return false;
+    lo = hi = position_m[0];
+    for (std::size_t i = 0; i < position_m.size(); ++i) {
+      const Vec3& x = position_m[i];
+      if (!x.allFinite()) {
+        if (first_bad) *first_bad = i;
+        return false;
+      }
+      lo = lo.cwiseMin(x);
+      hi = hi.cwiseMax(x);
+    }
+    return true;
+  }
+
   // Reorders every per-particle array: slot k takes what slot order[k] held
   // (order is a permutation of 0..size()-1; DemSystem::Reorder checks it).
   // A field added to this struct must be added here too.
