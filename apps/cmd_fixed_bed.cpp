@@ -1,8 +1,10 @@
 // demcal fixed-bed: pour reference ABS spheres into a cylinder with the DEM
 // core, freeze them, solve the steady gas flow through them and compare the
 // pressure drop with Ergun's at the bed's measured voidage.
+#include <array>
 #include <cmath>
 #include <cstdio>
+#include <string_view>
 
 #include "command.hpp"
 #include "model_help.hpp"
@@ -14,6 +16,8 @@ namespace demcal::app {
 void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
   auto o = std::make_shared<cfd::FixedBedOptions>();
   auto mapping = std::make_shared<std::string>("trilinear");
+  auto wall_drag = std::make_shared<std::string>("none");
+  auto side_wall = std::make_shared<std::string>("renormalise");
   CLI::App* sub = app.add_subcommand(
       "fixed-bed", "pack spheres in a cylinder (DEM), freeze them, solve the gas flow; pressure drop vs Ergun");
   sub->add_option("--column-diameter-m", o->column_diameter_m, "cylinder diameter D (m)")->required();
@@ -32,6 +36,30 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--cut-faces", o->cut_faces,
                   "cut faces of the gas grid: " + OptionChoices(cfd::kCutFaces, o->cut_faces) +
                       " (open: FAVOR-style area fractions; docs/cfd.md)");
+  // Issue 13 point 1 (docs/cfd.md "Session 7" and "Session 10"): the
+  // packed-bed repairs, each off by default (the defaults are the spouted
+  // bed's). Added in session 11; the options above are unchanged.
+  sub->add_option("--face-drag", o->face_drag,
+                  "drag of a gas face between two cells: " + OptionChoices(cfd::kFaceDrag, o->face_drag) +
+                      " (series: the two half cells' resistances in series)");
+  sub->add_option("--drag-evaluation", o->drag_evaluation,
+                  "where the gas-particle drag is evaluated: " + OptionChoices(cfd::kDragEvaluation, o->drag_evaluation) +
+                      " (resistance: per cell, the particles' resistances beta/eps^2 summed)");
+  sub->add_option("--wall-drag", *wall_drag,
+                  "friction of the column wall (Carman 1937 specific surface, Mehta & Hawley 1969): " +
+                      ChoiceList(std::array<std::string_view, 3>{"none", "cell", "particle"}, *wall_drag) +
+                      " (cell: in the cut cells; particle: at the particles, seen by their voidage kernel)");
+  sub->add_option("--particle-voidage", o->particle_voidage,
+                  "voidage each particle's drag sees: " +
+                      ChoiceList(std::array<std::string_view, 2>{"interpolated", "centred"}, o->particle_voidage) +
+                      " (centred: the particle's own packing, a kernel centred on it, bounded by floor and wall)");
+  sub->add_option("--particle-voidage-length-m", o->particle_voidage_length_m,
+                  "half-width of the particle's kernel (the centred voidage and --wall-drag particle;"
+                  " default 0: 2 particle diameters)");
+  sub->add_option("--kernel-side-wall", *side_wall,
+                  "kernel mapping at the column wall: " +
+                      ChoiceList(std::array<std::string_view, 2>{"renormalise", "image"}, *side_wall) +
+                      " (image: the particle's radial image r' = 2R - r, as at the floor)");
   sub->add_option("--turbulence", o->turbulence_model,
                   "gas turbulence model: " + OptionChoices(cfd::kTurbulenceModels, o->turbulence_model) +
                       " (k_epsilon: standard k-epsilon, log-law wall functions)");
@@ -39,13 +67,35 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
                   "gas cell size (default and minimum: 3 particle diameters; kernel mapping: >= d/2)");
   sub->add_option("--seed", o->seed, "seed of the packing jitter");
   sub->add_option("--fields", o->fields_prefix, "write gas fields to PREFIX.h5 + PREFIX.xmf (ParaView)");
-  sub->callback([&runner, &common, o, mapping] {
-    runner = [&common, o, mapping] {
+  sub->footer(
+      "The packed-bed path of docs/cfd.md \"Session 10\" (issue 13; its table): --mapping kernel --cut-faces open"
+      " --face-drag series --drag-evaluation resistance --wall-drag particle --particle-voidage centred"
+      " --kernel-side-wall image (kernel half-widths default to 2 particle diameters).");
+  sub->callback([&runner, &common, o, mapping, wall_drag, side_wall] {
+    runner = [&common, o, mapping, wall_drag, side_wall] {
       try {
         o->mapping = cfd::ParseMappingMethod(*mapping);
       } catch (const std::invalid_argument& e) {
         throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, "--mapping", "\"" + *mapping + "\"", e.what());
       }
+      if (*wall_drag == "none") {
+        o->wall_drag = false;
+      } else if (*wall_drag == "cell" || *wall_drag == "particle") {
+        o->wall_drag = true;
+        o->wall_drag_at = *wall_drag;
+      } else {
+        throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, "--wall-drag", "\"" + *wall_drag + "\"",
+                         "must be none, cell or particle");
+      }
+      if (*side_wall == "image" || *side_wall == "renormalise") {
+        o->kernel_reflect_side_wall = *side_wall == "image";
+      } else {
+        throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, "--kernel-side-wall", "\"" + *side_wall + "\"",
+                         "must be renormalise or image");
+      }
+      if (o->kernel_reflect_side_wall && o->mapping != cfd::MappingMethod::kKernel)
+        throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, "--kernel-side-wall", "\"image\"",
+                         "the side-wall image is the kernel mapping's: needs --mapping kernel");
       std::string err;
       if (!o->IsValid(&err)) throw InputError::File("fixed-bed", 0, err);
       const cfd::FixedBedResult r = cfd::RunFixedBed(*o);
@@ -65,6 +115,14 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
                    o->cut_faces.c_str(), r.open_area_fraction,
                    r.kernel_length_m > 0.0 ? (", kernel half-width " + std::to_string(r.kernel_length_m) + " m").c_str()
                                            : "");
+      std::fprintf(stderr,
+                   "  packed-bed path: face drag %s, drag evaluation %s, wall drag %s, particle voidage %s%s,"
+                   " kernel side wall %s; %d cells clamped at eps %.2f\n",
+                   o->face_drag.c_str(), o->drag_evaluation.c_str(), wall_drag->c_str(), o->particle_voidage.c_str(),
+                   r.particle_voidage_length_m > 0.0
+                       ? (" (particle kernel half-width " + std::to_string(r.particle_voidage_length_m) + " m)").c_str()
+                       : "",
+                   side_wall->c_str(), r.clamped_cells, o->min_fluid_fraction);
       EmitJson(common, {{"pressure_drop_pa", r.pressure_drop_pa},
                         {"bed_voidage", r.bed_voidage},
                         {"ergun_pa", r.ergun_pa},
@@ -83,7 +141,15 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
                         {"open_area_fraction", r.open_area_fraction},
                         {"drag_law", r.drag_law},
                         {"turbulence_model", r.turbulence_model},
-                        {"converged", r.converged}});
+                        {"converged", r.converged},
+                        // session 11 (issue 13 point 1), added:
+                        {"face_drag", o->face_drag},
+                        {"drag_evaluation", o->drag_evaluation},
+                        {"wall_drag", *wall_drag},
+                        {"particle_voidage", o->particle_voidage},
+                        {"particle_voidage_length_m", r.particle_voidage_length_m},
+                        {"kernel_side_wall", *side_wall},
+                        {"clamped_cells", r.clamped_cells}});
       return r.converged ? 0 : 1;
     };
   });

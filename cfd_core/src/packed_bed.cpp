@@ -259,6 +259,26 @@ bool FixedBedOptions::IsValid(std::string* error) const {
   if (!CheckOption(kCutFaces, "cut_faces", cut_faces, "", ":", false, error)) return false;
   if (!CheckOption(kFaceDrag, "face_drag", face_drag, "", ":", false, error)) return false;
   if (!CheckOption(kDragEvaluation, "drag_evaluation", drag_evaluation, "", ":", false, error)) return false;
+  // The coupling checks these too (CouplingOptions::IsValid), but only after
+  // the pour; here a bad value costs nothing.
+  auto bad_name = [error](const std::string& field, const std::string& v, const std::string& rule) {
+    if (error) *error = field + " = \"" + v + "\": " + rule;
+    return false;
+  };
+  if (particle_voidage != "interpolated" && particle_voidage != "centred")
+    return bad_name("particle_voidage", particle_voidage, "must be interpolated or centred");
+  if (!(particle_voidage_length_m >= 0.0) || !std::isfinite(particle_voidage_length_m))
+    return bad("particle_voidage_length_m", particle_voidage_length_m,
+               "must be finite and >= 0 (0: 2 particle diameters)");
+  if (wall_drag_at != "cell" && wall_drag_at != "particle")
+    return bad_name("wall_drag_at", wall_drag_at, "must be cell or particle");
+  if (particle_voidage_length_m > 0.0 && particle_voidage != "centred" && !(wall_drag && wall_drag_at == "particle"))
+    return bad("particle_voidage_length_m", particle_voidage_length_m,
+               "is the particle kernel's half-width: needs particle_voidage centred or the wall drag at the particles");
+  if (kernel_reflect_side_wall && mapping != MappingMethod::kKernel)
+    return bad_name("kernel_reflect_side_wall", "true", "the side-wall image is the kernel mapping's: needs mapping kernel");
+  if (!(min_fluid_fraction > 0.0 && min_fluid_fraction < 1.0))
+    return bad("min_fluid_fraction", min_fluid_fraction, "must be in (0, 1)");
   if (!(steady_tolerance > 0.0)) return bad("steady_tolerance", steady_tolerance, "must be > 0");
   if (max_gas_steps < 1) return bad("max_gas_steps", max_gas_steps, "must be >= 1");
   try {
@@ -441,6 +461,11 @@ std::vector<FixedBedResult> SolveFixedBed(PackedFixedBed& bed, const FixedBedOpt
   res.cell_size_m = layout.dx;
   res.cells_across = static_cast<int>(o.column_diameter_m / layout.dx);
   res.kernel_length_m = layout.kernel_l;
+  // The coupling's rule (CouplingOptions::particle_voidage_length_m; 0: 2 x
+  // the largest diameter, here the one diameter).
+  if (o.particle_voidage == "centred" || (o.wall_drag && o.wall_drag_at == "particle"))
+    res.particle_voidage_length_m =
+        o.particle_voidage_length_m > 0.0 ? o.particle_voidage_length_m : 2.0 * o.particle_diameter_m;
   FlowSolver solver = MakeFixedBedSolver(bed, o, layout, velocities.front(), res);
   const CouplingOptions co = FixedBedCouplingOptions(o, layout, res);
   CfdDemCoupling coupling(std::move(solver), *sys, co);

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # demcal fixed-bed: --help exits 0; bad input exits 2 with a one-line reason
 # naming the option; a small bed gives JSON with the contract keys and a
-# pressure drop within 10 % of Ergun.
+# pressure drop within 10 % of Ergun; the packed-bed path's options (session
+# 11) are echoed and a narrow bed on that path is within 5 % of Ergun x
+# Eisfeld & Schnitzlein.
 set -u
 DEMCAL="$1"; ROOT="$2"
 TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
@@ -22,6 +24,15 @@ bad unknown_drag stokes --column-diameter-m 0.03 --bed-height-m 0.03 --superfici
 bad unknown_mapping nearest --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --mapping nearest
 bad missing_option bed-height --column-diameter-m 0.03 --superficial-velocity-m-s 0.3
 bad cut_faces cut_faces --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --cut-faces half
+# The packed-bed path's options (session 11, issue 13 point 1).
+bad wall_drag wall-drag --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --wall-drag walls
+bad particle_voidage particle_voidage --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --particle-voidage mean
+bad particle_voidage_length particle_voidage_length_m --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --particle-voidage centred --particle-voidage-length-m -0.001
+bad particle_voidage_length_unused particle_voidage_length_m --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --particle-voidage-length-m 0.006
+bad kernel_side_wall kernel-side-wall --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --mapping kernel --kernel-side-wall mirror
+bad side_wall_without_kernel "needs --mapping kernel" --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --kernel-side-wall image
+bad face_drag face_drag --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --face-drag harmonic
+bad drag_evaluation drag_evaluation --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --drag-evaluation cell
 bad kernel_cells cell_size_m --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --mapping kernel --cell-size-m 0.001
 
 "$DEMCAL" fixed-bed --column-diameter-m 0.03 --bed-height-m 0.05 --superficial-velocity-m-s 0.4 --json \
@@ -40,5 +51,35 @@ assert j["turbulence_model"] == "laminar"
 print("ok   run: dp %.2f Pa, Ergun %.2f Pa (%+.1f %%), voidage %.4f" % (j["pressure_drop_pa"], j["ergun_pa"], 100 * err, j["bed_voidage"]))
 PY
   [ -s "$TMP/fields.h5" ] && grep -q 3DCoRectMesh "$TMP/fields.xmf" || { echo "FAIL fields: no HDF5/XDMF output"; fail=1; }
+fi
+
+# The packed-bed path of docs/cfd.md "Session 10" through the command: D/d
+# 8.0 (D = 0.0234 m), H 2 cm, Re_p 58.5 (U 0.3 m/s), default grid (3 d).
+# Reference: Ergun at the bed's voidage x the Eisfeld & Schnitzlein (2001)
+# wall factor (D/d < 20), the issue's 5 %; measured -1.0 % in session 10
+# (fixed_bed_table, same packing, seed 2026). The JSON echoes the options.
+"$DEMCAL" fixed-bed --column-diameter-m 0.0234 --bed-height-m 0.02 --superficial-velocity-m-s 0.3 --json \
+  --mapping kernel --cut-faces open --face-drag series --drag-evaluation resistance --wall-drag particle \
+  --particle-voidage centred --kernel-side-wall image > "$TMP/path.json" 2>"$TMP/err"
+rc=$?
+if [ $rc -ne 0 ]; then echo "FAIL path run: exit $rc: $(cat "$TMP/err")"; fail=1; else
+  grep -q "packed-bed path: face drag series, drag evaluation resistance, wall drag particle, particle voidage centred" "$TMP/err" \
+    || { echo "FAIL path run: options not printed: $(cat "$TMP/err")"; fail=1; }
+  /usr/bin/python3 - "$TMP/path.json" <<'PY' || fail=1
+import json, sys
+j = json.load(open(sys.argv[1]))
+want = {"mapping": "kernel", "cut_faces": "open", "face_drag": "series", "drag_evaluation": "resistance",
+        "wall_drag": "particle", "particle_voidage": "centred", "kernel_side_wall": "image"}
+for k, v in want.items():
+    assert j.get(k) == v, "%s = %r, want %r" % (k, j.get(k), v)
+d = 2.93e-3
+assert abs(j["particle_voidage_length_m"] / (2 * d) - 1) < 1e-9, j["particle_voidage_length_m"]
+assert abs(j["kernel_length_m"] / (2 * d) - 1) < 1e-9, j["kernel_length_m"]
+assert j["clamped_cells"] == 0, j["clamped_cells"]
+assert j["converged"]
+err = j["pressure_drop_pa"] / j["ergun_wall_corrected_pa"] - 1
+assert abs(err) < 0.05, "dp/(Ergun x E&S) - 1 = %.4f" % err
+print("ok   path run: dp %.2f Pa, Ergun x E&S %.2f Pa (%+.1f %%), voidage %.4f" % (j["pressure_drop_pa"], j["ergun_wall_corrected_pa"], 100 * err, j["bed_voidage"]))
+PY
 fi
 exit $fail

@@ -172,6 +172,9 @@ struct FixedBedResult {
   double cell_size_m = 0.0;
   int cells_across = 0;            // column diameter / cell size, rounded down
   double kernel_length_m = 0.0;    // kernel mapping: the L used (0 otherwise)
+  // The particle kernel's half-width used by the centred voidage and the
+  // wall drag at the particles (0 when neither is on).
+  double particle_voidage_length_m = 0.0;
   // Open z-face area of the middle bed layer over the column's cross-section
   // (1 with open cut faces up to the sliver faces; < 1 with closed ones).
   double open_area_fraction = 0.0;
