@@ -98,7 +98,9 @@ if(DEMCAL_BUILD_TESTS)
   # the shared 2-core machine: every fast GoogleTest case under 11 s (most
   # under 1 s); PipeFlow 22 s, FitRecovery rolling 17 and 35 s.
   set(SLOW_TESTS_dem "PourIntoCone.*")
-  set(SLOW_TESTS_cfd "MinimumFluidization.*:KEpsilon.*TurbulentPipe*:PipeFlow.*")
+  # SlowBeds/*: the parameterised fixed bed's expensive members (issue 13,
+  # tests/cfd/test_packed_bed_resolution.cpp; minutes each).
+  set(SLOW_TESTS_cfd "MinimumFluidization.*:KEpsilon.*TurbulentPipe*:PipeFlow.*:SlowBeds/*")
   set(SLOW_TESTS_calibration "SpoutOnset.*:SpoutHoldsBed.*:SpoutedBedFill.*:FitCoverageSlow.*:FitRecovery.RecoversRollingFriction*")
   # Acceptance tests (label `acceptance`, TIMEOUT 7200 s): the diagnosis seed
   # tests with a surrogate per seed, centred where the CLI centres (session 8):

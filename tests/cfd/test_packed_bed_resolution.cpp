@@ -8,13 +8,19 @@
 //    the drop between two plenum layers must equal the sum of the layers'
 //    Ergun gradients x dx (Ergun 1952, the dense branch of Gidaspow 1994 is
 //    Ergun's equation), which "series" does and "mean" does not;
-//  - the cheap member of the parameterised fixed bed (D/d 8 with the repairs).
+//  - the parameterised fixed bed (issue 13 point 1): the session-7 repairs'
+//    cheap member, the particle-centred path without the mapping's side-wall
+//    image on the narrowest column, and the table-driven test of the final
+//    path (docs/cfd.md "Session 10" and "Session 11") over D/d, bed height
+//    and Re_p on three grids, its cheap members fast, the rest slow.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <string>
+#include <vector>
 
 #include "demcal/cfd/drag.hpp"
 #include "demcal/cfd/packed_bed.hpp"
@@ -134,27 +140,62 @@ TEST(FaceDrag, SeriesRuleGivesTheLayersErgunSumAcrossVoidageSteps) {
 
 namespace {
 
-// The cheap member of the parameterised fixed bed (issue 13 point 1; the
-// table is in docs/cfd.md "Session 7"): the narrowest column (D/d = 8.0,
-// 980 spheres, H 5 cm, Re_p 58.5) with the repairs (open cut faces, series
-// face drag, resistance evaluation, wall-surface drag, kernel L = d on
-// 1.5 d cells). Reference: Ergun at the bed's own voidage x the Eisfeld &
+// The fixed-bed options of the repairs, defined once (issue 13 point 1).
+// Session 7 (docs/cfd.md "Session 7"): open cut faces, the series face rule,
+// the resistance sum, the wall-surface drag (Carman 1937 / Mehta & Hawley
+// 1969) in the cut cells, the kernel mapping of half-width kernel_m on cells
+// of dx.
+FixedBedOptions SessionSevenRepairs(const FixedBedOptions& bed, double dx_m, double kernel_m) {
+  FixedBedOptions c = bed;
+  c.mapping = MappingMethod::kKernel;
+  c.cell_size_m = dx_m;
+  c.kernel_length_m = kernel_m;
+  c.cut_faces = "open";
+  c.face_drag = "series";
+  c.drag_evaluation = "resistance";
+  c.wall_drag = true;
+  return c;
+}
+
+// Session 10's path (docs/cfd.md "Session 10"): the repairs with every length
+// fixed in particle diameters: the mapping kernel and the particle-centred
+// voidage of half-width 2 d, the wall drag at the particles (seen by the same
+// kernel); with side_wall_image the kernel mapping's side-wall image (the
+// final path), without it the renormalisation at the wall.
+FixedBedOptions ParticleCentredPath(const FixedBedOptions& bed, double dx_m, bool side_wall_image) {
+  const double d = bed.particle_diameter_m;
+  FixedBedOptions c = SessionSevenRepairs(bed, dx_m, 2.0 * d);
+  c.wall_drag_at = "particle";
+  c.particle_voidage = "centred";
+  c.particle_voidage_length_m = 2.0 * d;
+  c.kernel_reflect_side_wall = side_wall_image;
+  return c;
+}
+
+FixedBedOptions Bed(double column_m, double height_m) {
+  FixedBedOptions o;
+  o.column_diameter_m = column_m;
+  o.bed_height_m = height_m;
+  o.superficial_velocity_m_s = 0.3;
+  return o;
+}
+
+// Superficial velocity of a particle Reynolds number rho U d / mu (reference air and spheres).
+double VelocityAtReynolds(double re_p) {
+  return re_p * ReferenceAir::viscosity_pa_s / (ReferenceAir::density_kg_m3 * ReferenceSpheres::diameter_m);
+}
+
+double DevFromWallCorrectedErgun(const FixedBedResult& r) { return r.pressure_drop_pa / r.ergun_wall_corrected_pa - 1.0; }
+
+// The session-7 repairs' cheap member (table in docs/cfd.md "Session 7"): the
+// narrowest column (D/d = 8.0, 980 spheres, H 5 cm, Re_p 58.5), kernel L = d
+// on 1.5 d cells. Reference: Ergun at the bed's own voidage x the Eisfeld &
 // Schnitzlein (2001) wall factor (D/d < 20); tolerance 5 % (the issue's).
 // One packing (seed 2026); measured -1.5 % when written.
 TEST(FixedBedRepairs, NarrowColumnWithinFivePercentOfWallCorrectedErgunOnTheFineGrid) {
-  FixedBedOptions o;
-  o.column_diameter_m = 0.0234;
-  o.bed_height_m = 0.05;
-  o.superficial_velocity_m_s = 0.3;
-  o.mapping = MappingMethod::kKernel;
-  o.cell_size_m = 0.0044;
-  o.kernel_length_m = 2.93e-3;
-  o.cut_faces = "open";
-  o.face_drag = "series";
-  o.drag_evaluation = "resistance";
-  o.wall_drag = true;
+  const FixedBedOptions o = SessionSevenRepairs(Bed(0.0234, 0.05), 0.0044, 2.93e-3);
   const FixedBedResult r = RunFixedBed(o);
-  const double dev_w = r.pressure_drop_pa / r.ergun_wall_corrected_pa - 1.0;
+  const double dev_w = DevFromWallCorrectedErgun(r);
   std::printf("[ measured ] D/d %.2f, voidage %.4f, H %.4f m: dp %.3f Pa, Ergun %.3f, wall factor %.4f, dev_w %+.4f\n",
               o.column_diameter_m / o.particle_diameter_m, r.bed_voidage, r.bed_height_m, r.pressure_drop_pa,
               r.ergun_pa, r.wall_factor, dev_w);
@@ -163,45 +204,22 @@ TEST(FixedBedRepairs, NarrowColumnWithinFivePercentOfWallCorrectedErgunOnTheFine
   EXPECT_LT(r.mapped_solid_volume_relative_error, 1e-10);
 }
 
-}  // namespace
-
-namespace {
-
-// The parameterised fixed bed with the particle-centred voidage (issue 13
-// point 1; docs/cfd.md "Session 10"): its cheap members, the narrowest column
-// (D/d = 8.0, 980 spheres, H 5.3 cm; one packing, seed 2026) on the default
-// grid (3 d) and two finer ones (2 d, 1.5 d) at Re_p 1 and 58.5, every
-// length fixed in particle diameters: the particle's voidage kernel and the
-// mapping kernel of half-width 2 d, the wall drag seen by the particles'
-// kernels, open cut faces, the series face rule, the resistance sum.
-// Reference: Ergun at the bed's voidage x the Eisfeld & Schnitzlein (2001)
-// wall factor (D/d < 20); tolerance 5 % (the issue's). Measured when written:
+// Session 10's path without the side-wall image on the narrowest column
+// (D/d = 8.0, H 5.3 cm; one packing, seed 2026) on the default grid (3 d)
+// and two finer ones (2 d, 1.5 d) at Re_p 1 and 58.5. Reference Ergun x
+// Eisfeld & Schnitzlein; tolerance 5 % (the issue's). Measured when written:
 // +0.05 / -1.58 % (3 d), +1.33 / -0.50 % (2 d), -0.93 / -4.68 % (1.5 d) at
 // Re_p 1 / 58.5. Not in the test because it fails: Re_p 200 on 1.5 d
-// (-5.9 %); the other beds are bench/fixed_bed_sweep.sh's.
+// (-5.9 %). With the image (the final path) this bed is +6.3..+7.8 %: the
+// table-driven test below.
 TEST(FixedBedParticleCentred, NarrowColumnWithinFivePercentOfWallCorrectedErgunOnThreeGrids) {
-  FixedBedOptions o;
-  o.column_diameter_m = 0.0234;
-  o.bed_height_m = 0.05;
-  o.superficial_velocity_m_s = 0.3;
+  const FixedBedOptions o = Bed(0.0234, 0.05);
   const double d = o.particle_diameter_m;
   PackedFixedBed bed = PackFixedBed(o);
   for (const double dx : {3.0 * d, 2.0 * d, 1.5 * d}) {
-    FixedBedOptions c = o;
-    c.mapping = MappingMethod::kKernel;
-    c.cell_size_m = dx;
-    c.kernel_length_m = 2.0 * d;
-    c.cut_faces = "open";
-    c.face_drag = "series";
-    c.drag_evaluation = "resistance";
-    c.wall_drag = true;
-    c.wall_drag_at = "particle";
-    c.particle_voidage = "centred";
-    c.particle_voidage_length_m = 2.0 * d;
-    // Re_p = rho U d / mu = 1 and 58.5.
-    const double u1 = ReferenceAir::viscosity_pa_s / (ReferenceAir::density_kg_m3 * d);
-    for (const FixedBedResult& r : SolveFixedBed(bed, c, {u1, 0.3})) {
-      const double dev_w = r.pressure_drop_pa / r.ergun_wall_corrected_pa - 1.0;
+    const FixedBedOptions c = ParticleCentredPath(o, dx, /*side_wall_image=*/false);
+    for (const FixedBedResult& r : SolveFixedBed(bed, c, {VelocityAtReynolds(1.0), 0.3})) {
+      const double dev_w = DevFromWallCorrectedErgun(r);
       std::printf("[ measured ] D/d %.2f, dx %.2f d, Re_p %.3g: dp %.4g Pa, Ergun x E&S %.4g Pa, dev_w %+.4f\n",
                   o.column_diameter_m / d, dx / d, r.particle_reynolds_number, r.pressure_drop_pa,
                   r.ergun_wall_corrected_pa, dev_w);
@@ -211,59 +229,95 @@ TEST(FixedBedParticleCentred, NarrowColumnWithinFivePercentOfWallCorrectedErgunO
   }
 }
 
-}  // namespace
+// ---- The parameterised fixed bed on the final path (issue 13 point 1) ----
+// One member per bed (column D, target height H; one packing, seed 2026):
+// the gas on the default grid (3 d) and two finer ones (2 d, 1.5 d) at each
+// of its Re_p, on ParticleCentredPath(..., side_wall_image = true).
+// Reference: Ergun (1952) at the bed's own voidage x the Eisfeld &
+// Schnitzlein (2001) wall factor (packed_bed.hpp), the issue's 5 %. Every
+// member asserts that the three grids agree within kGridSpread at each Re_p
+// (the grid independence the fixed kernel lengths give; session 10
+// measured 0.3-1.4 points in every bed). A member whose level does not meet
+// 5 % today has tolerance 0: its level is not asserted, its note names the
+// measured figure and why (the issue's target is not loosened for it).
+constexpr double kGridSpread = 0.02;
 
-namespace {
+struct FixedBedMember {
+  const char* name;
+  double column_m, height_m;
+  std::vector<double> re_p;
+  double tolerance;  // |dp / (Ergun x E&S) - 1| on every grid and Re_p; 0: level not asserted (note)
+  const char* note;
+};
 
-// The same path with the kernel mapping's side-wall image, where it meets
-// the 5 % (docs/cfd.md "Session 10", last gas table; one packing each, seed
-// 2026, Re_p 58.5, grids 3 d / 2 d / 1.5 d): D/d 8.0 at H 2.1 cm (measured
-// -1.0 / -0.7 / -0.7 %) and D/d 10.2 at H 6.1 cm (+3.4 / +4.4 / +4.1 %),
-// against Ergun x Eisfeld & Schnitzlein, tolerance 5 %; and the three grids
-// within 2 points of each other (the grid independence the image gives:
-// measured 0.3 and 1.0 point). D/d 8.0 at 5.3 cm (+6.4..+7.8 %), D/d 17.1
-// at 2 cm (-11.5..-11.8 %) and D/d 10.2 at Re_p 1 on 2 d (+5.1 %) fail and
-// are not here; D/d 17.1 at 5 cm passes (-0.3..-0.9 %) but its packing is
-// too slow for the fast suite (bench/fixed_bed_sweep.sh).
-void ExpectSideWallImagePathWithinFivePercent(double column_m, double height_m) {
-  FixedBedOptions o;
-  o.column_diameter_m = column_m;
-  o.bed_height_m = height_m;
-  o.superficial_velocity_m_s = 0.3;
+class FixedBedFinalPath : public ::testing::TestWithParam<FixedBedMember> {};
+
+TEST_P(FixedBedFinalPath, WithinToleranceOfWallCorrectedErgunOnThreeGrids) {
+  const FixedBedMember& m = GetParam();
+  const FixedBedOptions o = Bed(m.column_m, m.height_m);
   const double d = o.particle_diameter_m;
+  std::vector<double> us;
+  for (double re : m.re_p) us.push_back(VelocityAtReynolds(re));
   PackedFixedBed bed = PackFixedBed(o);
-  double lo = 1e9, hi = -1e9;
+  std::vector<double> lo(us.size(), 1e9), hi(us.size(), -1e9);
   for (const double dx : {3.0 * d, 2.0 * d, 1.5 * d}) {
-    FixedBedOptions c = o;
-    c.mapping = MappingMethod::kKernel;
-    c.cell_size_m = dx;
-    c.kernel_length_m = 2.0 * d;
-    c.kernel_reflect_side_wall = true;
-    c.cut_faces = "open";
-    c.face_drag = "series";
-    c.drag_evaluation = "resistance";
-    c.wall_drag = true;
-    c.wall_drag_at = "particle";
-    c.particle_voidage = "centred";
-    c.particle_voidage_length_m = 2.0 * d;
-    const FixedBedResult r = SolveFixedBed(bed, c, {0.3}).front();
-    const double dev_w = r.pressure_drop_pa / r.ergun_wall_corrected_pa - 1.0;
-    std::printf("[ measured ] D/d %.2f, H %.4f m, dx %.2f d: dev_w %+.4f, clamped cells %d\n", column_m / d,
-                r.bed_height_m, dx / d, dev_w, r.clamped_cells);
-    EXPECT_TRUE(r.converged);
-    EXPECT_NEAR(dev_w, 0.0, 0.05) << "dx " << dx;
-    lo = std::min(lo, dev_w);
-    hi = std::max(hi, dev_w);
+    const std::vector<FixedBedResult> rs = SolveFixedBed(bed, ParticleCentredPath(o, dx, true), us);
+    for (std::size_t k = 0; k < rs.size(); ++k) {
+      const FixedBedResult& r = rs[k];
+      const double dev_w = DevFromWallCorrectedErgun(r);
+      std::printf("[ measured ] %s: D/d %.2f, H %.4f m, voidage %.4f, dx %.2f d, Re_p %.3g: dp %.4g Pa, "
+                  "Ergun %.4g Pa (%+.4f), x E&S %.4f: dev_w %+.4f, clamped %d\n",
+                  m.name, m.column_m / d, r.bed_height_m, r.bed_voidage, dx / d, r.particle_reynolds_number,
+                  r.pressure_drop_pa, r.ergun_pa, r.pressure_drop_pa / r.ergun_pa - 1.0, r.wall_factor, dev_w,
+                  r.clamped_cells);
+      EXPECT_TRUE(r.converged);
+      if (m.tolerance > 0.0) {
+        EXPECT_NEAR(dev_w, 0.0, m.tolerance) << m.name << ": dx " << dx / d << " d, Re_p " << m.re_p[k];
+      }
+      lo[k] = std::min(lo[k], dev_w);
+      hi[k] = std::max(hi[k], dev_w);
+    }
   }
-  EXPECT_LT(hi - lo, 0.02);
+  for (std::size_t k = 0; k < us.size(); ++k)
+    EXPECT_LT(hi[k] - lo[k], kGridSpread) << m.name << ": the three grids at Re_p " << m.re_p[k];
+  if (m.tolerance == 0.0) std::printf("[ not met  ] %s: %s\n", m.name, m.note);
 }
 
-TEST(FixedBedParticleCentred, ShortNarrowBedWithSideWallImageWithinFivePercentOnThreeGrids) {
-  ExpectSideWallImagePathWithinFivePercent(0.0234, 0.02);
-}
+std::string MemberName(const ::testing::TestParamInfo<FixedBedMember>& info) { return info.param.name; }
 
-TEST(FixedBedParticleCentred, TenDiameterColumnWithSideWallImageWithinFivePercentOnThreeGrids) {
-  ExpectSideWallImagePathWithinFivePercent(0.03, 0.06);
-}
+// Cheap members (a few seconds each on the shared 2-core machine).
+INSTANTIATE_TEST_SUITE_P(
+    FastBeds, FixedBedFinalPath,
+    ::testing::Values(
+        // Session 10: -2.0 / -1.8 / -1.4 % (Re_p 1), -1.0 / -0.7 / -0.7 % (58.5),
+        // +0.6 / +0.9 / +0.6 % (200) on 3 d / 2 d / 1.5 d.
+        FixedBedMember{"Dd8_H2cm", 0.0234, 0.02, {1.0, 58.5, 200.0}, 0.05, ""},
+        // Session 10: +3.4 / +4.4 / +4.1 % (Re_p 58.5), +4.0..+4.8 % (200).
+        // Re_p 1 is left out: +5.1 % on 2 d (+3.7 / +4.2 % on 3 d / 1.5 d).
+        FixedBedMember{"Dd10_H6cm", 0.03, 0.06, {58.5, 200.0}, 0.05, ""},
+        FixedBedMember{"Dd8_H5cm", 0.0234, 0.05, {1.0, 58.5, 200.0}, 0.0,
+                       "session 10 measured +6.3..+6.7 % (Re_p 1), +6.4..+6.6 % (58.5), +7.5..+7.8 % (200) over "
+                       "Ergun x E&S on the three grids: the model's wall effect (the loose ring's own packing "
+                       "against Carman's wall friction at the particles) grows faster towards small D/d than "
+                       "Eisfeld & Schnitzlein's; only the grid spread is asserted"}),
+    MemberName);
+
+// Expensive members (slow label: SLOW_TESTS_cfd in CMakeLists.txt; minutes
+// each). D/d 27.3 and 40: docs/cfd.md "Session 11" and bench/fixed_bed_sweep.sh.
+INSTANTIATE_TEST_SUITE_P(
+    SlowBeds, FixedBedFinalPath,
+    ::testing::Values(
+        // Session 10: -0.8 / -0.6 / -0.9 % (Re_p 1), -0.7 / -0.7 / -0.9 % (58.5),
+        // -0.3 / -0.5 / -0.6 % (200).
+        FixedBedMember{"Dd17_H5cm", 0.05, 0.05, {1.0, 58.5, 200.0}, 0.05, ""},
+        // Session 11 (76 s alone; 11,450 spheres): -2.6 / -3.2 / -3.2 % (Re_p 1),
+        // -2.4 / -2.8 / -2.9 % (58.5), -2.2 / -2.6 / -2.7 % (200); against plain
+        // Ergun +5.1 / +4.5 / +4.5, +3.5 / +3.0 / +3.0, +2.5 / +2.0 / +2.0 %.
+        FixedBedMember{"Dd27_H5cm", 0.08, 0.05, {1.0, 58.5, 200.0}, 0.05, ""},
+        FixedBedMember{"Dd17_H2cm", 0.05, 0.02, {58.5}, 0.0,
+                       "session 10 measured -11.7 / -11.5 / -11.8 % over Ergun x E&S: the loose ends of a 7 d bed, "
+                       "which are in the packing (Ergun summed over its own measured axial voidage profile is "
+                       "-11.3 % of the reference, docs/cfd.md \"Session 10\"); only the grid spread is asserted"}),
+    MemberName);
 
 }  // namespace
