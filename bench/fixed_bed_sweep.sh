@@ -11,7 +11,9 @@
 # kernel mapping of half-width d) on the default grid. Prints fixed_bed_table's CSV rows
 # (dev: against Ergun at the bed's voidage; dev_wall: against Ergun x the
 # Eisfeld & Schnitzlein 2001 factor, the reference where D/d < 20) and
-# a PASS/FAIL line per row against 5 %.
+# a PASS/FAIL column per row against 5 % (pass5: the issue's reference, Ergun x
+# E&S where D/d < 20 and Ergun above; pass5_es: Ergun x E&S at every D/d, the
+# reference of the parameterised test, tests/cfd/test_packed_bed_resolution.cpp).
 # Usage: bench/fixed_bed_sweep.sh BUILD_DIR ["D:H D:H ..."]  (niced; hours for all beds)
 # Environment: FIXED_BED_US (superficial velocities, default Re_p 1, 19.5,
 # 58.5, 200), FIXED_BED_COMPARE=0 leaves the session-7 comparison case out,
@@ -32,7 +34,7 @@ for bed in $beds; do
     cases="${cases}kernel:0.00879:${d}:open:series:resistance:wall:interpolated"
   fi
   nice -n 10 "$build/fixed_bed_table" "$D" "$H" "$us" "$cases" 2026 |
-    awk -F, 'NR==1{print $0",ref,pass5"; next}
-             {ref = ($2 < 20) ? $24 : $22; a = ref < 0 ? -ref : ref;
-              print $0 "," (($2 < 20) ? "ergun_x_es" : "ergun") "," ((a <= 0.05) ? "PASS" : "FAIL")}'
+    awk -F, 'NR==1{print $0",ref,pass5,pass5_es"; next}
+             {ref = ($2 < 20) ? $24 : $22; a = ref < 0 ? -ref : ref; w = $24 < 0 ? -$24 : $24;
+              print $0 "," (($2 < 20) ? "ergun_x_es" : "ergun") "," ((a <= 0.05) ? "PASS" : "FAIL") "," ((w <= 0.05) ? "PASS" : "FAIL")}'
 done
