@@ -19,6 +19,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -240,6 +241,12 @@ TEST(FixedBedParticleCentred, NarrowColumnWithinFivePercentOfWallCorrectedErgunO
 // measured 0.3-1.4 points in every bed). A member whose level does not meet
 // 5 % today has tolerance 0: its level is not asserted, its note names the
 // measured figure and why (the target is not loosened for it).
+// Every member is one packing (seed 2026). A second packing (seed 2027,
+// session 11, bench/fixed_bed_sweep.sh's path) moved the narrow beds by
+// several points: D/d 8.0 H 2 cm -7.3..-4.1 % (fails at Re_p 1 and 58.5),
+// D/d 10.2 H 6 cm +4.5..+6.5 % (fails), D/d 8.0 H 5 cm +5.6..+7.3 %; D/d
+// 27.3 H 5 cm by 0.1-0.2 point. So the narrow members' 5 % holds for this
+// packing, not for every packing of that bed (docs/cfd.md "Session 11").
 constexpr double kGridSpread = 0.02;
 
 struct FixedBedMember {
@@ -249,6 +256,9 @@ struct FixedBedMember {
   double tolerance;  // |dp / (Ergun x E&S) - 1| on every grid and Re_p; 0: level not asserted (note)
   const char* note;
 };
+
+// gtest prints a parameter in the test list (ctest -N): its name, not its bytes.
+void PrintTo(const FixedBedMember& m, std::ostream* os) { *os << m.name; }
 
 class FixedBedFinalPath : public ::testing::TestWithParam<FixedBedMember> {};
 
@@ -290,10 +300,12 @@ INSTANTIATE_TEST_SUITE_P(
     FastBeds, FixedBedFinalPath,
     ::testing::Values(
         // Session 10: -2.0 / -1.8 / -1.4 % (Re_p 1), -1.0 / -0.7 / -0.7 % (58.5),
-        // +0.6 / +0.9 / +0.6 % (200) on 3 d / 2 d / 1.5 d.
+        // +0.6 / +0.9 / +0.6 % (200) on 3 d / 2 d / 1.5 d (session 11, this
+        // test: the same to 0.1 point).
         FixedBedMember{"Dd8_H2cm", 0.0234, 0.02, {1.0, 58.5, 200.0}, 0.05, ""},
-        // Session 10: +3.4 / +4.4 / +4.1 % (Re_p 58.5), +4.0..+4.8 % (200).
-        // Re_p 1 is left out: +5.1 % on 2 d (+3.7 / +4.2 % on 3 d / 1.5 d).
+        // Session 10: +3.4 / +4.4 / +4.1 % (Re_p 58.5), +4.0 / +4.7 / +4.8 % (200;
+        // 0.2 point inside the tolerance). Re_p 1 is left out: +5.1 % on 2 d
+        // (+3.7 / +4.2 % on 3 d / 1.5 d).
         FixedBedMember{"Dd10_H6cm", 0.03, 0.06, {58.5, 200.0}, 0.05, ""},
         FixedBedMember{"Dd8_H5cm", 0.0234, 0.05, {1.0, 58.5, 200.0}, 0.0,
                        "session 10 measured +6.3..+6.7 % (Re_p 1), +6.4..+6.6 % (58.5), +7.5..+7.8 % (200) over "
@@ -307,12 +319,14 @@ INSTANTIATE_TEST_SUITE_P(
 INSTANTIATE_TEST_SUITE_P(
     SlowBeds, FixedBedFinalPath,
     ::testing::Values(
-        // Session 10: -0.8 / -0.6 / -0.9 % (Re_p 1), -0.7 / -0.7 / -0.9 % (58.5),
-        // -0.3 / -0.5 / -0.6 % (200).
+        // Session 11, this test (61 s alone): -0.9 / -0.8 / -1.1 % (Re_p 1),
+        // -0.8 / -0.9 / -1.0 % (58.5), -0.4 / -0.6 / -0.7 % (200).
         FixedBedMember{"Dd17_H5cm", 0.05, 0.05, {1.0, 58.5, 200.0}, 0.05, ""},
-        // Session 11 (76 s alone; 11,450 spheres): -2.6 / -3.2 / -3.2 % (Re_p 1),
-        // -2.4 / -2.8 / -2.9 % (58.5), -2.2 / -2.6 / -2.7 % (200); against plain
-        // Ergun +5.1 / +4.5 / +4.5, +3.5 / +3.0 / +3.0, +2.5 / +2.0 / +2.0 %.
+        // Session 11, this test (80 s alone; 11,450 spheres): -2.6 / -3.2 / -3.2 %
+        // (Re_p 1), -2.4 / -2.8 / -2.9 % (58.5), -2.2 / -2.6 / -2.7 % (200);
+        // against plain Ergun +5.1 / +4.5 / +4.5, +3.5 / +3.0 / +3.0, +2.5 /
+        // +2.0 / +1.9 %. D/d 39.9 (H 5 and 6 cm, -0.8..-4.7 %) is not a member:
+        // its pour alone takes minutes (docs/cfd.md "Session 11").
         FixedBedMember{"Dd27_H5cm", 0.08, 0.05, {1.0, 58.5, 200.0}, 0.05, ""},
         FixedBedMember{"Dd17_H2cm", 0.05, 0.02, {58.5}, 0.0,
                        "session 10 measured -11.7 / -11.5 / -11.8 % over Ergun x E&S: the loose ends of a 7 d bed, "
