@@ -18,10 +18,14 @@
 # Environment: FIXED_BED_US (superficial velocities, default Re_p 1, 19.5,
 # 58.5, 200), FIXED_BED_COMPARE=0 leaves the session-7 comparison case out,
 # FIXED_BED_SIDEWALL=renormalise drops the mapping's side-wall image (the
-# first gas table of docs/cfd.md "Session 10"; default: with it, the last).
+# first gas table of docs/cfd.md "Session 10"; default: with it, the last),
+# FIXED_BED_SEED (the packing, default 2026; docs/cfd.md "Session 11" also
+# ran 2027). The rows of docs/cfd.md "Session 11" come from
+# FIXED_BED_US="0.00513,0.3,1.026" FIXED_BED_COMPARE=0 on these beds (or the test).
 set -euo pipefail
 build=${1:-build}
-beds=${2:-"0.0234:0.05 0.08:0.05 0.05:0.02 0.0234:0.02 0.117:0.02 0.03:0.06 0.05:0.05 0.117:0.06"}
+beds=${2:-"0.0234:0.05 0.08:0.05 0.05:0.02 0.0234:0.02 0.117:0.02 0.03:0.06 0.05:0.05 0.117:0.06 0.117:0.05 0.08:0.02 0.08:0.06"}
+seed=${FIXED_BED_SEED:-2026}
 d=0.00293
 us=${FIXED_BED_US:-"0.00513,0.1,0.3,1.026"}
 for bed in $beds; do
@@ -33,7 +37,7 @@ for bed in $beds; do
   if [ "${FIXED_BED_COMPARE:-1}" != 0 ]; then
     cases="${cases}kernel:0.00879:${d}:open:series:resistance:wall:interpolated"
   fi
-  nice -n 10 "$build/fixed_bed_table" "$D" "$H" "$us" "$cases" 2026 |
+  nice -n 10 "$build/fixed_bed_table" "$D" "$H" "$us" "$cases" "$seed" |
     awk -F, 'NR==1{print $0",ref,pass5,pass5_es"; next}
              {ref = ($2 < 20) ? $24 : $22; a = ref < 0 ? -ref : ref; w = $24 < 0 ? -$24 : $24;
               print $0 "," (($2 < 20) ? "ergun_x_es" : "ergun") "," ((a <= 0.05) ? "PASS" : "FAIL") "," ((w <= 0.05) ? "PASS" : "FAIL")}'
