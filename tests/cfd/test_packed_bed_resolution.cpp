@@ -241,12 +241,17 @@ TEST(FixedBedParticleCentred, NarrowColumnWithinFivePercentOfWallCorrectedErgunO
 // measured 0.3-1.4 points in every bed). A member whose level does not meet
 // 5 % today has tolerance 0: its level is not asserted, its note names the
 // measured figure and why (the target is not loosened for it).
-// Every member is one packing (seed 2026). A second packing (seed 2027,
-// session 11, bench/fixed_bed_sweep.sh's path) moved the narrow beds by
-// several points: D/d 8.0 H 2 cm -7.3..-4.1 % (fails at Re_p 1 and 58.5),
-// D/d 10.2 H 6 cm +4.5..+6.5 % (fails), D/d 8.0 H 5 cm +5.6..+7.3 %; D/d
-// 27.3 H 5 cm by 0.1-0.2 point. So the narrow members' 5 % holds for this
-// packing, not for every packing of that bed (docs/cfd.md "Session 11").
+// Every member is one packing (seed 2026). Other packings (session 11,
+// bench/fixed_bed_sweep.sh's path, docs/cfd.md "Session 11") move the
+// narrow beds by several points. At Re_p 58.5 on the three grids, seeds
+// 2027 / 2028 / 2029 / 2030: D/d 8.0 H 2 cm -5.9..-6.0 / -3.7..-3.8 /
+// -3.1..-3.6 / -1.6..-2.3 % (4 of 5 packings inside 5 %; seed 2027 also
+// fails at Re_p 1); D/d 10.2 H 6 cm +4.5..+5.5 / +4.3..+5.2 / +4.3..+5.3 /
+// +4.4..+5.3 % (the 2 d grid above 5 % on all four: seed 2026's packing is
+// the only one of five inside, the bed's level sits at the tolerance);
+// D/d 8.0 H 5 cm +5.8..+6.0 / +6.4..+6.9 / +5.0..+5.2 / +5.9..+6.3 %; D/d
+// 17.1 and 27.3 at 5 cm (seed 2027) within 0.1-1.0 point of seed 2026. So
+// the narrow members' 5 % holds for this packing, not for every packing.
 constexpr double kGridSpread = 0.02;
 
 struct FixedBedMember {
