@@ -127,7 +127,10 @@ SynthOptions PoolOptions(BenchTest t) {
   // Launch ramp (session 10): each run released at 5 mm or at the top of the
   // ramp (SynthOptions::RampHeights::kEnds), the widest spread of launch
   // speeds the 0.1 m ramp allows; see the head comment.
-  so.ramp_heights = SynthOptions::RampHeights::kEnds;
+  // Only there: SynthesizeDataset refuses the option for the other tests
+  // (session 11: set for every test since session 10, it stopped the drop
+  // and incline seed tests and power rows at their first synth call).
+  if (t == BenchTest::kLaunchRamp) so.ramp_heights = SynthOptions::RampHeights::kEnds;
   return so;
 }
 
