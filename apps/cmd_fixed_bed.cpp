@@ -1,6 +1,7 @@
 // demcal fixed-bed: pour reference ABS spheres into a cylinder with the DEM
 // core, freeze them, solve the steady gas flow through them and compare the
 // pressure drop with Ergun's at the bed's measured voidage.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +13,16 @@
 #include "demcal/cfd/packed_bed.hpp"
 
 namespace demcal::app {
+
+namespace {
+// The choices of the two options that are not cfd tables, named once for the
+// help text and the check.
+constexpr std::array<std::string_view, 3> kWallDragChoices{"none", "cell", "particle"};
+constexpr std::array<std::string_view, 2> kSideWallChoices{"renormalise", "image"};
+bool IsChoice(const auto& choices, const std::string& v) {
+  return std::find(choices.begin(), choices.end(), v) != choices.end();
+}
+}  // namespace
 
 void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
   auto o = std::make_shared<cfd::FixedBedOptions>();
@@ -47,7 +58,7 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
                       " (resistance: per cell, the particles' resistances beta/eps^2 summed)");
   sub->add_option("--wall-drag", *wall_drag,
                   "friction of the column wall (Carman 1937 specific surface, Mehta & Hawley 1969): " +
-                      ChoiceList(std::array<std::string_view, 3>{"none", "cell", "particle"}, *wall_drag) +
+                      ChoiceList(kWallDragChoices, *wall_drag) +
                       " (cell: in the cut cells; particle: at the particles, seen by their voidage kernel)");
   sub->add_option("--particle-voidage", o->particle_voidage,
                   "voidage each particle's drag sees: " +
@@ -58,7 +69,7 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
                   " default 0: 2 particle diameters)");
   sub->add_option("--kernel-side-wall", *side_wall,
                   "kernel mapping at the column wall: " +
-                      ChoiceList(std::array<std::string_view, 2>{"renormalise", "image"}, *side_wall) +
+                      ChoiceList(kSideWallChoices, *side_wall) +
                       " (image: the particle's radial image r' = 2R - r, as at the floor)");
   sub->add_option("--turbulence", o->turbulence_model,
                   "gas turbulence model: " + OptionChoices(cfd::kTurbulenceModels, o->turbulence_model) +
@@ -78,21 +89,15 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
       } catch (const std::invalid_argument& e) {
         throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, "--mapping", "\"" + *mapping + "\"", e.what());
       }
-      if (*wall_drag == "none") {
-        o->wall_drag = false;
-      } else if (*wall_drag == "cell" || *wall_drag == "particle") {
-        o->wall_drag = true;
-        o->wall_drag_at = *wall_drag;
-      } else {
+      if (!IsChoice(kWallDragChoices, *wall_drag))
         throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, "--wall-drag", "\"" + *wall_drag + "\"",
-                         "must be none, cell or particle");
-      }
-      if (*side_wall == "image" || *side_wall == "renormalise") {
-        o->kernel_reflect_side_wall = *side_wall == "image";
-      } else {
+                         "must be one of " + ChoiceList(kWallDragChoices, ""));
+      if (!IsChoice(kSideWallChoices, *side_wall))
         throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, "--kernel-side-wall", "\"" + *side_wall + "\"",
-                         "must be renormalise or image");
-      }
+                         "must be one of " + ChoiceList(kSideWallChoices, ""));
+      o->wall_drag = *wall_drag != "none";
+      if (o->wall_drag) o->wall_drag_at = *wall_drag;
+      o->kernel_reflect_side_wall = *side_wall == "image";
       if (o->kernel_reflect_side_wall && o->mapping != cfd::MappingMethod::kKernel)
         throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, "--kernel-side-wall", "\"image\"",
                          "the side-wall image is the kernel mapping's: needs --mapping kernel");
