@@ -460,7 +460,8 @@ TEST(DiagnosisSlow, LaunchRampNamesEachHiddenEffectAndNothingWhereThereIsNone) {
 // and the full-DEM check as in the acceptance tests; detection = the
 // mechanism is among the named causes. Rows are printed as
 // "POWER,test,mechanism,k_nominal,k_measured,detected,seeds,named causes" and appended to
-// DEMCAL_BINARY_DIR/diagnosis_power.csv.
+// DEMCAL_BINARY_DIR/diagnosis_power.csv. Rows: DEMCAL_POWER_TEST, DEMCAL_POWER_MECH;
+// effect sizes: DEMCAL_POWER_K (comma list of 1, 2, 3, 5).
 struct SweepItem {
   BenchTest test;
   std::string mechanism, parameter;
@@ -488,6 +489,10 @@ TEST(DiagnosisSlow, DISABLED_PowerSweep) {
     if (mech && *mech && it.mechanism.find(mech) == std::string::npos) continue;
     const double k_default = TruthWith(it.test, it.mechanism, {{it.parameter, it.default_value}}).second;
     for (double k : {1.0, 2.0, 3.0, 5.0}) {
+      // DEMCAL_POWER_K, e.g. "3,5": those effect sizes only (a row split over processes)
+      const char* ks = std::getenv("DEMCAL_POWER_K");
+      if (ks && *ks && ("," + std::string(ks) + ",").find("," + std::to_string(static_cast<int>(k)) + ",") == std::string::npos)
+        continue;
       const auto [truth, k_measured] = TruthWith(it.test, it.mechanism, {{it.parameter, it.default_value * k / k_default}});
       int detected = 0;
       std::map<std::string, int> named;
