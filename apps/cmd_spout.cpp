@@ -60,6 +60,7 @@ struct HoldsArgs {
   double period = 0.1, settle = 0.3, develop_u = 0, develop_time = 0.5, start_spacing = 0.05, resolution = 0.5;
   double fountain_height = 0.01, stationarity_z = 2.0;
   int window_blocks = 10, extension_blocks = 5, start_states = 3, stop_after_rounds = 0, batch = 0;
+  int checkpoint_every = 2;  // periods between a running hold's checkpoints (0: none)
   std::string model = "spout";
   double synthetic_u50 = 12.0, synthetic_s = 0.3, synthetic_delay = 0;
   unsigned long long synthetic_seed = 1;
@@ -89,6 +90,8 @@ void CheckHoldsArgs(const HoldsArgs& h) {
   if (h.extension_blocks < 0)
     throw HoldsOption("--hold-extension-blocks", std::to_string(h.extension_blocks), "must be >= 0");
   if (h.batch < 0) throw HoldsOption("--hold-batch", std::to_string(h.batch), "must be >= 0 (0: the number of ranks)");
+  if (h.checkpoint_every < 0)
+    throw HoldsOption("--hold-checkpoint-every", std::to_string(h.checkpoint_every), "must be >= 0 (0: none)");
   if (h.start_states < 1) throw HoldsOption("--start-states", std::to_string(h.start_states), "must be >= 1");
   if (!(h.resolution > 0)) throw HoldsOption("--resolution", FormatNumberForMessage(h.resolution), "must be > 0");
   if (!(h.fountain_height > 0))
@@ -122,6 +125,7 @@ calib::SpoutHoldOptions MakeHoldOptions(const calib::SpoutRunOptions& o, const H
   ho.settle_s = h.settle;
   ho.window_blocks = h.window_blocks;
   ho.max_extension_blocks = h.extension_blocks;
+  ho.checkpoint_every_periods = h.checkpoint_every;
   ho.thresholds.fountain_height_m = h.fountain_height;
   ho.thresholds.channel_solid_fraction = o.channel_solid_fraction;
   ho.thresholds.dp_jump_fraction = o.dp_jump_fraction;
@@ -234,6 +238,7 @@ nlohmann::json HoldsResultJson(const calib::SpoutRunOptions& o, const HoldsArgs&
                {"settle_s", h.settle},
                {"window_blocks", h.window_blocks},
                {"max_extension_blocks", h.extension_blocks},
+               {"checkpoint_every_periods", h.checkpoint_every},
                {"stationarity_z", h.stationarity_z}};
   j["criteria"] = {{"fountain_height_m", h.fountain_height},
                    {"fountain_mass_fraction", s.hold_options->fountain_mass_fraction},
@@ -319,6 +324,9 @@ int RunHolds(const Common& common, const calib::ParameterSet& set, const calib::
     so.stop_after_rounds = h.stop_after_rounds;
     so.batch = h.batch;
     so.log = [](const std::string& s) { std::fprintf(stderr, "demcal spout --protocol holds: %s\n", s.c_str()); };
+    // From here SIGINT/SIGTERM stop a running hold after its step, with its
+    // checkpoint (the start above, when it is made, still ends at once).
+    if (h.model == "spout") InstallStopHandlers();
     const calib::HoldStudyReport rep = calib::RunHoldStudy(d, evaluate, comm, so);
     std::fprintf(stderr, "demcal spout --protocol holds: rank %d computed %d hold%s (%d found finished)\n", rank,
                  rep.n_computed, rep.n_computed == 1 ? "" : "s", rep.n_done_before);
@@ -335,6 +343,16 @@ int RunHolds(const Common& common, const calib::ParameterSet& set, const calib::
                  j["reference_measured_u_ms_m_s"].get<double>());
     EmitJson(common, j);
     return rep.complete ? 0 : 3;
+  } catch (const calib::HoldInterrupted& e) {
+    // mpirun forwards the signal to every rank: each rank in a hold keeps its
+    // checkpoint; a rank waiting for the others holds nothing unfinished, so
+    // the group is ended at once (a normal return could wait in a barrier).
+    std::fprintf(stderr,
+                 "demcal spout --protocol holds: rank %d: %s; finished holds are in %s/holds; rerun the same "
+                 "command to continue (exit %d)\n",
+                 rank, e.what(), o.out_dir.c_str(), InterruptedExitCode());
+    if (comm.size > 1) group.Abort(InterruptedExitCode());
+    return InterruptedExitCode();
   } catch (const std::exception& e) {
     if (comm.size > 1) {
       std::fprintf(stderr, "demcal: rank %d: %s\n", rank, e.what());
@@ -367,6 +385,9 @@ void AddHoldsOptions(CLI::App* sub, HoldsArgs* h) {
   sub->add_option("--hold-blocks", h->window_blocks, "holds: averaging window in periods (default 10)");
   sub->add_option("--hold-extension-blocks", h->extension_blocks,
                   "holds: periods a non-stationary window may be extended by (default 5)");
+  sub->add_option("--hold-checkpoint-every", h->checkpoint_every,
+                  "holds: a running hold writes a checkpoint every N periods and on SIGINT/SIGTERM; a rerun "
+                  "continues it (default 2; 0: none, a killed hold is redone)");
   sub->add_option("--develop-u", h->develop_u, "holds: inlet velocity of the developed spout (default --u-high)");
   sub->add_option("--develop-time", h->develop_time, "holds: developed spouting from the static bed (s; default 0.5)");
   sub->add_option("--start-states", h->start_states, "holds: perturbed start states (default 3)");

@@ -19,6 +19,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include "demcal/calib/parameter_set.hpp"
@@ -106,6 +107,90 @@ TEST(SpoutHoldsBed, TinyBedSpoutsWellAboveAndNotWellBelowItsTransition) {
     for (std::string line; std::getline(s, line);) ++rows;
     EXPECT_GT(rows, static_cast<int>(0.9 * r.duration_s / (8 * 1.5e-5) / 4)) << r.series_csv;
   }
+  std::filesystem::remove_all(dir);
+}
+
+// A hold interrupted after its checkpoints continues from the last one and
+// gives the bits of the uninterrupted hold: blocks, classification and the
+// series file (issue 12: full-scale holds run 10-20 min; the session, the
+// machine or a user can stop one). The same reduced bed with a SHORT hold
+// (0.05 s settle, 4 blocks of 0.02 s, no extension), run three ways: whole;
+// stopped by the test hook after its 3rd checkpoint (every period); rerun.
+TEST(SpoutHoldsBed, AnInterruptedHoldContinuesFromItsCheckpointBitForBit) {
+  const std::string root = DEMCAL_SOURCE_DIR;
+  const ParameterSet set = LoadParameterSet(root + "/experiments_data/parameter_sets/measured.toml");
+  const SpoutedBedGeometry geo =
+      Truncated(LoadSpoutedBedGeometry(root + "/experiments_data/spouted_bed/geometry.toml"), 0.09, 0.16);
+  const std::string dir = std::string(DEMCAL_BINARY_DIR) + "/test_spout_holds_resume";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  SpoutRunOptions o;
+  o.load_g = 200;
+  o.coarse_grain_ratio = 1.5;
+  o.cell_size_m = 3.0 * set.particle.diameter_m;
+  o.coupling_interval = 8;
+  o.write_fields = false;
+  o.out_dir = dir;
+  o.log_every_s = 1.0;
+  FillOptions f;
+  f.time_step_s = 1e-5 * o.coarse_grain_ratio;
+  f.particle_diameter_m = set.particle.diameter_m * o.coarse_grain_ratio;
+  f.checkpoint_path = dir + "/bed.h5";
+  const int n = static_cast<int>(std::lround(ReferenceParticleCount(200) / std::pow(o.coarse_grain_ratio, 3)));
+  ASSERT_TRUE(FillSpoutedBed(set, geo, n, f).settled);
+  o.bed_checkpoint = f.checkpoint_path;
+  SpoutStartOptions so;
+  so.u_develop_m_s = 18.0;
+  so.develop_time_s = 0.05;
+  so.reference_average_s = 0.02;
+  so.n_start_states = 1;
+  const SpoutStart start = PrepareSpoutStart(set, geo, o, so);
+
+  SpoutHoldOptions ho;
+  ho.period_s = 0.02;
+  ho.settle_s = 0.05;
+  ho.window_blocks = 4;
+  ho.max_extension_blocks = 0;
+  ho.checkpoint_every_periods = 1;
+  HoldPlanItem it;
+  it.u_m_s = 15.0;
+  auto series = [&](const HoldRecord& r) {
+    std::ifstream s(dir + "/" + r.series_csv);
+    return std::string(std::istreambuf_iterator<char>(s), {});
+  };
+  it.index = 0;
+  const HoldRecord whole = RunSpoutHold(set, geo, o, start, ho, it);
+  const std::string whole_series = series(whole);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/holds/hold_0000_ckpt.state.json")) << "removed when done";
+
+  it.index = 1;
+  SpoutHoldOptions stop = ho;
+  stop.stop_after_checkpoints = 3;  // at 0.06 s of 0.13: in the window (the settle is 2.5 periods)
+  EXPECT_THROW(RunSpoutHold(set, geo, o, start, stop, it), HoldInterrupted);
+  ASSERT_TRUE(std::filesystem::exists(dir + "/holds/hold_0001_ckpt.state.json"));
+  const HoldRecord resumed = RunSpoutHold(set, geo, o, start, ho, it);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/holds/hold_0001_ckpt.state.json"));
+
+  ASSERT_EQ(resumed.blocks.size(), whole.blocks.size());
+  for (std::size_t b = 0; b < whole.blocks.size(); ++b) {
+    EXPECT_EQ(resumed.blocks[b].t_end_s, whole.blocks[b].t_end_s) << "block " << b;
+    EXPECT_EQ(resumed.blocks[b].dp_pa, whole.blocks[b].dp_pa) << "block " << b;
+    EXPECT_EQ(resumed.blocks[b].fountain_height_m, whole.blocks[b].fountain_height_m) << "block " << b;
+    EXPECT_EQ(resumed.blocks[b].fountain_mass_kg, whole.blocks[b].fountain_mass_kg) << "block " << b;
+    EXPECT_EQ(resumed.blocks[b].channel_solid_fraction, whole.blocks[b].channel_solid_fraction) << "block " << b;
+  }
+  for (std::size_t c = 0; c < 3; ++c) EXPECT_EQ(resumed.criteria[c].cls, whole.criteria[c].cls) << "criterion " << c;
+  EXPECT_EQ(resumed.duration_s, whole.duration_s);
+  EXPECT_EQ(series(resumed), whole_series);
+
+  // A checkpoint of another design is not used: removed, the hold starts over.
+  it.index = 2;
+  EXPECT_THROW(RunSpoutHold(set, geo, o, start, stop, it), HoldInterrupted);
+  SpoutHoldOptions other = ho;
+  other.window_blocks = 5;
+  const HoldRecord fresh = RunSpoutHold(set, geo, o, start, other, it);
+  EXPECT_EQ(fresh.blocks.size(), 5u);
+  EXPECT_EQ(fresh.blocks[0].dp_pa, whole.blocks[0].dp_pa) << "the same start, the same first block";
   std::filesystem::remove_all(dir);
 }
 

@@ -5,7 +5,9 @@
 # result.json with u_ms_estimates, the plot); a study stopped after its first
 # round (exit 3) resumes from the saved start states and computes only the
 # missing holds; under mpirun -np 2 rank 0 makes the start states and both
-# ranks run a CFD-DEM hold. Slow label (a few CFD-DEM holds).
+# ranks run a CFD-DEM hold; SIGTERM inside a hold writes the hold's
+# checkpoint and exits 143, and the rerun continues that hold. Slow label (a
+# few CFD-DEM holds).
 set -u
 DEMCAL="$1"; ROOT="$2"
 PY=/usr/bin/python3
@@ -45,6 +47,26 @@ for r in rows:
 if "plot_png" in j and j["plot_png"]:
     assert os.path.getsize(j["plot_png"]) > 0
 PY
+# ---- SIGTERM inside a hold: its checkpoint is written, exit 143; the rerun continues the hold ----
+LONG=()  # COMMON with a longer hold (CLI11 takes an option once)
+skip=0
+for a in "${COMMON[@]}"; do
+  if [ $skip -eq 1 ]; then skip=0; continue; fi
+  case "$a" in --hold-blocks|--hold-extension-blocks) skip=1; continue ;; esac
+  LONG+=("$a")
+done
+LONG+=(--hold-blocks 60 --hold-extension-blocks 0 --max-holds 2 --hold-checkpoint-every 2 --no-plots --out "$TMP/k")
+"$DEMCAL" "${LONG[@]}" --json > "$TMP/k1.json" 2> "$TMP/k1.err" & pid=$!
+for _ in $(seq 1 600); do grep -q "rank 0: hold 0 (" "$TMP/k1.err" 2>/dev/null && break; sleep 0.2; done
+for _ in $(seq 1 600); do [ -s "$TMP/k/holds/hold_0000_ckpt.state.json" ] && break; sleep 0.2; done
+kill -TERM $pid; wait $pid; rc=$?
+[ $rc -eq 143 ] && grep -q "interrupted (signal 15)" "$TMP/k1.err" && [ -s "$TMP/k/holds/hold_0000_ckpt.state.json" ] \
+  && [ ! -e "$TMP/k/holds/hold_0000.json" ] && ok "SIGTERM in a hold: exit 143, the hold's checkpoint kept" \
+  || { bad "SIGTERM in a hold: rc $rc"; tail -5 "$TMP/k1.err"; }
+"$DEMCAL" "${LONG[@]}" --json > "$TMP/k2.json" 2> "$TMP/k2.err"; rc=$?
+[ $rc -eq 0 ] && grep -q "hold 0: continued from its checkpoint" "$TMP/k2.err" && [ -s "$TMP/k/holds/hold_0000.json" ] \
+  && [ ! -e "$TMP/k/holds/hold_0000_ckpt.state.json" ] && ok "the rerun continues the hold from its checkpoint and finishes" \
+  || { bad "rerun after SIGTERM: rc $rc"; tail -5 "$TMP/k2.err"; }
 # ---- MPI: rank 0 prepares the start, rank 1 reads it after the barrier ----
 if command -v mpirun > /dev/null 2>&1; then
   mpirun --allow-run-as-root --oversubscribe -np 2 "$DEMCAL" "${COMMON[@]}" --out "$TMP/m" --max-holds 2 --no-plots --json > "$TMP/m.json" 2> "$TMP/m.err"; rc=$?

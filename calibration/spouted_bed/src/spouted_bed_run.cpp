@@ -1397,6 +1397,13 @@ class HoldRunner {
   void Sample(double t, double dp, bool recording);
   // true: the hold is finished (stationary window or no extension left).
   bool CloseBlock(double t);
+  // The hold's checkpoint (ckpt_ + .state.json and the coupled state's
+  // generation files): Save after `step`; Restore returns the step to
+  // continue after (0: none, or one of another hold, which is removed).
+  void Save(long step);
+  long Restore();
+  void RemoveCheckpoint() const;
+  nlohmann::json Identity() const;
   double Bottleneck(const std::vector<double>& phi) const {
     return ChannelBottleneck(phi, g_.nx(), g_.nz(), m_.k_bed0, inside_);
   }
@@ -1420,6 +1427,8 @@ class HoldRunner {
   int target_;
   std::array<HoldCriterionResult, 3> cls_;
   std::vector<double> window_phi_;
+  std::string ckpt_;  // empty: no checkpoints
+  int checkpoints_written_ = 0;
 };
 
 Model HoldModel(const ParameterSet& set, const SpoutedBedGeometry& geo, const SpoutRunOptions& o,
@@ -1458,6 +1467,12 @@ HoldRunner::HoldRunner(const ParameterSet& set, const SpoutedBedGeometry& geo, c
   r_.window_blocks = ho.window_blocks;
   series_ << "time_s,u_m_s,dp_pa,fountain_height_m,fountain_mass_kg,channel_solid_fraction\n";
   series_.precision(8);
+  if (!o_.out_dir.empty() && ho_.checkpoint_every_periods > 0) {
+    char name[48];
+    std::snprintf(name, sizeof name, "holds/hold_%04d_ckpt", it_.index);
+    std::filesystem::create_directories(o_.out_dir + "/holds");
+    ckpt_ = o_.out_dir + "/" + name;
+  }
 }
 
 void HoldRunner::Run() {
@@ -1466,7 +1481,9 @@ void HoldRunner::Run() {
   dem::Progress progress("hold " + std::to_string(it_.index) + " at " + Num(it_.u_m_s) + " m/s",
                          ho_.settle_s + (ho_.window_blocks + ho_.max_extension_blocks) * ho_.period_s,
                          "s simulated (at most)");
-  for (long step = 1;; ++step) {
+  const long step0 = Restore();
+  const long ckpt_steps = ho_.checkpoint_every_periods * block_steps_;
+  for (long step = step0 + 1;; ++step) {
     cpl.solver().set_inlet_velocity(it_.u_m_s);
     cpl.Step();
     const double t = step * dtf_;
@@ -1477,6 +1494,21 @@ void HoldRunner::Run() {
     if (recording) acc_.dp += dp, ++acc_.n_dp;
     if (step % sample_every_ == 0) Sample(t, dp, recording);
     if (recording && (step - settle_steps_) % block_steps_ == 0 && CloseBlock(t)) break;
+    if (dem::StopRequested()) {
+      // SIGINT/SIGTERM (the app's handler): this step is finished; keep it and stop.
+      if (!ckpt_.empty()) Save(step);
+      throw HoldInterrupted("hold " + std::to_string(it_.index) + " interrupted (signal " +
+                                std::to_string(dem::StopSignal()) + ") at t = " + Num(t) + " s" +
+                                (ckpt_.empty() ? std::string(": no checkpoint") : "; its checkpoint is written"),
+                            dem::StopSignal());
+    }
+    if (!ckpt_.empty() && step % ckpt_steps == 0) {
+      Save(step);
+      if (ho_.stop_after_checkpoints > 0 && checkpoints_written_ >= ho_.stop_after_checkpoints)
+        throw HoldInterrupted("hold " + std::to_string(it_.index) + " stopped after " +
+                                  std::to_string(checkpoints_written_) + " checkpoints (test hook)",
+                              0);
+    }
     if (o_.log && step % LogEverySteps(o_, dtf_) == 0) {
       char buf[200];
       std::snprintf(buf, sizeof buf, "hold %d: t = %.3f s at %.2f m/s, dp = %.1f Pa, %zu of %d blocks", it_.index, t,
@@ -1548,7 +1580,112 @@ HoldRecord HoldRunner::Finish() {
     WriteFileAtomically(o_.out_dir + "/" + name, series_.str());
     r_.series_csv = name;
   }
+  RemoveCheckpoint();
   return r_;
+}
+
+// What makes a checkpoint this hold's: the hold, its start and its step counts.
+nlohmann::json HoldRunner::Identity() const {
+  return {{"index", it_.index},           {"u_m_s", it_.u_m_s},
+          {"start_state", it_.start_state}, {"fluid_time_step_s", dtf_},
+          {"settle_steps", settle_steps_},  {"block_steps", block_steps_},
+          {"sample_every", sample_every_},  {"window_blocks", ho_.window_blocks},
+          {"max_extension_blocks", ho_.max_extension_blocks}};
+}
+
+void HoldRunner::Save(long step) {
+  nlohmann::json j;
+  j["kind"] = "demcal spout hold checkpoint";
+  j["identity"] = Identity();
+  j["steps"] = step;
+  j["target_blocks"] = target_;
+  j["extension_blocks"] = r_.extension_blocks;
+  j["acc"] = {{"dp", acc_.dp}, {"h", acc_.h},       {"mf", acc_.mf},      {"n_dp", acc_.n_dp},
+              {"n_f", acc_.n_f}, {"phi", acc_.phi}, {"n_phi", acc_.n_phi}};
+  nlohmann::json b = nlohmann::json::array();
+  for (const auto& x : r_.blocks)  // a block's channel value may be NaN: kept as null
+    b.push_back({x.t_end_s, x.dp_pa, x.fountain_height_m, x.fountain_mass_kg,
+                 std::isfinite(x.channel_solid_fraction) ? nlohmann::json(x.channel_solid_fraction) : nlohmann::json()});
+  j["blocks"] = b;
+  j["block_planes"] = block_planes_;
+  j["series"] = series_.str();
+  WriteRunCheckpoint(*m_.coupling, ckpt_, j);
+  ++checkpoints_written_;
+}
+
+long HoldRunner::Restore() {
+  namespace fs = std::filesystem;
+  if (ckpt_.empty()) return 0;
+  const std::string path = ckpt_ + ".state.json";
+  if (!fs::exists(path)) return 0;
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(ReadWholeFile(path).value_or(""));
+  } catch (const std::exception& e) {
+    throw InputError::File(path, 0, std::string("not a hold checkpoint (JSON): ") + e.what() +
+                                        "; delete it to redo the hold from its start state");
+  }
+  if (j.value("identity", nlohmann::json()) != Identity()) {
+    if (o_.log) o_.log("hold " + std::to_string(it_.index) + ": the checkpoint in " + path +
+                       " is of another hold or design; removed, the hold starts over");
+    RemoveCheckpoint();
+    return 0;
+  }
+  long step = 0;
+  try {
+    step = j.at("steps").get<long>();
+    target_ = j.at("target_blocks").get<int>();
+    r_.extension_blocks = j.at("extension_blocks").get<int>();
+    const nlohmann::json& a = j.at("acc");
+    acc_.dp = a.at("dp");
+    acc_.h = a.at("h");
+    acc_.mf = a.at("mf");
+    acc_.n_dp = a.at("n_dp");
+    acc_.n_f = a.at("n_f");
+    acc_.phi = a.at("phi").get<std::vector<double>>();
+    acc_.n_phi = a.at("n_phi");
+    r_.blocks.clear();
+    for (const auto& x : j.at("blocks")) {
+      HoldBlock hb;
+      hb.t_end_s = x.at(0);
+      hb.dp_pa = x.at(1);
+      hb.fountain_height_m = x.at(2);
+      hb.fountain_mass_kg = x.at(3);
+      hb.channel_solid_fraction = x.at(4).is_number() ? x.at(4).get<double>() : kHoldNaN;
+      r_.blocks.push_back(hb);
+    }
+    block_planes_ = j.at("block_planes").get<std::vector<std::vector<double>>>();
+    series_.str("");
+    series_ << j.at("series").get<std::string>();
+  } catch (const std::exception& e) {
+    throw InputError::File(path, 0, std::string("hold checkpoint: ") + e.what() +
+                                        "; delete it to redo the hold from its start state");
+  }
+  const bool valid = step > 0 && target_ >= ho_.window_blocks && r_.extension_blocks >= 0 &&
+                     block_planes_.size() == r_.blocks.size() && acc_.n_dp >= 0 && acc_.n_f >= 0 && acc_.n_phi >= 0;
+  if (!valid)
+    throw InputError::File(path, 0, "hold checkpoint: steps, blocks or counts out of range (steps " +
+                                        std::to_string(step) + ", " + std::to_string(r_.blocks.size()) +
+                                        " blocks); delete it to redo the hold from its start state");
+  m_.coupling->ReadCheckpoint(RunCheckpointPrefix(ckpt_, j.value("checkpoint_files", std::string())));
+  if (o_.log) o_.log("hold " + std::to_string(it_.index) + ": continued from its checkpoint at t = " +
+                     Num(step * dtf_) + " s (" + std::to_string(r_.blocks.size()) + " blocks done)");
+  return step;
+}
+
+void HoldRunner::RemoveCheckpoint() const {
+  namespace fs = std::filesystem;
+  if (ckpt_.empty()) return;
+  const std::string path = ckpt_ + ".state.json";
+  std::string gen;
+  try {
+    if (fs::exists(path)) gen = nlohmann::json::parse(ReadWholeFile(path).value_or("")).value("checkpoint_files", std::string());
+  } catch (const std::exception&) {
+  }
+  std::error_code ec;
+  fs::remove(path, ec);
+  if (!gen.empty() && gen.find('/') == std::string::npos && gen != "..")
+    for (const char* ext : {".dem.h5", ".gas.h5"}) fs::remove(fs::path(ckpt_).parent_path() / (gen + ext), ec);
 }
 
 }  // namespace

@@ -37,6 +37,7 @@
 
 #include <functional>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -265,12 +266,32 @@ struct SpoutHoldOptions {
   double spout_region_radius_m = 0;      // 0: the cone bottom radius
   HoldThresholds thresholds;             // dp_reference_pa is taken from the start
   double sample_every_s = 0;             // series sampling (0: 4 fluid steps)
+  // A running hold writes a checkpoint (o.out_dir/holds/hold_NNNN_ckpt.*:
+  // the coupled state and the hold's sums, blocks and series so far) every
+  // this many periods of hold time, settling included, and on SIGINT/SIGTERM;
+  // a rerun of the hold continues from it and gives the bits an uninterrupted
+  // hold gives. 0: none (a killed hold is redone from its start state).
+  int checkpoint_every_periods = 2;
+  int stop_after_checkpoints = 0;  // test hook: throw HoldInterrupted after this many checkpoints (0: never)
+};
+// A hold stopped by a stop request (dem::StopRequested: SIGINT/SIGTERM) or
+// the test hook, after writing its checkpoint. signal: the signal, 0 for the hook.
+class HoldInterrupted : public std::runtime_error {
+ public:
+  HoldInterrupted(const std::string& what, int signal) : std::runtime_error(what), signal_(signal) {}
+  int signal() const { return signal_; }
+
+ private:
+  int signal_;
 };
 // One hold: from start state it.start_state, inlet set to it.u_m_s, run and
 // classified (spout_holds.hpp, ClassifyHold). Writes
 // o.out_dir/holds/hold_NNNN_series.csv (t, U, dp, fountain height and mass,
 // channel bottleneck of each sample's plane) and returns the record (the
-// caller writes the record file).
+// caller writes the record file). Continues from the hold's checkpoint when
+// one of the same hold exists (SpoutHoldOptions::checkpoint_every_periods)
+// and removes it when done; throws HoldInterrupted on a stop request, and
+// InputError when the checkpoint's state file is damaged.
 HoldRecord RunSpoutHold(const ParameterSet& set, const SpoutedBedGeometry& geometry, const SpoutRunOptions& o,
                         const SpoutStart& start, const SpoutHoldOptions& ho, const HoldPlanItem& it);
 
