@@ -18,7 +18,10 @@
 # Prints as its last line (contract, ../shared/design.md 6a):
 #   cfd_dem_wall_s_per_simulated_s=X dem=..% gas=..% drag=..% mapping=..% ...
 # SPOUT_ARGS: extra `demcal spout` options for the timed segment (e.g.
-# "--dem-skin-m 3e-4" to compare list skins). Needs an otherwise idle
+# "--dem-skin-m 3e-4" to compare list skins). COUPLING_INTERVAL=N: develop
+# and time with `--coupling-interval N` (a checkpoint keeps its interval, so
+# this develops its own state, in bench/work/spout_<mode>_ci<N>/, from the
+# default folder's fill when there is one). Needs an otherwise idle
 # machine (the script prints `uptime`).
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -32,6 +35,13 @@ THREADS=${OMP_NUM_THREADS:-2}
 export OMP_NUM_THREADS=$THREADS OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 PARAMS=$ROOT/experiments_data/parameter_sets/measured.toml
 WORK=$ROOT/bench/work/spout_$MODE
+CI_ARGS=()
+BED_ARGS=()
+if [[ -n ${COUPLING_INTERVAL:-} ]]; then
+  CI_ARGS=(--coupling-interval "$COUPLING_INTERVAL")
+  [[ -f $WORK/develop/bed_checkpoint.h5 ]] && BED_ARGS=(--bed "$WORK/develop/bed_checkpoint.h5")
+  WORK=${WORK}_ci$COUPLING_INTERVAL
+fi
 mkdir -p "$WORK"
 [[ -x $BIN ]] || { cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null; cmake --build "$BUILD" --target demcal -j2; }
 
@@ -46,7 +56,8 @@ DEV=$WORK/develop
 if [[ ! -f $DEV/spout_checkpoint.state.json ]]; then
   echo "== developing spouting at U = $U m/s for $DEVELOP_S s ($MODE)" >&2
   "$BIN" spout "${QUICK[@]}" --load-g 400 --params "$PARAMS" --protocol falling --u-high "$U" --u-low $((U - 1)) \
-    --hold 10 --start-time 0 --stop-at "$DEVELOP_S" --checkpoint-every 0 --no-fields --no-plots --out "$DEV" >&2 ||
+    --hold 10 --start-time 0 --stop-at "$DEVELOP_S" --checkpoint-every 0 --no-fields --no-plots \
+    ${CI_ARGS[@]+"${CI_ARGS[@]}"} ${BED_ARGS[@]+"${BED_ARGS[@]}"} --out "$DEV" >&2 ||
     [[ $? == 3 ]]  # 3: stopped as asked, checkpoint written
 fi
 
@@ -60,7 +71,8 @@ for rep in $(seq 1 "$REPS"); do
   t0=$(date +%s.%N)
   "$BIN" spout "${QUICK[@]}" --load-g 400 --params "$PARAMS" --protocol falling --u-high "$U" --u-low $((U - 1)) \
     --hold 10 --start-time 0 --stop-at "$(python3 -c "print($DEVELOP_S + $SEGMENT_S)")" --checkpoint-every 0 \
-    --no-fields --no-plots --log-every 0.01 ${SPOUT_ARGS:-} --resume --out "$SEG" >"$SEG/log.txt" 2>&1 || [[ $? == 3 ]]
+    --no-fields --no-plots --log-every 0.01 ${CI_ARGS[@]+"${CI_ARGS[@]}"} ${BED_ARGS[@]+"${BED_ARGS[@]}"} ${SPOUT_ARGS:-} \
+    --resume --out "$SEG" >"$SEG/log.txt" 2>&1 || [[ $? == 3 ]]
   t1=$(date +%s.%N)
   line=$(python3 - "$SEG/timings.json" "$SEGMENT_S" "$t0" "$t1" "$MODE" "$THREADS" <<'EOF'
 import json, sys

@@ -31,34 +31,19 @@
 
 namespace {
 using namespace demcal::calib;
-using demcal::calib::testing::Truncated;
+using demcal::calib::testing::FillReducedBed;
+using demcal::calib::testing::MakeReducedBed;
+using demcal::calib::testing::ReducedBed;
 
 TEST(SpoutHoldsBed, TinyBedSpoutsWellAboveAndNotWellBelowItsTransition) {
-  const std::string root = DEMCAL_SOURCE_DIR;
-  const ParameterSet set = LoadParameterSet(root + "/experiments_data/parameter_sets/measured.toml");
-  const SpoutedBedGeometry geo =
-      Truncated(LoadSpoutedBedGeometry(root + "/experiments_data/spouted_bed/geometry.toml"), 0.09, 0.16);
-  const std::string dir = std::string(DEMCAL_BINARY_DIR) + "/test_spout_holds_bed";
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-
-  SpoutRunOptions o;
-  o.load_g = 200;
-  o.coarse_grain_ratio = 1.5;
-  o.cell_size_m = 3.0 * set.particle.diameter_m;
-  o.coupling_interval = 8;
-  o.write_fields = false;
-  o.out_dir = dir;
+  ReducedBed b = MakeReducedBed(std::string(DEMCAL_BINARY_DIR) + "/test_spout_holds_bed");
+  const ParameterSet& set = b.set;
+  const SpoutedBedGeometry& geo = b.geo;
+  SpoutRunOptions& o = b.o;
+  const std::string dir = o.out_dir;
   o.log_every_s = 1.0;
-
-  FillOptions f;
-  f.time_step_s = 1e-5 * o.coarse_grain_ratio;
-  f.particle_diameter_m = set.particle.diameter_m * o.coarse_grain_ratio;
-  f.checkpoint_path = dir + "/bed.h5";
-  const int n = static_cast<int>(std::lround(ReferenceParticleCount(200) / std::pow(o.coarse_grain_ratio, 3)));
-  const FillResult bed = FillSpoutedBed(set, geo, n, f);
+  const FillResult bed = FillReducedBed(b);
   ASSERT_TRUE(bed.settled);
-  o.bed_checkpoint = f.checkpoint_path;
 
   SpoutStartOptions so;
   so.u_develop_m_s = 18.0;
@@ -117,28 +102,13 @@ TEST(SpoutHoldsBed, TinyBedSpoutsWellAboveAndNotWellBelowItsTransition) {
 // (0.05 s settle, 4 blocks of 0.02 s, no extension), run three ways: whole;
 // stopped by the test hook after its 3rd checkpoint (every period); rerun.
 TEST(SpoutHoldsBed, AnInterruptedHoldContinuesFromItsCheckpointBitForBit) {
-  const std::string root = DEMCAL_SOURCE_DIR;
-  const ParameterSet set = LoadParameterSet(root + "/experiments_data/parameter_sets/measured.toml");
-  const SpoutedBedGeometry geo =
-      Truncated(LoadSpoutedBedGeometry(root + "/experiments_data/spouted_bed/geometry.toml"), 0.09, 0.16);
-  const std::string dir = std::string(DEMCAL_BINARY_DIR) + "/test_spout_holds_resume";
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  SpoutRunOptions o;
-  o.load_g = 200;
-  o.coarse_grain_ratio = 1.5;
-  o.cell_size_m = 3.0 * set.particle.diameter_m;
-  o.coupling_interval = 8;
-  o.write_fields = false;
-  o.out_dir = dir;
+  ReducedBed b = MakeReducedBed(std::string(DEMCAL_BINARY_DIR) + "/test_spout_holds_resume");
+  const ParameterSet& set = b.set;
+  const SpoutedBedGeometry& geo = b.geo;
+  SpoutRunOptions& o = b.o;
+  const std::string dir = o.out_dir;
   o.log_every_s = 1.0;
-  FillOptions f;
-  f.time_step_s = 1e-5 * o.coarse_grain_ratio;
-  f.particle_diameter_m = set.particle.diameter_m * o.coarse_grain_ratio;
-  f.checkpoint_path = dir + "/bed.h5";
-  const int n = static_cast<int>(std::lround(ReferenceParticleCount(200) / std::pow(o.coarse_grain_ratio, 3)));
-  ASSERT_TRUE(FillSpoutedBed(set, geo, n, f).settled);
-  o.bed_checkpoint = f.checkpoint_path;
+  ASSERT_TRUE(FillReducedBed(b).settled);
   SpoutStartOptions so;
   so.u_develop_m_s = 18.0;
   so.develop_time_s = 0.05;

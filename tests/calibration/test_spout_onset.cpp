@@ -44,7 +44,9 @@
 
 namespace {
 using namespace demcal::calib;
-using demcal::calib::testing::Truncated;
+using demcal::calib::testing::FillReducedBed;
+using demcal::calib::testing::MakeReducedBed;
+using demcal::calib::testing::ReducedBed;
 
 double ErgunFrustum_pa(double q_m3_s, double r0_m, double tan_gamma, double h_m, double eps, double d_m,
                        double mu_pa_s, double rho_kg_m3) {
@@ -62,37 +64,21 @@ double ErgunFrustum_pa(double q_m3_s, double r0_m, double tan_gamma, double h_m,
 }
 
 TEST(SpoutOnset, ReducedBedDoesNotSpoutAtHalfAndSpoutsAtOneAndAHalfTimesUms) {
-  const std::string root = DEMCAL_SOURCE_DIR;
-  const ParameterSet set = LoadParameterSet(root + "/experiments_data/parameter_sets/measured.toml");
-  const SpoutedBedGeometry geo =
-      Truncated(LoadSpoutedBedGeometry(root + "/experiments_data/spouted_bed/geometry.toml"), 0.09, 0.16);
-  const std::string dir = std::string(DEMCAL_BINARY_DIR) + "/test_spout_onset";
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-
-  SpoutRunOptions o;
-  o.load_g = 200;
-  o.coarse_grain_ratio = 1.5;
-  o.cell_size_m = 3.0 * set.particle.diameter_m;
-  o.coupling_interval = 8;
+  ReducedBed rb = MakeReducedBed(std::string(DEMCAL_BINARY_DIR) + "/test_spout_onset");
+  const ParameterSet& set = rb.set;
+  const SpoutedBedGeometry& geo = rb.geo;
+  SpoutRunOptions& o = rb.o;
+  const std::string dir = o.out_dir;
   o.protocol = SpoutProtocol::kPoints;
   o.velocities_m_s = {6.0, 18.0};
   o.point_time_s = 0.3;
   o.average_time_s = 0.1;
-  o.write_fields = false;
   o.checkpoint_every_s = 0;
-  o.out_dir = dir;
 
-  FillOptions f;
-  f.time_step_s = 1e-5 * o.coarse_grain_ratio;
-  f.particle_diameter_m = set.particle.diameter_m * o.coarse_grain_ratio;
-  f.checkpoint_path = dir + "/bed.h5";
-  const int n = static_cast<int>(std::lround(ReferenceParticleCount(200) / std::pow(o.coarse_grain_ratio, 3)));
-  const FillResult bed = FillSpoutedBed(set, geo, n, f);
+  const FillResult bed = FillReducedBed(rb);
   ASSERT_TRUE(bed.settled);
   // The truncated vessel holds the bed: its surface is below the cone cut.
   ASSERT_LT(bed.bed_height_m, 0.08);
-  o.bed_checkpoint = f.checkpoint_path;
 
   const SpoutResult r = RunSpout(set, geo, o);
   ASSERT_EQ(r.curve.size(), 2u);
