@@ -32,7 +32,11 @@ U=${U:-16}
 SEGMENT_S=${SEGMENT_S:-0.02}
 REPS=${REPS:-1}
 THREADS=${OMP_NUM_THREADS:-2}
-export OMP_NUM_THREADS=$THREADS OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
+# OMP_WAIT_POLICY: passive unless set; set and empty (`OMP_WAIT_POLICY= bench/spout_step.sh`)
+# leaves libgomp's default (spin a while, then sleep).
+export OMP_NUM_THREADS=$THREADS
+if [[ -z ${OMP_WAIT_POLICY+set} ]]; then export OMP_WAIT_POLICY=passive
+elif [[ -z $OMP_WAIT_POLICY ]]; then unset OMP_WAIT_POLICY; fi
 PARAMS=$ROOT/experiments_data/parameter_sets/measured.toml
 WORK=$ROOT/bench/work/spout_$MODE
 CI_ARGS=()
@@ -89,6 +93,7 @@ print(f"cfd_dem_wall_s_per_simulated_s={loop / seg:.1f} dem={share['dem_s']:.1f}
               for k in ("predictor", "matrix", "pressure_solve", "projection") if 'gas_' + k + '_s' in t))
 EOF
 )
+  line="$line omp_wait_policy=${OMP_WAIT_POLICY:-default} coupling_interval=${COUPLING_INTERVAL:-default}"
   echo "   rep $rep: $line" >&2
   v=${line#cfd_dem_wall_s_per_simulated_s=}; v=${v%% *}
   if [[ -z $best ]] || python3 -c "import sys; sys.exit(0 if $v < ${best%% *} else 1)"; then best="$v $line"; fi
