@@ -328,6 +328,11 @@ TEST(SpoutHoldsStudy, ResumesWithoutRecomputingFinishedHolds) {
   EXPECT_FALSE(r.complete);
   EXPECT_EQ(r.n_computed, 4);
   EXPECT_EQ(ReadHoldRecords(dir).size(), 4u);
+  // Only hold_<digits>.json are records: a running hold's checkpoint state
+  // (here a record's very text under that name) is not read as one.
+  std::filesystem::copy_file(dir + "/holds/hold_0000.json", dir + "/holds/hold_0005_ckpt.state.json");
+  EXPECT_EQ(ReadHoldRecords(dir).size(), 4u);
+  std::filesystem::remove(dir + "/holds/hold_0005_ckpt.state.json");
   // A torn temporary file (a kill during a write) is ignored.
   std::ofstream(dir + "/holds/hold_0099.json.tmp") << "{\"ind";
   computed.clear();

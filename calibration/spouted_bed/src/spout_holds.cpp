@@ -578,8 +578,11 @@ std::vector<HoldRecord> ReadHoldRecords(const std::string& out_dir) {
   const fs::path dir = fs::path(out_dir) / "holds";
   if (!fs::exists(dir)) return out;
   for (const auto& e : fs::directory_iterator(dir)) {
+    // hold_<digits>.json only: not the series, nor a running hold's checkpoint (hold_NNNN_ckpt.state.json)
     const std::string name = e.path().filename().string();
     if (name.rfind("hold_", 0) != 0 || e.path().extension() != ".json") continue;
+    const std::string digits = name.substr(5, name.size() - 10);
+    if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
     const std::string text = ReadWholeFile(e.path().string()).value_or("");
     try {
       out.push_back(HoldRecordFromJson(text, e.path().string()));
