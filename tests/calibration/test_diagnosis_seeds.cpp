@@ -52,6 +52,10 @@
 //                   10 (>= 7), mu_s, n, tau within tolerance 10 (>= 7);
 //                   friction drift no cause 10 (>= 9). 30 named seeds
 //                   DEM-checked, none rejected.
+//   Session 12 (2026-12-24, after the PoolOptions fix cd6e87f), free fall
+//   and inclined plane rerun: the same counts (docs/diagnosis.md).
+//   The effect-size sweep (DISABLED_PowerSweep below) was re-run for every
+//   row with this method in sessions 11-12 (docs/diagnosis.md "Power").
 //   launch ramp:    session 10, the ends design above (one run per
 //                   scenario, each with DEMCAL_DIAG_ONLY=<scenario>):
 //                   viscous rolling 10 (>= 9; held-out better
