@@ -444,7 +444,8 @@ void AddModelOptions(CLI::App* sub, SpoutArgs* a) {
   sub->add_option("--max-particle-speed-m-s", a->max_speed,
                   "divergence guard: stop (exit 4, DIR/diverged.json) when a particle is faster than this or not "
                   "finite (default r_min / dt, the contact-resolution bound; docs/dem.md)");
-  sub->add_option("--coupling-interval", a->interval, "fluid step = N DEM steps (default 5, the reference paper's)");
+  sub->add_option("--coupling-interval", a->interval, "fluid step = N DEM steps (default 5, the reference paper's; 10 is validated for full-scale developed spouting, "
+                  "0.72x the cost: docs/cfd.md \"Coupling interval\")");
   sub->add_option("--dem-sort-every", a->sort_every,
                   "reorder the particles by position every N fluid steps (cost only: memory locality in a "
                   "mixing bed; default 100; 0: never)")

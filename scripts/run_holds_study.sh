@@ -8,7 +8,7 @@
 #   scripts/run_holds_study.sh LOAD_G SET.toml OUT_DIR [extra demcal spout options]
 #   scripts/run_holds_study.sh 400 experiments_data/parameter_sets/measured.toml /work/runs/study_400g_full_ci10
 #
-# Defaults: coupling interval 10 (validated against 5 on developed spouting,
+# Defaults: coupling interval 10 (validated against 5 at full scale in developed spouting,
 # docs/cfd.md "Coupling interval"), 12 holds, the fill made by
 # `bench/spout_step.sh full` when LOAD_G is 400 and it exists (else the
 # command fills into OUT_DIR). RANKS=N for another rank count, NICE=n to
