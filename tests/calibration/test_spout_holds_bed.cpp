@@ -37,9 +37,7 @@ using demcal::calib::testing::ReducedBed;
 
 TEST(SpoutHoldsBed, TinyBedSpoutsWellAboveAndNotWellBelowItsTransition) {
   ReducedBed b = MakeReducedBed(std::string(DEMCAL_BINARY_DIR) + "/test_spout_holds_bed");
-  const ParameterSet& set = b.set;
-  const SpoutedBedGeometry& geo = b.geo;
-  SpoutRunOptions& o = b.o;
+  auto& [set, geo, o] = b;
   const std::string dir = o.out_dir;
   o.log_every_s = 1.0;
   const FillResult bed = FillReducedBed(b);
@@ -103,9 +101,7 @@ TEST(SpoutHoldsBed, TinyBedSpoutsWellAboveAndNotWellBelowItsTransition) {
 // stopped by the test hook after its 3rd checkpoint (every period); rerun.
 TEST(SpoutHoldsBed, AnInterruptedHoldContinuesFromItsCheckpointBitForBit) {
   ReducedBed b = MakeReducedBed(std::string(DEMCAL_BINARY_DIR) + "/test_spout_holds_resume");
-  const ParameterSet& set = b.set;
-  const SpoutedBedGeometry& geo = b.geo;
-  SpoutRunOptions& o = b.o;
+  auto& [set, geo, o] = b;
   const std::string dir = o.out_dir;
   o.log_every_s = 1.0;
   ASSERT_TRUE(FillReducedBed(b).settled);

@@ -65,9 +65,7 @@ double ErgunFrustum_pa(double q_m3_s, double r0_m, double tan_gamma, double h_m,
 
 TEST(SpoutOnset, ReducedBedDoesNotSpoutAtHalfAndSpoutsAtOneAndAHalfTimesUms) {
   ReducedBed rb = MakeReducedBed(std::string(DEMCAL_BINARY_DIR) + "/test_spout_onset");
-  const ParameterSet& set = rb.set;
-  const SpoutedBedGeometry& geo = rb.geo;
-  SpoutRunOptions& o = rb.o;
+  auto& [set, geo, o] = rb;
   const std::string dir = o.out_dir;
   o.protocol = SpoutProtocol::kPoints;
   o.velocities_m_s = {6.0, 18.0};
