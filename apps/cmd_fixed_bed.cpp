@@ -19,8 +19,11 @@ namespace {
 // help text and the check.
 constexpr std::array<std::string_view, 3> kWallDragChoices{"none", "cell", "particle"};
 constexpr std::array<std::string_view, 2> kSideWallChoices{"renormalise", "image"};
-bool IsChoice(const auto& choices, const std::string& v) {
-  return std::find(choices.begin(), choices.end(), v) != choices.end();
+// Throws the CLI's InputError when `v` is not one of `choices`.
+void CheckChoice(const auto& choices, const std::string& option, const std::string& v) {
+  if (std::find(choices.begin(), choices.end(), v) == choices.end())
+    throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, option, "\"" + v + "\"",
+                     "must be one of " + ChoiceList(choices, ""));
 }
 }  // namespace
 
@@ -89,12 +92,8 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
       } catch (const std::invalid_argument& e) {
         throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, "--mapping", "\"" + *mapping + "\"", e.what());
       }
-      if (!IsChoice(kWallDragChoices, *wall_drag))
-        throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, "--wall-drag", "\"" + *wall_drag + "\"",
-                         "must be one of " + ChoiceList(kWallDragChoices, ""));
-      if (!IsChoice(kSideWallChoices, *side_wall))
-        throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, "--kernel-side-wall", "\"" + *side_wall + "\"",
-                         "must be one of " + ChoiceList(kSideWallChoices, ""));
+      CheckChoice(kWallDragChoices, "--wall-drag", *wall_drag);
+      CheckChoice(kSideWallChoices, "--kernel-side-wall", *side_wall);
       o->wall_drag = *wall_drag != "none";
       if (o->wall_drag) o->wall_drag_at = *wall_drag;
       o->kernel_reflect_side_wall = *side_wall == "image";

@@ -289,12 +289,31 @@ std::string HoldRecordJson(const HoldRecord& r) {
                                       {"se_second_half", NumOrNull(q.stationarity.se_second)},
                                       {"blocks_per_half", q.stationarity.blocks_per_half}};
   }
-  nlohmann::json b = nlohmann::json::array();
-  for (const auto& x : r.blocks)
-    b.push_back({x.t_end_s, x.dp_pa, x.fountain_height_m, x.fountain_mass_kg, x.channel_solid_fraction});
   j["blocks_columns"] = {"t_end_s", "dp_pa", "fountain_height_m", "fountain_mass_kg", "channel_solid_fraction"};
-  j["blocks"] = b;
+  j["blocks"] = HoldBlocksJson(r.blocks);
   return j.dump(1);
+}
+
+nlohmann::json HoldBlocksJson(const std::vector<HoldBlock>& blocks) {
+  nlohmann::json b = nlohmann::json::array();
+  for (const auto& x : blocks)
+    b.push_back({NumOrNull(x.t_end_s), NumOrNull(x.dp_pa), NumOrNull(x.fountain_height_m), NumOrNull(x.fountain_mass_kg),
+                 NumOrNull(x.channel_solid_fraction)});
+  return b;
+}
+
+std::vector<HoldBlock> HoldBlocksFromJson(const nlohmann::json& rows) {
+  std::vector<HoldBlock> out;
+  for (const auto& b : rows) {
+    HoldBlock x;
+    x.t_end_s = NumOrNaN(b.at(0));
+    x.dp_pa = NumOrNaN(b.at(1));
+    x.fountain_height_m = NumOrNaN(b.at(2));
+    x.fountain_mass_kg = NumOrNaN(b.at(3));
+    x.channel_solid_fraction = NumOrNaN(b.at(4));
+    out.push_back(x);
+  }
+  return out;
 }
 
 HoldRecord HoldRecordFromJson(const std::string& text, const std::string& path) {
@@ -328,15 +347,7 @@ HoldRecord HoldRecordFromJson(const std::string& text, const std::string& path) 
       o.stationarity.se_second = NumOrNaN(q.value("se_second_half", nlohmann::json()));
       o.stationarity.blocks_per_half = q.value("blocks_per_half", 0);
     }
-    for (const auto& b : j.value("blocks", nlohmann::json::array())) {
-      HoldBlock x;
-      x.t_end_s = NumOrNaN(b.at(0));
-      x.dp_pa = NumOrNaN(b.at(1));
-      x.fountain_height_m = NumOrNaN(b.at(2));
-      x.fountain_mass_kg = NumOrNaN(b.at(3));
-      x.channel_solid_fraction = NumOrNaN(b.at(4));
-      r.blocks.push_back(x);
-    }
+    r.blocks = HoldBlocksFromJson(j.value("blocks", nlohmann::json::array()));
   } catch (const std::exception& e) {
     throw InputError::File(path, 0, std::string("not a hold record: ") + e.what());
   }

@@ -185,28 +185,37 @@ std::string SeriesCsv(const RunState& st) {
 // generation. The state file's rename commits the set, so a kill at any
 // moment (SIGKILL included) leaves a complete set, older or newer; the files
 // of the generation it replaced are removed after the commit.
+// The generation a run checkpoint's state file names ("" when there is no
+// readable state file).
+std::string CheckpointGeneration(const std::string& state_path) {
+  if (!std::filesystem::exists(state_path)) return "";
+  try {
+    std::ifstream f(state_path);
+    return nlohmann::json::parse(f).value("checkpoint_files", std::string());
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
+// Removes generation `gen`'s files from `dir`. Only a plain file name is
+// removed (a damaged state never names another folder).
+void RemoveCheckpointGeneration(const std::filesystem::path& dir, const std::string& gen) {
+  if (gen.empty() || gen.find('/') != std::string::npos || gen == "..") return;
+  std::error_code ec;
+  for (const char* ext : {".dem.h5", ".gas.h5"}) std::filesystem::remove(dir / (gen + ext), ec);
+}
+
 void WriteRunCheckpoint(const cfd::CfdDemCoupling& cpl, const std::string& ckpt, const nlohmann::json& state) {
   namespace fs = std::filesystem;
   const std::string state_path = ckpt + ".state.json";
-  std::string previous;
-  if (fs::exists(state_path)) {
-    try {
-      std::ifstream f(state_path);
-      previous = nlohmann::json::parse(f).value("checkpoint_files", std::string());
-    } catch (const std::exception&) {
-    }
-  }
+  const std::string previous = CheckpointGeneration(state_path);
   const std::string gen = fs::path(ckpt).filename().string() + ".g" + std::to_string(state.at("steps").get<long>());
   const fs::path dir = fs::path(ckpt).parent_path();
   cpl.WriteCheckpoint((dir / gen).string());
   nlohmann::json j = state;
   j["checkpoint_files"] = gen;  // beside the state file
   WriteFileAtomically(state_path, j.dump());
-  // Only a plain file name beside the state file is removed (a damaged state never names another folder).
-  if (!previous.empty() && previous != gen && previous.find('/') == std::string::npos && previous != "..") {
-    std::error_code ec;
-    for (const char* ext : {".dem.h5", ".gas.h5"}) fs::remove(dir / (previous + ext), ec);
-  }
+  if (previous != gen) RemoveCheckpointGeneration(dir, previous);
 }
 
 // The prefix to read a run checkpoint from: the generation its state names,
@@ -1602,11 +1611,7 @@ void HoldRunner::Save(long step) {
   j["extension_blocks"] = r_.extension_blocks;
   j["acc"] = {{"dp", acc_.dp}, {"h", acc_.h},       {"mf", acc_.mf},      {"n_dp", acc_.n_dp},
               {"n_f", acc_.n_f}, {"phi", acc_.phi}, {"n_phi", acc_.n_phi}};
-  nlohmann::json b = nlohmann::json::array();
-  for (const auto& x : r_.blocks)  // a block's channel value may be NaN: kept as null
-    b.push_back({x.t_end_s, x.dp_pa, x.fountain_height_m, x.fountain_mass_kg,
-                 std::isfinite(x.channel_solid_fraction) ? nlohmann::json(x.channel_solid_fraction) : nlohmann::json()});
-  j["blocks"] = b;
+  j["blocks"] = HoldBlocksJson(r_.blocks);
   j["block_planes"] = block_planes_;
   j["series"] = series_.str();
   WriteRunCheckpoint(*m_.coupling, ckpt_, j);
@@ -1644,16 +1649,7 @@ long HoldRunner::Restore() {
     acc_.n_f = a.at("n_f");
     acc_.phi = a.at("phi").get<std::vector<double>>();
     acc_.n_phi = a.at("n_phi");
-    r_.blocks.clear();
-    for (const auto& x : j.at("blocks")) {
-      HoldBlock hb;
-      hb.t_end_s = x.at(0);
-      hb.dp_pa = x.at(1);
-      hb.fountain_height_m = x.at(2);
-      hb.fountain_mass_kg = x.at(3);
-      hb.channel_solid_fraction = x.at(4).is_number() ? x.at(4).get<double>() : kHoldNaN;
-      r_.blocks.push_back(hb);
-    }
+    r_.blocks = HoldBlocksFromJson(j.at("blocks"));
     block_planes_ = j.at("block_planes").get<std::vector<std::vector<double>>>();
     series_.str("");
     series_ << j.at("series").get<std::string>();
@@ -1674,18 +1670,12 @@ long HoldRunner::Restore() {
 }
 
 void HoldRunner::RemoveCheckpoint() const {
-  namespace fs = std::filesystem;
   if (ckpt_.empty()) return;
   const std::string path = ckpt_ + ".state.json";
-  std::string gen;
-  try {
-    if (fs::exists(path)) gen = nlohmann::json::parse(ReadWholeFile(path).value_or("")).value("checkpoint_files", std::string());
-  } catch (const std::exception&) {
-  }
+  const std::string gen = CheckpointGeneration(path);
   std::error_code ec;
-  fs::remove(path, ec);
-  if (!gen.empty() && gen.find('/') == std::string::npos && gen != "..")
-    for (const char* ext : {".dem.h5", ".gas.h5"}) fs::remove(fs::path(ckpt_).parent_path() / (gen + ext), ec);
+  std::filesystem::remove(path, ec);
+  RemoveCheckpointGeneration(std::filesystem::path(ckpt_).parent_path(), gen);
 }
 
 }  // namespace

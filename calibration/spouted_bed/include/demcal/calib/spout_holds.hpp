@@ -20,6 +20,7 @@
 #include <array>
 #include <functional>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -102,6 +103,12 @@ struct HoldRecord {
 };
 std::string HoldRecordJson(const HoldRecord& r);
 HoldRecord HoldRecordFromJson(const std::string& text, const std::string& path_for_errors);  // throws InputError
+// A hold's blocks as JSON rows [t_end_s, dp_pa, fountain_height_m,
+// fountain_mass_kg, channel_solid_fraction] (a value that is not finite as
+// null), and back: the record's "blocks" and a running hold's checkpoint.
+// HoldBlocksFromJson throws nlohmann::json's errors on a malformed row.
+nlohmann::json HoldBlocksJson(const std::vector<HoldBlock>& blocks);
+std::vector<HoldBlock> HoldBlocksFromJson(const nlohmann::json& rows);
 
 // ---- The transition fit
 // P(spouting | U) = 1 / (1 + exp(-(U - u50) / s)), s in [s_min, s_max].
