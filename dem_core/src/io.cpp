@@ -173,6 +173,15 @@ void WriteHistory(hid_t loc, const std::string& name, const std::vector<ContactH
   }
   WriteDoubles(loc, name, buf.data(), h.size(), 6);
 }
+// The damping a contact fixed at its first step (impact_restitution.hpp;
+// -1 while unset), beside the springs in NAME_impact_beta. Checkpoints
+// written before it was stored have none: their contacts read as unset, as
+// they did then.
+void WriteImpactBeta(hid_t loc, const std::string& name, const std::vector<ContactHistory>& h) {
+  std::vector<double> buf(h.size());
+  for (std::size_t k = 0; k < h.size(); ++k) buf[k] = h[k].impact_beta;
+  WriteDoubles(loc, name + "_impact_beta", buf.data(), h.size(), 1);
+}
 std::vector<ContactHistory> ReadHistory(hid_t loc, const std::string& name) {
   const std::vector<double> buf = ReadDoubles(loc, name, 6);
   std::vector<ContactHistory> h(buf.size() / 6);
@@ -181,6 +190,19 @@ std::vector<ContactHistory> ReadHistory(hid_t loc, const std::string& name) {
       h[k].tangential_spring_m[d] = buf[6 * k + d];
       h[k].rolling_torque_n_m[d] = buf[6 * k + 3 + d];
     }
+  const std::string beta_name = name + "_impact_beta";
+  if (H5Lexists(loc, beta_name.c_str(), H5P_DEFAULT) > 0) {
+    const std::vector<double> beta = ReadDoubles(loc, beta_name, 1);
+    if (beta.size() != h.size())
+      throw SimulationError("checkpoint: '" + beta_name + "' has " + std::to_string(beta.size()) + " rows, '" + name +
+                            "' has " + std::to_string(h.size()));
+    for (std::size_t k = 0; k < h.size(); ++k) {
+      if (!(beta[k] == -1.0 || (beta[k] >= 0.0 && beta[k] < 1.0)))
+        throw SimulationError("checkpoint: '" + beta_name + "' row " + std::to_string(k) + " is " +
+                              std::to_string(beta[k]) + "; a contact's damping ratio is -1 (unset) or in [0, 1)");
+      h[k].impact_beta = beta[k];
+    }
+  }
   return h;
 }
 
@@ -347,9 +369,11 @@ void WriteCheckpoint(const DemSystem& s, const std::string& path) {
     WriteInts(f, "nl_offset", nl.offset);
     WriteInts(f, "nl_neighbor", nl.neighbor);
     WriteHistory(f, "nl_history", nl.history);
+    WriteImpactBeta(f, "nl_history", nl.history);
     WriteDoubles(f, "nl_position_at_build_m", Flat(nl.position_at_build_m), nl.position_at_build_m.size(), 3);
     WriteDoubleAttr(f, "nl_skin_m", nl.skin_m);
     WriteHistory(f, "wall_history", const_cast<DemSystem&>(s).wall_history());
+    WriteImpactBeta(f, "wall_history", const_cast<DemSystem&>(s).wall_history());
   }
   try {
     CommitFile(tmp, path);

@@ -9,7 +9,7 @@ namespace demcal::dem {
 void NeighborList::RefreshActive() {
   active.resize(history.size());
   for (std::size_t k = 0; k < history.size(); ++k)
-    active[k] = history[k].tangential_spring_m.squaredNorm() != 0.0 || history[k].rolling_torque_n_m.squaredNorm() != 0.0;
+    active[k] = history[k].Holds();
 }
 
 namespace {

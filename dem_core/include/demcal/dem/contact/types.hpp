@@ -64,6 +64,12 @@ struct ContactHistory {
   Vec3 tangential_spring_m = Vec3::Zero();  // Cundall-Strack elastic tangential displacement
   Vec3 rolling_torque_n_m = Vec3::Zero();   // model C spring torque
   double impact_beta = -1;                  // impact_restitution.hpp: this contact's beta (< 0: not yet set)
+  // True when the contact carries anything a new contact must not inherit:
+  // a spring, a rolling torque, or the damping fixed at its first step (a
+  // head-on bounce leaves both springs at zero and only the latter set).
+  bool Holds() const {
+    return tangential_spring_m.squaredNorm() != 0.0 || rolling_torque_n_m.squaredNorm() != 0.0 || impact_beta >= 0.0;
+  }
 };
 
 struct ContactKinematics {
