@@ -758,14 +758,13 @@ SteadyReport CfdDemCoupling::SolveGasWithParticlesFixed(double tolerance, int ma
     const double lim = solver_.StableTimeStep();
     if (lim < dt || lim > 1.5 * dt) dt = lim;
     if (n > 0) {
+      out.last = StepGasWithParticlesFixed(dt);
+    } else {  // MapParticles evaluated the drag coefficients
       const auto t0 = Clock::now();
-      EvaluateDragCoefficients();
-      timings_.drag_s += seconds_since(t0);
+      out.last = solver_.Step(dt);
+      timings_.gas_solve_s += seconds_since(t0);
+      ++timings_.fluid_steps;
     }
-    const auto t0 = Clock::now();
-    out.last = solver_.Step(dt);
-    timings_.gas_solve_s += seconds_since(t0);
-    ++timings_.fluid_steps;
     out.steps = n + 1;
     out.time_s = solver_.time_s();
     if (out.last.max_velocity_change_m_s <= tolerance * out.last.max_speed_m_s) {
@@ -776,6 +775,17 @@ SteadyReport CfdDemCoupling::SolveGasWithParticlesFixed(double tolerance, int ma
   ComputeParticleForces();
   RecordProbes();
   return out;
+}
+
+StepReport CfdDemCoupling::StepGasWithParticlesFixed(double dt) {
+  auto t0 = Clock::now();
+  EvaluateDragCoefficients();
+  timings_.drag_s += seconds_since(t0);
+  t0 = Clock::now();
+  const StepReport rep = solver_.Step(dt);
+  timings_.gas_solve_s += seconds_since(t0);
+  ++timings_.fluid_steps;
+  return rep;
 }
 
 double CfdDemCoupling::FrictionalPressureDrop(double z_low, double z_high) const {

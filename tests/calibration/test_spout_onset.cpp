@@ -36,6 +36,7 @@
 #include <numbers>
 #include <string>
 
+#include "demcal/calib/grid_convergence_run.hpp"
 #include "demcal/calib/parameter_set.hpp"
 #include "demcal/calib/spouted_bed_fill.hpp"
 #include "demcal/calib/spouted_bed_geometry.hpp"
@@ -103,6 +104,55 @@ TEST(SpoutOnset, ReducedBedDoesNotSpoutAtHalfAndSpoutsAtOneAndAHalfTimesUms) {
   EXPECT_GT(high.dp_pa, 0.0);
   EXPECT_LT(high.dp_pa, r.bed_weight_per_area_pa);
   std::filesystem::remove_all(dir);
+}
+
+// `demcal gci --bed` (issue 13 point 2, the frozen bed): on each of three
+// grids the inlet pressure with the static bed held fixed in the gas, less
+// the single-phase inlet pressure on the same grid, is the bed's frictional
+// drop; at 6 m/s it must match the 1-D Ergun frustum drop of the fill within
+// the 30 % of the onset test above (same bed, same reasons). It fails when the
+// bed is not seen (difference near 0) or its drag is wrong. Grids 3 d, 2.6 d
+// and 2.3 d (no closing of the 16 mm throat on these), 0.06 s from rest with
+// the last 0.03 s averaged: the gas through a packed bed settles within a few
+// hundredths of a second (measured here: drift below 1 % of the response).
+// The second response (the spout run's dp, screen to outlet) must show the
+// same bed drop.
+TEST(SpoutOnset, FrozenBedGciResponseExceedsTheSinglePhaseOneByTheErgunDropOnEveryGrid) {
+  ReducedBed rb = MakeReducedBed(std::string(DEMCAL_BINARY_DIR) + "/test_gci_frozen_bed");
+  auto& [set, geo, o] = rb;
+  const FillResult bed = FillReducedBed(rb);
+  ASSERT_TRUE(bed.settled);
+  VesselGciOptions g;
+  const double d = set.particle.diameter_m;
+  g.cell_sizes_m = {3.0 * d, 2.6 * d, 2.3 * d};
+  g.inlet_velocity_m_s = 6.0;
+  g.simulated_time_s = 0.06;
+  g.average_time_s = 0.03;
+  const VesselGciResult single = RunVesselGci(geo, g);
+  g.bed_checkpoint = o.bed_checkpoint;
+  g.bed_set = set;
+  g.bed_particles = static_cast<int>(std::lround(ReferenceParticleCount(200) / std::pow(o.coarse_grain_ratio, 3)));
+  g.bed_coarse_grain_ratio = o.coarse_grain_ratio;
+  const VesselGciResult frozen = RunVesselGci(geo, g);
+  ASSERT_EQ(single.runs.size(), 3u);
+  ASSERT_EQ(frozen.runs.size(), 3u);
+  const double q = 6.0 * std::numbers::pi / 4 * std::pow(2 * geo.venturi_inlet_radius_m, 2);
+  const double ergun = ErgunFrustum_pa(q, geo.cone_bottom_radius_m, std::tan(geo.cone_half_angle_deg * std::numbers::pi / 180),
+                                       bed.bed_height_m, bed.bed_voidage, d, g.gas_viscosity_pa_s, g.gas_density_kg_m3);
+  for (int i = 0; i < 3; ++i) {
+    const double bed_drop = frozen.runs[i].inlet_pressure_pa - single.runs[i].inlet_pressure_pa;
+    std::printf("dx %.2f mm: single %.1f Pa, frozen %.1f Pa (drift %.1f), bed %.1f Pa, Ergun %.1f Pa (%+.1f %%)\n",
+                1e3 * frozen.runs[i].cell_size_m, single.runs[i].inlet_pressure_pa, frozen.runs[i].inlet_pressure_pa,
+                frozen.runs[i].drift_pa, bed_drop, ergun, 100 * (bed_drop / ergun - 1));
+    EXPECT_NEAR(bed_drop / ergun, 1.0, 0.30) << "grid " << frozen.runs[i].cell_size_m;
+    // The second response reads the bed's drop directly (screen to outlet).
+    std::printf("  section drop: frozen %.1f Pa, single phase %.1f Pa\n", frozen.runs[i].section_drop_pa,
+                single.runs[i].section_drop_pa);
+    EXPECT_NEAR((frozen.runs[i].section_drop_pa - single.runs[i].section_drop_pa) / ergun, 1.0, 0.30);
+    EXPECT_LT(std::abs(frozen.runs[i].drift_pa), 0.02 * frozen.runs[i].inlet_pressure_pa) << "not settled";
+  }
+  EXPECT_EQ(ToJson(frozen)["options"]["bed_particles"], g.bed_particles);
+  std::filesystem::remove_all(o.out_dir);
 }
 
 }  // namespace

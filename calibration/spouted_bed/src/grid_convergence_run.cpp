@@ -6,15 +6,21 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
+#include <memory>
 #include <numbers>
 #include <stdexcept>
 
 #include "demcal/calib/input_error.hpp"
 #include "demcal/calib/named_option.hpp"
+#include "demcal/calib/spouted_bed_fill.hpp"
+#include "demcal/calib/spouted_bed_run.hpp"
+#include "demcal/cfd/coupling.hpp"
 #include "demcal/cfd/options.hpp"
 #include "demcal/cfd/grid.hpp"
 #include "demcal/cfd/solver.hpp"
+#include "demcal/dem/io.hpp"
 #include "demcal/dem/progress.hpp"
 #include "vessel_gas.hpp"
 
@@ -45,7 +51,51 @@ void Validate(const VesselGciOptions& o) {
   RequireNamedOption("gci options", "pressure_solver", o.pressure_solver, cfd::kPressureSolvers);
   RequireNamedOption("gci options", "turbulence_model", o.turbulence_model, cfd::kTurbulenceModels);
   RequireNamedOption("gci options", "cut_faces", o.cut_faces, cfd::kCutFaces);
+  if (o.bed_checkpoint.empty()) return;
+  if (!o.bed_set) throw OptionError("bed_set", "none", "a frozen bed needs the parameter set it was filled with");
+  if (o.bed_particles <= 0)
+    throw OptionError("bed_particles", std::to_string(o.bed_particles), "must be > 0 (the checkpoint's particle count)");
+  if (!(o.bed_coarse_grain_ratio >= 1.0))
+    throw OptionError("bed_coarse_grain_ratio", Num(o.bed_coarse_grain_ratio), "must be >= 1");
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(o.bed_checkpoint, ec))
+    throw InputError::File(o.bed_checkpoint, 0, "the frozen bed's checkpoint does not exist or is not a file");
+  RequireDragLawAndMapping("gci options", o.drag_law, o.mapping);
 }
+
+// What one grid run steps: the gas alone, or the gas through the frozen bed.
+class GridCase {
+ public:
+  GridCase(const SpoutedBedGeometry& geo, const VesselGciOptions& o, cfd::FlowSolver solver) {
+    if (o.bed_checkpoint.empty()) {
+      solver_ = std::make_unique<cfd::FlowSolver>(std::move(solver));
+      return;
+    }
+    // The DEM system a spout run rebuilds before it reads a bed.
+    SpoutRunOptions run;
+    run.coarse_grain_ratio = o.bed_coarse_grain_ratio;
+    scene_ = MakeSpoutedBedScene(*o.bed_set, geo, o.bed_particles, FillOptionsFor(*o.bed_set, run));
+    try {
+      dem::ReadCheckpoint(*scene_.system, o.bed_checkpoint);
+    } catch (const std::exception& e) {
+      throw InputError::File(o.bed_checkpoint, 0, std::string("cannot be read as the frozen bed: ") + e.what());
+    }
+    cfd::CouplingOptions co;
+    co.drag_law = o.drag_law;
+    co.mapping.method = cfd::ParseMappingMethod(o.mapping);
+    co.coarse_grain_ratio = o.bed_coarse_grain_ratio;
+    co.mapping.ignore_above_top = true;  // as the spout run (the column continues above the gas outlet)
+    coupling_ = std::make_unique<cfd::CfdDemCoupling>(std::move(solver), *scene_.system, co);
+    coupling_->MapParticles();
+  }
+  cfd::FlowSolver& solver() { return coupling_ ? coupling_->solver() : *solver_; }
+  cfd::StepReport Step(double dt) { return coupling_ ? coupling_->StepGasWithParticlesFixed(dt) : solver_->Step(dt); }
+
+ private:
+  std::unique_ptr<cfd::FlowSolver> solver_;
+  DemScene scene_;
+  std::unique_ptr<cfd::CfdDemCoupling> coupling_;
+};
 
 // Simulated times are compared with this slack (a sum of steps does not
 // land exactly on the window's edges).
@@ -74,13 +124,17 @@ void MeasureThroat(const cfd::FlowSolver& solver, const SpoutedBedGeometry& geo,
   }
 }
 
+struct WindowStats {
+  double mean = 0, standard_error = 0, drift = 0;
+};
+
 // Of the (dt, p) samples of the averaging window: time mean, block standard
 // error (10 blocks of equal time), drift (second half minus first).
-void WindowStatistics(const std::vector<std::pair<double, double>>& samples, VesselGridRun* out) {
-  VesselGridRun& run = *out;
+WindowStats WindowStatistics(const std::vector<std::pair<double, double>>& samples) {
+  WindowStats run;
   double tw = 0, pw = 0;
   for (auto [w, p] : samples) tw += w, pw += w * p;
-  run.inlet_pressure_pa = pw / tw;
+  run.mean = pw / tw;
   const int nb = 10;
   std::vector<double> bt(nb, 0), bp(nb, 0);
   double acc = 0;
@@ -97,7 +151,7 @@ void WindowStatistics(const std::vector<std::pair<double, double>>& samples, Ves
       m += v, m2 += v * v, ++n;
     }
   m /= n;
-  run.standard_error_pa = n > 1 ? std::sqrt(std::max(0.0, (m2 / n - m * m) * n / (n - 1)) / n) : 0.0;
+  run.standard_error = n > 1 ? std::sqrt(std::max(0.0, (m2 / n - m * m) * n / (n - 1)) / n) : 0.0;
   double first = 0, second = 0, tf = 0, ts = 0;
   acc = 0;
   for (auto [w, p] : samples) {
@@ -105,7 +159,8 @@ void WindowStatistics(const std::vector<std::pair<double, double>>& samples, Ves
     (acc + 0.5 * w < 0.5 * tw ? tf : ts) += w;
     acc += w;
   }
-  run.drift_pa = (ts > 0 && tf > 0) ? second / ts - first / tf : 0.0;
+  run.drift = (ts > 0 && tf > 0) ? second / ts - first / tf : 0.0;
+  return run;
 }
 
 VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& o, double dx) {
@@ -118,14 +173,22 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
   cfd::SolverOptions so = GasSolverOptions(o);
   so.inlet_velocity_m_s = o.inlet_velocity_m_s;
   so.cut_faces = o.cut_faces;
-  cfd::FlowSolver solver(std::move(grid), so);
+  GridCase gas_case(geo, o, cfd::FlowSolver(std::move(grid), so));
+  cfd::FlowSolver& solver = gas_case.solver();
   for (std::size_t c = 0; c < solver.grid().cell_count(); ++c) run.open_cells += solver.IsOpenCell(c) ? 1 : 0;
   MeasureThroat(solver, geo, dx, &run);
   const double z_probe = geo.z_m.front() + o.probe_height_above_inlet_m;
   const double head = o.gas_density_kg_m3 * so.gravity_m_s2.z() * (z_out - z_probe);  // < 0
   auto inlet_pressure = [&] { return solver.SectionAveragePressure(z_probe) - so.outlet_pressure_pa + head; };
+  // The spout run's dp: frictional drop from the bed's pressure section to
+  // the top cell layer's centres (spouted_bed_run.cpp).
+  const double z_dp_low = geo.pressure_section_z_m;
+  const double z_dp_high = solver.grid().origin().z() + (solver.grid().nz() - 0.5) * dx;
+  auto section_drop = [&] {
+    return solver.PressureDrop(z_dp_low, z_dp_high) + o.gas_density_kg_m3 * so.gravity_m_s2.z() * (z_dp_high - z_dp_low);
+  };
   const double t_avg0 = o.simulated_time_s - o.average_time_s;
-  std::vector<std::pair<double, double>> samples;  // (dt, p) in the window
+  std::vector<std::pair<double, double>> samples, dp_samples;  // (dt, p) in the window
   double dt = solver.StableTimeStep();
   double next_log = 0;
   dem::Progress progress("gci grid dx = " + Num(dx * 1e3) + " mm", o.simulated_time_s, "s simulated");
@@ -134,12 +197,15 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
     const double lim = solver.StableTimeStep();
     if (lim < dt || lim > kStepRaiseFactor * dt) dt = lim;
     const double step = std::min(dt, o.simulated_time_s - solver.time_s());
-    const cfd::StepReport rep = solver.Step(step);
+    const cfd::StepReport rep = gas_case.Step(step);
     ++run.steps;
     run.time_step_s = step;
     const double p = inlet_pressure();
     if (!std::isfinite(p)) throw std::runtime_error("gci: inlet pressure not finite at t = " + Num(solver.time_s()) + " s");
-    if (solver.time_s() > t_avg0 + kTimeTolerance_s) samples.emplace_back(step, p);
+    if (solver.time_s() > t_avg0 + kTimeTolerance_s) {
+      samples.emplace_back(step, p);
+      dp_samples.emplace_back(step, section_drop());
+    }
     if (o.log && solver.time_s() >= next_log) {
       char buf[256];
       std::snprintf(buf, sizeof buf, "  dx %.3g mm: t = %.4f s of %.3g, p_in = %.2f Pa, CG %d it, %.0f s wall", dx * 1e3,
@@ -149,7 +215,13 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
       next_log += o.simulated_time_s / kLogLinesPerRun;
     }
   }
-  WindowStatistics(samples, &run);
+  const WindowStats inlet = WindowStatistics(samples), drop = WindowStatistics(dp_samples);
+  run.inlet_pressure_pa = inlet.mean;
+  run.standard_error_pa = inlet.standard_error;
+  run.drift_pa = inlet.drift;
+  run.section_drop_pa = drop.mean;
+  run.section_drop_standard_error_pa = drop.standard_error;
+  run.section_drop_drift_pa = drop.drift;
   run.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   return run;
 }
@@ -158,15 +230,25 @@ nlohmann::json RunJson(const VesselGridRun& r) {
   return {{"cell_size_m", r.cell_size_m}, {"nx", r.nx}, {"ny", r.ny}, {"nz", r.nz}, {"open_cells", r.open_cells},
           {"steps", r.steps}, {"time_step_s", r.time_step_s}, {"inlet_pressure_pa", r.inlet_pressure_pa},
           {"standard_error_pa", r.standard_error_pa}, {"drift_pa", r.drift_pa}, {"wall_time_s", r.wall_time_s},
-          {"throat_radius_m", r.throat_radius_m}, {"throat_open_fraction", r.throat_open_fraction}};
+          {"throat_radius_m", r.throat_radius_m}, {"throat_open_fraction", r.throat_open_fraction},
+          {"section_drop_pa", r.section_drop_pa}, {"section_drop_standard_error_pa", r.section_drop_standard_error_pa},
+          {"section_drop_drift_pa", r.section_drop_drift_pa}};
 }
 
 nlohmann::json OptionsJson(const VesselGciOptions& o) {
-  return {{"inlet_velocity_m_s", o.inlet_velocity_m_s}, {"simulated_time_s", o.simulated_time_s},
+  nlohmann::json j = {{"inlet_velocity_m_s", o.inlet_velocity_m_s}, {"simulated_time_s", o.simulated_time_s},
           {"average_time_s", o.average_time_s}, {"probe_height_above_inlet_m", o.probe_height_above_inlet_m},
           {"pressure_solver", o.pressure_solver}, {"turbulence_model", o.turbulence_model},
           {"cut_faces", o.cut_faces},
           {"pick_tolerance", o.pick_tolerance}};
+  if (!o.bed_checkpoint.empty()) {
+    j["bed_checkpoint"] = o.bed_checkpoint;
+    j["bed_particles"] = o.bed_particles;
+    j["bed_coarse_grain_ratio"] = o.bed_coarse_grain_ratio;
+    j["drag_law"] = o.drag_law;
+    j["mapping"] = o.mapping;
+  }
+  return j;
 }
 
 
@@ -196,14 +278,45 @@ nlohmann::json ToJson(const cfd::GciResult& g) {
 nlohmann::json ToJson(const VesselGciResult& r) {
   nlohmann::json runs = nlohmann::json::array();
   for (const auto& g : r.runs) runs.push_back(RunJson(g));
-  return {{"case", "spouted-bed vessel, single-phase gas"},
+  return {{"case", r.options.bed_checkpoint.empty() ? "spouted-bed vessel, single-phase gas"
+                                                    : "spouted-bed vessel, gas through the frozen static bed"},
           {"response", "inlet_pressure_pa"},
           {"options", OptionsJson(r.options)},
           {"grids", runs},
           {"gci", ToJson(r.gci)},
           {"picked_cell_size_m", r.picked_cell_size_m},
-          {"pick_reason", r.pick_reason}};
+          {"pick_reason", r.pick_reason},
+          {"section_drop",
+           {{"response", "section_drop_pa: the spout run's dp, frictional, from the bed's pressure section to the top"
+                         " cell layer"},
+            {"gci", ToJson(r.gci_section_drop)},
+            {"picked_cell_size_m", r.picked_cell_size_section_drop_m},
+            {"pick_reason", r.pick_reason_section_drop}}}};
 }
+
+namespace {
+
+// The coarsest grid within `tolerance` of the extrapolated value of the
+// response `field` when the convergence is monotonic, else the finest.
+void PickGrid(const std::vector<VesselGridRun>& runs, const cfd::GciResult& gci, double tolerance,
+              double VesselGridRun::*field, double* picked_m, std::string* reason) {
+  *picked_m = runs[0].cell_size_m;
+  if (gci.convergence != "monotonic" || !std::isfinite(gci.extrapolated)) {
+    *reason = "convergence " + gci.convergence + ": no extrapolated value to judge against; the finest grid";
+    return;
+  }
+  *reason = "no grid within " + Num(100 * tolerance) + " % of the extrapolated value; the finest grid";
+  for (int i = 2; i >= 0; --i) {
+    const double dev = std::abs(runs[i].*field - gci.extrapolated) / std::abs(gci.extrapolated);
+    if (dev <= tolerance) {
+      *picked_m = runs[i].cell_size_m;
+      *reason = "coarsest grid within " + Num(100 * tolerance) + " % of the extrapolated value (" + Num(100 * dev) + " %)";
+      return;
+    }
+  }
+}
+
+}  // namespace
 
 VesselGciResult RunVesselGci(const SpoutedBedGeometry& geo, const VesselGciOptions& o) {
   Validate(o);
@@ -225,21 +338,11 @@ VesselGciResult RunVesselGci(const SpoutedBedGeometry& geo, const VesselGciOptio
   res.runs = runs;
   res.gci = cfd::CelikGci(runs[0].cell_size_m, runs[1].cell_size_m, runs[2].cell_size_m, runs[0].inlet_pressure_pa,
                           runs[1].inlet_pressure_pa, runs[2].inlet_pressure_pa);
-  res.picked_cell_size_m = runs[0].cell_size_m;
-  if (res.gci.convergence != "monotonic" || !std::isfinite(res.gci.extrapolated)) {
-    res.pick_reason = "convergence " + res.gci.convergence + ": no extrapolated value to judge against; the finest grid";
-  } else {
-    res.pick_reason = "no grid within " + Num(100 * o.pick_tolerance) + " % of the extrapolated value; the finest grid";
-    for (int i = 2; i >= 0; --i) {
-      const double dev = std::abs(runs[i].inlet_pressure_pa - res.gci.extrapolated) / std::abs(res.gci.extrapolated);
-      if (dev <= o.pick_tolerance) {
-        res.picked_cell_size_m = runs[i].cell_size_m;
-        res.pick_reason = "coarsest grid within " + Num(100 * o.pick_tolerance) + " % of the extrapolated value (" +
-                          Num(100 * dev) + " %)";
-        break;
-      }
-    }
-  }
+  PickGrid(runs, res.gci, o.pick_tolerance, &VesselGridRun::inlet_pressure_pa, &res.picked_cell_size_m, &res.pick_reason);
+  res.gci_section_drop = cfd::CelikGci(runs[0].cell_size_m, runs[1].cell_size_m, runs[2].cell_size_m,
+                                       runs[0].section_drop_pa, runs[1].section_drop_pa, runs[2].section_drop_pa);
+  PickGrid(runs, res.gci_section_drop, o.pick_tolerance, &VesselGridRun::section_drop_pa,
+           &res.picked_cell_size_section_drop_m, &res.pick_reason_section_drop);
   return res;
 }
 

@@ -305,18 +305,7 @@ void Validate(const SpoutRunOptions& o) {
   if (o.channel_closed_bins < 1)
     throw OptionError("channel_closed_bins", std::to_string(o.channel_closed_bins), "must be >= 1");
   if (!(o.log_every_s > 0)) throw OptionError("log_every_s", Num(o.log_every_s), "must be > 0");
-  try {
-    cfd::MakeDragLaw(o.drag_law);
-  } catch (const std::invalid_argument&) {
-    std::string names;
-    for (const auto& n : cfd::DragLawNames()) names += (names.empty() ? "" : ", ") + n;
-    throw OptionError("drag_law", "\"" + o.drag_law + "\"", "must be one of " + names);
-  }
-  try {
-    cfd::ParseMappingMethod(o.mapping);
-  } catch (const std::invalid_argument&) {
-    throw OptionError("mapping", "\"" + o.mapping + "\"", "must be one of " + cfd::OptionNames(cfd::kMappingMethods));
-  }
+  RequireDragLawAndMapping("spout options", o.drag_law, o.mapping);
   RequireNamedOption("spout options", "turbulence_model", o.turbulence_model, cfd::kTurbulenceModels);
   RequireNamedOption("spout options", "pressure_solver", o.pressure_solver, cfd::kPressureSolvers);
 }
@@ -334,6 +323,8 @@ int ParticleCount(const SpoutRunOptions& o) {
   return static_cast<int>(std::lround(ReferenceParticleCount(o.load_g) / (l * l * l)));
 }
 
+}  // namespace
+
 FillOptions FillOptionsFor(const ParameterSet& set, const SpoutRunOptions& o) {
   FillOptions f;
   f.time_step_s = DemStep(o);
@@ -341,6 +332,8 @@ FillOptions FillOptionsFor(const ParameterSet& set, const SpoutRunOptions& o) {
   f.skin_m = o.dem_skin_m > 0 ? o.dem_skin_m : kDefaultSkinDiameters * f.particle_diameter_m;
   return f;
 }
+
+namespace {
 
 Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const SpoutRunOptions& o) {
   Model m;

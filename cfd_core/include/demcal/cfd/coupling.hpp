@@ -298,6 +298,11 @@ class CfdDemCoupling {
   // from the current slip each step, until max|du| <= tolerance max|u|.
   // Particle forces are computed at the end (not applied by any DEM step).
   SteadyReport SolveGasWithParticlesFixed(double tolerance, int max_steps);
+  // One gas step of dt through particles held where they are (the frozen
+  // bed of `demcal gci --bed`): beta_p re-evaluated from the current slip,
+  // then the gas stepped; no DEM step, no particle force. Call MapParticles()
+  // once before the first.
+  StepReport StepGasWithParticlesFixed(double dt);
 
   // Steps 1 and 3 on their own.
   void MapParticles();

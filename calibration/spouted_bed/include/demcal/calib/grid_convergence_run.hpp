@@ -23,9 +23,11 @@
 
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "demcal/calib/parameter_set.hpp"
 #include "demcal/calib/spouted_bed_geometry.hpp"
 #include "demcal/cfd/grid_convergence.hpp"
 
@@ -46,6 +48,23 @@ struct VesselGciOptions {
   std::string cut_faces = "closed";  // cfd::SolverOptions::cut_faces: closed (default) | open (FAVOR-style; docs/cfd.md)
   double pressure_tolerance = 1e-6;
   double pick_tolerance = 0.05;
+  // The frozen bed (the second case of issue 13 point 2: "single phase, then
+  // the frozen 400 g bed"). When bed_checkpoint is set, the static bed of
+  // that checkpoint (`demcal fill` or a spout run's bed_checkpoint.h5:
+  // bed_particles particles of bed_set) sits fixed in the gas on every grid:
+  // mapped once with `mapping`, its drag (`drag_law`) re-evaluated from the
+  // slip at every step (cfd::CfdDemCoupling::StepGasWithParticlesFixed), the
+  // particles never moved. The response is the same inlet pressure, now the
+  // Venturi's and the bed's drop together. The spouted-bed run's choices
+  // (closed cut faces, trilinear mapping, Gidaspow, the mapping ignoring the
+  // particles above the gas outlet) are the defaults, so that the grid is
+  // judged with the model it is picked for.
+  std::string bed_checkpoint;
+  std::optional<ParameterSet> bed_set;
+  int bed_particles = 0;
+  double bed_coarse_grain_ratio = 1.0;  // parcels of this many diameters (the quick and test beds; drag scaled as in spout)
+  std::string drag_law = "gidaspow";
+  std::string mapping = "trilinear";
   std::function<void(const std::string&)> log;  // progress lines (optional)
   // Called after each grid with the runs so far (partial JSON output).
   std::function<void(const nlohmann::json&)> on_grid_done;
@@ -65,6 +84,11 @@ struct VesselGridRun {
   // the narrowest section (the Venturi throat), and that layer's radius.
   double throat_open_fraction = 0;
   double throat_radius_m = 0;
+  // The second response: the spout run's dp (frictional drop from the bed's
+  // pressure section, the screen, to the top cell layer): through the frozen
+  // bed, the bed's drop without the Venturi's; single phase, the empty
+  // vessel's. Time mean, block standard error, drift as above.
+  double section_drop_pa = 0, section_drop_standard_error_pa = 0, section_drop_drift_pa = 0;
 };
 
 struct VesselGciResult {
@@ -73,10 +97,15 @@ struct VesselGciResult {
   cfd::GciResult gci;
   double picked_cell_size_m = 0;
   std::string pick_reason;
+  cfd::GciResult gci_section_drop;  // the same on section_drop_pa
+  double picked_cell_size_section_drop_m = 0;
+  std::string pick_reason_section_drop;
 };
 
 // Throws InputError on bad options (three distinct positive cell sizes,
-// times with 0 < average < simulated, velocity > 0, known solver names).
+// times with 0 < average < simulated, velocity > 0, known solver names; with
+// a bed: a parameter set, a particle count > 0, a readable checkpoint of that
+// many particles, known drag law and mapping).
 VesselGciResult RunVesselGci(const SpoutedBedGeometry& geometry, const VesselGciOptions& options);
 
 nlohmann::json ToJson(const cfd::GciResult& g);
