@@ -20,6 +20,11 @@ bad equal_cells cell_sizes_m --cell-sizes-m 0.01 0.01 0.011
 bad negative_velocity inlet_velocity_m_s --inlet-velocity-m-s -1
 bad window average_time_s --simulated-time-s 0.001 --average-time-s 0.002
 bad solver pressure_solver --pressure-solver lu
+bad bed_missing "does not exist" --bed "$TMP/no_such_bed.h5"
+printf 'not hdf5\n' > "$TMP/not_a_bed.h5"
+bad bed_not_hdf5 "frozen bed" --bed "$TMP/not_a_bed.h5"
+bad bed_load load_g --bed "$TMP/not_a_bed.h5" --load-g 250
+bad bed_drag drag_law --bed "$TMP/not_a_bed.h5" --drag-law stokes_only
 "$DEMCAL" gci --geometry "$GEO" --cell-sizes-m 0.00879 0.0098 0.0108 --simulated-time-s 0.0004 --average-time-s 0.0002 \
   --quiet --json --out "$TMP/gci.json" > "$TMP/out.json" 2>"$TMP/err"
 rc=$?
@@ -32,6 +37,9 @@ assert a["response"] == "inlet_pressure_pa"
 assert len(a["grids"]) == 3 and a["grids"][0]["cell_size_m"] < a["grids"][2]["cell_size_m"]
 for k in ("observed_order", "extrapolated", "gci_fine21", "asymptotic_ratio", "convergence", "r21", "r32"):
     assert k in a["gci"], "missing gci key " + k
+    assert k in a["section_drop"]["gci"], "missing section_drop gci key " + k
+assert all("section_drop_pa" in g for g in a["grids"])
+assert a["section_drop"]["picked_cell_size_m"] in [g["cell_size_m"] for g in a["grids"]]
 assert a["gci"]["convergence"] in ("monotonic", "oscillatory", "divergent", "exact")
 assert a["picked_cell_size_m"] in [g["cell_size_m"] for g in a["grids"]]
 print("ok   run: convergence %s, picked %.4g m" % (a["gci"]["convergence"], a["picked_cell_size_m"]))

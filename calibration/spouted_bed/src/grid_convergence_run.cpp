@@ -20,6 +20,7 @@
 #include "demcal/cfd/options.hpp"
 #include "demcal/cfd/grid.hpp"
 #include "demcal/cfd/solver.hpp"
+#include "demcal/dem/h5_handle.hpp"
 #include "demcal/dem/io.hpp"
 #include "demcal/dem/progress.hpp"
 #include "vessel_gas.hpp"
@@ -57,10 +58,12 @@ void Validate(const VesselGciOptions& o) {
     throw OptionError("bed_particles", std::to_string(o.bed_particles), "must be > 0 (the checkpoint's particle count)");
   if (!(o.bed_coarse_grain_ratio >= 1.0))
     throw OptionError("bed_coarse_grain_ratio", Num(o.bed_coarse_grain_ratio), "must be >= 1");
+  RequireDragLawAndMapping("gci options", o.drag_law, o.mapping);
   std::error_code ec;
   if (!std::filesystem::is_regular_file(o.bed_checkpoint, ec))
     throw InputError::File(o.bed_checkpoint, 0, "the frozen bed's checkpoint does not exist or is not a file");
-  RequireDragLawAndMapping("gci options", o.drag_law, o.mapping);
+  if (const std::string problem = dem::h5::CheckpointFormatProblem(o.bed_checkpoint); !problem.empty())
+    throw InputError::File(o.bed_checkpoint, 0, "cannot be read as the frozen bed: " + problem);
 }
 
 // What one grid run steps: the gas alone, or the gas through the frozen bed.
