@@ -20,6 +20,13 @@ namespace {
 constexpr std::array<std::string_view, 3> kWallDragChoices{"none", "cell", "particle"};
 constexpr std::array<std::string_view, 2> kSideWallChoices{"renormalise", "image"};
 // Throws the CLI's InputError when `v` is not one of `choices`.
+// [[z_low_m, z_high_m, voidage], ...] from the floor to the bed top.
+nlohmann::json AxialVoidageJson(const cfd::FixedBedResult& r) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const cfd::AxialSlab& s : r.axial_voidage) a.push_back({s.z_low_m, s.z_high_m, s.voidage});
+  return a;
+}
+
 void CheckChoice(const auto& choices, const std::string& option, const std::string& v) {
   if (std::find(choices.begin(), choices.end(), v) == choices.end())
     throw InputError("fixed-bed", 0, InputError::FieldKind::kNone, option, "\"" + v + "\"",
@@ -115,6 +122,11 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
                    100.0 * (r.pressure_drop_pa / r.ergun_pa - 1.0), r.wall_factor,
                    o->column_diameter_m / o->particle_diameter_m, r.ergun_wall_corrected_pa,
                    100.0 * (r.pressure_drop_pa / r.ergun_wall_corrected_pa - 1.0));
+      std::fprintf(stderr,
+                   "  over the bed's axial voidage profile (slabs of one d in series, floor to top; the loose end"
+                   " layers counted): Ergun %.4g Pa (%+.1f %%), wall-corrected %.4g Pa (%+.1f %%)\n",
+                   r.ergun_axial_pa, 100.0 * (r.pressure_drop_pa / r.ergun_axial_pa - 1.0),
+                   r.ergun_axial_wall_corrected_pa, 100.0 * (r.pressure_drop_pa / r.ergun_axial_wall_corrected_pa - 1.0));
       std::fprintf(stderr, "  cut faces %s: open z-face area in the bed %.4f of the cross-section%s\n",
                    o->cut_faces.c_str(), r.open_area_fraction,
                    r.kernel_length_m > 0.0 ? (", kernel half-width " + std::to_string(r.kernel_length_m) + " m").c_str()
@@ -133,6 +145,9 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
                         {"wall_factor", r.wall_factor},
                         {"ergun_wall_corrected_pa", r.ergun_wall_corrected_pa},
                         {"eisfeld_schnitzlein_pa", r.eisfeld_schnitzlein_pa},
+                        {"ergun_axial_pa", r.ergun_axial_pa},
+                        {"ergun_axial_wall_corrected_pa", r.ergun_axial_wall_corrected_pa},
+                        {"axial_voidage", AxialVoidageJson(r)},
                         {"particle_reynolds_number", r.particle_reynolds_number},
                         {"column_to_particle_diameter_ratio", o->column_diameter_m / o->particle_diameter_m},
                         {"bed_height_m", r.bed_height_m},

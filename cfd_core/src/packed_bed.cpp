@@ -134,7 +134,24 @@ BedVoidage MeasureBedVoidage(const dem::ParticleArrays& p, double radius, double
   const double vs = SolidVolumeInSlab_m3(p, out.slab_low_m, out.slab_high_m);
   out.voidage = 1.0 - vs / (area * (out.slab_high_m - out.slab_low_m));
   out.bed_height_m = out.solid_volume_m3 / (area * (1.0 - out.voidage));
+  out.top_m = top;
+  for (double z0 = floor; z0 < top - 1e-12 * d; z0 += d) {
+    const double z1 = std::min(z0 + d, top);
+    out.axial.push_back({z0, z1, 1.0 - SolidVolumeInSlab_m3(p, z0, z1) / (area * (z1 - z0))});
+  }
   return out;
+}
+
+double AxialProfileErgun_pa(const std::vector<AxialSlab>& slabs, double d, double column_d, double rho, double mu,
+                            double u, bool wall_corrected) {
+  double dp = 0.0;
+  for (const AxialSlab& s : slabs) {
+    if (!(s.voidage > 0.0 && s.voidage < 1.0)) continue;  // an empty slab (no solid) resists nothing here
+    double g = ErgunPressureGradient_pa_m(s.voidage, d, rho, mu, u);
+    if (wall_corrected) g *= EisfeldSchnitzleinWallFactor(s.voidage, d, column_d, rho, mu, u);
+    dp += g * (s.z_high_m - s.z_low_m);
+  }
+  return dp;
 }
 
 std::vector<double> CellSolidVolume_m3(const Grid& g, const dem::ParticleArrays& p) {
@@ -438,6 +455,10 @@ FixedBedResult SolveAtVelocity(CfdDemCoupling& coupling, const FixedBedOptions& 
   r.eisfeld_schnitzlein_pa = EisfeldSchnitzleinPressureGradient_pa_m(bv.voidage, d, o.column_diameter_m,
                                                                      o.gas_density_kg_m3, o.gas_viscosity_pa_s, u) *
                              bv.bed_height_m;
+  r.ergun_axial_pa =
+      AxialProfileErgun_pa(bv.axial, d, o.column_diameter_m, o.gas_density_kg_m3, o.gas_viscosity_pa_s, u, false);
+  r.ergun_axial_wall_corrected_pa =
+      AxialProfileErgun_pa(bv.axial, d, o.column_diameter_m, o.gas_density_kg_m3, o.gas_viscosity_pa_s, u, true);
   r.particle_reynolds_number = o.gas_density_kg_m3 * u * d / o.gas_viscosity_pa_s;
   return r;
 }
@@ -456,6 +477,7 @@ std::vector<FixedBedResult> SolveFixedBed(PackedFixedBed& bed, const FixedBedOpt
   res.particle_count = static_cast<int>(sys->particles().size());
   const BedVoidage& bv = bed.voidage;
   res.bed_voidage = bv.voidage;
+  res.axial_voidage = bv.axial;
   res.bed_height_m = bv.bed_height_m;
   const FixedBedLayout layout = MakeFixedBedLayout(o, bv);
   res.cell_size_m = layout.dx;

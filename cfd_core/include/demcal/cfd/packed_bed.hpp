@@ -73,11 +73,23 @@ double SolidVolumeInSlab_m3(const dem::ParticleArrays& particles, double z0_m, d
 // loose ends: eps = 1 - V_s(slab) / (pi R^2 (slab height)). Includes the
 // wall region (the whole cross-section). The equivalent bed height is the
 // height at this voidage holding all the solid: H = V_s,total / (pi R^2 (1 - eps)).
+//
+// The axial profile: the bed from the floor to its top cut into slabs of one
+// particle diameter (the last one shorter), each slab's voidage measured
+// exactly over the whole cross-section (SolidVolumeInSlab_m3). The end
+// layers are looser than the core (a flat floor orders the first layer; the
+// surface is rough by a diameter), and in a short bed they hold a good part
+// of the solid, which a reference at the core voidage ignores.
+struct AxialSlab {
+  double z_low_m = 0.0, z_high_m = 0.0, voidage = 0.0;
+};
 struct BedVoidage {
   double voidage = 0.0;
   double bed_height_m = 0.0;      // equivalent height, above the floor
   double slab_low_m = 0.0, slab_high_m = 0.0;
   double solid_volume_m3 = 0.0;   // all particles
+  double top_m = 0.0;             // highest particle top
+  std::vector<AxialSlab> axial;   // floor to top, slabs of one diameter
 };
 BedVoidage MeasureBedVoidage(const dem::ParticleArrays& particles, double column_radius_m, double floor_height_m);
 
@@ -117,6 +129,17 @@ double EisfeldSchnitzleinPressureGradient_pa_m(double voidage, double diameter_m
 // 1.05 inertial at D/d = 20, eps = 0.40).
 double EisfeldSchnitzleinWallFactor(double voidage, double diameter_m, double column_diameter_m,
                                     double density_kg_m3, double viscosity_pa_s, double superficial_velocity_m_s);
+
+// Ergun over the axial profile, the slabs taken as layers in series: the gas
+// passes them one after the other, so their drops add, each at its own
+// voidage (the resistance of a layered bed; Ergun's correlation itself is for
+// a uniform bed, so applying it per slab of one diameter is an ASSUMED
+// extension, stated wherever the figure is used). With wall_corrected each
+// slab's gradient is multiplied by EisfeldSchnitzleinWallFactor at that
+// slab's voidage. [Pa]
+double AxialProfileErgun_pa(const std::vector<AxialSlab>& slabs, double diameter_m, double column_diameter_m,
+                            double density_kg_m3, double viscosity_pa_s, double superficial_velocity_m_s,
+                            bool wall_corrected);
 
 // Gas grid for a bed in a cylinder: cubic cells of cell_size_m, nx = ny =
 // ceil(D / dx) + 2, the floor on a cell face with 2 layers of plenum below it
@@ -166,6 +189,12 @@ struct FixedBedResult {
   double wall_factor = 1.0;        // EisfeldSchnitzleinWallFactor at bed_voidage, D/d, U
   double ergun_wall_corrected_pa = 0.0;      // ergun_pa x wall_factor
   double eisfeld_schnitzlein_pa = 0.0;       // their correlation itself x bed_height_m
+  // References over the bed's axial voidage profile (AxialProfileErgun_pa):
+  // plain and wall-corrected. They differ from the two above by the loose
+  // end layers, most in short beds.
+  double ergun_axial_pa = 0.0;
+  double ergun_axial_wall_corrected_pa = 0.0;
+  std::vector<AxialSlab> axial_voidage;  // the profile they rest on (BedVoidage::axial)
   double particle_reynolds_number = 0.0;     // rho U d / mu (superficial)
   double bed_height_m = 0.0;
   double section_low_m = 0.0, section_high_m = 0.0;
