@@ -100,7 +100,7 @@ if(DEMCAL_BUILD_TESTS)
   set(SLOW_TESTS_dem "PourIntoCone.*")
   # SlowBeds/*: the parameterised fixed bed's expensive members (issue 13,
   # tests/cfd/test_packed_bed_resolution.cpp; minutes each).
-  set(SLOW_TESTS_cfd "MinimumFluidization.*:KEpsilon.*TurbulentPipe*:PipeFlow.*:SlowBeds/*")
+  set(SLOW_TESTS_cfd "MinimumFluidization.*:KEpsilon.*TurbulentPipe*:PipeFlow.*:SlowBeds/*:FixedBedEndLayers.*")
   set(SLOW_TESTS_calibration "SpoutOnset.*:SpoutHoldsBed.*:SpoutedBedFill.*:FitCoverageSlow.*:FitRecovery.RecoversRollingFriction*")
   # Acceptance tests (label `acceptance`, TIMEOUT 7200 s): the diagnosis seed
   # tests with a surrogate per seed, centred where the CLI centres (session 8):

@@ -281,10 +281,12 @@ TEST_P(FixedBedFinalPath, WithinToleranceOfWallCorrectedErgunOnThreeGrids) {
       const FixedBedResult& r = rs[k];
       const double dev_w = DevFromWallCorrectedErgun(r);
       std::printf("[ measured ] %s: D/d %.2f, H %.4f m, voidage %.4f, dx %.2f d, Re_p %.3g: dp %.4g Pa, "
-                  "Ergun %.4g Pa (%+.4f), x E&S %.4f: dev_w %+.4f, clamped %d\n",
+                  "Ergun %.4g Pa (%+.4f), x E&S %.4f: dev_w %+.4f, clamped %d; over the axial profile %+.4f, "
+                  "x E&S %+.4f\n",
                   m.name, m.column_m / d, r.bed_height_m, r.bed_voidage, dx / d, r.particle_reynolds_number,
                   r.pressure_drop_pa, r.ergun_pa, r.pressure_drop_pa / r.ergun_pa - 1.0, r.wall_factor, dev_w,
-                  r.clamped_cells);
+                  r.clamped_cells, r.pressure_drop_pa / r.ergun_axial_pa - 1.0,
+                  r.pressure_drop_pa / r.ergun_axial_wall_corrected_pa - 1.0);
       EXPECT_TRUE(r.converged);
       if (m.tolerance > 0.0) {
         EXPECT_NEAR(dev_w, 0.0, m.tolerance) << m.name << ": dx " << dx / d << " d, Re_p " << m.re_p[k];
@@ -299,6 +301,40 @@ TEST_P(FixedBedFinalPath, WithinToleranceOfWallCorrectedErgunOnThreeGrids) {
 }
 
 std::string MemberName(const ::testing::TestParamInfo<FixedBedMember>& info) { return info.param.name; }
+
+// Session 13: why the short beds fall below the reference. At D/d 17.1 the
+// drop of a 2 cm bed (7 d) sits 9-10 points lower against Ergun x E&S at the
+// core voidage than that of a 5 cm bed; the reference holds every solid at
+// the core voidage, but the floor layer (0.45-0.48 against 0.40) and the
+// surface layers are looser and, in a 7 d bed, hold a quarter of the solid.
+// Against Ergun x E&S summed over the bed's own axial profile (slabs of one
+// d in series; packed_bed.hpp AxialProfileErgun_pa, an ASSUMED extension of
+// Ergun), the height dependence must go: the two beds within 3 points of
+// each other and each within the 5 %, on the default grid at Re_p
+// 58.5, one packing each (seed 2026). Measured when written (demcal
+// fixed-bed, same path): core -11.7 / -0.8 %, axial +3.4 / (5 cm) below.
+// It fails if the end layers are not what separates the beds (the axial
+// figures then differ as the core ones do).
+TEST(FixedBedEndLayers, TheAxialProfileReferenceRemovesTheHeightDependenceAtDd17) {
+  double core[2], axial[2];
+  const double heights[2] = {0.02, 0.05};
+  for (int b = 0; b < 2; ++b) {
+    const FixedBedOptions o = Bed(0.05, heights[b]);
+    PackedFixedBed bed = PackFixedBed(o);
+    const FixedBedResult r =
+        SolveFixedBed(bed, ParticleCentredPath(o, 3.0 * o.particle_diameter_m, true), {VelocityAtReynolds(58.5)})[0];
+    core[b] = DevFromWallCorrectedErgun(r);
+    axial[b] = r.pressure_drop_pa / r.ergun_axial_wall_corrected_pa - 1.0;
+    std::printf("[ measured ] D/d 17.1, H %.4f m: against Ergun x E&S at the core voidage %+.4f, over the axial "
+                "profile %+.4f (%zu slabs, floor slab voidage %.4f)\n",
+                r.bed_height_m, core[b], axial[b], r.axial_voidage.size(), r.axial_voidage.front().voidage);
+    EXPECT_TRUE(r.converged);
+  }
+  EXPECT_GT(core[1] - core[0], 0.06) << "the height dependence this test explains is not there";
+  EXPECT_LT(std::abs(axial[1] - axial[0]), 0.03);
+  EXPECT_NEAR(axial[0], 0.0, 0.05);
+  EXPECT_NEAR(axial[1], 0.0, 0.05);
+}
 
 // Cheap members (a few seconds each on the shared 2-core machine).
 INSTANTIATE_TEST_SUITE_P(
