@@ -372,7 +372,8 @@ INSTANTIATE_TEST_SUITE_P(
         FixedBedMember{"Dd17_H2cm", 0.05, 0.02, {58.5}, 0.0,
                        "session 10 measured -11.7 / -11.5 / -11.8 % over Ergun x E&S: the loose ends of a 7 d bed, "
                        "which are in the packing (Ergun summed over its own measured axial voidage profile is "
-                       "-11.3 % of the reference, docs/cfd.md \"Session 10\"); only the grid spread is asserted"}),
+                       "-11.3 % of the reference, docs/cfd.md \"Session 10\"; session 13: +3.4 % against Ergun x E&S "
+                       "over that profile, FixedBedEndLayers below); only the grid spread is asserted"}),
     MemberName);
 
 }  // namespace
