@@ -141,6 +141,8 @@ void ContactLaw::Setup(const MaterialTable& materials, const std::vector<double>
   }
   pairs_ = std::move(pairs);
   n_materials_ = n;
+  any_impact_restitution_ = std::any_of(pairs_.begin(), pairs_.end(),
+                                        [](const PairConstants& pc) { return pc.restitution_exponent != 0.0; });
 }
 
 void ContactLaw::CheckPairCoefficients(const PairCoefficients& c, const std::string& pair_name) const {

@@ -542,6 +542,7 @@ void DemSystem::ForcePass(bool kick) {
   const int nf = total_wall_facets_;
   const Vec3 g = cfg_.gravity_m_s2;
   const AmbientAir air = cfg_.air;
+  const bool impact_damping = law_.any_impact_restitution();  // else no contact sets impact_beta: one test less per facet
   auto finish_rows = [&](int part) {
     const std::size_t b = part_begin_[part], e = part_begin_[part + 1];
     for (int s = 0; s < part; ++s) {
@@ -587,7 +588,10 @@ void DemSystem::ForcePass(bool kick) {
         // that hold a spring or a contact's fixed damping are written).
         ContactHistory* const row = wall_history_.data() + i * nf;
         for (int s = 0; s < std::min(nf, 64); ++s)
-          if (!(touched >> s & 1u) && row[s].Holds()) row[s] = ContactHistory{};
+          if (!(touched >> s & 1u) && (row[s].tangential_spring_m.squaredNorm() != 0.0 ||
+                                       row[s].rolling_torque_n_m.squaredNorm() != 0.0 ||
+                                       (impact_damping && row[s].impact_beta >= 0.0)))
+            row[s] = ContactHistory{};
       }
       // Gravity, and ambient air (drag on the standard curve, buoyancy).
       f += mass[i] * g;

@@ -43,6 +43,9 @@ class ContactLaw {
   const ContactLawConfig& config() const { return cfg_; }
   const PairConstants& Pair(int a, int b) const { return pairs_[a * n_materials_ + b]; }
   bool ready() const { return n_materials_ > 0; }
+  // True when some pair has a restitution exponent, i.e. contacts may carry
+  // the damping fixed at their first step (ContactHistory::impact_beta).
+  bool any_impact_restitution() const { return any_impact_restitution_; }
 
   // Normal stiffness at this overlap (N/m, dF/d delta) for time-step checks
   // and for the tangential spring.
@@ -63,6 +66,7 @@ class ContactLaw {
   ContactLawConfig cfg_;
   std::size_t n_materials_ = 0;
   std::vector<PairConstants> pairs_;
+  bool any_impact_restitution_ = false;
 };
 
 }  // namespace demcal::dem
