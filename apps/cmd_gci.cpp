@@ -52,6 +52,10 @@ void RegisterGci(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--drag-law", a->o.drag_law, "frozen bed: drag law: " + DragLawChoices(a->o.drag_law));
   sub->add_option("--mapping", a->o.mapping,
                   "frozen bed: void-fraction mapping: " + OptionChoices(cfd::kMappingMethods, a->o.mapping));
+  sub->add_flag("--packed-bed-path", a->o.packed_bed_path,
+               "frozen bed: the packed-bed path of issue 13 (open cut faces, series face drag, kernel mapping and"
+               " particle-centred voidage of half-width 2 d, wall drag at the particles; docs/cfd.md) instead of"
+               " the spout run's defaults");
   sub->add_option("--out", a->out, "write the JSON result to this file (also after each grid, partial)");
   sub->add_flag("--quiet", a->quiet, "no progress lines");
   sub->callback([&runner, &common, a] {
@@ -78,7 +82,9 @@ void RegisterGci(CLI::App& app, Common& common, Runner& runner) {
       const std::string gas_case =
           o.bed_checkpoint.empty() ? "single-phase gas"
                                    : "gas through the frozen " + std::to_string(a->load_g) + " g bed " + o.bed_checkpoint +
-                                         " (" + o.drag_law + ", " + o.mapping + " mapping)";
+                                         " (" + o.drag_law + ", " +
+                                         (o.packed_bed_path ? std::string("the packed-bed path") : o.mapping + " mapping") +
+                                         ")";
       std::fprintf(stderr, "demcal gci: %s, %s at %.4g m/s, %s, response: inlet pressure %.3g m above the"
                            " Venturi entrance (time mean of the last %.3g s of %.3g s), cut faces %s\n",
                    geo.name.c_str(), gas_case.c_str(), o.inlet_velocity_m_s, o.turbulence_model.c_str(),

@@ -52,6 +52,8 @@ void Validate(const VesselGciOptions& o) {
   RequireNamedOption("gci options", "pressure_solver", o.pressure_solver, cfd::kPressureSolvers);
   RequireNamedOption("gci options", "turbulence_model", o.turbulence_model, cfd::kTurbulenceModels);
   RequireNamedOption("gci options", "cut_faces", o.cut_faces, cfd::kCutFaces);
+  if (o.packed_bed_path && o.bed_checkpoint.empty())
+    throw OptionError("packed_bed_path", "true", "the packed-bed path is the frozen bed's: needs a bed checkpoint");
   if (o.bed_checkpoint.empty()) return;
   if (!o.bed_set) throw OptionError("bed_set", "none", "a frozen bed needs the parameter set it was filled with");
   if (o.bed_particles <= 0)
@@ -88,6 +90,19 @@ class GridCase {
     co.mapping.method = cfd::ParseMappingMethod(o.mapping);
     co.coarse_grain_ratio = o.bed_coarse_grain_ratio;
     co.mapping.ignore_above_top = true;  // as the spout run (the column continues above the gas outlet)
+    if (o.packed_bed_path) {
+      const double d = o.bed_set->particle.diameter_m * o.bed_coarse_grain_ratio;
+      co.mapping.method = cfd::MappingMethod::kKernel;
+      co.mapping.kernel_length_m = 2.0 * d;
+      co.mapping.kernel_reflect_below_m = geo.bed_bottom_z_m;
+      co.mapping.kernel_reflect_side_wall = true;
+      co.drag_evaluation = "resistance";
+      co.wall_drag = true;
+      co.wall_drag_at = "particle";
+      co.particle_voidage = "centred";
+      co.particle_voidage_length_m = 2.0 * d;
+      co.particle_voidage_floor_m = geo.bed_bottom_z_m;
+    }
     coupling_ = std::make_unique<cfd::CfdDemCoupling>(std::move(solver), *scene_.system, co);
     coupling_->MapParticles();
   }
@@ -176,6 +191,10 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
   cfd::SolverOptions so = GasSolverOptions(o);
   so.inlet_velocity_m_s = o.inlet_velocity_m_s;
   so.cut_faces = o.cut_faces;
+  if (o.packed_bed_path) {
+    so.cut_faces = "open";
+    so.face_drag = "series";
+  }
   GridCase gas_case(geo, o, cfd::FlowSolver(std::move(grid), so));
   cfd::FlowSolver& solver = gas_case.solver();
   for (std::size_t c = 0; c < solver.grid().cell_count(); ++c) run.open_cells += solver.IsOpenCell(c) ? 1 : 0;
@@ -249,7 +268,8 @@ nlohmann::json OptionsJson(const VesselGciOptions& o) {
     j["bed_particles"] = o.bed_particles;
     j["bed_coarse_grain_ratio"] = o.bed_coarse_grain_ratio;
     j["drag_law"] = o.drag_law;
-    j["mapping"] = o.mapping;
+    j["mapping"] = o.packed_bed_path ? "kernel" : o.mapping;
+    j["packed_bed_path"] = o.packed_bed_path;
   }
   return j;
 }

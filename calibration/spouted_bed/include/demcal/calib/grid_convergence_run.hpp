@@ -65,6 +65,13 @@ struct VesselGciOptions {
   double bed_coarse_grain_ratio = 1.0;  // parcels of this many diameters (the quick and test beds; drag scaled as in spout)
   std::string drag_law = "gidaspow";
   std::string mapping = "trilinear";
+  // The packed-bed path of issue 13 point 1 (docs/cfd.md "Session 10"; the
+  // fixed-bed command's footer) instead of the run's defaults: open cut
+  // faces, series face drag, the kernel mapping of half-width 2 d with the
+  // screen's and the side wall's images, the particle-centred voidage of
+  // half-width 2 d above the screen in the resistance sum, the wall drag at
+  // the particles. Every length in particle diameters, none in cells.
+  bool packed_bed_path = false;
   std::function<void(const std::string&)> log;  // progress lines (optional)
   // Called after each grid with the runs so far (partial JSON output).
   std::function<void(const nlohmann::json&)> on_grid_done;
