@@ -20,6 +20,7 @@ bad equal_cells cell_sizes_m --cell-sizes-m 0.01 0.01 0.011
 bad negative_velocity inlet_velocity_m_s --inlet-velocity-m-s -1
 bad window average_time_s --simulated-time-s 0.001 --average-time-s 0.002
 bad solver pressure_solver --pressure-solver lu
+bad packed_path_without_bed packed_bed_path --packed-bed-path
 bad bed_missing "does not exist" --bed "$TMP/no_such_bed.h5"
 printf 'not hdf5\n' > "$TMP/not_a_bed.h5"
 bad bed_not_hdf5 "frozen bed" --bed "$TMP/not_a_bed.h5"
