@@ -42,7 +42,6 @@
 #include <vector>
 
 #include "demcal/calib/parameter_set.hpp"
-#include "demcal/calib/spouted_bed_fill.hpp"
 #include "demcal/calib/spouted_bed_geometry.hpp"
 #include "demcal/calib/spout_holds.hpp"
 
@@ -158,6 +157,7 @@ SpoutRunOptions QuickSpoutOptions(int load_g);
 
 // The reference paper's particle count for a load: 29,399 / 20,743 / 13,857.
 int ReferenceParticleCount(int load_g);
+struct FillOptions;  // spouted_bed_fill.hpp (not included here: the fuzz replay targets build without the bench headers)
 // The DEM options a run of `o` builds its system with before it reads a bed
 // (step, parcel diameter, skin; also what `demcal gci --bed` rebuilds).
 FillOptions FillOptionsFor(const ParameterSet& set, const SpoutRunOptions& o);
