@@ -88,7 +88,8 @@ void RegisterGci(CLI::App& app, Common& common, Runner& runner) {
       std::fprintf(stderr, "demcal gci: %s, %s at %.4g m/s, %s, response: inlet pressure %.3g m above the"
                            " Venturi entrance (time mean of the last %.3g s of %.3g s), cut faces %s\n",
                    geo.name.c_str(), gas_case.c_str(), o.inlet_velocity_m_s, o.turbulence_model.c_str(),
-                   o.probe_height_above_inlet_m, o.average_time_s, o.simulated_time_s, o.cut_faces.c_str());
+                   o.probe_height_above_inlet_m, o.average_time_s, o.simulated_time_s,
+                   o.packed_bed_path ? "open (the packed-bed path)" : o.cut_faces.c_str());
       std::fprintf(stderr, "  %-10s %-14s %-10s %-14s %-10s %-10s %s\n", "dx (mm)", "cells", "steps", "p_in (Pa)",
                    "s.e. (Pa)", "drift (Pa)", "throat open");
       for (const auto& run : r.runs)

@@ -261,7 +261,7 @@ nlohmann::json OptionsJson(const VesselGciOptions& o) {
   nlohmann::json j = {{"inlet_velocity_m_s", o.inlet_velocity_m_s}, {"simulated_time_s", o.simulated_time_s},
           {"average_time_s", o.average_time_s}, {"probe_height_above_inlet_m", o.probe_height_above_inlet_m},
           {"pressure_solver", o.pressure_solver}, {"turbulence_model", o.turbulence_model},
-          {"cut_faces", o.cut_faces},
+          {"cut_faces", o.packed_bed_path ? std::string("open") : o.cut_faces},
           {"pick_tolerance", o.pick_tolerance}};
   if (!o.bed_checkpoint.empty()) {
     j["bed_checkpoint"] = o.bed_checkpoint;
