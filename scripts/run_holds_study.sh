@@ -30,5 +30,8 @@ OMP_NUM_THREADS=1 OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive} nice -n "${NICE:-0
   ${BED[@]+"${BED[@]}"} --coupling-interval "${INTERVAL:-10}" --max-holds "${MAX_HOLDS:-12}" --threads 1 --no-plots \
   "$@" --out "$OUT" --json \
   >"$OUT/result.stdout.json" 2>>"$OUT/log.txt" || rc=$?
+# mpirun reports 1 when its ranks stopped on SIGINT/SIGTERM (each rank exits
+# 130/143 after writing its hold checkpoint): report 143, as one process does.
+if [[ $rc -ne 0 ]] && tail -n 40 "$OUT/log.txt" | grep -q "rerun the same command to continue (exit 1[34]"; then rc=143; fi
 echo "END rc=$rc $(date -u +%FT%TZ) load $(cut -d' ' -f1-3 /proc/loadavg)" >>"$OUT/driver.log"
 exit $rc
