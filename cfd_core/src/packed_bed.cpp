@@ -134,7 +134,6 @@ BedVoidage MeasureBedVoidage(const dem::ParticleArrays& p, double radius, double
   const double vs = SolidVolumeInSlab_m3(p, out.slab_low_m, out.slab_high_m);
   out.voidage = 1.0 - vs / (area * (out.slab_high_m - out.slab_low_m));
   out.bed_height_m = out.solid_volume_m3 / (area * (1.0 - out.voidage));
-  out.top_m = top;
   for (double z0 = floor; z0 < top - 1e-12 * d; z0 += d) {
     const double z1 = std::min(z0 + d, top);
     out.axial.push_back({z0, z1, 1.0 - SolidVolumeInSlab_m3(p, z0, z1) / (area * (z1 - z0))});

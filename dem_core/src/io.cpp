@@ -163,6 +163,10 @@ void Unflat(const std::vector<double>& src, std::vector<Vec3>& dst, const std::s
   for (std::size_t i = 0; i < dst.size(); ++i) dst[i] = Vec3(src[3 * i], src[3 * i + 1], src[3 * i + 2]);
 }
 
+// A contact history set: the springs in NAME (6 columns), and the damping a
+// contact fixed at its first step (impact_restitution.hpp; -1 while unset)
+// in NAME_impact_beta. Checkpoints written before the latter was stored have
+// none: their contacts read as unset, as they did then.
 void WriteHistory(hid_t loc, const std::string& name, const std::vector<ContactHistory>& h) {
   std::vector<double> buf(6 * h.size());
   for (std::size_t k = 0; k < h.size(); ++k) {
@@ -172,15 +176,9 @@ void WriteHistory(hid_t loc, const std::string& name, const std::vector<ContactH
     }
   }
   WriteDoubles(loc, name, buf.data(), h.size(), 6);
-}
-// The damping a contact fixed at its first step (impact_restitution.hpp;
-// -1 while unset), beside the springs in NAME_impact_beta. Checkpoints
-// written before it was stored have none: their contacts read as unset, as
-// they did then.
-void WriteImpactBeta(hid_t loc, const std::string& name, const std::vector<ContactHistory>& h) {
-  std::vector<double> buf(h.size());
-  for (std::size_t k = 0; k < h.size(); ++k) buf[k] = h[k].impact_beta;
-  WriteDoubles(loc, name + "_impact_beta", buf.data(), h.size(), 1);
+  std::vector<double> beta(h.size());
+  for (std::size_t k = 0; k < h.size(); ++k) beta[k] = h[k].impact_beta;
+  WriteDoubles(loc, name + "_impact_beta", beta.data(), h.size(), 1);
 }
 std::vector<ContactHistory> ReadHistory(hid_t loc, const std::string& name) {
   const std::vector<double> buf = ReadDoubles(loc, name, 6);
@@ -369,11 +367,9 @@ void WriteCheckpoint(const DemSystem& s, const std::string& path) {
     WriteInts(f, "nl_offset", nl.offset);
     WriteInts(f, "nl_neighbor", nl.neighbor);
     WriteHistory(f, "nl_history", nl.history);
-    WriteImpactBeta(f, "nl_history", nl.history);
     WriteDoubles(f, "nl_position_at_build_m", Flat(nl.position_at_build_m), nl.position_at_build_m.size(), 3);
     WriteDoubleAttr(f, "nl_skin_m", nl.skin_m);
     WriteHistory(f, "wall_history", const_cast<DemSystem&>(s).wall_history());
-    WriteImpactBeta(f, "wall_history", const_cast<DemSystem&>(s).wall_history());
   }
   try {
     CommitFile(tmp, path);

@@ -588,10 +588,7 @@ void DemSystem::ForcePass(bool kick) {
         // that hold a spring or a contact's fixed damping are written).
         ContactHistory* const row = wall_history_.data() + i * nf;
         for (int s = 0; s < std::min(nf, 64); ++s)
-          if (!(touched >> s & 1u) && (row[s].tangential_spring_m.squaredNorm() != 0.0 ||
-                                       row[s].rolling_torque_n_m.squaredNorm() != 0.0 ||
-                                       (impact_damping && row[s].impact_beta >= 0.0)))
-            row[s] = ContactHistory{};
+          if (!(touched >> s & 1u) && row[s].Holds(impact_damping)) row[s] = ContactHistory{};
       }
       // Gravity, and ambient air (drag on the standard curve, buoyancy).
       f += mass[i] * g;

@@ -76,20 +76,18 @@ class GridCase {
       solver_ = std::make_unique<cfd::FlowSolver>(std::move(solver));
       return;
     }
-    // The DEM system a spout run rebuilds before it reads a bed.
+    // The DEM system and the coupling a spout run with these choices builds.
     SpoutRunOptions run;
     run.coarse_grain_ratio = o.bed_coarse_grain_ratio;
+    run.drag_law = o.drag_law;
+    run.mapping = o.mapping;
     scene_ = MakeSpoutedBedScene(*o.bed_set, geo, o.bed_particles, FillOptionsFor(*o.bed_set, run));
     try {
       dem::ReadCheckpoint(*scene_.system, o.bed_checkpoint);
     } catch (const std::exception& e) {
       throw InputError::File(o.bed_checkpoint, 0, std::string("cannot be read as the frozen bed: ") + e.what());
     }
-    cfd::CouplingOptions co;
-    co.drag_law = o.drag_law;
-    co.mapping.method = cfd::ParseMappingMethod(o.mapping);
-    co.coarse_grain_ratio = o.bed_coarse_grain_ratio;
-    co.mapping.ignore_above_top = true;  // as the spout run (the column continues above the gas outlet)
+    cfd::CouplingOptions co = SpoutCouplingOptions(run);
     if (o.packed_bed_path) {
       const double d = o.bed_set->particle.diameter_m * o.bed_coarse_grain_ratio;
       co.mapping.method = cfd::MappingMethod::kKernel;

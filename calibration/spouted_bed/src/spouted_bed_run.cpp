@@ -325,6 +325,17 @@ int ParticleCount(const SpoutRunOptions& o) {
 
 }  // namespace
 
+cfd::CouplingOptions SpoutCouplingOptions(const SpoutRunOptions& o) {
+  cfd::CouplingOptions co;
+  co.drag_law = o.drag_law;
+  co.coupling_interval = o.coupling_interval;
+  co.sort_every_steps = o.dem_sort_every_steps;
+  co.mapping.method = cfd::ParseMappingMethod(o.mapping);
+  co.coarse_grain_ratio = o.coarse_grain_ratio;
+  co.mapping.ignore_above_top = true;  // the column continues above the gas outlet (docs/spouted_bed.md)
+  return co;
+}
+
 FillOptions FillOptionsFor(const ParameterSet& set, const SpoutRunOptions& o) {
   FillOptions f;
   f.time_step_s = DemStep(o);
@@ -349,14 +360,7 @@ Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const Spo
   m.jc1 = grid.ny() / 2;
   m.k_bed0 = static_cast<int>(std::ceil((g.bed_bottom_z_m - grid.origin().z()) / dx - 0.5));
   cfd::FlowSolver solver(std::move(grid), so);
-  cfd::CouplingOptions co;
-  co.drag_law = o.drag_law;
-  co.coupling_interval = o.coupling_interval;
-  co.sort_every_steps = o.dem_sort_every_steps;
-  co.mapping.method = cfd::ParseMappingMethod(o.mapping);
-  co.coarse_grain_ratio = o.coarse_grain_ratio;
-  co.mapping.ignore_above_top = true;  // the column continues above the gas outlet (docs/spouted_bed.md)
-  m.coupling = std::make_unique<cfd::CfdDemCoupling>(std::move(solver), *m.scene.system, co);
+  m.coupling = std::make_unique<cfd::CfdDemCoupling>(std::move(solver), *m.scene.system, SpoutCouplingOptions(o));
   if (o.max_particle_speed_m_s > 0) m.scene.system->set_max_speed_m_s(o.max_particle_speed_m_s);
   return m;
 }

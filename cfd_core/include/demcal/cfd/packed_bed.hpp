@@ -88,7 +88,6 @@ struct BedVoidage {
   double bed_height_m = 0.0;      // equivalent height, above the floor
   double slab_low_m = 0.0, slab_high_m = 0.0;
   double solid_volume_m3 = 0.0;   // all particles
-  double top_m = 0.0;             // highest particle top
   std::vector<AxialSlab> axial;   // floor to top, slabs of one diameter
 };
 BedVoidage MeasureBedVoidage(const dem::ParticleArrays& particles, double column_radius_m, double floor_height_m);

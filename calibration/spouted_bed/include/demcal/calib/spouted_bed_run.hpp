@@ -45,6 +45,10 @@
 #include "demcal/calib/spouted_bed_geometry.hpp"
 #include "demcal/calib/spout_holds.hpp"
 
+namespace demcal::cfd {
+struct CouplingOptions;  // coupling.hpp (not included: the fuzz replay targets build without cfd_core's headers)
+}
+
 namespace demcal::calib {
 
 enum class SpoutProtocol { kPoints, kRamp, kFalling };
@@ -161,6 +165,10 @@ struct FillOptions;  // spouted_bed_fill.hpp (not included here: the fuzz replay
 // The DEM options a run of `o` builds its system with before it reads a bed
 // (step, parcel diameter, skin; also what `demcal gci --bed` rebuilds).
 FillOptions FillOptionsFor(const ParameterSet& set, const SpoutRunOptions& o);
+// The coupling options of a run of `o` (drag law, mapping, coupling
+// interval, coarse-grain ratio, the particles above the gas outlet ignored;
+// also what `demcal gci --bed` maps the frozen bed with).
+cfd::CouplingOptions SpoutCouplingOptions(const SpoutRunOptions& o);
 
 std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o);
 

@@ -67,8 +67,12 @@ struct ContactHistory {
   // True when the contact carries anything a new contact must not inherit:
   // a spring, a rolling torque, or the damping fixed at its first step (a
   // head-on bounce leaves both springs at zero and only the latter set).
-  bool Holds() const {
-    return tangential_spring_m.squaredNorm() != 0.0 || rolling_torque_n_m.squaredNorm() != 0.0 || impact_beta >= 0.0;
+  // with_impact_damping false skips the last test where no pair has a
+  // restitution exponent (ContactLaw::any_impact_restitution; the wall
+  // reset runs it for every untouched facet of a near-wall particle).
+  bool Holds(bool with_impact_damping = true) const {
+    return tangential_spring_m.squaredNorm() != 0.0 || rolling_torque_n_m.squaredNorm() != 0.0 ||
+           (with_impact_damping && impact_beta >= 0.0);
   }
 };
 
