@@ -44,6 +44,7 @@ void RegisterFit(CLI::App& app, Common& common, Runner& runner);
 void RegisterCompare(CLI::App& app, Common& common, Runner& runner);
 void RegisterSynth(CLI::App& app, Common& common, Runner& runner);
 void RegisterDiagnose(CLI::App& app, Common& common, Runner& runner);
+void RegisterDiagnoseBed(CLI::App& app, Common& common, Runner& runner);
 void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner);
 void RegisterFill(CLI::App& app, Common& common, Runner& runner);
 void RegisterSpout(CLI::App& app, Common& common, Runner& runner);

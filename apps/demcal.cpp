@@ -47,6 +47,7 @@ int main(int argc, char** argv) {
   RegisterCompare(app, common, runner);
   RegisterSynth(app, common, runner);
   RegisterDiagnose(app, common, runner);
+  RegisterDiagnoseBed(app, common, runner);
   RegisterFixedBed(app, common, runner);
   RegisterFill(app, common, runner);
   RegisterSpout(app, common, runner);

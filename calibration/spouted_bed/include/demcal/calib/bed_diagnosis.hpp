@@ -1,0 +1,162 @@
+// The bed-level diagnosis of issue 13 (point 3): what the spouted-bed
+// simulation gets wrong about U_ms, from holds studies (spout_holds.hpp) of
+// a baseline and of candidate extensions, each with its 95 % interval.
+//
+// Input: a manifest (TOML) that lists the studies (candidate, scale, load,
+// folder with the study's result.json) and, per candidate, whether its
+// extension keeps the fixed-bed and bench checks. The measured U_ms per load
+// comes from the reference case (published, spouting.u_ms_measured).
+//
+// Per study and criterion: the deviation U_ms - measured with its interval
+// [low - measured, high - measured]; per candidate and load: the effect
+// against the baseline of the same scale and load. The effect's interval is
+// an approximation: the two studies are independent and each side of the
+// difference combines the matching sides of the two profile-likelihood
+// intervals in quadrature (the intervals are not symmetric, so neither is
+// this one).
+//
+// The rule (issue 13, design.md section 1): a candidate is named as the
+// cause only when, at every load of the reference case, its study's interval
+// by the primary criterion contains the measured U_ms, the baseline's did
+// not at one load at least, and its extension keeps the fixed-bed and bench
+// checks ("kept" in the manifest, with the evidence). Anything less is
+// reported as what it is: not run, incomplete (loads missing), excluded (with
+// its effect per load) or unverified (checks not run). Nothing is fitted.
+#pragma once
+
+#include <cstddef>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace demcal::calib {
+
+// One criterion's estimate of one study (result.json "u_ms_estimates").
+struct BedStudyEstimate {
+  std::string criterion;  // fountain | channel | pressure
+  bool bracketed = false;  // false: u_ms_m_s null in the study (reason says why)
+  double u_ms_m_s = std::numeric_limits<double>::quiet_NaN();
+  double ci_low_m_s = std::numeric_limits<double>::quiet_NaN();
+  double ci_high_m_s = std::numeric_limits<double>::quiet_NaN();
+  int n_holds = 0;
+  double transition_width_m_s = std::numeric_limits<double>::quiet_NaN();
+  std::string reason;
+};
+
+// One study of the manifest and what its result.json holds.
+struct BedStudy {
+  std::string candidate;  // "baseline" or a candidate's name
+  std::string scale;      // "full" (coarse-grain ratio 1) | "quick" (> 1)
+  int load_g = 0;
+  std::string dir;        // as resolved (relative paths from the manifest's folder)
+  std::string note;       // optional, from the manifest
+  std::size_t line = 0;   // the manifest line of its [[study]] table
+  // From result.json:
+  std::string parameter_set, drag_law, turbulence_model;
+  double coarse_grain_ratio = 1;
+  int n_holds = 0;
+  bool complete = false;
+  double simulated_time_s = 0, hold_wall_time_s = 0;
+  std::vector<BedStudyEstimate> estimates;
+  const BedStudyEstimate* Find(const std::string& criterion) const;
+};
+
+// A mechanism the diagnosis may name. The built-in catalog holds issue 13's
+// list; a manifest may declare more ([candidate.NAME] with mechanism and
+// extension).
+struct BedCandidate {
+  std::string name;
+  std::string mechanism;  // the physical cause it stands for
+  std::string extension;  // what the model change is, and how to run it
+  std::string range;      // the bound it must stay within (design.md section 1)
+  std::string checks = "not_run";  // kept | broken | not_run (manifest)
+  std::string checks_evidence;     // the manifest's sentence (tests, docs)
+};
+const std::vector<BedCandidate>& BedCandidateCatalog();
+
+struct BedDiagnosisManifest {
+  std::string path;
+  std::string primary_criterion = "fountain";  // the experiment's (docs/spouted_bed.md section 9)
+  std::vector<BedCandidate> candidates;         // the catalog, with the manifest's checks, plus its own
+  std::vector<BedStudy> studies;
+};
+
+// Reads the manifest and every study's result.json. Throws InputError (file,
+// line, key, value, rule) for a bad manifest, a missing or unreadable
+// result.json, or a study whose result.json contradicts its manifest row
+// (load, scale).
+BedDiagnosisManifest LoadBedDiagnosisManifest(const std::string& path);
+
+// The deviation of one estimate from the measured value.
+struct BedDeviation {
+  std::string candidate, scale, criterion;
+  int load_g = 0;
+  double measured_m_s = 0;
+  bool bracketed = false;
+  double u_ms_m_s = std::numeric_limits<double>::quiet_NaN();
+  double deviation_m_s = std::numeric_limits<double>::quiet_NaN();  // u_ms - measured
+  double deviation_low_m_s = std::numeric_limits<double>::quiet_NaN();
+  double deviation_high_m_s = std::numeric_limits<double>::quiet_NaN();
+  bool measured_inside = false;  // low <= measured <= high
+  int n_holds = 0;
+};
+
+// A candidate's effect at one load and scale, by the primary criterion.
+struct BedEffect {
+  int load_g = 0;
+  std::string scale;
+  double effect_m_s = std::numeric_limits<double>::quiet_NaN();  // candidate - baseline
+  double effect_low_m_s = std::numeric_limits<double>::quiet_NaN();
+  double effect_high_m_s = std::numeric_limits<double>::quiet_NaN();
+  bool resolved = false;          // the effect's interval excludes zero
+  bool toward_measured = false;   // it moves U_ms toward the measured value
+  bool inside_after = false;      // the candidate's interval contains the measured value
+};
+
+struct BedVerdict {
+  std::string candidate;
+  std::string scale;
+  // not_run | incomplete | excluded | unverified | breaks_checks | named
+  std::string verdict;
+  std::string why;
+  std::vector<BedEffect> effects;
+  std::vector<int> missing_loads;
+};
+
+struct BedDiagnosis {
+  std::string primary_criterion;
+  std::vector<int> reference_loads_g;
+  std::vector<BedDeviation> deviations;  // every study x criterion
+  std::vector<BedVerdict> verdicts;      // every candidate x scale with a baseline (and the not-run ones)
+  // Quick minus full scale of the baseline, per load and criterion where both
+  // exist (issue 12: the offset of quick mode, so that it can be used
+  // knowingly); interval as for the effects.
+  struct ScaleOffset {
+    int load_g = 0;
+    std::string criterion;
+    double offset_m_s = std::numeric_limits<double>::quiet_NaN();
+    double low_m_s = std::numeric_limits<double>::quiet_NaN();
+    double high_m_s = std::numeric_limits<double>::quiet_NaN();
+    bool resolved = false;  // the interval excludes zero
+  };
+  std::vector<ScaleOffset> quick_minus_full;
+  // Per scale: the baseline's loads outside their interval, the named cause
+  // (empty: none) and a one-line conclusion.
+  struct Conclusion {
+    std::string scale;
+    std::vector<int> baseline_loads;
+    std::vector<int> loads_outside;
+    std::string cause;
+    std::string summary;
+  };
+  std::vector<Conclusion> conclusions;
+};
+
+BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m);
+
+nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m);
+// The tables for docs/validation.md (GitHub markdown).
+std::string BedDiagnosisMarkdown(const BedDiagnosis& d, const BedDiagnosisManifest& m);
+
+}  // namespace demcal::calib

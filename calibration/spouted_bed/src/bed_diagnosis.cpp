@@ -1,0 +1,588 @@
+#include "demcal/calib/bed_diagnosis.hpp"
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "demcal/calib/input_error.hpp"
+#include "demcal/calib/reference_case.hpp"
+#include "demcal/calib/spout_holds.hpp"  // kHoldCriteria
+#include "demcal/calib/text_file.hpp"
+#include "demcal/calib/toml_input.hpp"
+
+namespace demcal::calib {
+namespace {
+
+constexpr const char* kBaseline = "baseline";
+const std::vector<std::string> kScales = {"full", "quick"};
+const std::vector<std::string> kChecks = {"kept", "broken", "not_run"};
+
+std::size_t LineOf(const toml::node& node) { return node.source().begin.line; }
+
+std::string Quoted(const std::string& s) { return "\"" + s + "\""; }
+
+std::string Join(const std::vector<std::string>& v, const char* sep = ", ") {
+  std::string s;
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? sep : "") + v[i];
+  return s;
+}
+
+std::string LoadsText(const std::vector<int>& loads) {
+  std::vector<std::string> v;
+  for (int l : loads) v.push_back(std::to_string(l));
+  return Join(v) + " g";
+}
+
+std::string Fmt(const char* f, double a) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, a);
+  return b;
+}
+
+// A required string key of a table.
+std::string RequiredString(const toml::table& t, const std::string& key, const std::string& where,
+                           const std::string& path, std::size_t line) {
+  const toml::node* n = t.get(key);
+  if (!n) throw InputError::Key(path, line, where + key, "", "missing");
+  if (!n->is_string()) throw InputError::Key(path, LineOf(*n), where + key, "", "must be text");
+  const std::string v = *n->value<std::string>();
+  if (v.empty()) throw InputError::Key(path, LineOf(*n), where + key, "\"\"", "must not be empty");
+  return v;
+}
+
+std::string OptionalString(const toml::table& t, const std::string& key, const std::string& where,
+                           const std::string& path) {
+  const toml::node* n = t.get(key);
+  if (!n) return {};
+  if (!n->is_string()) throw InputError::Key(path, LineOf(*n), where + key, "", "must be text");
+  return *n->value<std::string>();
+}
+
+double NumberOr(const nlohmann::json& j, const char* key, double fallback) {
+  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : fallback;
+}
+
+// Reads DIR/result.json of one study into `s`; the file's own errors name it.
+void ReadStudyResult(BedStudy& s, const std::string& manifest_path) {
+  const std::string file = (std::filesystem::path(s.dir) / "result.json").string();
+  if (!std::filesystem::exists(file))
+    throw InputError::Key(manifest_path, s.line, "study.dir", Quoted(s.dir),
+                          "has no result.json (run the study: demcal spout --protocol holds ... --out DIR)");
+  const std::optional<std::string> text = ReadWholeFile(file);
+  if (!text) throw InputError::File(file, 0, "cannot be read");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(*text);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError::File(file, 0, std::string("not valid JSON: ") + e.what());
+  }
+  if (j.value("protocol", std::string()) != "holds" || !j.contains("u_ms_estimates") ||
+      !j["u_ms_estimates"].is_array())
+    throw InputError::File(file, 0, "not the result of a holds study (needs protocol = \"holds\" and u_ms_estimates)");
+  const int load = j.value("load_g", 0);
+  if (load != s.load_g)
+    throw InputError::Key(manifest_path, s.line, "study.load_g", std::to_string(s.load_g),
+                          "differs from the study's own load_g " + std::to_string(load) + " in " + file);
+  s.coarse_grain_ratio = NumberOr(j, "coarse_grain_ratio", 1.0);
+  const std::string scale = s.coarse_grain_ratio > 1.0 + 1e-12 ? "quick" : "full";
+  if (scale != s.scale)
+    throw InputError::Key(manifest_path, s.line, "study.scale", Quoted(s.scale),
+                          "differs from the study's coarse-grain ratio " + Fmt("%g", s.coarse_grain_ratio) + " (" +
+                              scale + ") in " + file);
+  s.parameter_set = j.value("parameter_set", std::string());
+  s.drag_law = j.value("drag_law", std::string());
+  s.turbulence_model = j.value("turbulence_model", std::string());
+  s.n_holds = j.value("n_holds", 0);
+  s.complete = j.value("complete", false);
+  s.simulated_time_s = NumberOr(j, "simulated_time_s", 0);
+  s.hold_wall_time_s = NumberOr(j, "hold_wall_time_s_sum", 0);
+  for (const auto& e : j["u_ms_estimates"]) {
+    BedStudyEstimate est;
+    est.criterion = e.value("criterion", std::string());
+    est.n_holds = e.value("n_holds", 0);
+    est.transition_width_m_s = NumberOr(e, "transition_width_m_s", std::nan(""));
+    est.reason = e.value("reason", std::string());
+    const bool have_ci = e.contains("ci95_m_s") && e["ci95_m_s"].is_array() && e["ci95_m_s"].size() == 2 &&
+                         e["ci95_m_s"][0].is_number() && e["ci95_m_s"][1].is_number();
+    est.bracketed = e.contains("u_ms_m_s") && e["u_ms_m_s"].is_number() && have_ci;
+    if (est.bracketed) {
+      est.u_ms_m_s = e["u_ms_m_s"].get<double>();
+      est.ci_low_m_s = e["ci95_m_s"][0].get<double>();
+      est.ci_high_m_s = e["ci95_m_s"][1].get<double>();
+      if (!(est.ci_low_m_s <= est.u_ms_m_s && est.u_ms_m_s <= est.ci_high_m_s))
+        throw InputError::File(file, 0, "u_ms_estimates[" + est.criterion + "]: the interval does not contain U_ms");
+    } else if (est.reason.empty()) {
+      est.reason = "no U_ms in the study (the holds do not bracket a transition)";
+    }
+    s.estimates.push_back(est);
+  }
+}
+
+// a - b of two independent estimates: each side from the matching sides of
+// the two intervals in quadrature.
+void Difference(const BedStudyEstimate& a, const BedStudyEstimate& b, double* diff, double* low, double* high) {
+  *diff = a.u_ms_m_s - b.u_ms_m_s;
+  *low = *diff - std::hypot(a.u_ms_m_s - a.ci_low_m_s, b.ci_high_m_s - b.u_ms_m_s);
+  *high = *diff + std::hypot(a.ci_high_m_s - a.u_ms_m_s, b.u_ms_m_s - b.ci_low_m_s);
+}
+
+std::string MarkdownCell(std::string s) {
+  for (std::size_t i = 0; (i = s.find('|', i)) != std::string::npos; i += 2) s.insert(i, "\\");
+  return s;
+}
+
+const BedStudy* FindStudy(const BedDiagnosisManifest& m, const std::string& candidate, const std::string& scale,
+                          int load) {
+  for (const auto& s : m.studies)
+    if (s.candidate == candidate && s.scale == scale && s.load_g == load) return &s;
+  return nullptr;
+}
+
+}  // namespace
+
+const BedStudyEstimate* BedStudy::Find(const std::string& criterion) const {
+  for (const auto& e : estimates)
+    if (e.criterion == criterion) return &e;
+  return nullptr;
+}
+
+const std::vector<BedCandidate>& BedCandidateCatalog() {
+  // Issue 13's list, each with the extension demcal can run today.
+  static const std::vector<BedCandidate> catalog = {
+      {"drag_high_voidage",
+       "the drag-law family at high voidage (the spout and fountain, eps > 0.8, where Gidaspow switches to Wen & Yu)",
+       "another drag law for the whole run: demcal spout --drag-law di_felice, beetstra or koch_hill",
+       "published laws only (cfd_core/src/drag.cpp cites each)", "not_run", ""},
+      {"packed_bed_drag",
+       "packed-bed drag in the annulus below its Ergun value on the spout run's grid (issue 13 point 1; the frozen "
+       "400 g bed's dp 7.6-17 % below its grid-converged value, docs/cfd.md \"Grid convergence\")",
+       "the packed-bed path (open cut faces, series face drag, kernel voidage of 2 d) in the spout run",
+       "no free parameter (the kernel length 2 d is fixed by the fixed-bed study)", "not_run", ""},
+      {"grid",
+       "the gas grid: the default 8.79 mm cells (3 d) resolve the 16 mm Venturi throat and the cone bottom by a few "
+       "cells",
+       "the grid picked by demcal gci on the frozen bed: demcal spout --cell-size-m 6.76e-3 (with the packed-bed path)",
+       "a grid of the GCI table", "not_run", ""},
+      {"turbulence",
+       "gas turbulence in the spout jet (the reference paper's k-epsilon); particle source terms are not modelled",
+       "demcal spout --turbulence k_epsilon",
+       "the standard constants (Launder & Spalding 1974)", "not_run", ""},
+      {"wall_friction",
+       "particle-wall sliding friction (the annulus slides along the cone wall into the spout)",
+       "pw.static_friction moved within its measured interval (a parameter set with --params)",
+       "the measured mean +- 2 standard deviations of the set's [std.pw]", "not_run", ""},
+      {"rolling_friction",
+       "the fitted rolling friction (annulus flow into the spout, the fountain's collapse)",
+       "pp.rolling_friction / pw.rolling_friction within their fitted intervals (a parameter set with --params)",
+       "the fit's 95 % interval", "not_run", ""},
+      {"venturi_cone_dimensions",
+       "the assumed Venturi throat and cone dimensions (the gas jet that enters the bed)",
+       "a geometry file with the throat diameter or cone angle moved (demcal spout --geometry)",
+       "the dimension's stated range in experiments_data/spouted_bed/geometry.toml (throat 13-20 mm)", "not_run", ""},
+  };
+  return catalog;
+}
+
+BedDiagnosisManifest LoadBedDiagnosisManifest(const std::string& path) {
+  const std::optional<std::string> text = ReadWholeFile(path);
+  if (!text) throw InputError::File(path, 0, "cannot be read");
+  const toml::table root = ParseTomlOrThrow(*text, path);
+  BedDiagnosisManifest m;
+  m.path = path;
+  m.candidates = BedCandidateCatalog();
+  const std::filesystem::path base = std::filesystem::path(path).parent_path();
+
+  for (const auto& [key, node] : root) {
+    const std::string k(key.str());
+    if (k != "primary_criterion" && k != "study" && k != "candidate")
+      throw InputError::Key(path, LineOf(node), k, "", "unknown key (known: primary_criterion, [[study]], [candidate.NAME])");
+  }
+  if (const toml::node* n = root.get("primary_criterion")) {
+    if (!n->is_string()) throw InputError::Key(path, LineOf(*n), "primary_criterion", "", "must be text");
+    m.primary_criterion = *n->value<std::string>();
+    if (std::find(kHoldCriteria.begin(), kHoldCriteria.end(), m.primary_criterion) == kHoldCriteria.end())
+      throw InputError::Key(path, LineOf(*n), "primary_criterion", Quoted(m.primary_criterion),
+                            "must be one of fountain, channel, pressure");
+  }
+
+  // [candidate.NAME]: the checks of a catalog candidate, or a new one.
+  if (const toml::node* n = root.get("candidate")) {
+    const toml::table* t = n->as_table();
+    if (!t) throw InputError::Key(path, LineOf(*n), "candidate", "", "must be a table of [candidate.NAME] tables");
+    for (const auto& [name_key, cnode] : *t) {
+      const std::string name(name_key.str());
+      const std::string where = "candidate." + name + ".";
+      const toml::table* ct = cnode.as_table();
+      if (!ct) throw InputError::Key(path, LineOf(cnode), "candidate." + name, "", "must be a table");
+      if (name == kBaseline)
+        throw InputError::Key(path, LineOf(cnode), "candidate." + name, "", "\"baseline\" is not a candidate");
+      for (const auto& [f, fnode] : *ct) {
+        const std::string fs(f.str());
+        if (fs != "checks" && fs != "checks_evidence" && fs != "mechanism" && fs != "extension" && fs != "range")
+          throw InputError::Key(path, LineOf(fnode), where + fs, "",
+                                "unknown key (known: checks, checks_evidence, mechanism, extension, range)");
+      }
+      auto it = std::find_if(m.candidates.begin(), m.candidates.end(),
+                             [&](const BedCandidate& c) { return c.name == name; });
+      if (it == m.candidates.end()) {
+        BedCandidate c;
+        c.name = name;
+        c.mechanism = RequiredString(*ct, "mechanism", where, path, LineOf(cnode));
+        c.extension = RequiredString(*ct, "extension", where, path, LineOf(cnode));
+        c.range = OptionalString(*ct, "range", where, path);
+        m.candidates.push_back(c);
+        it = m.candidates.end() - 1;
+      }
+      if (const toml::node* cn = ct->get("checks")) {
+        if (!cn->is_string()) throw InputError::Key(path, LineOf(*cn), where + "checks", "", "must be text");
+        const std::string v = *cn->value<std::string>();
+        if (std::find(kChecks.begin(), kChecks.end(), v) == kChecks.end())
+          throw InputError::Key(path, LineOf(*cn), where + "checks", Quoted(v), "must be kept, broken or not_run");
+        it->checks = v;
+      }
+      it->checks_evidence = OptionalString(*ct, "checks_evidence", where, path);
+      if (it->checks != "not_run" && it->checks_evidence.empty())
+        throw InputError::Key(path, LineOf(cnode), where + "checks_evidence", "",
+                              "missing: checks = \"" + it->checks + "\" needs its evidence (the tests or docs)");
+    }
+  }
+
+  // [[study]] tables.
+  const toml::node* sn = root.get("study");
+  if (!sn) throw InputError::Key(path, 0, "study", "", "missing: list the studies as [[study]] tables");
+  const toml::array* arr = sn->as_array();
+  if (!arr || !arr->is_array_of_tables())
+    throw InputError::Key(path, LineOf(*sn), "study", "", "must be an array of [[study]] tables");
+  for (const toml::node& item : *arr) {
+    const toml::table& t = *item.as_table();
+    const std::size_t line = LineOf(item);
+    for (const auto& [f, fnode] : t) {
+      const std::string fs(f.str());
+      if (fs != "candidate" && fs != "scale" && fs != "load_g" && fs != "dir" && fs != "note")
+        throw InputError::Key(path, LineOf(fnode), "study." + fs, "",
+                              "unknown key (known: candidate, scale, load_g, dir, note)");
+    }
+    BedStudy s;
+    s.line = line;
+    s.candidate = RequiredString(t, "candidate", "study.", path, line);
+    if (s.candidate != kBaseline &&
+        std::none_of(m.candidates.begin(), m.candidates.end(), [&](const BedCandidate& c) { return c.name == s.candidate; })) {
+      std::vector<std::string> names{kBaseline};
+      for (const auto& c : m.candidates) names.push_back(c.name);
+      throw InputError::Key(path, line, "study.candidate", Quoted(s.candidate),
+                            "unknown candidate (known: " + Join(names) + "; declare a new one as [candidate.NAME])");
+    }
+    s.scale = RequiredString(t, "scale", "study.", path, line);
+    if (std::find(kScales.begin(), kScales.end(), s.scale) == kScales.end())
+      throw InputError::Key(path, line, "study.scale", Quoted(s.scale), "must be full or quick");
+    const toml::node* ln = t.get("load_g");
+    if (!ln) throw InputError::Key(path, line, "study.load_g", "", "missing");
+    if (!ln->is_integer()) throw InputError::Key(path, LineOf(*ln), "study.load_g", "", "must be an integer (g)");
+    s.load_g = static_cast<int>(*ln->value<int64_t>());
+    try {
+      (void)ReferencePerLoad(DefaultReferenceCase(), "spouting.u_ms_measured", s.load_g);
+    } catch (const std::exception&) {
+      throw InputError::Key(path, LineOf(*ln), "study.load_g", std::to_string(s.load_g),
+                            "must be a load of the reference case (400, 300 or 200)");
+    }
+    const std::string dir = RequiredString(t, "dir", "study.", path, line);
+    s.dir = std::filesystem::path(dir).is_absolute() ? dir : (base / dir).lexically_normal().string();
+    s.note = OptionalString(t, "note", "study.", path);
+    if (FindStudy(m, s.candidate, s.scale, s.load_g))
+      throw InputError::Key(path, line, "study", "", "a second study of " + s.candidate + ", " + s.scale + ", " +
+                                                         std::to_string(s.load_g) + " g (one per candidate, scale and load)");
+    ReadStudyResult(s, path);
+    m.studies.push_back(std::move(s));
+  }
+  return m;
+}
+
+BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
+  BedDiagnosis d;
+  d.primary_criterion = m.primary_criterion;
+  const ReferenceCase& ref = DefaultReferenceCase();
+  for (double l : ref.Array("bed.solid_load")) d.reference_loads_g.push_back(static_cast<int>(std::lround(l * 1e3)));
+  auto measured = [&](int load) { return ReferencePerLoad(ref, "spouting.u_ms_measured", load); };
+
+  for (const auto& s : m.studies)
+    for (const auto& e : s.estimates) {
+      BedDeviation v;
+      v.candidate = s.candidate, v.scale = s.scale, v.criterion = e.criterion, v.load_g = s.load_g;
+      v.measured_m_s = measured(s.load_g);
+      v.bracketed = e.bracketed;
+      v.n_holds = e.n_holds;
+      if (e.bracketed) {
+        v.u_ms_m_s = e.u_ms_m_s;
+        v.deviation_m_s = e.u_ms_m_s - v.measured_m_s;
+        v.deviation_low_m_s = e.ci_low_m_s - v.measured_m_s;
+        v.deviation_high_m_s = e.ci_high_m_s - v.measured_m_s;
+        v.measured_inside = e.ci_low_m_s <= v.measured_m_s && v.measured_m_s <= e.ci_high_m_s;
+      }
+      d.deviations.push_back(v);
+    }
+
+  for (int load : d.reference_loads_g) {
+    const BedStudy* q = FindStudy(m, kBaseline, "quick", load);
+    const BedStudy* f = FindStudy(m, kBaseline, "full", load);
+    if (!q || !f) continue;
+    for (const char* crit : kHoldCriteria) {
+      const BedStudyEstimate* qe = q->Find(crit);
+      const BedStudyEstimate* fe = f->Find(crit);
+      if (!qe || !fe || !qe->bracketed || !fe->bracketed) continue;
+      BedDiagnosis::ScaleOffset o;
+      o.load_g = load;
+      o.criterion = crit;
+      Difference(*qe, *fe, &o.offset_m_s, &o.low_m_s, &o.high_m_s);
+      o.resolved = o.low_m_s > 0 || o.high_m_s < 0;
+      d.quick_minus_full.push_back(o);
+    }
+  }
+
+  for (const std::string& scale : kScales) {
+    BedDiagnosis::Conclusion c;
+    c.scale = scale;
+    for (int load : d.reference_loads_g) {
+      const BedStudy* b = FindStudy(m, kBaseline, scale, load);
+      if (!b) continue;
+      c.baseline_loads.push_back(load);
+      const BedStudyEstimate* e = b->Find(m.primary_criterion);
+      const double u = measured(load);
+      if (e && e->bracketed && (u < e->ci_low_m_s || u > e->ci_high_m_s)) c.loads_outside.push_back(load);
+    }
+    const bool any_study = std::any_of(m.studies.begin(), m.studies.end(),
+                                       [&](const BedStudy& s) { return s.scale == scale; });
+    if (!any_study) continue;
+
+    std::vector<int> missing_baseline;
+    for (int load : d.reference_loads_g)
+      if (std::find(c.baseline_loads.begin(), c.baseline_loads.end(), load) == c.baseline_loads.end())
+        missing_baseline.push_back(load);
+
+    for (const auto& cand : m.candidates) {
+      BedVerdict v;
+      v.candidate = cand.name;
+      v.scale = scale;
+      int n_studies = 0, n_inside = 0;
+      for (int load : d.reference_loads_g) {
+        const BedStudy* cs = FindStudy(m, cand.name, scale, load);
+        if (!cs) {
+          v.missing_loads.push_back(load);
+          continue;
+        }
+        ++n_studies;
+        const BedStudyEstimate* ce = cs->Find(m.primary_criterion);
+        const BedStudy* bs = FindStudy(m, kBaseline, scale, load);
+        const BedStudyEstimate* be = bs ? bs->Find(m.primary_criterion) : nullptr;
+        BedEffect f;
+        f.load_g = load;
+        f.scale = scale;
+        const double u = measured(load);
+        if (ce && ce->bracketed) {
+          f.inside_after = ce->ci_low_m_s <= u && u <= ce->ci_high_m_s;
+          n_inside += f.inside_after ? 1 : 0;
+        }
+        if (ce && ce->bracketed && be && be->bracketed) {
+          Difference(*ce, *be, &f.effect_m_s, &f.effect_low_m_s, &f.effect_high_m_s);
+          f.resolved = f.effect_low_m_s > 0 || f.effect_high_m_s < 0;
+          f.toward_measured = std::abs(ce->u_ms_m_s - u) < std::abs(be->u_ms_m_s - u);
+        }
+        v.effects.push_back(f);
+      }
+      if (n_studies == 0) {
+        v.verdict = "not_run";
+        v.why = "no study (to run: " + cand.extension + ")";
+      } else if (!v.missing_loads.empty() || !missing_baseline.empty()) {
+        v.verdict = "incomplete";
+        std::vector<std::string> parts;
+        if (!v.missing_loads.empty()) parts.push_back("no candidate study at " + LoadsText(v.missing_loads));
+        if (!missing_baseline.empty()) parts.push_back("no baseline study at " + LoadsText(missing_baseline));
+        v.why = Join(parts, "; ") + " (the cause is named only from every load)";
+      } else if (n_inside < static_cast<int>(d.reference_loads_g.size())) {
+        v.verdict = "excluded";
+        v.why = "the measured U_ms lies outside the candidate's interval at " +
+                std::to_string(static_cast<int>(d.reference_loads_g.size()) - n_inside) + " of " +
+                std::to_string(d.reference_loads_g.size()) + " loads";
+      } else if (c.loads_outside.empty()) {
+        v.verdict = "excluded";
+        v.why = "nothing to explain: the baseline's intervals already contain the measured U_ms at every load";
+      } else if (cand.checks == "broken") {
+        v.verdict = "breaks_checks";
+        v.why = "inside at every load, but the extension breaks the fixed-bed or bench checks: " + cand.checks_evidence;
+      } else if (cand.checks == "not_run") {
+        v.verdict = "unverified";
+        v.why = "inside at every load; the fixed-bed and bench checks of the extension are not run yet";
+      } else {
+        v.verdict = "named";
+        v.why = "inside at every load, the baseline outside at " + LoadsText(c.loads_outside) + "; checks kept: " +
+                cand.checks_evidence;
+      }
+      d.verdicts.push_back(v);
+    }
+
+    std::vector<std::string> named;
+    for (const auto& v : d.verdicts)
+      if (v.scale == scale && v.verdict == "named") named.push_back(v.candidate);
+    c.cause = named.size() == 1 ? named.front() : "";
+    std::ostringstream os;
+    os << scale << " scale, " << m.primary_criterion << " criterion: baseline at "
+       << (c.baseline_loads.empty() ? std::string("no load") : LoadsText(c.baseline_loads));
+    if (!c.baseline_loads.empty())
+      os << ", measured U_ms outside its interval at "
+         << (c.loads_outside.empty() ? std::string("none") : LoadsText(c.loads_outside));
+    if (named.size() == 1)
+      os << "; cause named: " << named.front();
+    else if (named.size() > 1)
+      os << "; more than one candidate brings every load inside (" << Join(named)
+         << "): not separated, no single cause named";
+    else if (!c.loads_outside.empty()) {
+      std::vector<std::string> run;
+      for (const auto& v : d.verdicts)
+        if (v.scale == scale && v.verdict != "not_run") run.push_back(v.candidate + " " + v.verdict);
+      if (run.empty())
+        os << "; not diagnosed yet: no candidate study at this scale";
+      else
+        os << "; unexplained: no candidate brings every load inside its interval with the checks kept (" << Join(run)
+           << ")";
+    }
+    else
+      os << "; no deviation outside the intervals";
+    if (!missing_baseline.empty()) os << " (no baseline at " << LoadsText(missing_baseline) << ")";
+    c.summary = os.str();
+    d.conclusions.push_back(c);
+  }
+  return d;
+}
+
+nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  nlohmann::json j;
+  j["manifest"] = m.path;
+  j["primary_criterion"] = d.primary_criterion;
+  j["reference_loads_g"] = d.reference_loads_g;
+  j["measured_u_ms_status"] = "published (reference case spouting.u_ms_measured)";
+  j["effect_interval_method"] =
+      "independent studies: each side of candidate - baseline combines the matching sides of the two profile-likelihood"
+      " intervals in quadrature (approximate)";
+  nlohmann::json studies = nlohmann::json::array();
+  for (const auto& s : m.studies)
+    studies.push_back({{"candidate", s.candidate},
+                       {"scale", s.scale},
+                       {"load_g", s.load_g},
+                       {"dir", s.dir},
+                       {"note", s.note},
+                       {"parameter_set", s.parameter_set},
+                       {"drag_law", s.drag_law},
+                       {"turbulence_model", s.turbulence_model},
+                       {"coarse_grain_ratio", s.coarse_grain_ratio},
+                       {"n_holds", s.n_holds},
+                       {"complete", s.complete},
+                       {"simulated_time_s", s.simulated_time_s},
+                       {"hold_wall_time_s", s.hold_wall_time_s}});
+  j["studies"] = studies;
+  nlohmann::json devs = nlohmann::json::array();
+  for (const auto& v : d.deviations)
+    devs.push_back({{"candidate", v.candidate},
+                    {"scale", v.scale},
+                    {"load_g", v.load_g},
+                    {"criterion", v.criterion},
+                    {"measured_u_ms_m_s", v.measured_m_s},
+                    {"u_ms_m_s", num(v.u_ms_m_s)},
+                    {"deviation_m_s", num(v.deviation_m_s)},
+                    {"deviation_ci95_m_s", {num(v.deviation_low_m_s), num(v.deviation_high_m_s)}},
+                    {"measured_inside", v.measured_inside},
+                    {"n_holds", v.n_holds}});
+  j["deviations"] = devs;
+  nlohmann::json cands = nlohmann::json::array();
+  for (const auto& c : m.candidates)
+    cands.push_back({{"name", c.name},
+                     {"mechanism", c.mechanism},
+                     {"extension", c.extension},
+                     {"range", c.range},
+                     {"checks", c.checks},
+                     {"checks_evidence", c.checks_evidence}});
+  j["candidates"] = cands;
+  nlohmann::json verdicts = nlohmann::json::array();
+  for (const auto& v : d.verdicts) {
+    nlohmann::json eff = nlohmann::json::array();
+    for (const auto& f : v.effects)
+      eff.push_back({{"load_g", f.load_g},
+                     {"effect_m_s", num(f.effect_m_s)},
+                     {"effect_ci95_m_s", {num(f.effect_low_m_s), num(f.effect_high_m_s)}},
+                     {"resolved", f.resolved},
+                     {"toward_measured", f.toward_measured},
+                     {"measured_inside_after", f.inside_after}});
+    verdicts.push_back({{"candidate", v.candidate},
+                        {"scale", v.scale},
+                        {"verdict", v.verdict},
+                        {"why", v.why},
+                        {"missing_loads_g", v.missing_loads},
+                        {"effects", eff}});
+  }
+  j["verdicts"] = verdicts;
+  nlohmann::json offsets = nlohmann::json::array();
+  for (const auto& o : d.quick_minus_full)
+    offsets.push_back({{"load_g", o.load_g},
+                       {"criterion", o.criterion},
+                       {"quick_minus_full_m_s", num(o.offset_m_s)},
+                       {"ci95_m_s", {num(o.low_m_s), num(o.high_m_s)}},
+                       {"resolved", o.resolved}});
+  j["quick_minus_full"] = offsets;
+  nlohmann::json concl = nlohmann::json::array();
+  for (const auto& c : d.conclusions)
+    concl.push_back({{"scale", c.scale},
+                     {"baseline_loads_g", c.baseline_loads},
+                     {"loads_outside_g", c.loads_outside},
+                     {"cause", c.cause.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.cause)},
+                     {"summary", c.summary}});
+  j["conclusions"] = concl;
+  return j;
+}
+
+std::string BedDiagnosisMarkdown(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
+  std::ostringstream os;
+  auto f2 = [](double v) { return std::isfinite(v) ? Fmt("%.2f", v) : std::string("-"); };
+  auto signed2 = [](double v) { return std::isfinite(v) ? Fmt("%+.2f", v) : std::string("-"); };
+  os << "Deviation of U_ms from the measured value (published), per study and criterion (95 % intervals):\n\n"
+     << "| candidate | scale | load (g) | criterion | holds | U_ms (m/s) | measured (m/s) | deviation (m/s) | "
+        "deviation 95 % (m/s) | measured inside? |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& v : d.deviations)
+    os << "| " << v.candidate << " | " << v.scale << " | " << v.load_g << " | " << v.criterion << " | " << v.n_holds
+       << " | " << (v.bracketed ? f2(v.u_ms_m_s) : std::string("not bracketed")) << " | " << f2(v.measured_m_s)
+       << " | " << signed2(v.deviation_m_s) << " | "
+       << (v.bracketed ? "[" + signed2(v.deviation_low_m_s) + ", " + signed2(v.deviation_high_m_s) + "]"
+                       : std::string("-"))
+       << " | " << (v.bracketed ? (v.measured_inside ? "yes" : "**no**") : "-") << " |\n";
+  os << "\nCandidates (" << d.primary_criterion << " criterion; effect = candidate - baseline, same scale and load):\n\n"
+     << "| candidate | scale | verdict | effect per load (m/s, 95 %) | why |\n|---|---|---|---|---|\n";
+  for (const auto& v : d.verdicts) {
+    std::string eff;
+    for (const auto& f : v.effects) {
+      if (!eff.empty()) eff += "; ";
+      eff += std::to_string(f.load_g) + " g: " +
+             (std::isfinite(f.effect_m_s)
+                  ? signed2(f.effect_m_s) + " [" + signed2(f.effect_low_m_s) + ", " + signed2(f.effect_high_m_s) + "]"
+                  : std::string("-"));
+    }
+    os << "| " << v.candidate << " | " << v.scale << " | " << v.verdict << " | " << (eff.empty() ? "-" : eff)
+       << " | " << MarkdownCell(v.why) << " |\n";
+  }
+  if (!d.quick_minus_full.empty()) {
+    os << "\nQuick minus full scale, baseline (95 %, independent studies):\n\n"
+       << "| load (g) | criterion | quick - full (m/s) | 95 % (m/s) | resolved from 0? |\n|---|---|---|---|---|\n";
+    for (const auto& o : d.quick_minus_full)
+      os << "| " << o.load_g << " | " << o.criterion << " | " << signed2(o.offset_m_s) << " | [" << signed2(o.low_m_s)
+         << ", " << signed2(o.high_m_s) << "] | " << (o.resolved ? "yes" : "no") << " |\n";
+  }
+  os << "\n";
+  for (const auto& c : d.conclusions) os << "- " << c.summary << ".\n";
+  (void)m;
+  return os.str();
+}
+
+}  // namespace demcal::calib

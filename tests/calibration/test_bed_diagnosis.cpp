@@ -1,0 +1,263 @@
+// Issue 13 point 3: the bed-level diagnosis rule on constructed studies with
+// known answers. The measured U_ms (published, 14.83 / 13.21 / 11.83 m/s at
+// 400 / 300 / 200 g) comes from the reference case; every study's result.json
+// is written here with chosen intervals, so each verdict follows from the rule
+// by hand:
+//  - a candidate whose intervals contain the measured value at every load,
+//    with its checks kept, is named; the effect is candidate - baseline with
+//    the quadrature interval worked out below;
+//  - inside at 2 of 3 loads: excluded; checks not run: unverified; checks
+//    broken: breaks_checks; a load missing: incomplete;
+//  - two candidates that both explain: no single cause;
+//  - a baseline already inside everywhere: nothing to explain (the diagnosis
+//    must find nothing in data that has no deviation);
+//  - bad manifests: InputError naming file, line, key and rule.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "demcal/calib/bed_diagnosis.hpp"
+#include "demcal/calib/input_error.hpp"
+
+namespace {
+using namespace demcal::calib;
+namespace fs = std::filesystem;
+
+constexpr double kMeasured[3] = {14.83, 13.21, 11.83};  // 400, 300, 200 g (reference case, published)
+constexpr int kLoads[3] = {400, 300, 200};
+
+class BedDiagnosisTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = fs::temp_directory_path() /
+            ("demcal_bed_diag_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
+             ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+  }
+  void TearDown() override { fs::remove_all(root_); }
+
+  // A study folder with a result.json: fountain U_ms u with interval [lo, hi];
+  // channel and pressure not bracketed (null, with a reason).
+  std::string Study(const std::string& name, int load, double u, double lo, double hi, double cg = 1.0) {
+    const fs::path dir = root_ / name;
+    fs::create_directories(dir);
+    std::ofstream f(dir / "result.json");
+    f << "{\"protocol\": \"holds\", \"load_g\": " << load << ", \"coarse_grain_ratio\": " << cg
+      << ", \"parameter_set\": \"measured.toml\", \"drag_law\": \"gidaspow\", \"turbulence_model\": \"laminar\","
+      << " \"n_holds\": 12, \"complete\": true, \"simulated_time_s\": 19.2, \"hold_wall_time_s_sum\": 100,"
+      << " \"u_ms_estimates\": [{\"criterion\": \"fountain\", \"u_ms_m_s\": " << u << ", \"ci95_m_s\": [" << lo << ", "
+      << hi << "], \"n_holds\": 12, \"transition_width_m_s\": 1.0},"
+      << " {\"criterion\": \"channel\", \"u_ms_m_s\": null, \"ci95_m_s\": null, \"n_holds\": 12, \"reason\": \"all"
+      << " holds on one side\"}, {\"criterion\": \"pressure\", \"u_ms_m_s\": null, \"ci95_m_s\": null, \"n_holds\":"
+      << " 12}]}\n";
+    return name;
+  }
+  std::string StudyRow(const std::string& candidate, const std::string& scale, int load, const std::string& dir) {
+    return "[[study]]\ncandidate = \"" + candidate + "\"\nscale = \"" + scale + "\"\nload_g = " +
+           std::to_string(load) + "\ndir = \"" + dir + "\"\n\n";
+  }
+  std::string Manifest(const std::string& text) {
+    const fs::path p = root_ / "manifest.toml";
+    std::ofstream(p) << text;
+    return p.string();
+  }
+  // The baseline 2 m/s low at every load with +-0.5 m/s: outside everywhere.
+  std::string LowBaseline() {
+    std::string t;
+    for (int i = 0; i < 3; ++i) {
+      const double u = kMeasured[i] - 2.0;
+      t += StudyRow("baseline", "full", kLoads[i], Study("b" + std::to_string(i), kLoads[i], u, u - 0.5, u + 0.5));
+    }
+    return t;
+  }
+  // A candidate study at every load: U = measured + shift[i], +-half.
+  std::string Candidate(const std::string& cand, const double shift[3], double half) {
+    std::string t;
+    for (int i = 0; i < 3; ++i) {
+      const double u = kMeasured[i] + shift[i];
+      t += StudyRow(cand, "full", kLoads[i], Study(cand + std::to_string(i), kLoads[i], u, u - half, u + half));
+    }
+    return t;
+  }
+  static const BedVerdict& Verdict(const BedDiagnosis& d, const std::string& cand, const std::string& scale = "full") {
+    for (const auto& v : d.verdicts)
+      if (v.candidate == cand && v.scale == scale) return v;
+    throw std::runtime_error("no verdict for " + cand);
+  }
+  static std::string Error(const std::string& manifest) {
+    try {
+      (void)LoadBedDiagnosisManifest(manifest);
+    } catch (const demcal::InputError& e) {
+      return e.what();
+    }
+    return "";
+  }
+  fs::path root_;
+};
+
+TEST_F(BedDiagnosisTest, ACandidateInsideAtEveryLoadWithItsChecksKeptIsNamedAndItsEffectIsTheQuadratureDifference) {
+  const double inside[3] = {0.2, -0.3, 0.1};
+  const std::string m = Manifest(LowBaseline() + Candidate("wall_friction", inside, 0.8) +
+                                 "[candidate.wall_friction]\nchecks = \"kept\"\n"
+                                 "checks_evidence = \"ctest -R FixedBed and the bench fits, constructed\"\n");
+  const BedDiagnosisManifest man = LoadBedDiagnosisManifest(m);
+  const BedDiagnosis d = DiagnoseBed(man);
+  ASSERT_EQ(d.reference_loads_g, (std::vector<int>{400, 300, 200}));
+  // The baseline's deviation: -2.00 [-2.50, -1.50] at every load, outside.
+  int fountain_rows = 0;
+  for (const auto& v : d.deviations)
+    if (v.candidate == "baseline" && v.criterion == "fountain") {
+      ++fountain_rows;
+      EXPECT_NEAR(v.deviation_m_s, -2.0, 1e-12);
+      EXPECT_NEAR(v.deviation_low_m_s, -2.5, 1e-12);
+      EXPECT_NEAR(v.deviation_high_m_s, -1.5, 1e-12);
+      EXPECT_FALSE(v.measured_inside);
+    } else if (v.criterion != "fountain") {
+      EXPECT_FALSE(v.bracketed);  // null in the study: no deviation invented
+    }
+  EXPECT_EQ(fountain_rows, 3);
+  const BedVerdict& v = Verdict(d, "wall_friction");
+  EXPECT_EQ(v.verdict, "named") << v.why;
+  ASSERT_EQ(v.effects.size(), 3u);
+  // 400 g: effect (14.83 + 0.2) - (14.83 - 2) = 2.2; sides hypot(0.8, 0.5) = 0.9434.
+  EXPECT_NEAR(v.effects[0].effect_m_s, 2.2, 1e-9);
+  EXPECT_NEAR(v.effects[0].effect_low_m_s, 2.2 - std::sqrt(0.64 + 0.25), 1e-9);
+  EXPECT_NEAR(v.effects[0].effect_high_m_s, 2.2 + std::sqrt(0.64 + 0.25), 1e-9);
+  EXPECT_TRUE(v.effects[0].resolved);
+  EXPECT_TRUE(v.effects[0].toward_measured);
+  EXPECT_TRUE(v.effects[0].inside_after);
+  ASSERT_EQ(d.conclusions.size(), 1u);  // only full-scale studies
+  EXPECT_EQ(d.conclusions[0].cause, "wall_friction");
+  EXPECT_EQ(d.conclusions[0].loads_outside, (std::vector<int>{400, 300, 200}));
+  // Every other catalog candidate: not run.
+  EXPECT_EQ(Verdict(d, "grid").verdict, "not_run");
+  // JSON and markdown carry the same verdict.
+  const nlohmann::json j = ToJson(d, man);
+  EXPECT_EQ(j["conclusions"][0]["cause"], "wall_friction");
+  EXPECT_NE(BedDiagnosisMarkdown(d, man).find("| wall_friction | full | named |"), std::string::npos);
+}
+
+TEST_F(BedDiagnosisTest, InsideAtTwoOfThreeLoadsIsExcludedAndUncheckedOrBrokenChecksAreNotNamed) {
+  const double two_of_three[3] = {0.1, 0.0, -1.5};  // 200 g: 11.83 - 1.5 +- 0.5 misses
+  const double inside[3] = {0.0, 0.1, -0.1};
+  const std::string m =
+      Manifest(LowBaseline() + Candidate("rolling_friction", two_of_three, 0.5) + Candidate("turbulence", inside, 0.5) +
+               Candidate("grid", inside, 0.5) +
+               "[candidate.grid]\nchecks = \"broken\"\nchecks_evidence = \"constructed: the fixed bed 9 % off\"\n");
+  const BedDiagnosis d = DiagnoseBed(LoadBedDiagnosisManifest(m));
+  EXPECT_EQ(Verdict(d, "rolling_friction").verdict, "excluded");
+  EXPECT_NE(Verdict(d, "rolling_friction").why.find("1 of 3 loads"), std::string::npos) << Verdict(d, "rolling_friction").why;
+  EXPECT_EQ(Verdict(d, "turbulence").verdict, "unverified");  // checks default: not_run
+  EXPECT_EQ(Verdict(d, "grid").verdict, "breaks_checks");
+  EXPECT_TRUE(d.conclusions[0].cause.empty());
+  EXPECT_NE(d.conclusions[0].summary.find("unexplained"), std::string::npos) << d.conclusions[0].summary;
+}
+
+TEST_F(BedDiagnosisTest, AMissingLoadIsIncompleteAndTwoExplainingCandidatesNameNoSingleCause) {
+  const double inside[3] = {0.0, 0.1, -0.1};
+  std::string t = LowBaseline() + Candidate("wall_friction", inside, 0.5) + Candidate("turbulence", inside, 0.5);
+  // drag_high_voidage at 400 and 300 g only.
+  t += StudyRow("drag_high_voidage", "full", 400, Study("dh0", 400, 14.8, 14.3, 15.3));
+  t += StudyRow("drag_high_voidage", "full", 300, Study("dh1", 300, 13.2, 12.7, 13.7));
+  t += "[candidate.wall_friction]\nchecks = \"kept\"\nchecks_evidence = \"constructed\"\n"
+       "[candidate.turbulence]\nchecks = \"kept\"\nchecks_evidence = \"constructed\"\n";
+  const BedDiagnosis d = DiagnoseBed(LoadBedDiagnosisManifest(Manifest(t)));
+  const BedVerdict& dh = Verdict(d, "drag_high_voidage");
+  EXPECT_EQ(dh.verdict, "incomplete");
+  EXPECT_EQ(dh.missing_loads, (std::vector<int>{200}));
+  EXPECT_EQ(Verdict(d, "wall_friction").verdict, "named");
+  EXPECT_EQ(Verdict(d, "turbulence").verdict, "named");
+  EXPECT_TRUE(d.conclusions[0].cause.empty());
+  EXPECT_NE(d.conclusions[0].summary.find("not separated"), std::string::npos) << d.conclusions[0].summary;
+}
+
+TEST_F(BedDiagnosisTest, ABaselineInsideItsIntervalsEverywhereLeavesNothingToExplain) {
+  std::string t;
+  for (int i = 0; i < 3; ++i)
+    t += StudyRow("baseline", "full", kLoads[i],
+                  Study("b" + std::to_string(i), kLoads[i], kMeasured[i] - 0.2, kMeasured[i] - 0.9, kMeasured[i] + 0.6));
+  const double inside[3] = {0.0, 0.0, 0.0};
+  t += Candidate("wall_friction", inside, 0.5) +
+       "[candidate.wall_friction]\nchecks = \"kept\"\nchecks_evidence = \"constructed\"\n";
+  const BedDiagnosis d = DiagnoseBed(LoadBedDiagnosisManifest(Manifest(t)));
+  EXPECT_TRUE(d.conclusions[0].loads_outside.empty());
+  EXPECT_EQ(Verdict(d, "wall_friction").verdict, "excluded");
+  EXPECT_NE(Verdict(d, "wall_friction").why.find("nothing to explain"), std::string::npos);
+  EXPECT_TRUE(d.conclusions[0].cause.empty());
+  // The effect is small and not resolved from zero: 0.2 +- hypot(0.5, 0.6 or 0.7).
+  EXPECT_FALSE(Verdict(d, "wall_friction").effects[0].resolved);
+}
+
+TEST_F(BedDiagnosisTest, QuickMinusFullOffsetIsReportedPerLoadWithItsInterval) {
+  std::string t = StudyRow("baseline", "full", 400, Study("f", 400, 12.4, 11.1, 13.4)) +
+                  StudyRow("baseline", "quick", 400, Study("q", 400, 13.0, 12.0, 13.7, 1.5));
+  const BedDiagnosis d = DiagnoseBed(LoadBedDiagnosisManifest(Manifest(t)));
+  ASSERT_EQ(d.quick_minus_full.size(), 1u);  // only the fountain is bracketed in both
+  const auto& o = d.quick_minus_full[0];
+  EXPECT_NEAR(o.offset_m_s, 0.6, 1e-9);
+  EXPECT_NEAR(o.low_m_s, 0.6 - std::hypot(1.0, 1.0), 1e-9);   // quick's lower side 1.0, full's upper 1.0
+  EXPECT_NEAR(o.high_m_s, 0.6 + std::hypot(0.7, 1.3), 1e-9);  // quick's upper 0.7, full's lower 1.3
+  EXPECT_FALSE(o.resolved);
+  ASSERT_EQ(d.conclusions.size(), 2u);
+  EXPECT_NE(d.conclusions[0].summary.find("no baseline at 300, 200 g"), std::string::npos) << d.conclusions[0].summary;
+}
+
+TEST_F(BedDiagnosisTest, BadManifestsNameFileLineKeyAndRule) {
+  const std::string ok = Study("ok", 400, 12.4, 11.1, 13.4);
+  auto err = [&](const std::string& text) { return Error(Manifest(text)); };
+  std::string e = err(StudyRow("friction_of_the_moon", "full", 400, ok));
+  EXPECT_NE(e.find("manifest.toml:1: key 'study.candidate' = \"friction_of_the_moon\": unknown candidate"),
+            std::string::npos) << e;
+  e = err(StudyRow("baseline", "medium", 400, ok));
+  EXPECT_NE(e.find("key 'study.scale' = \"medium\": must be full or quick"), std::string::npos) << e;
+  e = err(StudyRow("baseline", "full", 250, ok));
+  EXPECT_NE(e.find("key 'study.load_g' = 250: must be a load of the reference case"), std::string::npos) << e;
+  e = err(StudyRow("baseline", "full", 300, ok));  // the study is a 400 g one
+  EXPECT_NE(e.find("key 'study.load_g' = 300: differs from the study's own load_g 400"), std::string::npos) << e;
+  e = err(StudyRow("baseline", "quick", 400, ok));  // coarse-grain ratio 1
+  EXPECT_NE(e.find("key 'study.scale' = \"quick\": differs from the study's coarse-grain ratio 1 (full)"),
+            std::string::npos) << e;
+  e = err(StudyRow("baseline", "full", 400, "no_such_dir"));
+  EXPECT_NE(e.find("has no result.json"), std::string::npos) << e;
+  e = err(StudyRow("baseline", "full", 400, ok) + StudyRow("baseline", "full", 400, ok));
+  EXPECT_NE(e.find("a second study of baseline, full, 400 g"), std::string::npos) << e;
+  e = err(StudyRow("baseline", "full", 400, ok) + "[candidate.grid]\nchecks = \"kept\"\n");
+  EXPECT_NE(e.find("candidate.grid.checks_evidence"), std::string::npos) << e;
+  e = err(StudyRow("baseline", "full", 400, ok) + "[candidate.grid]\nchecks = \"maybe\"\n");
+  EXPECT_NE(e.find("key 'candidate.grid.checks' = \"maybe\": must be kept, broken or not_run"), std::string::npos) << e;
+  e = err(StudyRow("baseline", "full", 400, ok) + "[candidate.new_thing]\nchecks = \"not_run\"\n");
+  EXPECT_NE(e.find("candidate.new_thing.mechanism"), std::string::npos) << e;
+  e = err("primary_criterion = \"colour\"\n" + StudyRow("baseline", "full", 400, ok));
+  EXPECT_NE(e.find("manifest.toml:1: key 'primary_criterion' = \"colour\""), std::string::npos) << e;
+  e = err("primary_criterion = \"fountain\"\n");
+  EXPECT_NE(e.find("key 'study'"), std::string::npos) << e;
+  std::ofstream(root_ / "ok" / "result.json") << "{\"protocol\": \"ramp\"}";
+  e = err(StudyRow("baseline", "full", 400, ok));
+  EXPECT_NE(e.find("not the result of a holds study"), std::string::npos) << e;
+}
+
+TEST_F(BedDiagnosisTest, ADeclaredCandidateJoinsTheCatalog) {
+  const double inside[3] = {0.0, 0.1, -0.1};
+  const std::string m = Manifest(LowBaseline() + Candidate("screen_resistance", inside, 0.5) +
+                                 "[candidate.screen_resistance]\nmechanism = \"the retention screen's drop\"\n"
+                                 "extension = \"a screen loss coefficient\"\nchecks = \"kept\"\n"
+                                 "checks_evidence = \"constructed\"\n");
+  const BedDiagnosis d = DiagnoseBed(LoadBedDiagnosisManifest(m));
+  EXPECT_EQ(Verdict(d, "screen_resistance").verdict, "named");
+}
+
+TEST(BedDiagnosisShipped, TheShippedManifestReadsItsStudies) {
+  const BedDiagnosisManifest m =
+      LoadBedDiagnosisManifest(std::string(DEMCAL_SOURCE_DIR) + "/experiments_data/spouted_bed/bed_diagnosis.toml");
+  ASSERT_GE(m.studies.size(), 2u);
+  for (const auto& s : m.studies) {
+    EXPECT_GE(s.n_holds, 10) << s.dir;
+    ASSERT_NE(s.Find("fountain"), nullptr) << s.dir;
+  }
+}
+
+}  // namespace
