@@ -209,6 +209,9 @@ nlohmann::json HoldsResultJson(const calib::SpoutRunOptions& o, const HoldsArgs&
   j["coarse_grain_ratio"] = o.coarse_grain_ratio;
   j["drag_law"] = o.drag_law;
   j["turbulence_model"] = o.turbulence_model;
+  j["mapping"] = o.packed_bed_path ? "kernel" : o.mapping;
+  j["packed_bed_path"] = o.packed_bed_path;
+  j["coupling_interval"] = o.coupling_interval;
   j["u_ms_estimates"] = nlohmann::json::parse(calib::UmsEstimatesJson(recs, d.fit));
   j["n_holds"] = recs.size();
   j["n_holds_computed_this_run_rank0"] = s.report->n_computed;
@@ -337,6 +340,7 @@ int RunHolds(const Common& common, const calib::ParameterSet& set, const calib::
     for (const auto& r : rep.records) s.simulated_time_s += r.duration_s, s.hold_wall_s += r.wall_s;
     s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     nlohmann::json j = HoldsResultJson(o, h, params_path, s);
+    j["cell_size_m"] = calib::SpoutCellSize(set, o);
     WriteHoldsOutputs(&j, o.out_dir, no_plots);
     std::fprintf(stderr, "demcal spout --protocol holds: %d g%s, %zu holds, %.2f s simulated; measured U_ms %.2f m/s\n",
                  o.load_g, quick ? " QUICK (reduced)" : "", rep.records.size(), s.simulated_time_s,
@@ -367,7 +371,7 @@ struct SpoutArgs {
   std::string params = calib::DefaultMeasuredParameterSetPath();
   std::string geometry, bed, out, protocol, drag = "gidaspow", mapping = "trilinear", turbulence = "laminar",
                                             pressure_solver = "amg_cg";
-  bool quick = false, resume = false, no_fields = false, no_plots = false;
+  bool quick = false, resume = false, no_fields = false, no_plots = false, packed_bed_path = false;
   int particles = 0, interval = 0, sort_every = -1;
   double cg = 0, u_low = 0, u_high = 0, rate = 0, hold = -1, start = -1, bin = 0, point_time = 0, avg_time = 0;
   double max_speed = 0;
@@ -435,6 +439,10 @@ void AddModelOptions(CLI::App* sub, SpoutArgs* a) {
                   "turbulence model: " + OptionChoices(cfd::kTurbulenceModels, a->turbulence) +
                       " (k_epsilon: the reference paper's model)");
   sub->add_option("--mapping", a->mapping, "void-fraction mapping: " + OptionChoices(cfd::kMappingMethods, a->mapping));
+  sub->add_flag("--packed-bed-path", a->packed_bed_path,
+                "issue 13's packed-bed path for the whole run (open cut faces, series face drag, kernel mapping and"
+                " particle-centred voidage of 2 d, resistance drag, wall drag at the particles; replaces --mapping;"
+                " docs/cfd.md): the bed diagnosis's packed_bed_drag candidate");
   sub->add_option("--coarse-grain", a->cg, "coarse-grain ratio l >= 1 (parcels of l d; n / l^3 of them)");
   sub->add_option("--particles", a->particles, "override the particle (parcel) count");
   sub->add_option("--cell-size-m", a->cell, "gas cell size (default 3 d of the original particle)");
@@ -529,6 +537,7 @@ calib::SpoutRunOptions MakeSpoutOptions(const SpoutArgs& a) {
   Override(a.stop_at, a.stop_at > 0, &o.stop_at_s);
   o.drag_law = a.drag;
   o.mapping = a.mapping;
+  o.packed_bed_path = a.packed_bed_path;
   o.turbulence_model = a.turbulence;
   o.pressure_solver = a.pressure_solver;
   o.bed_checkpoint = a.bed;

@@ -47,6 +47,17 @@ assert {"rising", "falling"} <= branches, branches
 assert all(float(row[2]) > 0 for row in rows[1:]), rows
 print("ok   result.json and curve.csv contract;", len(rows) - 1, "bins; dp_peak", r["dp_peak_pa"])
 PY
+# --packed-bed-path (issue 13's path for the whole run): runs from the same
+# bed, says so in result.json (mapping kernel, the resolved cell size)
+"$DEMCAL" spout "${TINY[@]}" --out "$TMP/p" --bed "$TMP/a/bed_checkpoint.h5" --packed-bed-path --json > "$TMP/p.json" 2> "$TMP/p.log"; rc=$?
+if [ $rc -eq 0 ] && /usr/bin/python3 -c "
+import json
+r = json.load(open('$TMP/p/result.json'))
+assert r['packed_bed_path'] is True and r['mapping'] == 'kernel', (r['packed_bed_path'], r['mapping'])
+assert abs(r['cell_size_m'] - 0.00879) < 1e-12, r['cell_size_m']
+a = json.load(open('$TMP/a/result.json'))
+assert a['packed_bed_path'] is False and a['mapping'] == 'trilinear'
+"; then echo "ok   --packed-bed-path run and its result.json"; else echo "FAIL --packed-bed-path (rc $rc)"; tail -3 "$TMP/p.log"; fail=1; fi
 # --reanalyse: the criteria again on the finished run's curve.csv, result.json
 # updated, the first kept; a broken curve.csv exits 2 naming file, line, column
 "$DEMCAL" spout --reanalyse "$TMP/a" --channel-closed-bins 1 --json > "$TMP/re.json" 2> "$TMP/re.log"; rc=$?

@@ -88,19 +88,8 @@ class GridCase {
       throw InputError::File(o.bed_checkpoint, 0, std::string("cannot be read as the frozen bed: ") + e.what());
     }
     cfd::CouplingOptions co = SpoutCouplingOptions(run);
-    if (o.packed_bed_path) {
-      const double d = o.bed_set->particle.diameter_m * o.bed_coarse_grain_ratio;
-      co.mapping.method = cfd::MappingMethod::kKernel;
-      co.mapping.kernel_length_m = 2.0 * d;
-      co.mapping.kernel_reflect_below_m = geo.bed_bottom_z_m;
-      co.mapping.kernel_reflect_side_wall = true;
-      co.drag_evaluation = "resistance";
-      co.wall_drag = true;
-      co.wall_drag_at = "particle";
-      co.particle_voidage = "centred";
-      co.particle_voidage_length_m = 2.0 * d;
-      co.particle_voidage_floor_m = geo.bed_bottom_z_m;
-    }
+    if (o.packed_bed_path)
+      ApplyPackedBedPath(geo, o.bed_set->particle.diameter_m * o.bed_coarse_grain_ratio, nullptr, &co);
     coupling_ = std::make_unique<cfd::CfdDemCoupling>(std::move(solver), *scene_.system, co);
     coupling_->MapParticles();
   }
@@ -189,10 +178,7 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
   cfd::SolverOptions so = GasSolverOptions(o);
   so.inlet_velocity_m_s = o.inlet_velocity_m_s;
   so.cut_faces = o.cut_faces;
-  if (o.packed_bed_path) {
-    so.cut_faces = "open";
-    so.face_drag = "series";
-  }
+  if (o.packed_bed_path) ApplyPackedBedPath(geo, 0.0, &so, nullptr);
   GridCase gas_case(geo, o, cfd::FlowSolver(std::move(grid), so));
   cfd::FlowSolver& solver = gas_case.solver();
   for (std::size_t c = 0; c < solver.grid().cell_count(); ++c) run.open_cells += solver.IsOpenCell(c) ? 1 : 0;

@@ -336,6 +336,10 @@ cfd::CouplingOptions SpoutCouplingOptions(const SpoutRunOptions& o) {
   return co;
 }
 
+double SpoutCellSize(const ParameterSet& set, const SpoutRunOptions& o) {
+  return o.cell_size_m > 0 ? o.cell_size_m : kDefaultCellDiameters * set.particle.diameter_m;
+}
+
 FillOptions FillOptionsFor(const ParameterSet& set, const SpoutRunOptions& o) {
   FillOptions f;
   f.time_step_s = DemStep(o);
@@ -349,7 +353,7 @@ namespace {
 Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const SpoutRunOptions& o) {
   Model m;
   m.scene = MakeSpoutedBedScene(set, g, ParticleCount(o), FillOptionsFor(set, o));
-  const double dx = o.cell_size_m > 0 ? o.cell_size_m : kDefaultCellDiameters * set.particle.diameter_m;
+  const double dx = SpoutCellSize(set, o);
   cfd::Grid grid = VesselGrid(g, dx);
   cfd::SolverOptions so = GasSolverOptions(o);
   so.gravity_m_s2 = Eigen::Vector3d(0.0, 0.0, -kSpoutedBedGravity_m_s2);
@@ -359,8 +363,10 @@ Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const Spo
   m.jc0 = grid.ny() / 2 - 1;
   m.jc1 = grid.ny() / 2;
   m.k_bed0 = static_cast<int>(std::ceil((g.bed_bottom_z_m - grid.origin().z()) / dx - 0.5));
+  cfd::CouplingOptions co = SpoutCouplingOptions(o);
+  if (o.packed_bed_path) ApplyPackedBedPath(g, set.particle.diameter_m * o.coarse_grain_ratio, &so, &co);
   cfd::FlowSolver solver(std::move(grid), so);
-  m.coupling = std::make_unique<cfd::CfdDemCoupling>(std::move(solver), *m.scene.system, SpoutCouplingOptions(o));
+  m.coupling = std::make_unique<cfd::CfdDemCoupling>(std::move(solver), *m.scene.system, co);
   if (o.max_particle_speed_m_s > 0) m.scene.system->set_max_speed_m_s(o.max_particle_speed_m_s);
   return m;
 }
@@ -757,7 +763,8 @@ void WriteSpoutFiles(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   {
     std::ostringstream f;
     f << "# demcal spout: " << res.n_particles << " particles (coarse-grain ratio " << o.coarse_grain_ratio
-      << "), drag " << o.drag_law << ", mapping " << o.mapping << ", turbulence " << res.turbulence_model
+      << "), drag " << o.drag_law << ", mapping " << (o.packed_bed_path ? "kernel (the packed-bed path)" : o.mapping)
+      << ", turbulence " << res.turbulence_model
       << "; dp = frictional pressure drop from the bed inlet section (z = " << z_low << " m) to the outlet\n";
     f << "branch,u_m_s,dp_pa,dp_sd_pa,samples,channel,axis_solid_fraction_max\n";
     f.precision(17);  // round trip: --reanalyse reads this file back
@@ -1080,7 +1087,9 @@ std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o) {
   j["particle_diameter_m"] = r.particle_diameter_m;
   j["protocol"] = o.protocol == SpoutProtocol::kPoints ? "points" : o.protocol == SpoutProtocol::kRamp ? "ramp" : "falling";
   j["drag_law"] = o.drag_law;
-  j["mapping"] = o.mapping;
+  j["mapping"] = o.packed_bed_path ? "kernel" : o.mapping;
+  j["packed_bed_path"] = o.packed_bed_path;
+  j["cell_size_m"] = o.cell_size_m > 0 ? o.cell_size_m : kDefaultCellDiameters * r.particle_diameter_m / o.coarse_grain_ratio;
   j["turbulence_model"] = r.turbulence_model;
   j["bed_weight_per_area_pa"] = r.bed_weight_per_area_pa;
   j["simulated_time_s"] = r.simulated_time_s;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "demcal/calib/spouted_bed_geometry.hpp"
+#include "demcal/cfd/coupling.hpp"
 #include "demcal/cfd/grid.hpp"
 #include "demcal/cfd/solver.hpp"
 
@@ -31,6 +32,34 @@ cfd::SolverOptions GasSolverOptions(const DriverOptions& o) {
   so.turbulence_model = o.turbulence_model;
   so.report_divergence = false;  // nothing in the spout or GCI runs reads it; tests/cfd check the projection
   return so;
+}
+
+// Issue 13 point 1's packed-bed path (docs/cfd.md "Packed-bed drag"): open
+// cut faces with series face drag in the gas; a kernel void-fraction mapping
+// and a particle-centred voidage of half-width 2 d (independent of the cell),
+// reflected at the bed floor and the side wall; the drag summed as the
+// particles' resistances; the wall's surface drag at the particles. No free
+// parameter: the 2 d is the one the fixed-bed study fixed. Used by the frozen-
+// bed GCI and by the spout run (SpoutRunOptions::packed_bed_path), so that
+// both run the same path. d: the simulated particle (parcel) diameter.
+inline void ApplyPackedBedPath(const SpoutedBedGeometry& geo, double d, cfd::SolverOptions* so,
+                               cfd::CouplingOptions* co) {
+  if (so) {
+    so->cut_faces = "open";
+    so->face_drag = "series";
+  }
+  if (co) {
+    co->mapping.method = cfd::MappingMethod::kKernel;
+    co->mapping.kernel_length_m = 2.0 * d;
+    co->mapping.kernel_reflect_below_m = geo.bed_bottom_z_m;
+    co->mapping.kernel_reflect_side_wall = true;
+    co->drag_evaluation = "resistance";
+    co->wall_drag = true;
+    co->wall_drag_at = "particle";
+    co->particle_voidage = "centred";
+    co->particle_voidage_length_m = 2.0 * d;
+    co->particle_voidage_floor_m = geo.bed_bottom_z_m;
+  }
 }
 
 }  // namespace demcal::calib

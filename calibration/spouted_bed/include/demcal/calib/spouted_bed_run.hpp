@@ -59,6 +59,12 @@ struct SpoutRunOptions {
   double coarse_grain_ratio = 1.0;
   std::string drag_law = "gidaspow";  // the reference paper's
   std::string mapping = "trilinear";
+  // Issue 13 point 1's packed-bed path for the whole run (vessel_gas.hpp
+  // ApplyPackedBedPath: open cut faces, series face drag, kernel mapping and
+  // particle-centred voidage of 2 d, resistance drag, wall drag at the
+  // particles); it replaces `mapping`. The bed diagnosis's packed_bed_drag
+  // candidate (bed_diagnosis.hpp).
+  bool packed_bed_path = false;
   SpoutProtocol protocol = SpoutProtocol::kFalling;
   // Velocities are superficial at the Venturi entrance (m/s).
   double u_low_m_s = 8.0;
@@ -169,6 +175,8 @@ FillOptions FillOptionsFor(const ParameterSet& set, const SpoutRunOptions& o);
 // interval, coarse-grain ratio, the particles above the gas outlet ignored;
 // also what `demcal gci --bed` maps the frozen bed with).
 cfd::CouplingOptions SpoutCouplingOptions(const SpoutRunOptions& o);
+// The run's gas cell size (m): o.cell_size_m, or 3 original particle diameters when it is 0.
+double SpoutCellSize(const ParameterSet& set, const SpoutRunOptions& o);
 
 std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o);
 
