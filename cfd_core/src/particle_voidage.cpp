@@ -36,6 +36,17 @@ constexpr std::array<double, 8> kGaussW{0.1012285362903763, 0.2223810344533745, 
                                         0.3626837833783620, 0.3626837833783620, 0.3137066458778873,
                                         0.2223810344533745, 0.1012285362903763};
 
+// cos and sin of the Gauss nodes' offsets h x_g / 2 within a piece of width h.
+struct NodeAngles {
+  std::array<double, 8> cos, sin;
+  explicit NodeAngles(double h) {
+    for (std::size_t g = 0; g < kGaussX.size(); ++g) {
+      cos[g] = std::cos(0.5 * h * kGaussX[g]);
+      sin[g] = std::sin(0.5 * h * kGaussX[g]);
+    }
+  }
+};
+
 // Kernel mass of K_L(X - x) K_L(Y - y) over the disc X^2 + Y^2 < R^2: the
 // chord integral in Y is exact (the cumulative distribution), the X integral
 // runs in theta, X = R sin(theta), which keeps the chord R cos(theta) smooth
@@ -48,11 +59,13 @@ double DiscFraction(double x, double y, double R, double L) {
   double sum = 0.0;
   constexpr int kPieces = 16;
   const double h = (tb - ta) / kPieces;
+  const NodeAngles nodes(h);
   for (int k = 0; k < kPieces; ++k) {
-    const double c = ta + (k + 0.5) * h;
+    const double c = ta + (k + 0.5) * h, cc = std::cos(c), sc = std::sin(c);
     for (std::size_t g = 0; g < kGaussX.size(); ++g) {
-      const double t = c + 0.5 * h * kGaussX[g];
-      const double X = R * std::sin(t), half = R * std::cos(t);
+      // t = c + h x_g / 2 by the angle-addition formulas (16 + 8 sines and
+      // cosines per call instead of 2 x 128; the same to round-off)
+      const double X = R * (sc * nodes.cos[g] + cc * nodes.sin[g]), half = R * (cc * nodes.cos[g] - sc * nodes.sin[g]);
       sum += 0.5 * h * kGaussW[g] * half * Biweight(X - x, L) * (BiweightCdf(half - y, L) - BiweightCdf(-half - y, L));
     }
   }
@@ -65,6 +78,7 @@ struct CellList {
   double bin = 0.0;
   int n[3] = {1, 1, 1};
   std::vector<int> start, items;
+  std::vector<dem::Vec3> position;  // position[t] = x[items[t]]: the bins' particles contiguous
   int BinOf(double v, int d) const {
     return std::clamp(static_cast<int>(std::floor((v - lo[d]) / bin)), 0, n[d] - 1);
   }
@@ -94,26 +108,48 @@ CellList BuildCellList(const std::vector<dem::Vec3>& x, double bin) {
   cl.items.resize(x.size());
   std::vector<int> fill(cl.start.begin(), cl.start.end() - 1);
   for (std::size_t i = 0; i < x.size(); ++i) cl.items[fill[key[i]]++] = static_cast<int>(i);
+  cl.position.resize(x.size());
+  for (std::size_t t = 0; t < x.size(); ++t) cl.position[t] = x[static_cast<std::size_t>(cl.items[t])];
   return cl;
 }
+
+// Bins per kernel half-width L. With bins of L / m the bins that overlap the
+// support [x - L, x + L] cover about (2 + 1/m) L per axis: 27 L^3 scanned for
+// m = 1, 15.6 L^3 for m = 2 (the support is 8 L^3), so m = 2 tests 42 % fewer
+// candidates. Every q with |x_q - x_p| < L on each axis is in the scanned
+// bins, so the sum is the same up to its order.
+constexpr int kBinsPerKernelLength = 2;
 
 // sum_q f(q) K_L(x_q - x_p) over the neighbours q of p (p included).
 template <class F>
 double KernelSum(const CellList& cl, const std::vector<dem::Vec3>& x, std::size_t p, double L, F&& f) {
-  const int b[3] = {cl.BinOf(x[p].x(), 0), cl.BinOf(x[p].y(), 1), cl.BinOf(x[p].z(), 2)};
+  const dem::Vec3& xp = x[p];
+  int b0[3], b1[3];
+  for (int d = 0; d < 3; ++d) {
+    b0[d] = cl.BinOf(xp[d] - L, d);
+    b1[d] = cl.BinOf(xp[d] + L, d);
+  }
+  // The product of the three 1-D biweights, (15 / 16 L)^3 prod (1 - u^2)^2,
+  // with the constant taken out of the sum and an early exit per axis.
+  const double inv_l = 1.0 / L, c = 15.0 / (16.0 * L);
   double s = 0.0;
-  for (int k = std::max(0, b[2] - 1); k <= std::min(cl.n[2] - 1, b[2] + 1); ++k)
-    for (int j = std::max(0, b[1] - 1); j <= std::min(cl.n[1] - 1, b[1] + 1); ++j)
-      for (int i = std::max(0, b[0] - 1); i <= std::min(cl.n[0] - 1, b[0] + 1); ++i) {
+  for (int k = b0[2]; k <= b1[2]; ++k)
+    for (int j = b0[1]; j <= b1[1]; ++j)
+      for (int i = b0[0]; i <= b1[0]; ++i) {
         const std::size_t bin = cl.Index(i, j, k);
         for (int t = cl.start[bin]; t < cl.start[bin + 1]; ++t) {
-          const auto q = static_cast<std::size_t>(cl.items[t]);
-          const dem::Vec3 r = x[q] - x[p];
-          const double w = Biweight(r.x(), L) * Biweight(r.y(), L) * Biweight(r.z(), L);
-          if (w > 0.0) s += f(q) * w;
+          const dem::Vec3& xq = cl.position[t];
+          const double ux = (xq.x() - xp.x()) * inv_l, ax = 1.0 - ux * ux;
+          if (!(ax > 0.0)) continue;
+          const double uy = (xq.y() - xp.y()) * inv_l, ay = 1.0 - uy * uy;
+          if (!(ay > 0.0)) continue;
+          const double uz = (xq.z() - xp.z()) * inv_l, az = 1.0 - uz * uz;
+          if (!(az > 0.0)) continue;
+          const double a = ax * ay * az;
+          s += f(static_cast<std::size_t>(cl.items[t])) * (a * a);
         }
       }
-  return s;
+  return s * (c * c * c);
 }
 
 }  // namespace
@@ -151,12 +187,13 @@ double KernelWallSurface_1_m(const Eigen::Vector3d& x, double L, const Revolutio
   const double half = std::min(std::numbers::pi, 2.0 * std::asin(std::min(1.0, std::sqrt(2.0) * L / R)) + 1e-9);
   constexpr int kPieces = 8;
   const double h = 2.0 * half / kPieces;
+  const NodeAngles nodes(h);
   double sum = 0.0;
   for (int k = 0; k < kPieces; ++k) {
-    const double c = theta_p - half + (k + 0.5) * h;
+    const double c = theta_p - half + (k + 0.5) * h, cc = std::cos(c), sc = std::sin(c);
     for (std::size_t g = 0; g < kGaussX.size(); ++g) {
-      const double t = c + 0.5 * h * kGaussX[g];
-      sum += 0.5 * h * kGaussW[g] * R * Biweight(R * std::cos(t) - x.x(), L) * Biweight(R * std::sin(t) - x.y(), L);
+      const double cos_t = cc * nodes.cos[g] - sc * nodes.sin[g], sin_t = sc * nodes.cos[g] + cc * nodes.sin[g];
+      sum += 0.5 * h * kGaussW[g] * R * Biweight(R * cos_t - x.x(), L) * Biweight(R * sin_t - x.y(), L);
     }
   }
   return 2.0 * sum;
@@ -170,7 +207,7 @@ std::vector<double> ParticleCentredVoidage(const dem::ParticleArrays& p, const R
   std::vector<double> phi(np, 0.0);
   if (np == 0) return phi;
   const double L = o.kernel_length_m;
-  const CellList cl = BuildCellList(p.position_m, L);
+  const CellList cl = BuildCellList(p.position_m, L / kBinsPerKernelLength);
   std::vector<double> vol(np);
   for (std::size_t i = 0; i < np; ++i) vol[i] = dem::SphereVolume_m3(p.radius_m[i]);
 #pragma omp parallel for schedule(static) if (np > dem::kParallelMin)

@@ -941,6 +941,10 @@ std::vector<Eigen::Vector3d> FlowSolver::CellSuperficialVelocity() const {
 std::vector<Eigen::Vector3d> FlowSolver::CellAverageVelocity(bool superficial) const {
   const Grid& g = grid_;
   std::vector<Eigen::Vector3d> out(g.cell_count(), Eigen::Vector3d::Zero());
+  // The face fluid fractions of this eps_ are in face_eps_ unless eps_ changed
+  // since the last step (RefreshFaceEps stores the same FaceEps values).
+  const bool cached = superficial && !face_eps_stale_;
+#pragma omp parallel for schedule(static) if (g.cell_count() > kParallelCells)
   for (int k = 0; k < g.nz(); ++k)
     for (int j = 0; j < g.ny(); ++j)
       for (int i = 0; i < g.nx(); ++i) {
@@ -950,9 +954,13 @@ std::vector<Eigen::Vector3d> FlowSolver::CellAverageVelocity(bool superficial) c
           int hi[3] = {i, j, k};
           hi[a] += 1;
           const std::size_t f0 = g.face(ax, i, j, k), f1 = g.face(ax, hi[0], hi[1], hi[2]);
-          out[c][a] = superficial
-                          ? 0.5 * (FaceEps(ax, f0, i, j, k) * vel_[a][f0] + FaceEps(ax, f1, hi[0], hi[1], hi[2]) * vel_[a][f1])
-                          : 0.5 * (vel_[a][f0] + vel_[a][f1]);
+          if (!superficial) {
+            out[c][a] = 0.5 * (vel_[a][f0] + vel_[a][f1]);
+          } else if (cached) {
+            out[c][a] = 0.5 * (face_eps_[a][f0] * vel_[a][f0] + face_eps_[a][f1] * vel_[a][f1]);
+          } else {
+            out[c][a] = 0.5 * (FaceEps(ax, f0, i, j, k) * vel_[a][f0] + FaceEps(ax, f1, hi[0], hi[1], hi[2]) * vel_[a][f1]);
+          }
         }
       }
   return out;
