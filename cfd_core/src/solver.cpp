@@ -944,6 +944,9 @@ std::vector<Eigen::Vector3d> FlowSolver::CellAverageVelocity(bool superficial) c
   // The face fluid fractions of this eps_ are in face_eps_ unless eps_ changed
   // since the last step (RefreshFaceEps stores the same FaceEps values).
   const bool cached = superficial && !face_eps_stale_;
+  const int n[3] = {g.nx(), g.ny(), g.nz()};
+  const std::size_t stride[3] = {g.cell(1, 0, 0) - g.cell(0, 0, 0), g.cell(0, 1, 0) - g.cell(0, 0, 0),
+                                 g.cell(0, 0, 1) - g.cell(0, 0, 0)};
 #pragma omp parallel for schedule(static) if (g.cell_count() > kParallelCells)
   for (int k = 0; k < g.nz(); ++k)
     for (int j = 0; j < g.ny(); ++j)
@@ -959,7 +962,12 @@ std::vector<Eigen::Vector3d> FlowSolver::CellAverageVelocity(bool superficial) c
           } else if (cached) {
             out[c][a] = 0.5 * (face_eps_[a][f0] * vel_[a][f0] + face_eps_[a][f1] * vel_[a][f1]);
           } else {
-            out[c][a] = 0.5 * (FaceEps(ax, f0, i, j, k) * vel_[a][f0] + FaceEps(ax, f1, hi[0], hi[1], hi[2]) * vel_[a][f1]);
+            // FaceEps of the two faces: the mean of the cells on either side,
+            // the cell's own at the grid's edge.
+            const int idx[3] = {i, j, k};
+            const double e0 = idx[a] > 0 ? 0.5 * (eps_[c - stride[a]] + eps_[c]) : eps_[c];
+            const double e1 = idx[a] + 1 < n[a] ? 0.5 * (eps_[c] + eps_[c + stride[a]]) : eps_[c];
+            out[c][a] = 0.5 * (e0 * vel_[a][f0] + e1 * vel_[a][f1]);
           }
         }
       }
