@@ -341,6 +341,8 @@ int RunHolds(const Common& common, const calib::ParameterSet& set, const calib::
     s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     nlohmann::json j = HoldsResultJson(o, h, params_path, s);
     j["cell_size_m"] = calib::SpoutCellSize(set, o);
+    j["geometry"] = g.source_path;
+    j["geometry_name"] = g.name;
     WriteHoldsOutputs(&j, o.out_dir, no_plots);
     std::fprintf(stderr, "demcal spout --protocol holds: %d g%s, %zu holds, %.2f s simulated; measured U_ms %.2f m/s\n",
                  o.load_g, quick ? " QUICK (reduced)" : "", rep.records.size(), s.simulated_time_s,

@@ -21,7 +21,10 @@ BIN=${DEMCAL:-$ROOT/build/demcal}
 [[ -x $BIN ]] || { echo "run_holds_study.sh: $BIN not built (bash scripts/build.sh)" >&2; exit 2; }
 BED=()
 FILL=$ROOT/bench/work/spout_full/develop/bed_checkpoint.h5
-[[ $LOAD == 400 && -f $FILL ]] && BED=(--bed "$FILL")
+QUICK=0
+for arg in "$@"; do [[ $arg == --quick ]] && QUICK=1; done
+# The full-scale fill only for a full-scale study (a quick one fills its own parcels).
+[[ $LOAD == 400 && -f $FILL && $QUICK == 0 ]] && BED=(--bed "$FILL")
 mkdir -p "$OUT"
 echo "START $(date -u +%FT%TZ) load $(cut -d' ' -f1-3 /proc/loadavg)" >>"$OUT/driver.log"
 rc=0

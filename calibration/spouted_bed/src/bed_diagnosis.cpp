@@ -98,6 +98,10 @@ void ReadStudyResult(BedStudy& s, const std::string& manifest_path) {
   s.parameter_set = j.value("parameter_set", std::string());
   s.drag_law = j.value("drag_law", std::string());
   s.turbulence_model = j.value("turbulence_model", std::string());
+  s.geometry = j.value("geometry", std::string());
+  s.mapping = j.value("mapping", std::string());
+  s.packed_bed_path = j.value("packed_bed_path", false);
+  s.cell_size_m = NumberOr(j, "cell_size_m", 0.0);
   s.n_holds = j.value("n_holds", 0);
   s.complete = j.value("complete", false);
   s.simulated_time_s = NumberOr(j, "simulated_time_s", 0);
@@ -479,6 +483,10 @@ nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
                        {"parameter_set", s.parameter_set},
                        {"drag_law", s.drag_law},
                        {"turbulence_model", s.turbulence_model},
+                       {"geometry", s.geometry},
+                       {"mapping", s.mapping},
+                       {"packed_bed_path", s.packed_bed_path},
+                       {"cell_size_m", s.cell_size_m > 0 ? nlohmann::json(s.cell_size_m) : nlohmann::json(nullptr)},
                        {"coarse_grain_ratio", s.coarse_grain_ratio},
                        {"n_holds", s.n_holds},
                        {"complete", s.complete},

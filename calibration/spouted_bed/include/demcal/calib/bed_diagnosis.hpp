@@ -54,6 +54,9 @@ struct BedStudy {
   std::size_t line = 0;   // the manifest line of its [[study]] table
   // From result.json:
   std::string parameter_set, drag_law, turbulence_model;
+  std::string geometry, mapping;   // empty when the study's result.json predates them (session 14)
+  bool packed_bed_path = false;
+  double cell_size_m = 0;          // 0: not recorded
   double coarse_grain_ratio = 1;
   int n_holds = 0;
   bool complete = false;
