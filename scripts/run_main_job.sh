@@ -18,6 +18,10 @@
 #      fitted coefficients; the base measured set if that cannot be written);
 #      a rerun with the same set reuses the fill (bed_checkpoint.h5), never the
 #      holds; skipped with DEMCAL_MAIN_JOB_SKIP_SPOUT=1;
+#   6. the bed-level diagnosis of the shipped U_ms studies (`demcal
+#      diagnose-bed`, experiments_data/spouted_bed/bed_diagnosis.toml: the
+#      deviation from the measured U_ms per load with its interval, the
+#      candidates' verdicts; out/diagnose_bed.{json,md});
 # and writes out/report.md with the figures. A failed spout run still gets the
 # report (which says so); the script then exits with the spout's status.
 set -euo pipefail
@@ -172,6 +176,15 @@ else
     "$status" "$SPOUT_RC" "$SPOUT_PARAMS" "$SPOUT_PARAMS_KIND" "$SPOUT_OUT" > out/spout_400g_quick.status.json
   tail -n 6 out/spout_400g_quick.log || true
   [[ $SPOUT_RC -eq 0 ]] || echo "demcal spout FAILED (exit $SPOUT_RC): see out/spout_400g_quick.log" >&2
+fi
+# The bed-level diagnosis (issue 13) of the shipped U_ms studies (the holds
+# studies of docs/validation_data, listed in the manifest): seconds, no
+# simulation; a failure here does not fail the job.
+echo "== bed-level diagnosis of the shipped U_ms studies (demcal diagnose-bed) =="
+if "$DEMCAL" diagnose-bed --out out/diagnose_bed.json --markdown out/diagnose_bed.md 2> out/diagnose_bed.log; then
+  grep -E "^  (baseline|full scale|quick scale|quick - full)" out/diagnose_bed.log || true
+else
+  echo "demcal diagnose-bed failed (exit $?): see out/diagnose_bed.log" >&2
 fi
 /usr/bin/python3 scripts/main_job_report.py out > out/report.md
 echo "== wrote out/report.md =="
