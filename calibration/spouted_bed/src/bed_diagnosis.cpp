@@ -161,33 +161,33 @@ const std::vector<BedCandidate>& BedCandidateCatalog() {
   static const std::vector<BedCandidate> catalog = {
       {"drag_high_voidage",
        "the drag-law family at high voidage (the spout and fountain, eps > 0.8, where Gidaspow switches to Wen & Yu)",
-       "another drag law for the whole run: demcal spout --drag-law di_felice, beetstra or koch_hill",
+       "another drag law for the whole run, --drag-law di_felice (beetstra, koch_hill): scripts/run_bed_candidate.sh drag_high_voidage LOAD quick|full DIR",
        "published laws only (cfd_core/src/drag.cpp cites each)", "not_run", ""},
       {"packed_bed_drag",
        "packed-bed drag in the annulus below its Ergun value on the spout run's grid (issue 13 point 1; the frozen "
        "400 g bed's dp 7.6-17 % below its grid-converged value, docs/cfd.md \"Grid convergence\")",
-       "the packed-bed path (open cut faces, series face drag, kernel voidage of 2 d) in the spout run",
+       "the packed-bed path in the spout run (--packed-bed-path: open cut faces, series face drag, kernel voidage of 2 d; about 2.2x the cost): scripts/run_bed_candidate.sh packed_bed_drag LOAD quick|full DIR",
        "no free parameter (the kernel length 2 d is fixed by the fixed-bed study)", "not_run", ""},
       {"grid",
        "the gas grid: the default 8.79 mm cells (3 d) resolve the 16 mm Venturi throat and the cone bottom by a few "
        "cells",
-       "the grid picked by demcal gci on the frozen bed: demcal spout --cell-size-m 6.76e-3 (with the packed-bed path)",
+       "the grid picked by demcal gci on the frozen bed, --packed-bed-path --cell-size-m 6.76e-3: scripts/run_bed_candidate.sh grid LOAD quick|full DIR",
        "a grid of the GCI table", "not_run", ""},
       {"turbulence",
        "gas turbulence in the spout jet (the reference paper's k-epsilon); particle source terms are not modelled",
-       "demcal spout --turbulence k_epsilon",
+       "--turbulence k_epsilon: scripts/run_bed_candidate.sh turbulence LOAD quick|full DIR",
        "the standard constants (Launder & Spalding 1974)", "not_run", ""},
       {"wall_friction",
        "particle-wall sliding friction (the annulus slides along the cone wall into the spout)",
-       "pw.static_friction moved within its measured interval (a parameter set with --params)",
+       "pw.static_friction at its mean + 2 sd, 0.47 (experiments_data/spouted_bed/candidates/measured_pw_static_friction_plus2sd.toml): scripts/run_bed_candidate.sh wall_friction LOAD quick|full DIR",
        "the measured mean +- 2 standard deviations of the set's [std.pw]", "not_run", ""},
       {"rolling_friction",
        "the fitted rolling friction (annulus flow into the spout, the fountain's collapse)",
-       "pp.rolling_friction / pw.rolling_friction within their fitted intervals (a parameter set with --params)",
-       "the fit's 95 % interval", "not_run", ""},
+       "pp / pw rolling friction at their mean + 2 sd, 0.028 / 0.021 (candidates/measured_rolling_friction_plus2sd.toml): scripts/run_bed_candidate.sh rolling_friction LOAD quick|full DIR",
+       "the set's stated mean +- 2 standard deviations ([std.pp], [std.pw])", "not_run", ""},
       {"venturi_cone_dimensions",
        "the assumed Venturi throat and cone dimensions (the gas jet that enters the bed)",
-       "a geometry file with the throat diameter or cone angle moved (demcal spout --geometry)",
+       "the Venturi throat at 20 mm, the upper end of its stated 13-20 mm (candidates/geometry_throat_20mm.toml): scripts/run_bed_candidate.sh venturi_cone_dimensions LOAD quick|full DIR",
        "the dimension's stated range in experiments_data/spouted_bed/geometry.toml (throat 13-20 mm)", "not_run", ""},
   };
   return catalog;
@@ -568,7 +568,16 @@ std::string BedDiagnosisMarkdown(const BedDiagnosis& d, const BedDiagnosisManife
        << " | " << (v.bracketed ? (v.measured_inside ? "yes" : "**no**") : "-") << " |\n";
   os << "\nCandidates (" << d.primary_criterion << " criterion; effect = candidate - baseline, same scale and load):\n\n"
      << "| candidate | scale | verdict | effect per load (m/s, 95 %) | why |\n|---|---|---|---|---|\n";
+  std::vector<std::string> not_run;  // no study at any scale
+  std::set<std::string> run;
+  for (const auto& v : d.verdicts)
+    if (v.verdict != "not_run") run.insert(v.candidate);
+  for (const auto& v : d.verdicts)
+    if (!run.count(v.candidate) && std::find(not_run.begin(), not_run.end(), v.candidate) == not_run.end())
+      not_run.push_back(v.candidate);
+  if (run.empty()) os << "| (no candidate study yet) | | | | |\n";
   for (const auto& v : d.verdicts) {
+    if (v.verdict == "not_run") continue;
     std::string eff;
     for (const auto& f : v.effects) {
       if (!eff.empty()) eff += "; ";
@@ -580,6 +589,12 @@ std::string BedDiagnosisMarkdown(const BedDiagnosis& d, const BedDiagnosisManife
     os << "| " << v.candidate << " | " << v.scale << " | " << v.verdict << " | " << (eff.empty() ? "-" : eff)
        << " | " << MarkdownCell(v.why) << " |\n";
   }
+  if (!not_run.empty()) {
+    os << "\nNot run at any scale yet (no study in the manifest):\n\n";
+    for (const auto& name : not_run)
+      for (const auto& c : m.candidates)
+        if (c.name == name) os << "- " << c.name << ": " << c.mechanism << "; to run: " << c.extension << ".\n";
+  }
   if (!d.quick_minus_full.empty()) {
     os << "\nQuick minus full scale, baseline (95 %, independent studies):\n\n"
        << "| load (g) | criterion | quick - full (m/s) | 95 % (m/s) | resolved from 0? |\n|---|---|---|---|---|\n";
@@ -589,7 +604,6 @@ std::string BedDiagnosisMarkdown(const BedDiagnosis& d, const BedDiagnosisManife
   }
   os << "\n";
   for (const auto& c : d.conclusions) os << "- " << c.summary << ".\n";
-  (void)m;
   return os.str();
 }
 
