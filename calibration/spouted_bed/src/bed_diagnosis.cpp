@@ -166,7 +166,7 @@ const std::vector<BedCandidate>& BedCandidateCatalog() {
       {"packed_bed_drag",
        "packed-bed drag in the annulus below its Ergun value on the spout run's grid (issue 13 point 1; the frozen "
        "400 g bed's dp 7.6-17 % below its grid-converged value, docs/cfd.md \"Grid convergence\")",
-       "the packed-bed path in the spout run (--packed-bed-path: open cut faces, series face drag, kernel voidage of 2 d; about 2.2x the cost): scripts/run_bed_candidate.sh packed_bed_drag LOAD quick|full DIR",
+       "the packed-bed path in the spout run (--packed-bed-path: open cut faces, the Venturi's too, series face drag, kernel voidage of 2 d; about 2.2x the cost): scripts/run_bed_candidate.sh packed_bed_drag LOAD quick|full DIR",
        "no free parameter (the kernel length 2 d is fixed by the fixed-bed study)", "not_run", ""},
       {"grid",
        "the gas grid: the default 8.79 mm cells (3 d) resolve the 16 mm Venturi throat and the cone bottom by a few "
