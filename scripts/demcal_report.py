@@ -18,6 +18,9 @@ Looks in DIR and up to two folders below it for
     result.json and curve.csv: the characteristic curve with the measured
     U_ms marked, the central-plane solid fraction per velocity bin
     (plane_solid_fraction.csv), drawn by scripts/plot_spout.py;
+  - bed diagnoses (`demcal diagnose-bed --out FILE.json`): the deviation of
+    U_ms from the measured value per study with its interval, the candidates'
+    verdicts and the conclusion per scale;
   - spout holds studies (`demcal spout --protocol holds`): a folder with
     result.json (u_ms_estimates) and holds.csv: U_ms with its interval per
     criterion and P(spouting) against U, drawn by scripts/plot_spout_holds.py;
@@ -65,7 +68,8 @@ LOOKED_FOR = ("fit results (JSON of `demcal fit --json`: keys test, params, std,
               "set comparisons (`demcal compare --json`: keys ranking, sets), "
               "spout runs (a folder with result.json and curve.csv), "
               "spout holds studies (a folder with result.json and holds.csv), "
-              "sensitivity studies (sensitivity.json)")
+              "sensitivity studies (sensitivity.json), "
+              "bed diagnoses (`demcal diagnose-bed --out`: keys deviations, verdicts, conclusions)")
 TEST_LABEL = {"free_fall": "free-fall drop (restitution)", "inclined_plane": "inclined plane (static friction)",
               "launch_ramp": "launch ramp (rolling friction)"}
 OBSERVABLE = {"free_fall": "rebound height or bounce interval", "inclined_plane": "slide angle",
@@ -213,7 +217,7 @@ def rel(path, root):
 
 def discover(root, page):
     found = {"fits": [], "diagnoses": [], "compares": [], "spouts": [], "holds": [], "sensitivity": [],
-             "status": []}
+             "bed_diagnoses": [], "status": []}
     for d, files in walk(root):
         fs = set(files)
         if "result.json" in fs and "holds.csv" in fs:
@@ -244,7 +248,9 @@ def discover(root, page):
             j = load_json(p, page)
             if not isinstance(j, dict):
                 continue
-            if "baseline" in j and "cause" in j and "discrepancy_detected" in j:
+            if "deviations" in j and "verdicts" in j and "conclusions" in j:
+                found["bed_diagnoses"].append((p, j))
+            elif "baseline" in j and "cause" in j and "discrepancy_detected" in j:
                 found["diagnoses"].append((p, j))
             elif "params" in j and "std" in j and "rows" in j and "test" in j:
                 found["fits"].append((p, j))
@@ -625,6 +631,39 @@ def holds_section(page, holds, root):
             page.p(f"plot_spout_holds.py: {err}", cls="note")
 
 
+# ---------------------------------------------------------------- bed diagnosis
+def bed_diagnosis_section(page, diags, root):
+    page.h2("Spouted bed: what the simulation gets wrong about U_ms (demcal diagnose-bed)", "bed_diagnosis")
+    for p, j in diags:
+        page.h3(f"{rel(p, root)}: {len(j.get('studies') or [])} studies, primary criterion "
+                f"{j.get('primary_criterion', '?')}")
+        rows = []
+        for v in j.get("deviations") or []:
+            ci = v.get("deviation_ci95_m_s") or [None, None]
+            rows.append([v.get("candidate"), v.get("scale"), v.get("load_g"), v.get("criterion"), v.get("n_holds"),
+                         fmt(v.get("u_ms_m_s"), ".2f", "not bracketed"), fmt(v.get("measured_u_ms_m_s"), ".2f"),
+                         fmt(v.get("deviation_m_s"), "+.2f"),
+                         f"[{fmt(ci[0], '+.2f')}, {fmt(ci[1], '+.2f')}]" if finite(v.get("u_ms_m_s")) else "-",
+                         "yes" if v.get("measured_inside") else ("no" if finite(v.get("u_ms_m_s")) else "-")])
+        page.table(["candidate", "scale", "load (g)", "criterion", "holds", "U_ms (m/s)", "measured (m/s)",
+                    "deviation (m/s)", "deviation 95 % (m/s)", "measured inside?"], rows)
+        vrows = []
+        for v in j.get("verdicts") or []:
+            if v.get("verdict") == "not_run":
+                continue
+            eff = "; ".join(f"{e.get('load_g')} g: {fmt(e.get('effect_m_s'), '+.2f')}" for e in v.get("effects") or [])
+            vrows.append([v.get("candidate"), v.get("scale"), v.get("verdict"), eff or "-", v.get("why")])
+        if vrows:
+            page.table(["candidate", "scale", "verdict", "effect per load (m/s)", "why"], vrows)
+        not_run = sorted({v.get("candidate") for v in j.get("verdicts") or [] if v.get("verdict") == "not_run"}
+                         - {v.get("candidate") for v in j.get("verdicts") or [] if v.get("verdict") != "not_run"})
+        if not_run:
+            page.p("Candidates without a study yet: " + ", ".join(not_run)
+                   + " (scripts/run_bed_candidate.sh runs one).", cls="note")
+        for c in j.get("conclusions") or []:
+            page.p(c.get("summary", ""))
+
+
 # ---------------------------------------------------------------- sensitivity
 def sensitivity_section(page, studies, root):
     page.h2("Sensitivity of spouting to the coefficients", "sensitivity")
@@ -733,7 +772,8 @@ def main(argv):
     out = out or os.path.join(root, "report.html")
     page = Page(title or f"demcal report: {os.path.basename(os.path.abspath(root))}")
     found = discover(root, page)
-    if not any(found[k] for k in ("fits", "diagnoses", "compares", "spouts", "holds", "sensitivity")):
+    if not any(found[k] for k in ("fits", "diagnoses", "compares", "spouts", "holds", "sensitivity",
+                                  "bed_diagnoses")):
         print(f"demcal report: {root}: none of the known inputs found (looked in it and up to {MAX_DEPTH} folders "
               f"down for {LOOKED_FOR})", file=sys.stderr)
         return 2
@@ -748,6 +788,8 @@ def main(argv):
         spout_section(page, found["spouts"], found["status"], root)
     if found["holds"]:
         holds_section(page, found["holds"], root)
+    if found["bed_diagnoses"]:
+        bed_diagnosis_section(page, found["bed_diagnoses"], root)
     if found["sensitivity"]:
         sensitivity_section(page, found["sensitivity"], root)
     try:

@@ -14,7 +14,7 @@
 #  - `demcal report` of an empty folder exits 2 and names what it looked for;
 #    of a missing folder exits 2;
 #  - `demcal report DIR --json` exits 0 and reports every section (fits,
-#    outliers, diagnosis, compare, spout, holds, sensitivity) and 8 figures
+#    outliers, diagnosis, compare, spout, holds, bed diagnosis, sensitivity) and 8 figures
 #    (fit, residuals, comparison, curve, solid fraction, P(spouting), OAT,
 #    Morris); the outlier table lists the rows the fit JSON flags;
 #  - the page is self-contained: every <img> is a data:image/png;base64 URI,
@@ -57,6 +57,7 @@ run spout --protocol holds --model synthetic --synthetic-u50 12.3 --synthetic-wi
   --params "$SETS/measured.toml" --load-g 400 --quick --no-plots --max-holds 14 --out "$S/holds" > /dev/null
 run sensitivity --model analytic --params "$SETS/measured.toml" --method both --trajectories 4 --levels 4 --seed 11 \
   --drag-laws gidaspow,wen_yu --out "$S/sensitivity" > /dev/null
+run diagnose-bed --manifest "$ROOT/experiments_data/spouted_bed/bed_diagnosis.toml" --out "$S/diagnose_bed.json"
 run spout --params "$SETS/measured.toml" --load-g 400 --particles 400 --coarse-grain 1.5 --cell-size-m 0.00879 \
   --coupling-interval 8 --protocol points --velocities 6,10 --point-time 0.005 --average-time 0.0025 \
   --checkpoint-every 0 --no-plots --out "$S/spout_tiny" > /dev/null
@@ -67,7 +68,7 @@ run spout --params "$SETS/measured.toml" --load-g 400 --particles 400 --coarse-g
 $PY - "$TMP/report.json" "$S/report.html" <<'EOF' && ok "report: every section, 8 figures, the flagged rows, all images base64 PNG data URIs, no external reference" || bad "report contents"
 import json, re, sys
 j = json.load(open(sys.argv[1]))
-want = ["fits", "outliers", "diagnosis", "compare", "spout", "holds", "sensitivity"]
+want = ["fits", "outliers", "diagnosis", "compare", "spout", "holds", "bed_diagnosis", "sensitivity"]
 assert j["sections"] == want, j["sections"]
 assert j["report"] == sys.argv[2], j["report"]
 assert j["figures"] == 8, j["figures"]
