@@ -28,7 +28,7 @@ void WriteOrThrow(const std::string& path, const std::string& text) {
 
 void RegisterDiagnoseBed(CLI::App& app, Common& common, Runner& runner) {
   struct Args {
-    std::string manifest = "experiments_data/spouted_bed/bed_diagnosis.toml";
+    std::string manifest = calib::DefaultBedDiagnosisManifestPath();
     std::string out, markdown;
   };
   auto a = std::make_shared<Args>();

@@ -193,6 +193,11 @@ const std::vector<BedCandidate>& BedCandidateCatalog() {
   return catalog;
 }
 
+std::string DefaultBedDiagnosisManifestPath() {
+  return (std::filesystem::path(DEMCAL_SOURCE_TREE) / "experiments_data" / "spouted_bed" / "bed_diagnosis.toml")
+      .string();
+}
+
 BedDiagnosisManifest LoadBedDiagnosisManifest(const std::string& path) {
   const std::optional<std::string> text = ReadWholeFile(path);
   if (!text) throw InputError::File(path, 0, "cannot be read");

@@ -90,6 +90,9 @@ struct BedDiagnosisManifest {
 // result.json, or a study whose result.json contradicts its manifest row
 // (load, scale).
 BedDiagnosisManifest LoadBedDiagnosisManifest(const std::string& path);
+// The shipped manifest, experiments_data/spouted_bed/bed_diagnosis.toml of
+// the source tree (wherever the command runs).
+std::string DefaultBedDiagnosisManifestPath();
 
 // The deviation of one estimate from the measured value.
 struct BedDeviation {
