@@ -18,7 +18,7 @@ SRC=$1; DEST=$ROOT/docs/validation_data/$2
 import json, sys
 r = json.load(open(sys.argv[1]))
 if r.get('protocol') != 'holds' or not r.get('complete'):
-    sys.exit('snapshot_study.sh: ' + sys.argv[1] + ': not a complete holds study (protocol holds, complete true)')" "$SRC/result.json"
+    sys.exit('snapshot_study.sh: ' + sys.argv[1] + ': not a complete holds study (protocol holds, complete true)')" "$SRC/result.json" || exit 2
 mkdir -p "$DEST"
 cp "$SRC/result.json" "$SRC/holds.csv" "$DEST/"
 [[ -f $SRC/start/start.json ]] && cp "$SRC/start/start.json" "$DEST/"
