@@ -73,6 +73,10 @@ void RegisterDiagnoseBed(CLI::App& app, Common& common, Runner& runner) {
       for (const auto& o : d.quick_minus_full)
         std::fprintf(stderr, "  quick - full, %d g, %s: %+.2f [%+.2f, %+.2f] m/s%s\n", o.load_g, o.criterion.c_str(),
                      o.offset_m_s, o.low_m_s, o.high_m_s, o.resolved ? "" : " (not resolved from 0)");
+      for (const auto& t : d.load_trends)
+        std::fprintf(stderr, "  load trend %s %s, %d - %d g: %+.1f [%+.1f, %+.1f] points (the paper's CFD-DEM %+.1f)\n",
+                     t.candidate.c_str(), t.scale.c_str(), t.light_load_g, t.heavy_load_g, t.trend_points,
+                     t.low_points, t.high_points, d.paper_cfd_dem_trend_points);
       for (const auto& c : d.conclusions) std::fprintf(stderr, "  %s\n", c.summary.c_str());
       const nlohmann::json j = calib::ToJson(d, m);
       WriteOrThrow(a->out, j.dump(2) + "\n");

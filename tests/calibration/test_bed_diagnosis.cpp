@@ -206,6 +206,25 @@ TEST_F(BedDiagnosisTest, QuickMinusFullOffsetIsReportedPerLoadWithItsInterval) {
   EXPECT_NE(d.conclusions[0].summary.find("no baseline at 300, 200 g"), std::string::npos) << d.conclusions[0].summary;
 }
 
+TEST_F(BedDiagnosisTest, LoadTrendIsTheRelativeDeviationAtTheLightestLoadMinusTheHeaviestWithItsInterval) {
+  // 400 g: 12.83 [12.33, 13.83] against 14.83: -13.486 % [-16.858, -6.743];
+  // 200 g:  8.83 [ 8.33,  9.33] against 11.83: -25.359 % [-29.586, -21.133].
+  std::string t = StudyRow("baseline", "quick", 400, Study("h", 400, 12.83, 12.33, 13.83, 1.5)) +
+                  StudyRow("baseline", "quick", 200, Study("l", 200, 8.83, 8.33, 9.33, 1.5));
+  const BedDiagnosis d = DiagnoseBed(LoadBedDiagnosisManifest(Manifest(t)));
+  ASSERT_EQ(d.load_trends.size(), 1u);
+  const auto& tr = d.load_trends[0];
+  EXPECT_EQ(tr.light_load_g, 200);
+  EXPECT_EQ(tr.heavy_load_g, 400);
+  const double dl = 100 * (8.83 / 11.83 - 1), dh = 100 * (12.83 / 14.83 - 1);
+  EXPECT_NEAR(tr.trend_points, dl - dh, 1e-9);                                    // -11.87 points
+  EXPECT_NEAR(tr.low_points, dl - dh - std::hypot(100 * 0.5 / 11.83, 100 * 1.0 / 14.83), 1e-9);
+  EXPECT_NEAR(tr.high_points, dl - dh + std::hypot(100 * 0.5 / 11.83, 100 * 0.5 / 14.83), 1e-9);
+  EXPECT_TRUE(tr.resolved);  // [-19.8, -5.6]: excludes 0
+  // The paper's CFD-DEM, from the published values: (9.4 / 11.83 - 1) - (14.7 / 14.83 - 1) = -19.66 points.
+  EXPECT_NEAR(d.paper_cfd_dem_trend_points, 100 * (9.4 / 11.83 - 14.7 / 14.83), 1e-9);
+}
+
 TEST_F(BedDiagnosisTest, BadManifestsNameFileLineKeyAndRule) {
   const std::string ok = Study("ok", 400, 12.4, 11.1, 13.4);
   auto err = [&](const std::string& text) { return Error(Manifest(text)); };

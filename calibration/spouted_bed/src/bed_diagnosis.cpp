@@ -353,6 +353,42 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
     }
   }
 
+  // Load trend: relative deviation at the lightest load minus at the heaviest.
+  if (d.reference_loads_g.size() >= 2) {
+    const int heavy = *std::max_element(d.reference_loads_g.begin(), d.reference_loads_g.end());
+    const int light = *std::min_element(d.reference_loads_g.begin(), d.reference_loads_g.end());
+    const double mh = measured(heavy), ml = measured(light);
+    const double ph = ReferencePerLoad(ref, "spouting.u_ms_simulated_paper", heavy);
+    const double pl = ReferencePerLoad(ref, "spouting.u_ms_simulated_paper", light);
+    d.paper_cfd_dem_trend_points = 100.0 * ((pl - ml) / ml - (ph - mh) / mh);
+    std::vector<std::string> names{kBaseline};
+    for (const auto& c : m.candidates) names.push_back(c.name);
+    for (const std::string& scale : kScales)
+      for (const std::string& name : names) {
+        const BedStudy* sl = FindStudy(m, name, scale, light);
+        const BedStudy* sh = FindStudy(m, name, scale, heavy);
+        const BedStudyEstimate* el = sl ? sl->Find(m.primary_criterion) : nullptr;
+        const BedStudyEstimate* eh = sh ? sh->Find(m.primary_criterion) : nullptr;
+        if (!el || !eh || !el->bracketed || !eh->bracketed) continue;
+        // Relative deviations as estimates of their own (U / measured - 1, in %).
+        auto rel = [](const BedStudyEstimate& e, double meas) {
+          BedStudyEstimate r = e;
+          r.u_ms_m_s = 100.0 * (e.u_ms_m_s / meas - 1.0);
+          r.ci_low_m_s = 100.0 * (e.ci_low_m_s / meas - 1.0);
+          r.ci_high_m_s = 100.0 * (e.ci_high_m_s / meas - 1.0);
+          return r;
+        };
+        BedDiagnosis::LoadTrend t;
+        t.candidate = name;
+        t.scale = scale;
+        t.light_load_g = light;
+        t.heavy_load_g = heavy;
+        Difference(rel(*el, ml), rel(*eh, mh), &t.trend_points, &t.low_points, &t.high_points);
+        t.resolved = t.low_points > 0 || t.high_points < 0;
+        d.load_trends.push_back(t);
+      }
+  }
+
   for (const std::string& scale : kScales) {
     BedDiagnosis::Conclusion c;
     c.scale = scale;
@@ -546,6 +582,17 @@ nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
                        {"ci95_m_s", {num(o.low_m_s), num(o.high_m_s)}},
                        {"resolved", o.resolved}});
   j["quick_minus_full"] = offsets;
+  nlohmann::json trends = nlohmann::json::array();
+  for (const auto& t : d.load_trends)
+    trends.push_back({{"candidate", t.candidate},
+                      {"scale", t.scale},
+                      {"light_load_g", t.light_load_g},
+                      {"heavy_load_g", t.heavy_load_g},
+                      {"trend_points", num(t.trend_points)},
+                      {"ci95_points", {num(t.low_points), num(t.high_points)}},
+                      {"resolved", t.resolved}});
+  j["load_trends"] = trends;
+  j["paper_cfd_dem_trend_points"] = num(d.paper_cfd_dem_trend_points);
   nlohmann::json concl = nlohmann::json::array();
   for (const auto& c : d.conclusions)
     concl.push_back({{"scale", c.scale},
@@ -606,6 +653,17 @@ std::string BedDiagnosisMarkdown(const BedDiagnosis& d, const BedDiagnosisManife
     for (const auto& o : d.quick_minus_full)
       os << "| " << o.load_g << " | " << o.criterion << " | " << signed2(o.offset_m_s) << " | [" << signed2(o.low_m_s)
          << ", " << signed2(o.high_m_s) << "] | " << (o.resolved ? "yes" : "no") << " |\n";
+  }
+  if (!d.load_trends.empty()) {
+    os << "\nLoad trend (" << d.primary_criterion
+       << " criterion): relative deviation at the lightest load minus at the heaviest, percentage points (95 %); "
+          "the reference paper's own CFD-DEM: "
+       << Fmt("%+.1f", d.paper_cfd_dem_trend_points) << " points, the measurement itself 0:\n\n"
+       << "| candidate | scale | loads (g) | trend (points) | 95 % (points) | resolved from 0? |\n|---|---|---|---|---|---|\n";
+    for (const auto& t : d.load_trends)
+      os << "| " << t.candidate << " | " << t.scale << " | " << t.light_load_g << " - " << t.heavy_load_g << " | "
+         << Fmt("%+.1f", t.trend_points) << " | [" << Fmt("%+.1f", t.low_points) << ", " << Fmt("%+.1f", t.high_points)
+         << "] | " << (t.resolved ? "yes" : "no") << " |\n";
   }
   os << "\n";
   for (const auto& c : d.conclusions) os << "- " << c.summary << ".\n";

@@ -147,6 +147,25 @@ struct BedDiagnosis {
     bool resolved = false;  // the interval excludes zero
   };
   std::vector<ScaleOffset> quick_minus_full;
+  // The load trend by the primary criterion, per candidate (baseline
+  // included) and scale with bracketed studies at the lightest and the
+  // heaviest reference load: the relative deviation at the lightest minus
+  // that at the heaviest, in percentage points, with its interval (each
+  // study's interval divided by its measured value, the sides in
+  // quadrature as for the effects). The reference paper's own CFD-DEM gives
+  // -0.9 / -6.9 / -20.5 % at 400 / 300 / 200 g, a trend of -19.6 points
+  // (published U_ms values, reference case); a model that reproduces the
+  // measurement has a trend of 0.
+  struct LoadTrend {
+    std::string candidate, scale;
+    int light_load_g = 0, heavy_load_g = 0;
+    double trend_points = std::numeric_limits<double>::quiet_NaN();
+    double low_points = std::numeric_limits<double>::quiet_NaN();
+    double high_points = std::numeric_limits<double>::quiet_NaN();
+    bool resolved = false;  // the interval excludes zero
+  };
+  std::vector<LoadTrend> load_trends;
+  double paper_cfd_dem_trend_points = std::numeric_limits<double>::quiet_NaN();
   // Per scale: the baseline's loads outside their interval, the named cause
   // (empty: none) and a one-line conclusion.
   struct Conclusion {
