@@ -17,6 +17,9 @@
 #   wall_friction            --params candidates/measured_pw_static_friction_plus2sd.toml
 #   rolling_friction         --params candidates/measured_rolling_friction_plus2sd.toml
 #   venturi_cone_dimensions  --geometry candidates/geometry_throat_20mm.toml
+#   literature_set           --params parameter_sets/literature_xiao2017.toml (issue 12: the
+#                            literature coefficients against the measured ones; a declared
+#                            candidate in bed_diagnosis.toml)
 # Quick studies use coupling interval 8 (the quick default), full ones 10.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -34,6 +37,7 @@ case $CAND in
   wall_friction) SET=$C/measured_pw_static_friction_plus2sd.toml ;;
   rolling_friction) SET=$C/measured_rolling_friction_plus2sd.toml ;;
   venturi_cone_dimensions) ARGS=(--geometry "$C/geometry_throat_20mm.toml") ;;
+  literature_set) SET=$ROOT/experiments_data/parameter_sets/literature_xiao2017.toml ;;
   *) echo "run_bed_candidate.sh: unknown candidate '$CAND' (see the header)" >&2; exit 2 ;;
 esac
 case $SCALE in
