@@ -150,7 +150,7 @@ TEST_F(BedDiagnosisTest, InsideAtTwoOfThreeLoadsIsExcludedAndUncheckedOrBrokenCh
                "[candidate.grid]\nchecks = \"broken\"\nchecks_evidence = \"constructed: the fixed bed 9 % off\"\n");
   const BedDiagnosis d = DiagnoseBed(LoadBedDiagnosisManifest(m));
   EXPECT_EQ(Verdict(d, "rolling_friction").verdict, "excluded");
-  EXPECT_NE(Verdict(d, "rolling_friction").why.find("1 of 3 loads"), std::string::npos) << Verdict(d, "rolling_friction").why;
+  EXPECT_NE(Verdict(d, "rolling_friction").why.find("1 of 3 loads run"), std::string::npos) << Verdict(d, "rolling_friction").why;
   EXPECT_EQ(Verdict(d, "turbulence").verdict, "unverified");  // checks default: not_run
   EXPECT_EQ(Verdict(d, "grid").verdict, "breaks_checks");
   EXPECT_TRUE(d.conclusions[0].cause.empty());
@@ -169,6 +169,12 @@ TEST_F(BedDiagnosisTest, AMissingLoadIsIncompleteAndTwoExplainingCandidatesNameN
   const BedVerdict& dh = Verdict(d, "drag_high_voidage");
   EXPECT_EQ(dh.verdict, "incomplete");
   EXPECT_EQ(dh.missing_loads, (std::vector<int>{200}));
+  // A candidate run at one load only, outside there: excluded already (every load must be inside).
+  std::string t2 = LowBaseline() + StudyRow("grid", "full", 400, Study("g0", 400, 13.0, 12.5, 13.5));
+  const BedDiagnosis d2 = DiagnoseBed(LoadBedDiagnosisManifest(Manifest(t2)));
+  const BedVerdict& g = Verdict(d2, "grid");
+  EXPECT_EQ(g.verdict, "excluded") << g.why;
+  EXPECT_NE(g.why.find("1 of 1 loads run (not run at 300, 200 g)"), std::string::npos) << g.why;
   EXPECT_EQ(Verdict(d, "wall_friction").verdict, "named");
   EXPECT_EQ(Verdict(d, "turbulence").verdict, "named");
   EXPECT_TRUE(d.conclusions[0].cause.empty());

@@ -413,7 +413,7 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
       BedVerdict v;
       v.candidate = cand.name;
       v.scale = scale;
-      int n_studies = 0, n_inside = 0;
+      int n_studies = 0, n_inside = 0, n_outside = 0;
       for (int load : d.reference_loads_g) {
         const BedStudy* cs = FindStudy(m, cand.name, scale, load);
         if (!cs) {
@@ -431,6 +431,7 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
         if (ce && ce->bracketed) {
           f.inside_after = ce->ci_low_m_s <= u && u <= ce->ci_high_m_s;
           n_inside += f.inside_after ? 1 : 0;
+          n_outside += f.inside_after ? 0 : 1;
         }
         if (ce && ce->bracketed && be && be->bracketed) {
           Difference(*ce, *be, &f.effect_m_s, &f.effect_low_m_s, &f.effect_high_m_s);
@@ -442,6 +443,12 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
       if (n_studies == 0) {
         v.verdict = "not_run";
         v.why = "no study (to run: " + cand.extension + ")";
+      } else if (n_outside > 0) {
+        // One load outside is enough: the rule needs every load inside.
+        v.verdict = "excluded";
+        v.why = "the measured U_ms lies outside the candidate's interval at " + std::to_string(n_outside) + " of " +
+                std::to_string(n_studies) + " loads run" +
+                (v.missing_loads.empty() ? std::string() : " (not run at " + LoadsText(v.missing_loads) + ")");
       } else if (!v.missing_loads.empty() || !missing_baseline.empty()) {
         v.verdict = "incomplete";
         std::vector<std::string> parts;
@@ -449,10 +456,9 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
         if (!missing_baseline.empty()) parts.push_back("no baseline study at " + LoadsText(missing_baseline));
         v.why = Join(parts, "; ") + " (the cause is named only from every load)";
       } else if (n_inside < static_cast<int>(d.reference_loads_g.size())) {
-        v.verdict = "excluded";
-        v.why = "the measured U_ms lies outside the candidate's interval at " +
-                std::to_string(static_cast<int>(d.reference_loads_g.size()) - n_inside) + " of " +
-                std::to_string(d.reference_loads_g.size()) + " loads";
+        v.verdict = "incomplete";
+        v.why = "no U_ms (not bracketed) in the candidate's study at " +
+                std::to_string(static_cast<int>(d.reference_loads_g.size()) - n_inside) + " load(s)";
       } else if (c.loads_outside.empty()) {
         v.verdict = "excluded";
         v.why = "nothing to explain: the baseline's intervals already contain the measured U_ms at every load";
