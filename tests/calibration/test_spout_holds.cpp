@@ -233,6 +233,35 @@ TEST(SpoutHoldsDesign, BracketThenBisectThenReplicates) {
   EXPECT_TRUE(PlanNextHolds(done, d, 2).empty());
 }
 
+// A criterion whose holds call low velocities spouting and a high one not
+// (the 200 g quick study's pressure criterion, session 14) fits the widest
+// logistic; its replicates used to land on the design's edges (3 and 19 m/s).
+// Now they go to the criteria with a real transition only.
+TEST(SpoutHoldsDesign, ACriterionWithoutARealTransitionGetsNoReplicates) {
+  HoldDesign d;
+  d.max_holds = 30;
+  d.u_max_m_s = 19.0;
+  auto rec = [](int i, double u, bool fountain_and_channel, bool pressure) {
+    HoldRecord r;
+    r.index = i;
+    r.u_m_s = u;
+    r.criteria[0].cls = r.criteria[1].cls = fountain_and_channel ? HoldClass::kSpouting : HoldClass::kNotSpouting;
+    r.criteria[2].cls = pressure ? HoldClass::kSpouting : HoldClass::kNotSpouting;
+    return r;
+  };
+  // fountain and channel: not spouting at 8.0, spouting from 8.41 up; pressure inverted (spouting at 8, not at 15.33)
+  const std::vector<HoldRecord> done = {rec(0, 19, true, true),    rec(1, 8, false, true),    rec(2, 11.67, true, true),
+                                        rec(3, 15.33, true, false), rec(4, 9.22, true, true),  rec(5, 10.45, true, true),
+                                        rec(6, 8.41, true, true),   rec(7, 8.81, true, true)};
+  const auto p = PlanNextHolds(done, d, 6);
+  ASSERT_EQ(p.size(), 6u);
+  for (const auto& it : p) {
+    EXPECT_EQ(it.phase, "replicate");
+    EXPECT_GT(it.u_m_s, 6.0) << "hold " << it.index;
+    EXPECT_LT(it.u_m_s, 11.0) << "hold " << it.index;
+  }
+}
+
 // The Courant cap (the study used to die with "fluid step exceeds the
 // convective limit" when the design widened past it): Courant 0.7 at 19 m/s
 // allows 19 * 0.8 / 0.7 = 21.71 m/s; no cap without a measured Courant

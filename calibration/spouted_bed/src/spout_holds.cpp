@@ -547,6 +547,7 @@ void HoldPlanner::BracketOrWiden(bool up) {
 
 std::vector<std::pair<double, double>> HoldPlanner::TransitionCentres() const {
   std::vector<std::pair<double, double>> centres;  // (u_ms, spread)
+  std::optional<std::pair<double, double>> fallback;  // the first too-wide one
   for (int c = 0; c < 3; ++c) {
     int cc = (d_.primary + c) % 3;
     std::vector<double> uc;
@@ -558,8 +559,19 @@ std::vector<std::pair<double, double>> HoldPlanner::TransitionCentres() const {
     const TransitionFit f = FitTransition(uc, yc, fo);
     if (!f.bracketed) continue;
     const double w = std::isfinite(f.transition_width_m_s) ? f.transition_width_m_s : 0.0;
+    // A "transition" wider than the first bracket is none the holds can
+    // locate (e.g. a criterion that calls low velocities spouting and a high
+    // one not: its fit runs to the widest logistic); replicates at +- that
+    // width land on the design's edges (session 14: the 200 g quick study's
+    // pressure criterion sent holds to 3 and 19 m/s). Left out, unless it is
+    // the only criterion with a transition.
+    if (w > d_.u_high_m_s - d_.u_low_m_s) {
+      if (!fallback) fallback.emplace(f.u_ms_m_s, std::max(w, 2 * d_.resolution_m_s));
+      continue;
+    }
     centres.emplace_back(f.u_ms_m_s, std::max(w, 2 * d_.resolution_m_s));
   }
+  if (centres.empty() && fallback) centres.push_back(*fallback);
   return centres;
 }
 
