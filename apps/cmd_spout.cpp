@@ -209,7 +209,7 @@ nlohmann::json HoldsResultJson(const calib::SpoutRunOptions& o, const HoldsArgs&
   j["coarse_grain_ratio"] = o.coarse_grain_ratio;
   j["drag_law"] = o.drag_law;
   j["turbulence_model"] = o.turbulence_model;
-  j["mapping"] = o.packed_bed_path ? "kernel" : o.mapping;
+  j["mapping"] = calib::SpoutMappingName(o);
   j["packed_bed_path"] = o.packed_bed_path;
   j["coupling_interval"] = o.coupling_interval;
   j["u_ms_estimates"] = nlohmann::json::parse(calib::UmsEstimatesJson(recs, d.fit));

@@ -15,6 +15,7 @@
 #include "demcal/calib/spout_holds.hpp"  // kHoldCriteria
 #include "demcal/calib/text_file.hpp"
 #include "demcal/calib/toml_input.hpp"
+#include "json_number.hpp"
 
 namespace demcal::calib {
 namespace {
@@ -511,7 +512,6 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
 }
 
 nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
-  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   nlohmann::json j;
   j["manifest"] = m.path;
   j["primary_criterion"] = d.primary_criterion;
@@ -547,9 +547,9 @@ nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
                     {"load_g", v.load_g},
                     {"criterion", v.criterion},
                     {"measured_u_ms_m_s", v.measured_m_s},
-                    {"u_ms_m_s", num(v.u_ms_m_s)},
-                    {"deviation_m_s", num(v.deviation_m_s)},
-                    {"deviation_ci95_m_s", {num(v.deviation_low_m_s), num(v.deviation_high_m_s)}},
+                    {"u_ms_m_s", NumOrNull(v.u_ms_m_s)},
+                    {"deviation_m_s", NumOrNull(v.deviation_m_s)},
+                    {"deviation_ci95_m_s", {NumOrNull(v.deviation_low_m_s), NumOrNull(v.deviation_high_m_s)}},
                     {"measured_inside", v.measured_inside},
                     {"n_holds", v.n_holds}});
   j["deviations"] = devs;
@@ -567,8 +567,8 @@ nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
     nlohmann::json eff = nlohmann::json::array();
     for (const auto& f : v.effects)
       eff.push_back({{"load_g", f.load_g},
-                     {"effect_m_s", num(f.effect_m_s)},
-                     {"effect_ci95_m_s", {num(f.effect_low_m_s), num(f.effect_high_m_s)}},
+                     {"effect_m_s", NumOrNull(f.effect_m_s)},
+                     {"effect_ci95_m_s", {NumOrNull(f.effect_low_m_s), NumOrNull(f.effect_high_m_s)}},
                      {"resolved", f.resolved},
                      {"toward_measured", f.toward_measured},
                      {"measured_inside_after", f.inside_after}});
@@ -584,8 +584,8 @@ nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
   for (const auto& o : d.quick_minus_full)
     offsets.push_back({{"load_g", o.load_g},
                        {"criterion", o.criterion},
-                       {"quick_minus_full_m_s", num(o.offset_m_s)},
-                       {"ci95_m_s", {num(o.low_m_s), num(o.high_m_s)}},
+                       {"quick_minus_full_m_s", NumOrNull(o.offset_m_s)},
+                       {"ci95_m_s", {NumOrNull(o.low_m_s), NumOrNull(o.high_m_s)}},
                        {"resolved", o.resolved}});
   j["quick_minus_full"] = offsets;
   nlohmann::json trends = nlohmann::json::array();
@@ -594,11 +594,11 @@ nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
                       {"scale", t.scale},
                       {"light_load_g", t.light_load_g},
                       {"heavy_load_g", t.heavy_load_g},
-                      {"trend_points", num(t.trend_points)},
-                      {"ci95_points", {num(t.low_points), num(t.high_points)}},
+                      {"trend_points", NumOrNull(t.trend_points)},
+                      {"ci95_points", {NumOrNull(t.low_points), NumOrNull(t.high_points)}},
                       {"resolved", t.resolved}});
   j["load_trends"] = trends;
-  j["paper_cfd_dem_trend_points"] = num(d.paper_cfd_dem_trend_points);
+  j["paper_cfd_dem_trend_points"] = NumOrNull(d.paper_cfd_dem_trend_points);
   nlohmann::json concl = nlohmann::json::array();
   for (const auto& c : d.conclusions)
     concl.push_back({{"scale", c.scale},

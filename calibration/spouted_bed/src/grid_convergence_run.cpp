@@ -23,6 +23,7 @@
 #include "demcal/dem/h5_handle.hpp"
 #include "demcal/dem/io.hpp"
 #include "demcal/dem/progress.hpp"
+#include "json_number.hpp"
 #include "vessel_gas.hpp"
 
 namespace demcal::calib {
@@ -89,7 +90,7 @@ class GridCase {
     }
     cfd::CouplingOptions co = SpoutCouplingOptions(run);
     if (o.packed_bed_path)
-      ApplyPackedBedPath(geo, o.bed_set->particle.diameter_m * o.bed_coarse_grain_ratio, nullptr, &co);
+      ApplyPackedBedPathCoupling(geo, o.bed_set->particle.diameter_m * o.bed_coarse_grain_ratio, &co);
     coupling_ = std::make_unique<cfd::CfdDemCoupling>(std::move(solver), *scene_.system, co);
     coupling_->MapParticles();
   }
@@ -178,7 +179,7 @@ VesselGridRun RunOneGrid(const SpoutedBedGeometry& geo, const VesselGciOptions& 
   cfd::SolverOptions so = GasSolverOptions(o);
   so.inlet_velocity_m_s = o.inlet_velocity_m_s;
   so.cut_faces = o.cut_faces;
-  if (o.packed_bed_path) ApplyPackedBedPath(geo, 0.0, &so, nullptr);
+  if (o.packed_bed_path) ApplyPackedBedPathGas(&so);
   GridCase gas_case(geo, o, cfd::FlowSolver(std::move(grid), so));
   cfd::FlowSolver& solver = gas_case.solver();
   for (std::size_t c = 0; c < solver.grid().cell_count(); ++c) run.open_cells += solver.IsOpenCell(c) ? 1 : 0;
@@ -262,7 +263,6 @@ nlohmann::json OptionsJson(const VesselGciOptions& o) {
 }  // namespace
 
 nlohmann::json ToJson(const cfd::GciResult& g) {
-  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   return {{"method", "Celik et al. 2008, J. Fluids Eng. 130, 078001"},
           {"h_m", {g.h1, g.h2, g.h3}},
           {"phi", {g.phi1, g.phi2, g.phi3}},
@@ -270,16 +270,16 @@ nlohmann::json ToJson(const cfd::GciResult& g) {
           {"r32", g.r32},
           {"eps21", g.eps21},
           {"eps32", g.eps32},
-          {"convergence_ratio", num(g.convergence_ratio)},
+          {"convergence_ratio", NumOrNull(g.convergence_ratio)},
           {"convergence", g.convergence},
-          {"observed_order", num(g.observed_order)},
+          {"observed_order", NumOrNull(g.observed_order)},
           {"order_converged", g.order_converged},
-          {"extrapolated", num(g.extrapolated)},
-          {"e_a21", num(g.approximate_relative_error)},
-          {"e_ext21", num(g.extrapolated_relative_error)},
-          {"gci_fine21", num(g.gci_fine)},
-          {"gci_coarse32", num(g.gci_coarse)},
-          {"asymptotic_ratio", num(g.asymptotic_ratio)}};
+          {"extrapolated", NumOrNull(g.extrapolated)},
+          {"e_a21", NumOrNull(g.approximate_relative_error)},
+          {"e_ext21", NumOrNull(g.extrapolated_relative_error)},
+          {"gci_fine21", NumOrNull(g.gci_fine)},
+          {"gci_coarse32", NumOrNull(g.gci_coarse)},
+          {"asymptotic_ratio", NumOrNull(g.asymptotic_ratio)}};
 }
 
 nlohmann::json ToJson(const VesselGciResult& r) {

@@ -1,6 +1,7 @@
 // U_ms from holds: see spout_holds.hpp and docs/spouted_bed.md
 // section 9.
 #include "demcal/calib/spout_holds.hpp"
+#include "json_number.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -29,7 +30,6 @@ void Log(const HoldStudyOptions& o, const std::string& s) {
 // Temporary name, fsync, rename, fsync of the folder (dem/durable_file.hpp).
 void WriteAtomically(const std::string& path, const std::string& text) { dem::WriteFileAtomically(path, text); }
 
-nlohmann::json NumOrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 double NumOrNaN(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : kHoldNaN; }
 
 double MeanOf(const std::vector<double>& v, std::size_t a, std::size_t b) {

@@ -30,6 +30,7 @@
 #include "demcal/dem/progress.hpp"
 #include "demcal/dem/types.hpp"
 #include "demcal/dem/io.hpp"
+#include "json_number.hpp"
 #include "vessel_gas.hpp"
 
 namespace demcal::calib {
@@ -336,6 +337,8 @@ cfd::CouplingOptions SpoutCouplingOptions(const SpoutRunOptions& o) {
   return co;
 }
 
+std::string SpoutMappingName(const SpoutRunOptions& o) { return o.packed_bed_path ? "kernel" : o.mapping; }
+
 double SpoutCellSize(const ParameterSet& set, const SpoutRunOptions& o) {
   return o.cell_size_m > 0 ? o.cell_size_m : kDefaultCellDiameters * set.particle.diameter_m;
 }
@@ -364,7 +367,10 @@ Model BuildModel(const ParameterSet& set, const SpoutedBedGeometry& g, const Spo
   m.jc1 = grid.ny() / 2;
   m.k_bed0 = static_cast<int>(std::ceil((g.bed_bottom_z_m - grid.origin().z()) / dx - 0.5));
   cfd::CouplingOptions co = SpoutCouplingOptions(o);
-  if (o.packed_bed_path) ApplyPackedBedPath(g, set.particle.diameter_m * o.coarse_grain_ratio, &so, &co);
+  if (o.packed_bed_path) {
+    ApplyPackedBedPathGas(&so);
+    ApplyPackedBedPathCoupling(g, set.particle.diameter_m * o.coarse_grain_ratio, &co);
+  }
   cfd::FlowSolver solver(std::move(grid), so);
   m.coupling = std::make_unique<cfd::CfdDemCoupling>(std::move(solver), *m.scene.system, co);
   if (o.max_particle_speed_m_s > 0) m.scene.system->set_max_speed_m_s(o.max_particle_speed_m_s);
@@ -763,7 +769,7 @@ void WriteSpoutFiles(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   {
     std::ostringstream f;
     f << "# demcal spout: " << res.n_particles << " particles (coarse-grain ratio " << o.coarse_grain_ratio
-      << "), drag " << o.drag_law << ", mapping " << (o.packed_bed_path ? "kernel (the packed-bed path)" : o.mapping)
+      << "), drag " << o.drag_law << ", mapping " << SpoutMappingName(o) << (o.packed_bed_path ? " (the packed-bed path)" : "")
       << ", turbulence " << res.turbulence_model
       << "; dp = frictional pressure drop from the bed inlet section (z = " << z_low << " m) to the outlet\n";
     f << "branch,u_m_s,dp_pa,dp_sd_pa,samples,channel,axis_solid_fraction_max\n";
@@ -823,6 +829,7 @@ SpoutResult RunSpout(const ParameterSet& set, const SpoutedBedGeometry& geo, con
   SpoutResult res;
   res.n_particles = ParticleCount(o);
   res.particle_diameter_m = set.particle.diameter_m * o.coarse_grain_ratio;
+  res.cell_size_m = SpoutCellSize(set, o);
   res.coarse_grain_ratio = o.coarse_grain_ratio;
   {
     const double mass = res.n_particles * set.particle.density_kg_m3 * kPi * std::pow(res.particle_diameter_m, 3) / 6;
@@ -1054,7 +1061,6 @@ bool OpenSpoutChannel(const std::vector<double>& phi, int nx, int nz, int k_bed0
 }
 
 namespace {
-nlohmann::json NumOrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 // The criteria's part of result.json, one writer for a run and for
 // --reanalyse: U_ms by both criteria (and the single-bin value), the two
@@ -1087,9 +1093,9 @@ std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o) {
   j["particle_diameter_m"] = r.particle_diameter_m;
   j["protocol"] = o.protocol == SpoutProtocol::kPoints ? "points" : o.protocol == SpoutProtocol::kRamp ? "ramp" : "falling";
   j["drag_law"] = o.drag_law;
-  j["mapping"] = o.packed_bed_path ? "kernel" : o.mapping;
+  j["mapping"] = SpoutMappingName(o);
   j["packed_bed_path"] = o.packed_bed_path;
-  j["cell_size_m"] = o.cell_size_m > 0 ? o.cell_size_m : kDefaultCellDiameters * r.particle_diameter_m / o.coarse_grain_ratio;
+  j["cell_size_m"] = r.cell_size_m;
   j["turbulence_model"] = r.turbulence_model;
   j["bed_weight_per_area_pa"] = r.bed_weight_per_area_pa;
   j["simulated_time_s"] = r.simulated_time_s;

@@ -41,25 +41,23 @@ cfd::SolverOptions GasSolverOptions(const DriverOptions& o) {
 // particles' resistances; the wall's surface drag at the particles. No free
 // parameter: the 2 d is the one the fixed-bed study fixed. Used by the frozen-
 // bed GCI and by the spout run (SpoutRunOptions::packed_bed_path), so that
-// both run the same path. d: the simulated particle (parcel) diameter.
-inline void ApplyPackedBedPath(const SpoutedBedGeometry& geo, double d, cfd::SolverOptions* so,
-                               cfd::CouplingOptions* co) {
-  if (so) {
-    so->cut_faces = "open";
-    so->face_drag = "series";
-  }
-  if (co) {
-    co->mapping.method = cfd::MappingMethod::kKernel;
-    co->mapping.kernel_length_m = 2.0 * d;
-    co->mapping.kernel_reflect_below_m = geo.bed_bottom_z_m;
-    co->mapping.kernel_reflect_side_wall = true;
-    co->drag_evaluation = "resistance";
-    co->wall_drag = true;
-    co->wall_drag_at = "particle";
-    co->particle_voidage = "centred";
-    co->particle_voidage_length_m = 2.0 * d;
-    co->particle_voidage_floor_m = geo.bed_bottom_z_m;
-  }
+// both run the same path: its gas part and its coupling part.
+inline void ApplyPackedBedPathGas(cfd::SolverOptions* so) {
+  so->cut_faces = "open";
+  so->face_drag = "series";
+}
+// d: the simulated particle (parcel) diameter.
+inline void ApplyPackedBedPathCoupling(const SpoutedBedGeometry& geo, double d, cfd::CouplingOptions* co) {
+  co->mapping.method = cfd::MappingMethod::kKernel;
+  co->mapping.kernel_length_m = 2.0 * d;
+  co->mapping.kernel_reflect_below_m = geo.bed_bottom_z_m;
+  co->mapping.kernel_reflect_side_wall = true;
+  co->drag_evaluation = "resistance";
+  co->wall_drag = true;
+  co->wall_drag_at = "particle";
+  co->particle_voidage = "centred";
+  co->particle_voidage_length_m = 2.0 * d;
+  co->particle_voidage_floor_m = geo.bed_bottom_z_m;
 }
 
 }  // namespace demcal::calib

@@ -148,6 +148,7 @@ struct SpoutResult {
   double bed_weight_per_area_pa = 0;   // W / A_bottom, for scale
   int n_particles = 0;
   double particle_diameter_m = 0;
+  double cell_size_m = 0;     // the gas cell used (SpoutCellSize)
   double coarse_grain_ratio = 1;
   double simulated_time_s = 0;
   double wall_time_s = 0;
@@ -177,6 +178,8 @@ FillOptions FillOptionsFor(const ParameterSet& set, const SpoutRunOptions& o);
 cfd::CouplingOptions SpoutCouplingOptions(const SpoutRunOptions& o);
 // The run's gas cell size (m): o.cell_size_m, or 3 original particle diameters when it is 0.
 double SpoutCellSize(const ParameterSet& set, const SpoutRunOptions& o);
+// The void-fraction mapping a run of `o` uses: "kernel" on the packed-bed path, else o.mapping.
+std::string SpoutMappingName(const SpoutRunOptions& o);
 
 std::string SpoutResultJson(const SpoutResult& r, const SpoutRunOptions& o);
 
