@@ -19,6 +19,8 @@
 #   wall_friction            --params candidates/measured_pw_static_friction_plus2sd.toml
 #   rolling_friction         --params candidates/measured_rolling_friction_plus2sd.toml
 #   venturi_cone_dimensions  --geometry candidates/geometry_throat_20mm.toml
+#   velocity_reference_section --geometry candidates/geometry_inlet_24p30mm.toml (the assumed
+#                            Venturi inlet, to which every U is referred, at 1 in Schedule 80)
 #   literature_set           --params parameter_sets/literature_xiao2017.toml (issue 12: the
 #                            literature coefficients against the measured ones; a declared
 #                            candidate in bed_diagnosis.toml)
@@ -40,6 +42,7 @@ case $CAND in
   wall_friction) SET=$C/measured_pw_static_friction_plus2sd.toml ;;
   rolling_friction) SET=$C/measured_rolling_friction_plus2sd.toml ;;
   venturi_cone_dimensions) ARGS=(--geometry "$C/geometry_throat_20mm.toml") ;;
+  velocity_reference_section) ARGS=(--geometry "$C/geometry_inlet_24p30mm.toml") ;;
   literature_set) SET=$ROOT/experiments_data/parameter_sets/literature_xiao2017.toml ;;
   *) echo "run_bed_candidate.sh: unknown candidate '$CAND' (see the header)" >&2; exit 2 ;;
 esac
