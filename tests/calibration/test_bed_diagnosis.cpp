@@ -163,7 +163,11 @@ TEST_F(BedDiagnosisTest, InsideAtTwoOfThreeLoadsIsExcludedAndUncheckedOrBrokenCh
   EXPECT_EQ(Verdict(d, "turbulence").verdict, "unverified");  // checks default: not_run
   EXPECT_EQ(Verdict(d, "grid").verdict, "breaks_checks");
   EXPECT_TRUE(d.conclusions[0].cause.empty());
-  EXPECT_NE(d.conclusions[0].summary.find("unexplained"), std::string::npos) << d.conclusions[0].summary;
+  // turbulence is inside everywhere but unverified: the summary says so
+  // rather than "unexplained".
+  EXPECT_NE(d.conclusions[0].summary.find("no cause named yet: turbulence bring(s) every load inside, unverified"),
+            std::string::npos)
+      << d.conclusions[0].summary;
 }
 
 // A candidate named from intervals at or below the 0.3 m/s target carries
@@ -295,6 +299,117 @@ TEST_F(BedDiagnosisTest, ADeclaredCandidateJoinsTheCatalog) {
                                  "checks_evidence = \"constructed\"\n");
   const BedDiagnosis d = DiagnoseBed(LoadBedDiagnosisManifest(m));
   EXPECT_EQ(Verdict(d, "screen_resistance").verdict, "named");
+}
+
+// The velocity reference section: every U is referred to the Venturi inlet,
+// whose diameter is assumed. 1 in Schedule 40 PVC has an inner diameter of
+// 26.64 mm, Schedule 80 24.30 mm (pipe tables, the geometry files' own
+// entries), so at equal flow rate the candidate's U is (26.64 / 24.30)^2 the
+// shipped geometry's, and a study derived from the baseline's carries every
+// U_ms, interval bound and width times that factor.
+constexpr double kSchedule80Scale = (26.64 / 24.30) * (26.64 / 24.30);  // 1.2019
+
+class BedDiagnosisRescaleTest : public BedDiagnosisTest {
+ protected:
+  // Baseline studies (full scale) at U = (measured + shift[i]) / f, +-half / f:
+  // the rescale by f lands them at measured + shift[i], +-half.
+  std::string BaselineBelowBy(const double shift[3], double half) {
+    std::string t;
+    for (int i = 0; i < 3; ++i) {
+      const double u = (kMeasured[i] + shift[i]) / kSchedule80Scale, h = half / kSchedule80Scale;
+      t += StudyRow("baseline", "full", kLoads[i], Study("b" + std::to_string(i), kLoads[i], u, u - h, u + h));
+    }
+    return t;
+  }
+  static constexpr const char* kDerive =
+      "[candidate.velocity_reference_section]\nderive_from_baseline = true\nchecks = \"kept\"\n"
+      "checks_evidence = \"constructed\"\n";
+};
+
+TEST_F(BedDiagnosisRescaleTest, DerivedStudiesCarryTheBaselinesEstimatesTimesTheSectionRatioAndAreNotNamedUnchecked) {
+  const double zero[3] = {0.0, 0.0, 0.0};
+  const BedDiagnosisManifest man = LoadBedDiagnosisManifest(Manifest(BaselineBelowBy(zero, 0.5) + kDerive));
+  const BedDiagnosis d = DiagnoseBed(man);
+  int derived = 0;
+  for (const auto& s : man.studies)
+    if (s.candidate == "velocity_reference_section") {
+      ++derived;
+      EXPECT_TRUE(s.derived);
+      EXPECT_NEAR(s.u_scale, kSchedule80Scale, 2e-4);  // the files' radii are rounded to 10 um
+      const int i = s.load_g == 400 ? 0 : s.load_g == 300 ? 1 : 2;
+      const auto* e = s.Find("fountain");
+      ASSERT_NE(e, nullptr);
+      EXPECT_NEAR(e->u_ms_m_s, kMeasured[i], 2e-3);
+      EXPECT_NEAR(e->ci_high_m_s - e->ci_low_m_s, 1.0, 2e-4);
+      EXPECT_NEAR(e->transition_width_m_s, 1.0 * kSchedule80Scale, 2e-4);  // the study's width 1.0 m/s, scaled
+      EXPECT_FALSE(s.Find("channel")->bracketed);  // null stays null
+    }
+  EXPECT_EQ(derived, 3);
+  for (const auto& v : d.deviations)
+    if (v.candidate == "velocity_reference_section" && v.criterion == "fountain") {
+      EXPECT_TRUE(v.derived);
+      EXPECT_TRUE(v.measured_inside);
+    }
+  const BedVerdict& v = Verdict(d, "velocity_reference_section");
+  EXPECT_EQ(v.verdict, "unverified") << v.why;  // inside everywhere, but no run checks the rescale
+  EXPECT_NE(v.why.find("not checked by a run"), std::string::npos) << v.why;
+  // The effect of a derived study is exactly (f - 1) x the baseline's.
+  ASSERT_EQ(v.effects.size(), 3u);
+  for (const auto& f : v.effects) {
+    const int i = f.load_g == 400 ? 0 : f.load_g == 300 ? 1 : 2;
+    const double b = kMeasured[i] / kSchedule80Scale;
+    EXPECT_NEAR(f.effect_m_s, (kSchedule80Scale - 1) * b, 3e-3);
+    EXPECT_NEAR(f.effect_high_m_s - f.effect_low_m_s, (kSchedule80Scale - 1) / kSchedule80Scale, 1e-3);
+  }
+  EXPECT_NE(d.conclusions[0].summary.find("no cause named yet: velocity_reference_section"), std::string::npos)
+      << d.conclusions[0].summary;
+  // Without derive_from_baseline nothing is derived.
+  const BedDiagnosisManifest plain = LoadBedDiagnosisManifest(Manifest(BaselineBelowBy(zero, 0.5)));
+  for (const auto& s : plain.studies) EXPECT_FALSE(s.derived);
+  EXPECT_EQ(Verdict(DiagnoseBed(plain), "velocity_reference_section").verdict, "not_run");
+}
+
+TEST_F(BedDiagnosisRescaleTest, ARunThatAgreesWithItsPredictionNamesItAndOneThatDisagreesLeavesItUnverified) {
+  const double zero[3] = {0.0, 0.0, 0.0};
+  // A run at 400 g at measured + 0.1 +- 0.6: the prediction (measured +- 0.5)
+  // agrees (difference 0.1, interval about +-0.78).
+  std::string agree = BaselineBelowBy(zero, 0.5) + kDerive +
+                      StudyRow("velocity_reference_section", "full", 400,
+                               Study("run400", 400, kMeasured[0] + 0.1, kMeasured[0] - 0.5, kMeasured[0] + 0.7));
+  BedDiagnosis d = DiagnoseBed(LoadBedDiagnosisManifest(Manifest(agree)));
+  ASSERT_EQ(d.rescale_checks.size(), 1u);
+  EXPECT_TRUE(d.rescale_checks[0].consistent);
+  EXPECT_NEAR(d.rescale_checks[0].difference_m_s, 0.1, 3e-3);
+  EXPECT_EQ(Verdict(d, "velocity_reference_section").verdict, "named") << Verdict(d, "velocity_reference_section").why;
+  // The prediction at 400 g 1.0 m/s low and narrow (+-0.1), the run at the
+  // measured value +-0.3: inside, but 1.0 [0.68, 1.32] away from its
+  // prediction, so the derived studies at the other loads do not stand.
+  const double low400[3] = {-1.0, 0.0, 0.0};
+  std::string disagree = BaselineBelowBy(low400, 0.1) + kDerive +
+                         StudyRow("velocity_reference_section", "full", 400,
+                                  Study("run400", 400, kMeasured[0], kMeasured[0] - 0.3, kMeasured[0] + 0.3));
+  d = DiagnoseBed(LoadBedDiagnosisManifest(Manifest(disagree)));
+  ASSERT_EQ(d.rescale_checks.size(), 1u);
+  EXPECT_FALSE(d.rescale_checks[0].consistent);
+  EXPECT_NEAR(d.rescale_checks[0].difference_low_m_s, 1.0 - std::hypot(0.3, 0.1), 3e-3);
+  EXPECT_EQ(Verdict(d, "velocity_reference_section").verdict, "unverified");
+  EXPECT_NE(Verdict(d, "velocity_reference_section").why.find("disagrees with its derived prediction"),
+            std::string::npos);
+}
+
+TEST_F(BedDiagnosisRescaleTest, ARescaleGeometryThatChangesMoreThanTheInletIsRefused) {
+  const double zero[3] = {0.0, 0.0, 0.0};
+  const std::string throat =
+      std::string(DEMCAL_SOURCE_DIR) + "/experiments_data/spouted_bed/candidates/geometry_throat_20mm.toml";
+  std::string e = Error(Manifest(BaselineBelowBy(zero, 0.5) +
+                                 "[candidate.wider_throat]\nmechanism = \"m\"\nextension = \"x\"\n"
+                                 "rescale_geometry = \"" + throat + "\"\n"));
+  EXPECT_NE(e.find("key 'candidate.wider_throat.rescale_geometry'"), std::string::npos) << e;
+  EXPECT_NE(e.find("must differ from the shipped geometry only in the Venturi inlet diameter"), std::string::npos) << e;
+  e = Error(Manifest(BaselineBelowBy(zero, 0.5) + "[candidate.grid]\nderive_from_baseline = true\n"));
+  EXPECT_NE(e.find("key 'candidate.grid.derive_from_baseline' = true: needs a velocity rescale"), std::string::npos) << e;
+  e = Error(Manifest(BaselineBelowBy(zero, 0.5) + "[candidate.velocity_reference_section]\nderive_from_baseline = 1\n"));
+  EXPECT_NE(e.find("must be true or false"), std::string::npos) << e;
 }
 
 TEST(BedDiagnosisShipped, TheShippedManifestReadsItsStudies) {

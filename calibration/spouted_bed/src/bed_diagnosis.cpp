@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -13,6 +14,7 @@
 #include "demcal/calib/input_error.hpp"
 #include "demcal/calib/reference_case.hpp"
 #include "demcal/calib/spout_holds.hpp"  // kHoldCriteria
+#include "demcal/calib/spouted_bed_geometry.hpp"
 #include "demcal/calib/text_file.hpp"
 #include "demcal/calib/toml_input.hpp"
 #include "json_number.hpp"
@@ -149,6 +151,66 @@ const BedStudy* FindStudy(const BedDiagnosisManifest& m, const std::string& cand
   return nullptr;
 }
 
+// The velocity rescale of a candidate: u_scale = (D_shipped / D_candidate)^2
+// from the two geometries' velocity inlets, after checking that the
+// candidate's profile differs from the shipped one only there (the points at
+// the shipped inlet radius: the inlet straight).
+double RescaleFactor(const BedCandidate& c, const std::string& manifest_path, std::size_t line) {
+  const SpoutedBedGeometry shipped = LoadSpoutedBedGeometry(DefaultSpoutedBedGeometryPath());
+  SpoutedBedGeometry cand;
+  try {
+    cand = LoadSpoutedBedGeometry(c.rescale_geometry);
+  } catch (const std::exception& e) {
+    throw InputError::Key(manifest_path, line, "candidate." + c.name + ".rescale_geometry", Quoted(c.rescale_geometry),
+                          std::string("cannot be loaded: ") + e.what());
+  }
+  const char* rule =
+      "must differ from the shipped geometry only in the Venturi inlet diameter (the same profile z, the same r "
+      "wherever the shipped r is not the inlet's)";
+  bool same = shipped.z_m.size() == cand.z_m.size();
+  for (std::size_t i = 0; same && i < shipped.z_m.size(); ++i) {
+    same = std::abs(shipped.z_m[i] - cand.z_m[i]) <= 1e-9;
+    if (same && std::abs(shipped.r_m[i] - shipped.venturi_inlet_radius_m) > 1e-12)
+      same = std::abs(shipped.r_m[i] - cand.r_m[i]) <= 1e-9;
+  }
+  if (!same) throw InputError::Key(manifest_path, line, "candidate." + c.name + ".rescale_geometry", Quoted(c.rescale_geometry), rule);
+  const double ratio = shipped.venturi_inlet_radius_m / cand.venturi_inlet_radius_m;
+  return ratio * ratio;
+}
+
+// A study derived from a baseline study by the rescale.
+BedStudy RescaledStudy(const BedStudy& b, const BedCandidate& c) {
+  BedStudy s = b;
+  s.candidate = c.name;
+  s.derived = true;
+  s.u_scale = c.u_scale;
+  s.derived_from = b.dir;
+  s.note = "derived: the baseline study's estimates with every U x " + Fmt("%.4f", c.u_scale) + " (" +
+           c.rescale_geometry + "); not a run";
+  s.geometry = c.rescale_geometry;
+  for (auto& e : s.estimates)
+    if (e.bracketed) {
+      e.u_ms_m_s *= c.u_scale;
+      e.ci_low_m_s *= c.u_scale;
+      e.ci_high_m_s *= c.u_scale;
+      e.transition_width_m_s *= c.u_scale;
+    }
+  return s;
+}
+
+void DeriveRescaledStudies(BedDiagnosisManifest& m, const std::map<std::string, std::size_t>& lines) {
+  std::vector<BedStudy> derived;
+  for (auto& c : m.candidates) {
+    if (c.rescale_geometry.empty()) continue;
+    const auto l = lines.find(c.name);
+    c.u_scale = RescaleFactor(c, m.path, l == lines.end() ? 0 : l->second);
+    if (!c.derive_from_baseline) continue;
+    for (const auto& b : m.studies)
+      if (b.candidate == kBaseline && !FindStudy(m, c.name, b.scale, b.load_g)) derived.push_back(RescaledStudy(b, c));
+  }
+  for (auto& s : derived) m.studies.push_back(std::move(s));
+}
+
 }  // namespace
 
 const BedStudyEstimate* BedStudy::Find(const std::string& criterion) const {
@@ -163,38 +225,48 @@ const std::vector<BedCandidate>& BedCandidateCatalog() {
       {"drag_high_voidage",
        "the drag-law family at high voidage (the spout and fountain, eps > 0.8, where Gidaspow switches to Wen & Yu)",
        "another drag law for the whole run, --drag-law di_felice (beetstra, koch_hill): scripts/run_bed_candidate.sh drag_high_voidage LOAD quick|full DIR",
-       "published laws only (cfd_core/src/drag.cpp cites each)", "not_run", ""},
+       "published laws only (cfd_core/src/drag.cpp cites each)", "not_run", "", "", 1.0},
       {"packed_bed_drag",
        "packed-bed drag in the annulus below its Ergun value on the spout run's grid (issue 13 point 1; the frozen "
        "400 g bed's dp 7.6-17 % below its grid-converged value, docs/cfd.md \"Grid convergence\")",
        "the packed-bed path in the spout run (--packed-bed-path: open cut faces, the Venturi's too, series face drag, kernel voidage of 2 d; about 2.2x the cost): scripts/run_bed_candidate.sh packed_bed_drag LOAD quick|full DIR",
-       "no free parameter (the kernel length 2 d is fixed by the fixed-bed study)", "not_run", ""},
+       "no free parameter (the kernel length 2 d is fixed by the fixed-bed study)", "not_run", "", "", 1.0},
       {"grid",
        "the gas grid: the default 8.79 mm cells (3 d) resolve the 16 mm Venturi throat and the cone bottom by a few "
        "cells",
        "the grid picked by demcal gci on the frozen bed, --packed-bed-path --cell-size-m 6.76e-3: scripts/run_bed_candidate.sh grid LOAD quick|full DIR",
-       "a grid of the GCI table", "not_run", ""},
+       "a grid of the GCI table", "not_run", "", "", 1.0},
       {"turbulence",
        "gas turbulence in the spout jet, the standard k-epsilon without particle source terms",
        "--turbulence k_epsilon: scripts/run_bed_candidate.sh turbulence LOAD quick|full DIR",
-       "the standard constants (Launder & Spalding 1974)", "not_run", ""},
+       "the standard constants (Launder & Spalding 1974)", "not_run", "", "", 1.0},
       {"turbulence_dispersed",
        "gas turbulence modulated by the particles: the dispersed k-epsilon the reference paper used (the drag drains "
        "k and epsilon, Tchen-theory covariance; docs/cfd.md section 8)",
        "--turbulence k_epsilon_dispersed: scripts/run_bed_candidate.sh turbulence_dispersed LOAD quick|full DIR",
-       "the standard constants, C3e 1.2, C_V 0.5 (Simonin & Viollet 1990; Elgobashi & Abou-Arab 1983)", "not_run", ""},
+       "the standard constants, C3e 1.2, C_V 0.5 (Simonin & Viollet 1990; Elgobashi & Abou-Arab 1983)", "not_run", "", "", 1.0},
       {"wall_friction",
        "particle-wall sliding friction (the annulus slides along the cone wall into the spout)",
        "pw.static_friction at its mean + 2 sd, 0.47 (experiments_data/spouted_bed/candidates/measured_pw_static_friction_plus2sd.toml): scripts/run_bed_candidate.sh wall_friction LOAD quick|full DIR",
-       "the measured mean +- 2 standard deviations of the set's [std.pw]", "not_run", ""},
+       "the measured mean +- 2 standard deviations of the set's [std.pw]", "not_run", "", "", 1.0},
       {"rolling_friction",
        "the fitted rolling friction (annulus flow into the spout, the fountain's collapse)",
        "pp / pw rolling friction at their mean + 2 sd, 0.028 / 0.021 (candidates/measured_rolling_friction_plus2sd.toml): scripts/run_bed_candidate.sh rolling_friction LOAD quick|full DIR",
-       "the set's stated mean +- 2 standard deviations ([std.pp], [std.pw])", "not_run", ""},
+       "the set's stated mean +- 2 standard deviations ([std.pp], [std.pw])", "not_run", "", "", 1.0},
       {"venturi_cone_dimensions",
        "the assumed Venturi throat and cone dimensions (the gas jet that enters the bed)",
        "the Venturi throat at 20 mm, the upper end of its stated 13-20 mm (candidates/geometry_throat_20mm.toml): scripts/run_bed_candidate.sh venturi_cone_dimensions LOAD quick|full DIR",
-       "the dimension's stated range in experiments_data/spouted_bed/geometry.toml (throat 13-20 mm)", "not_run", ""},
+       "the dimension's stated range in experiments_data/spouted_bed/geometry.toml (throat 13-20 mm)", "not_run", "", "", 1.0},
+      {"velocity_reference_section",
+       "the section every inlet velocity is referred to: the assumed Venturi inlet diameter D_i (Figure 1 of the "
+       "reference paper not recovered; the paper names a 1 in nominal PVC pipeline, the shipped geometry takes 1 in "
+       "Schedule 40, 26.64 mm). The measured U is a flow rate from an orifice plate divided by that section, and the "
+       "simulation imposes U at the Venturi entrance, so a different D_i rescales every U_ms at equal flow rate",
+       "D_i at 24.30 mm, 1 in Schedule 80 (candidates/geometry_inlet_24p30mm.toml): derived from the baseline's holds "
+       "with every U x (26.64 / 24.30)^2; a run to check the rescale: scripts/run_bed_candidate.sh "
+       "velocity_reference_section LOAD quick|full DIR",
+       "the alternatives the shipped entry names for D_i (Schedule 80 24.30 mm to a DN 32 soldavel pipe about 27.8 mm)",
+       "not_run", "", "candidates/geometry_inlet_24p30mm.toml", 1.0},
   };
   return catalog;
 }
@@ -212,6 +284,11 @@ BedDiagnosisManifest LoadBedDiagnosisManifest(const std::string& path) {
   m.path = path;
   m.candidates = BedCandidateCatalog();
   const std::filesystem::path base = std::filesystem::path(path).parent_path();
+  // The catalog's rescale geometries live beside the shipped manifest.
+  const std::filesystem::path shipped_dir = std::filesystem::path(DefaultBedDiagnosisManifestPath()).parent_path();
+  for (auto& c : m.candidates)
+    if (!c.rescale_geometry.empty()) c.rescale_geometry = (shipped_dir / c.rescale_geometry).lexically_normal().string();
+  std::map<std::string, std::size_t> rescale_lines;  // manifest line of a rescale_geometry key
 
   for (const auto& [key, node] : root) {
     const std::string k(key.str());
@@ -239,9 +316,11 @@ BedDiagnosisManifest LoadBedDiagnosisManifest(const std::string& path) {
         throw InputError::Key(path, LineOf(cnode), "candidate." + name, "", "\"baseline\" is not a candidate");
       for (const auto& [f, fnode] : *ct) {
         const std::string fs(f.str());
-        if (fs != "checks" && fs != "checks_evidence" && fs != "mechanism" && fs != "extension" && fs != "range")
+        if (fs != "checks" && fs != "checks_evidence" && fs != "mechanism" && fs != "extension" && fs != "range" &&
+            fs != "rescale_geometry" && fs != "derive_from_baseline")
           throw InputError::Key(path, LineOf(fnode), where + fs, "",
-                                "unknown key (known: checks, checks_evidence, mechanism, extension, range)");
+                                "unknown key (known: checks, checks_evidence, mechanism, extension, range, "
+                                "rescale_geometry, derive_from_baseline)");
       }
       auto it = std::find_if(m.candidates.begin(), m.candidates.end(),
                              [&](const BedCandidate& c) { return c.name == name; });
@@ -262,6 +341,22 @@ BedDiagnosisManifest LoadBedDiagnosisManifest(const std::string& path) {
         it->checks = v;
       }
       it->checks_evidence = OptionalString(*ct, "checks_evidence", where, path);
+      if (const toml::node* rn = ct->get("rescale_geometry")) {
+        const std::string g = OptionalString(*ct, "rescale_geometry", where, path);
+        if (g.empty()) throw InputError::Key(path, LineOf(*rn), where + "rescale_geometry", "\"\"", "must not be empty");
+        it->rescale_geometry = std::filesystem::path(g).is_absolute() ? g : (base / g).lexically_normal().string();
+        rescale_lines[name] = LineOf(*rn);
+      }
+      if (const toml::node* dn = ct->get("derive_from_baseline")) {
+        if (!dn->is_boolean())
+          throw InputError::Key(path, LineOf(*dn), where + "derive_from_baseline", "", "must be true or false");
+        it->derive_from_baseline = *dn->value<bool>();
+        if (it->derive_from_baseline && it->rescale_geometry.empty())
+          throw InputError::Key(path, LineOf(*dn), where + "derive_from_baseline", "true",
+                                "needs a velocity rescale (rescale_geometry): only a rescale can be derived from the "
+                                "baseline's studies");
+        rescale_lines.emplace(name, LineOf(*dn));
+      }
       if (it->checks != "not_run" && it->checks_evidence.empty())
         throw InputError::Key(path, LineOf(cnode), where + "checks_evidence", "",
                               "missing: checks = \"" + it->checks + "\" needs its evidence (the tests or docs)");
@@ -315,6 +410,7 @@ BedDiagnosisManifest LoadBedDiagnosisManifest(const std::string& path) {
     ReadStudyResult(s, path);
     m.studies.push_back(std::move(s));
   }
+  DeriveRescaledStudies(m, rescale_lines);
   return m;
 }
 
@@ -333,6 +429,7 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
       v.paper_cfd_dem_m_s = ReferencePerLoad(ref, "spouting.u_ms_simulated_paper", s.load_g);
       v.bracketed = e.bracketed;
       v.n_holds = e.n_holds;
+      v.derived = s.derived;
       if (e.bracketed) {
         v.u_ms_m_s = e.u_ms_m_s;
         v.deviation_m_s = e.u_ms_m_s - v.measured_m_s;
@@ -343,6 +440,29 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
       }
       d.deviations.push_back(v);
     }
+
+  // The rescale candidates' runs against their derived predictions.
+  for (const auto& cand : m.candidates) {
+    if (cand.rescale_geometry.empty()) continue;
+    for (const auto& s : m.studies) {
+      if (s.candidate != cand.name || s.derived) continue;
+      const BedStudy* b = FindStudy(m, kBaseline, s.scale, s.load_g);
+      if (!b) continue;
+      const BedStudy predicted = RescaledStudy(*b, cand);
+      for (const char* crit : kHoldCriteria) {
+        const BedStudyEstimate* pe = predicted.Find(crit);
+        const BedStudyEstimate* re = s.Find(crit);
+        if (!pe || !re || !pe->bracketed || !re->bracketed) continue;
+        BedDiagnosis::RescaleCheck r;
+        r.candidate = cand.name, r.scale = s.scale, r.criterion = crit, r.load_g = s.load_g, r.u_scale = cand.u_scale;
+        r.predicted_m_s = pe->u_ms_m_s, r.predicted_low_m_s = pe->ci_low_m_s, r.predicted_high_m_s = pe->ci_high_m_s;
+        r.run_m_s = re->u_ms_m_s, r.run_low_m_s = re->ci_low_m_s, r.run_high_m_s = re->ci_high_m_s;
+        Difference(*re, *pe, &r.difference_m_s, &r.difference_low_m_s, &r.difference_high_m_s);
+        r.consistent = r.difference_low_m_s <= 0 && 0 <= r.difference_high_m_s;
+        d.rescale_checks.push_back(r);
+      }
+    }
+  }
 
   for (int load : d.reference_loads_g) {
     const BedStudy* q = FindStudy(m, kBaseline, "quick", load);
@@ -443,7 +563,16 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
           n_inside += f.inside_after ? 1 : 0;
           n_outside += f.inside_after ? 0 : 1;
         }
-        if (ce && ce->bracketed && be && be->bracketed) {
+        if (ce && ce->bracketed && be && be->bracketed && cs->derived) {
+          // A derived study is the baseline's times u_scale: the effect is
+          // (u_scale - 1) x the baseline's estimate, its interval exactly so.
+          const double k = cs->u_scale - 1.0;
+          f.effect_m_s = k * be->u_ms_m_s;
+          f.effect_low_m_s = std::min(k * be->ci_low_m_s, k * be->ci_high_m_s);
+          f.effect_high_m_s = std::max(k * be->ci_low_m_s, k * be->ci_high_m_s);
+          f.resolved = f.effect_low_m_s > 0 || f.effect_high_m_s < 0;
+          f.toward_measured = std::abs(ce->u_ms_m_s - u) < std::abs(be->u_ms_m_s - u);
+        } else if (ce && ce->bracketed && be && be->bracketed) {
           Difference(*ce, *be, &f.effect_m_s, &f.effect_low_m_s, &f.effect_high_m_s);
           f.resolved = f.effect_low_m_s > 0 || f.effect_high_m_s < 0;
           f.toward_measured = std::abs(ce->u_ms_m_s - u) < std::abs(be->u_ms_m_s - u);
@@ -478,6 +607,22 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
       } else if (cand.checks == "not_run") {
         v.verdict = "unverified";
         v.why = "inside at every load; the fixed-bed and bench checks of the extension are not run yet";
+      } else if (!cand.rescale_geometry.empty() &&
+                 std::any_of(d.rescale_checks.begin(), d.rescale_checks.end(), [&](const auto& r) {
+                   return r.candidate == cand.name && r.scale == scale && r.criterion == m.primary_criterion &&
+                          !r.consistent;
+                 })) {
+        v.verdict = "unverified";
+        v.why = "inside at every load, but a run of the extension disagrees with its derived prediction (rescale "
+                "checks): the derived studies do not stand, run the candidate at every load";
+      } else if (!cand.rescale_geometry.empty() &&
+                 std::none_of(d.rescale_checks.begin(), d.rescale_checks.end(), [&](const auto& r) {
+                   return r.candidate == cand.name && r.scale == scale && r.criterion == m.primary_criterion;
+                 })) {
+        v.verdict = "unverified";
+        v.why = "inside at every load on studies derived from the baseline's (every U x " + Fmt("%.3f", cand.u_scale) +
+                "); the rescale is not checked by a run of the extension at this scale yet (to run: " + cand.extension +
+                ")";
       } else {
         v.verdict = "named";
         v.why = "inside at every load, the baseline outside at " + LoadsText(c.loads_outside) + "; checks kept: " +
@@ -512,8 +657,14 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
       std::vector<std::string> run;
       for (const auto& v : d.verdicts)
         if (v.scale == scale && v.verdict != "not_run") run.push_back(v.candidate + " " + v.verdict);
+      std::vector<std::string> unverified;
+      for (const auto& v : d.verdicts)
+        if (v.scale == scale && v.verdict == "unverified") unverified.push_back(v.candidate);
       if (run.empty())
         os << "; not diagnosed yet: no candidate study at this scale";
+      else if (!unverified.empty())
+        os << "; no cause named yet: " << Join(unverified)
+           << " bring(s) every load inside, unverified (its verdict says what is missing) (" << Join(run) << ")";
       else
         os << "; unexplained: no candidate brings every load inside its interval with the checks kept (" << Join(run)
            << ")";
@@ -554,7 +705,10 @@ nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
                        {"n_holds", s.n_holds},
                        {"complete", s.complete},
                        {"simulated_time_s", s.simulated_time_s},
-                       {"hold_wall_time_s", s.hold_wall_time_s}});
+                       {"hold_wall_time_s", s.hold_wall_time_s},
+                       {"derived", s.derived},
+                       {"u_scale", s.u_scale},
+                       {"derived_from", s.derived ? nlohmann::json(s.derived_from) : nlohmann::json(nullptr)}});
   j["studies"] = studies;
   nlohmann::json devs = nlohmann::json::array();
   for (const auto& v : d.deviations)
@@ -569,7 +723,8 @@ nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
                     {"measured_inside", v.measured_inside},
                     {"paper_cfd_dem_u_ms_m_s", NumOrNull(v.paper_cfd_dem_m_s)},
                     {"paper_cfd_dem_inside", v.paper_cfd_dem_inside},
-                    {"n_holds", v.n_holds}});
+                    {"n_holds", v.n_holds},
+                    {"derived", v.derived}});
   j["deviations"] = devs;
   nlohmann::json cands = nlohmann::json::array();
   for (const auto& c : m.candidates)
@@ -578,8 +733,25 @@ nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
                      {"extension", c.extension},
                      {"range", c.range},
                      {"checks", c.checks},
-                     {"checks_evidence", c.checks_evidence}});
+                     {"checks_evidence", c.checks_evidence},
+                     {"rescale_geometry", c.rescale_geometry.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.rescale_geometry)},
+                     {"u_scale", c.u_scale}});
   j["candidates"] = cands;
+  nlohmann::json checks = nlohmann::json::array();
+  for (const auto& r : d.rescale_checks)
+    checks.push_back({{"candidate", r.candidate},
+                      {"scale", r.scale},
+                      {"load_g", r.load_g},
+                      {"criterion", r.criterion},
+                      {"u_scale", r.u_scale},
+                      {"predicted_u_ms_m_s", NumOrNull(r.predicted_m_s)},
+                      {"predicted_ci95_m_s", {NumOrNull(r.predicted_low_m_s), NumOrNull(r.predicted_high_m_s)}},
+                      {"run_u_ms_m_s", NumOrNull(r.run_m_s)},
+                      {"run_ci95_m_s", {NumOrNull(r.run_low_m_s), NumOrNull(r.run_high_m_s)}},
+                      {"run_minus_predicted_m_s", NumOrNull(r.difference_m_s)},
+                      {"run_minus_predicted_ci95_m_s", {NumOrNull(r.difference_low_m_s), NumOrNull(r.difference_high_m_s)}},
+                      {"consistent", r.consistent}});
+  j["rescale_checks"] = checks;
   nlohmann::json verdicts = nlohmann::json::array();
   for (const auto& v : d.verdicts) {
     nlohmann::json eff = nlohmann::json::array();
@@ -638,7 +810,8 @@ std::string BedDiagnosisMarkdown(const BedDiagnosis& d, const BedDiagnosisManife
         "deviation 95 % (m/s) | measured inside? | paper's CFD-DEM (m/s) | it inside? |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& v : d.deviations)
-    os << "| " << v.candidate << " | " << v.scale << " | " << v.load_g << " | " << v.criterion << " | " << v.n_holds
+    os << "| " << v.candidate << (v.derived ? " (derived)" : "") << " | " << v.scale << " | " << v.load_g << " | "
+       << v.criterion << " | " << v.n_holds
        << " | " << (v.bracketed ? f2(v.u_ms_m_s) : std::string("not bracketed")) << " | " << f2(v.measured_m_s)
        << " | " << signed2(v.deviation_m_s) << " | "
        << (v.bracketed ? "[" + signed2(v.deviation_low_m_s) + ", " + signed2(v.deviation_high_m_s) + "]"
@@ -681,6 +854,18 @@ std::string BedDiagnosisMarkdown(const BedDiagnosis& d, const BedDiagnosisManife
     for (const auto& o : d.quick_minus_full)
       os << "| " << o.load_g << " | " << o.criterion << " | " << signed2(o.offset_m_s) << " | [" << signed2(o.low_m_s)
          << ", " << signed2(o.high_m_s) << "] | " << (o.resolved ? "yes" : "no") << " |\n";
+  }
+  if (!d.rescale_checks.empty()) {
+    os << "\nRescale checks: a velocity-rescale candidate's run against its prediction from the baseline (U x u_scale; "
+          "95 %, independent studies):\n\n"
+       << "| candidate | scale | load (g) | criterion | predicted (m/s) | run (m/s) | run - predicted (m/s, 95 %) | "
+          "consistent? |\n|---|---|---|---|---|---|---|---|\n";
+    for (const auto& r : d.rescale_checks)
+      os << "| " << r.candidate << " | " << r.scale << " | " << r.load_g << " | " << r.criterion << " | "
+         << f2(r.predicted_m_s) << " [" << f2(r.predicted_low_m_s) << ", " << f2(r.predicted_high_m_s) << "] | "
+         << f2(r.run_m_s) << " [" << f2(r.run_low_m_s) << ", " << f2(r.run_high_m_s) << "] | "
+         << signed2(r.difference_m_s) << " [" << signed2(r.difference_low_m_s) << ", " << signed2(r.difference_high_m_s)
+         << "] | " << (r.consistent ? "yes" : "**no**") << " |\n";
   }
   if (!d.load_trends.empty()) {
     os << "\nLoad trend (" << d.primary_criterion

@@ -62,6 +62,12 @@ struct BedStudy {
   bool complete = false;
   double simulated_time_s = 0, hold_wall_time_s = 0;
   std::vector<BedStudyEstimate> estimates;
+  // A derived study (a candidate with a velocity rescale, below): not a run,
+  // but the baseline's study of the same scale and load with every velocity
+  // (U_ms, interval, width) times u_scale; `derived_from` is that study's dir.
+  bool derived = false;
+  double u_scale = 1.0;
+  std::string derived_from;
   const BedStudyEstimate* Find(const std::string& criterion) const;
 };
 
@@ -75,6 +81,22 @@ struct BedCandidate {
   std::string range;      // the bound it must stay within (design.md section 1)
   std::string checks = "not_run";  // kept | broken | not_run (manifest)
   std::string checks_evidence;     // the manifest's sentence (tests, docs)
+  // A velocity rescale (empty: none): a geometry TOML whose velocity inlet
+  // differs from the shipped geometry's only in its diameter. Every inlet
+  // velocity is referred to that section, so at equal flow rate U changes by
+  // u_scale = (D_shipped / D_candidate)^2; if the bed responds to the flow
+  // rate (the throat, divergent and cone are the same), every U_ms of the
+  // baseline maps to the candidate's as U_ms x u_scale, interval and width
+  // too (the holds' classes unchanged, the logistic fit in U is then
+  // equivariant under the scale). With derive_from_baseline (manifest,
+  // default false) the loader derives such a study from each baseline study
+  // where the candidate has none of its own; the verdict "named" then also
+  // needs one real study at that scale that agrees with its derived
+  // prediction (DiagnoseBed, rescale_checks). Every real study of a rescale
+  // candidate is checked against its prediction, derived or not.
+  std::string rescale_geometry;
+  double u_scale = 1.0;
+  bool derive_from_baseline = false;
 };
 const std::vector<BedCandidate>& BedCandidateCatalog();
 
@@ -112,6 +134,7 @@ struct BedDeviation {
   double paper_cfd_dem_m_s = std::numeric_limits<double>::quiet_NaN();
   bool paper_cfd_dem_inside = false;
   int n_holds = 0;
+  bool derived = false;  // from a derived study (BedStudy::derived): not a run
 };
 
 // A candidate's effect at one load and scale, by the primary criterion.
@@ -179,6 +202,26 @@ struct BedDiagnosis {
     bool resolved = false;  // the interval excludes zero
   };
   std::vector<LoadTrend> load_trends;
+  // A velocity-rescale candidate's real study against its derived
+  // prediction (the baseline's estimate x u_scale), by criterion: the
+  // difference real - predicted with its interval (as for the effects);
+  // consistent when that interval contains 0.
+  struct RescaleCheck {
+    std::string candidate, scale, criterion;
+    int load_g = 0;
+    double u_scale = 1.0;
+    double predicted_m_s = std::numeric_limits<double>::quiet_NaN();
+    double predicted_low_m_s = std::numeric_limits<double>::quiet_NaN();
+    double predicted_high_m_s = std::numeric_limits<double>::quiet_NaN();
+    double run_m_s = std::numeric_limits<double>::quiet_NaN();
+    double run_low_m_s = std::numeric_limits<double>::quiet_NaN();
+    double run_high_m_s = std::numeric_limits<double>::quiet_NaN();
+    double difference_m_s = std::numeric_limits<double>::quiet_NaN();
+    double difference_low_m_s = std::numeric_limits<double>::quiet_NaN();
+    double difference_high_m_s = std::numeric_limits<double>::quiet_NaN();
+    bool consistent = false;
+  };
+  std::vector<RescaleCheck> rescale_checks;
   double paper_cfd_dem_trend_points = std::numeric_limits<double>::quiet_NaN();
   // Per scale: the baseline's loads outside their interval, the named cause
   // (empty: none) and a one-line conclusion.
