@@ -99,6 +99,12 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
   sub->add_option("--particle-voidage-ends-m", o->particle_voidage_ends_m,
                   "voronoi: keep the floor layer (centres below the floor + this) and the surface layer (centres"
                   " above the highest top - this) apart from the rest in the kernel (default 0: off)");
+  // Session 17, added:
+  sub->add_option("--particle-voidage-cell-top", o->particle_voidage_cell_top,
+                  "voronoi: the surface layer's cells bounded above " +
+                      ChoiceList(std::array<std::string_view, 2>{"centre", "own"}, o->particle_voidage_cell_top) +
+                      " (centre: by the plane through the highest centre; own: each cell open to the surface cut at"
+                      " its own sphere's top, under the plane through the highest top, docs/cfd.md \"Session 17\")");
   sub->add_option("--kernel-side-wall", *side_wall,
                   "kernel mapping at the column wall: " +
                       ChoiceList(kSideWallChoices, *side_wall) +
@@ -196,7 +202,9 @@ void RegisterFixedBed(CLI::App& app, Common& common, Runner& runner) {
                         // session 16 (continued), added:
                         {"wall_drag_voidage", o->wall_drag_voidage},
                         {"particle_voidage_axial_length_m", o->particle_voidage_axial_length_m},
-                        {"particle_voidage_ends_m", o->particle_voidage_ends_m}});
+                        {"particle_voidage_ends_m", o->particle_voidage_ends_m},
+                        // session 17, added:
+                        {"particle_voidage_cell_top", o->particle_voidage_cell_top}});
       return r.converged ? 0 : 1;
     };
   });

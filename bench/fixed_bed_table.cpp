@@ -438,6 +438,7 @@ static int PartsDiagnostic(int argc, char** argv) {
         else if (parts_v[k].rfind("axial", 0) == 0) po.axial_length_m = std::atof(parts_v[k].c_str() + 5) * d;
         else if (parts_v[k].rfind("endslab", 0) == 0) end_slab_m = std::atof(parts_v[k].c_str() + 7) * d;
         else if (parts_v[k].rfind("ends", 0) == 0) po.ends_apart_m = std::atof(parts_v[k].c_str() + 4) * d;
+        else if (parts_v[k].rfind("top=", 0) == 0) po.laguerre_top = parts_v[k].substr(4);  // Session 17
         else throw std::invalid_argument("unknown variant suffix " + parts_v[k]);
       }
     }
@@ -654,7 +655,7 @@ int main(int argc, char** argv) {
                  bed.pack_time_s);
     std::printf("D_m,D_over_d,H_target_m,H_m,voidage,particles,mapping,cell_m,kernel_m,cut_faces,face_drag,drag_evaluation,wall_drag,"
                 "pvoid,pvoid_L_m,top_cut,open_area,U_m_s,Re_p,"
-                "dp_pa,ergun_pa,dev,wall_factor,dev_wall,steps,converged,clamped\n");
+                "dp_pa,ergun_pa,dev,wall_factor,dev_wall,steps,converged,clamped,dev_axial_wall,gas_s\n");
     for (const auto& c : Split(argv[4], ';')) {
       const auto f = Split(c, ':');
       FixedBedOptions oc = o;
@@ -671,17 +672,30 @@ int main(int argc, char** argv) {
       if (f.size() > 9) oc.particle_voidage_top_cut = f[9] == "top";
       if (f.size() > 10) oc.min_fluid_fraction = std::atof(f[10].c_str());
       if (f.size() > 11) oc.kernel_reflect_side_wall = f[11] == "sidewall";
+      // Session 17: fields 13 on, key=value: volume=point|sphere|voronoi,
+      // wallvoid=particle|slab, ends=X (m), top=centre|own (the options of
+      // `demcal fixed-bed` of the same names).
+      for (std::size_t k = 12; k < f.size(); ++k) {
+        const auto eq = f[k].find('=');
+        if (eq == std::string::npos) throw std::invalid_argument("case field " + f[k] + ": not key=value");
+        const std::string key = f[k].substr(0, eq), val = f[k].substr(eq + 1);
+        if (key == "volume") oc.particle_voidage_volume = val;
+        else if (key == "wallvoid") oc.wall_drag_voidage = val;
+        else if (key == "ends") oc.particle_voidage_ends_m = std::atof(val.c_str());
+        else if (key == "top") oc.particle_voidage_cell_top = val;
+        else throw std::invalid_argument("case field " + f[k] + ": unknown key");
+      }
       const std::vector<FixedBedResult> rs = SolveFixedBed(bed, oc, us);
       for (std::size_t k = 0; k < rs.size(); ++k) {
         const FixedBedResult& r = rs[k];
-        std::printf("%.4g,%.3g,%.4g,%.5f,%.4f,%d,%s,%.5g,%.5g,%s,%s,%s,%d,%s,%.5g,%d,%.4f,%.4g,%.3g,%.5g,%.5g,%+.4f,%.4f,%+.4f,%d,%d,%d\n",
+        std::printf("%.4g,%.3g,%.4g,%.5f,%.4f,%d,%s,%.5g,%.5g,%s,%s,%s,%d,%s,%.5g,%d,%.4f,%.4g,%.3g,%.5g,%.5g,%+.4f,%.4f,%+.4f,%d,%d,%d,%+.4f,%.1f\n",
                     o.column_diameter_m, o.column_diameter_m / o.particle_diameter_m, o.bed_height_m, r.bed_height_m,
                     r.bed_voidage, r.particle_count, f[0].c_str(), r.cell_size_m, r.kernel_length_m,
                     oc.cut_faces.c_str(), oc.face_drag.c_str(), oc.drag_evaluation.c_str(), oc.wall_drag ? (oc.wall_drag_at == "particle" ? 2 : 1) : 0, oc.particle_voidage.c_str(),
                     oc.particle_voidage_length_m, oc.particle_voidage_top_cut ? 1 : 0, r.open_area_fraction, us[k], r.particle_reynolds_number, r.pressure_drop_pa,
                     r.ergun_pa, r.pressure_drop_pa / r.ergun_pa - 1.0, r.wall_factor,
                     r.pressure_drop_pa / r.ergun_wall_corrected_pa - 1.0, r.gas_steps, r.converged ? 1 : 0,
-                    r.clamped_cells);
+                    r.clamped_cells, r.pressure_drop_pa / r.ergun_axial_wall_corrected_pa - 1.0, r.gas_time_s);
         std::fflush(stdout);
       }
     }

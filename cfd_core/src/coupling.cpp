@@ -482,6 +482,11 @@ bool CouplingOptions::IsValid(std::string* error) const {
   if (particle_voidage_ends_m > 0.0 && particle_voidage_volume != "voronoi")
     return bad("particle_voidage_ends_m = " + fmt(particle_voidage_ends_m) +
                " keeps the Laguerre estimate's end layers apart: needs particle_voidage_volume \"voronoi\"");
+  if (particle_voidage_cell_top != "centre" && particle_voidage_cell_top != "own")
+    return bad("particle_voidage_cell_top = \"" + particle_voidage_cell_top + "\"; must be centre or own");
+  if (particle_voidage_cell_top != "centre" && particle_voidage_volume != "voronoi")
+    return bad("particle_voidage_cell_top = \"" + particle_voidage_cell_top +
+               "\" bounds the Laguerre cells' top: needs particle_voidage_volume \"voronoi\"");
   if (std::isinf(particle_voidage_floor_m))
     return bad("particle_voidage_floor_m = " + fmt(particle_voidage_floor_m) + "; must be finite or NaN (none)");
   std::string merr;
@@ -566,6 +571,7 @@ void CfdDemCoupling::MapParticles() {
     po.laguerre_volume = opt_.particle_voidage_volume == "voronoi";
     po.axial_length_m = opt_.particle_voidage_axial_length_m;
     po.ends_apart_m = opt_.particle_voidage_ends_m;
+    po.laguerre_top = opt_.particle_voidage_cell_top;
     po.min_fluid_fraction = opt_.mapping.min_fluid_fraction;
     if (p.size() > 0) eps_p_ = ParticleCentredVoidage(p, solver_.grid().vessel(), po);
   }

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -37,6 +38,30 @@ double CellVolumeInCylinder(const std::vector<double>& v, const std::vector<int>
     else
       for (int a = n - 1; a >= 0; --a) face.emplace_back(v[3 * idx[a]], v[3 * idx[a] + 1], v[3 * idx[a] + 2]);
     vol += FaceDiscIntegral(face, R);
+  }
+  return vol;
+}
+
+// A voro++ cell's volume inside the cylinder of radius Rs (0: none), the cell
+// centred at (x, y, z) (all in voro++'s units): its own volume when no vertex
+// lies outside the cylinder, else CellVolumeInCylinder. v and faces are
+// scratch.
+double CellVolumeInCylinderOf(voro::voronoicell& cell, double x, double y, double z, double Rs, std::vector<double>& v,
+                              std::vector<int>& faces) {
+  double vol = cell.volume();
+  if (Rs > 0.0 && cell.max_radius_squared() > 0.0) {
+    cell.vertices(x, y, z, v);
+    double rmax2 = 0.0;
+    for (std::size_t k = 0; k < v.size(); k += 3) rmax2 = std::max(rmax2, v[k] * v[k] + v[k + 1] * v[k + 1]);
+    if (rmax2 > Rs * Rs) {
+      cell.face_vertices(faces);
+      // orientation of voro++'s face order: the unclipped cell's volume
+      // by the same formula with a radius that holds the whole cell
+      const double big = 2.0 * std::sqrt(rmax2) + 1.0;
+      const double ref = CellVolumeInCylinder(v, faces, big, 1.0);
+      const double orient = ref < 0.0 ? -1.0 : 1.0;
+      vol = CellVolumeInCylinder(v, faces, Rs, orient);
+    }
   }
   return vol;
 }
@@ -132,9 +157,18 @@ double FaceDiscIntegral(const std::vector<Eigen::Vector3d>& f, double R) {
   return integral;
 }
 
-std::vector<double> LaguerreCellVolumes_m3(const dem::ParticleArrays& p, const LaguerreDomain& dom) {
+std::vector<double> LaguerreCellVolumes_m3(const dem::ParticleArrays& p, const LaguerreDomain& dom,
+                                           LaguerreCellReport* report) {
   const std::size_t np = p.size();
   std::vector<double> w(np, 0.0);
+  if (report) {
+    report->surface.assign(np, 0);
+    report->cut_m3 = 0.0;
+  }
+  const bool cut_top = !dom.surface_top_m.empty();
+  if (cut_top && dom.surface_top_m.size() != np)
+    throw std::invalid_argument("Laguerre cells: " + std::to_string(dom.surface_top_m.size()) + " surface tops for " +
+                                std::to_string(np) + " particles");
   for (int a = 0; a < 3; ++a)
     if (!std::isfinite(dom.lo[a]) || !std::isfinite(dom.hi[a]) || !(dom.hi[a] > dom.lo[a]))
       throw std::invalid_argument("Laguerre cells: the domain box [" + fmt(dom.lo[a]) + ", " + fmt(dom.hi[a]) +
@@ -154,6 +188,9 @@ std::vector<double> LaguerreCellVolumes_m3(const dem::ParticleArrays& p, const L
       throw std::invalid_argument("Laguerre cells: particle " + std::to_string(i) + " at radius " +
                                   fmt(std::hypot(x.x(), x.y())) + " m lies outside the cylinder of radius " + fmt(R) +
                                   " m");
+    if (cut_top && !(std::isnan(dom.surface_top_m[i]) || dom.surface_top_m[i] > x.z()))
+      throw std::invalid_argument("Laguerre cells: surface top " + fmt(dom.surface_top_m[i]) + " m of particle " +
+                                  std::to_string(i) + " is not above its centre (z " + fmt(x.z()) + " m)");
     dmax = std::max(dmax, 2.0 * p.radius_m[i]);
   }
   // voro++ in units of the largest diameter (its tolerance is absolute).
@@ -180,23 +217,29 @@ std::vector<double> LaguerreCellVolumes_m3(const dem::ParticleArrays& p, const L
       if (!con.compute_cell(cell, loop)) continue;
       double x, y, z;
       loop.pos(x, y, z);
-      double vol = cell.volume();
-      if (Rs > 0.0 && cell.max_radius_squared() > 0.0) {
+      const std::size_t uid = static_cast<std::size_t>(id);
+      double cut_before = 0.0;  // the cell's volume inside the cylinder before the top cut (cut cells only)
+      if (cut_top || report) {
         cell.vertices(x, y, z, v);
-        double rmax2 = 0.0;
-        for (std::size_t k = 0; k < v.size(); k += 3) rmax2 = std::max(rmax2, v[k] * v[k] + v[k + 1] * v[k + 1]);
-        if (rmax2 > Rs * Rs) {
-          cell.face_vertices(faces);
-          // orientation of voro++'s face order: the unclipped cell's volume
-          // by the same formula with a radius that holds the whole cell
-          const double big = 2.0 * std::sqrt(rmax2) + 1.0;
-          const double ref = CellVolumeInCylinder(v, faces, big, 1.0);
-          const double orient = ref < 0.0 ? -1.0 : 1.0;
-          vol = CellVolumeInCylinder(v, faces, Rs, orient);
+        double zmax = -std::numeric_limits<double>::infinity();
+        for (std::size_t k = 2; k < v.size(); k += 3) zmax = std::max(zmax, v[k]);
+        const bool surface = zmax >= hi.z() - 1e-9;  // units of the largest diameter
+        if (report) report->surface[uid] = surface ? 1 : 0;
+        const double t = cut_top ? dom.surface_top_m[uid] * s : std::numeric_limits<double>::quiet_NaN();
+        if (surface && !std::isnan(t) && t < zmax) {
+          cut_before = CellVolumeInCylinderOf(cell, x, y, z, Rs, v, faces);
+          // voro++'s plane(nx, ny, nz, rsq) keeps the points q (relative to
+          // the centre) with q . n < rsq / 2: here q_z < t - z (> 0, checked).
+          if (!cell.plane(0.0, 0.0, 1.0, 2.0 * (t - z)))
+            throw std::runtime_error("Laguerre cells: the surface cut of particle " + std::to_string(id) +
+                                     " removed its whole cell");
+          cut_before -= CellVolumeInCylinderOf(cell, x, y, z, Rs, v, faces);
         }
       }
-      w[static_cast<std::size_t>(id)] = vol * unit3;
-      done[static_cast<std::size_t>(id)] = 1;
+      const double vol = CellVolumeInCylinderOf(cell, x, y, z, Rs, v, faces);
+      w[uid] = vol * unit3;
+      if (report) report->cut_m3 += cut_before * unit3;
+      done[uid] = 1;
     } while (loop.inc());
   for (std::size_t i = 0; i < np; ++i)
     if (!done[i])

@@ -315,6 +315,11 @@ bool FixedBedOptions::IsValid(std::string* error) const {
   if (particle_voidage_ends_m > 0.0 && particle_voidage_volume != "voronoi")
     return bad("particle_voidage_ends_m", particle_voidage_ends_m,
                "keeps the Laguerre estimate's end layers apart: needs particle_voidage_volume voronoi");
+  if (particle_voidage_cell_top != "centre" && particle_voidage_cell_top != "own")
+    return bad_name("particle_voidage_cell_top", particle_voidage_cell_top, "must be centre or own");
+  if (particle_voidage_cell_top != "centre" && particle_voidage_volume != "voronoi")
+    return bad_name("particle_voidage_cell_top", particle_voidage_cell_top,
+                    "bounds the Laguerre cells' top: needs particle_voidage_volume voronoi");
   if (particle_voidage_length_m > 0.0 && particle_voidage != "centred" && !(wall_drag && wall_drag_at == "particle"))
     return bad("particle_voidage_length_m", particle_voidage_length_m,
                "is the particle kernel's half-width: needs particle_voidage centred or the wall drag at the particles");
@@ -446,6 +451,7 @@ CouplingOptions FixedBedCouplingOptions(const FixedBedOptions& o, const FixedBed
   co.wall_drag_voidage = o.wall_drag_voidage;
   co.particle_voidage_axial_length_m = o.particle_voidage_axial_length_m;
   co.particle_voidage_ends_m = o.particle_voidage_ends_m;
+  co.particle_voidage_cell_top = o.particle_voidage_cell_top;
   co.mapping.method = o.mapping;
   co.mapping.min_fluid_fraction = o.min_fluid_fraction;
   co.mapping.kernel_reflect_side_wall = o.kernel_reflect_side_wall;

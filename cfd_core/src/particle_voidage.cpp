@@ -239,6 +239,12 @@ bool ParticleVoidageOptions::IsValid(std::string* error) const {
     return bad("ends_apart_m = " + fmt(ends_apart_m) + "; must be finite and >= 0 (0: off)");
   if (ends_apart_m > 0.0 && !laguerre_volume)
     return bad("ends_apart_m keeps the Laguerre estimate's end layers apart: needs laguerre_volume");
+  if (laguerre_top != "centre" && laguerre_top != "own" && laguerre_top != "own-centre" && laguerre_top != "local")
+    return bad("laguerre_top = \"" + laguerre_top + "\"; must be centre or own (or own-centre or local: Session 17's exploration values)");
+  if (laguerre_top != "centre" && !laguerre_volume)
+    return bad("laguerre_top = \"" + laguerre_top + "\" bounds the Laguerre cells' top: needs laguerre_volume");
+  if (laguerre_top != "centre" && !std::isnan(top_m))
+    return bad("laguerre_top = \"" + laguerre_top + "\" sets the tessellation's top itself: top_m must be NaN");
   if (!(ends_slab_m >= 0.0) || !std::isfinite(ends_slab_m))
     return bad("ends_slab_m = " + fmt(ends_slab_m) + "; must be finite and >= 0 (0: off)");
   if (ends_slab_m > 0.0 && !laguerre_volume)
@@ -390,6 +396,39 @@ std::vector<double> ClampedVoidage(const std::vector<double>& phi, double min_fl
   return eps;
 }
 
+// The Laguerre cells of ParticleVoidageOptions::laguerre_volume, their top
+// bounded as laguerre_top says (header).
+std::vector<double> LaguerreTopBoundedCells_m3(const dem::ParticleArrays& p, const RevolutionProfile& vessel,
+                                               const ParticleVoidageOptions& o, LaguerreCellReport* report = nullptr) {
+  const std::size_t np = p.size();
+  if (o.laguerre_top == "centre") return LaguerreCellVolumes_m3(p, LaguerreVesselDomain(p, vessel, o.floor_m, o.top_m), report);
+  double top = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < np; ++i) top = std::max(top, p.position_m[i].z() + p.radius_m[i]);
+  LaguerreDomain dom =
+      LaguerreVesselDomain(p, vessel, o.floor_m, o.laguerre_top == "own-centre" ? std::nan("") : top);
+  dom.surface_top_m.resize(np);
+  for (std::size_t i = 0; i < np; ++i) dom.surface_top_m[i] = p.position_m[i].z() + p.radius_m[i];
+  if (o.laguerre_top == "local") {
+    LaguerreCellReport first;
+    LaguerreDomain plain = dom;
+    plain.surface_top_m.clear();
+    (void)LaguerreCellVolumes_m3(p, plain, &first);
+    std::vector<std::size_t> surf;
+    for (std::size_t i = 0; i < np; ++i)
+      if (first.surface[i]) surf.push_back(i);
+    for (std::size_t i : surf) {
+      double sum = 0.0, n = 0.0;
+      const double d = 2.0 * p.radius_m[i];
+      for (std::size_t j : surf) {
+        const double dx = p.position_m[j].x() - p.position_m[i].x(), dy = p.position_m[j].y() - p.position_m[i].y();
+        if (dx * dx + dy * dy < d * d) sum += p.position_m[j].z() + p.radius_m[j], n += 1.0;
+      }
+      dom.surface_top_m[i] = std::max(sum / n, p.position_m[i].z() + 1e-3 * d);
+    }
+  }
+  return LaguerreCellVolumes_m3(p, dom, report);
+}
+
 // ParticleVoidageOptions::laguerre_volume: phi on the neighbours' Laguerre cells
 // (header); LaguerreKernelSolidFraction builds its own cell list.
 std::vector<double> LaguerreSolidFraction(const dem::ParticleArrays& p, const RevolutionProfile& vessel,
@@ -397,7 +436,7 @@ std::vector<double> LaguerreSolidFraction(const dem::ParticleArrays& p, const Re
   const std::size_t np = p.size();
   const double L = o.kernel_length_m;
   std::vector<double> phi;
-  const std::vector<double> cells = LaguerreCellVolumes_m3(p, LaguerreVesselDomain(p, vessel, o.floor_m, o.top_m));
+  const std::vector<double> cells = LaguerreTopBoundedCells_m3(p, vessel, o);
   const bool stretch_z = o.axial_length_m > 0.0 && o.axial_length_m != L;
   const double ends = o.ends_slab_m > 0.0 ? o.ends_slab_m : o.ends_apart_m;
   if (stretch_z || ends > 0.0) {

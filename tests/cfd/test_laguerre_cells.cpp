@@ -25,6 +25,13 @@
 //    at its voidage (Ergun x (A_w^2 - 1)) to 1e-9, and at the particles' own
 //    voidage it is not; the end layers kept apart (ends_apart_m) make the
 //    balance hold in each end layer on its own.
+//  - docs/cfd.md "Session 17": the surface cells cut at their own sphere's
+//    top (LaguerreDomain::surface_top_m; laguerre_top "own"): on a lattice
+//    the cut is the known slab above the top layer's tops, the other cells
+//    untouched; on a random packing the cut cells plus the cut volume tile
+//    the reference's cylinder (floor to the highest sphere top) exactly,
+//    every sphere stays in its cell, and the balanced estimate's claimed
+//    volumes add up to the cut cells.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -390,6 +397,123 @@ TEST(LaguerreCells, EndLayersApartBalanceEachLayerOnItsOwn) {
   EXPECT_TRUE(co.IsValid(&err)) << err;
   co.particle_voidage_ends_m = d;
   EXPECT_FALSE(co.IsValid(&err));  // needs voronoi
+}
+
+// Session 17: a simple cubic lattice (pitch a, spheres 0.9 a) in a box whose
+// walls sit a/2 from the outer centres, but whose top plane is a above the
+// top layer's centres (a/2 of empty box over the lattice's own). Every cell
+// of the top layer reaches the top plane (a surface cell) and, cut at its own
+// sphere's top z + 0.45 a, keeps a^2 (a/2 + 0.45 a); the cut is a^2 (a -
+// 0.45 a) per top cell; every other cell stays a^3. Closed forms, not the
+// code's output.
+TEST(LaguerreCells, SurfaceCellsCutAtTheirOwnTopOnALattice) {
+  const double a = 0.003, r = 0.45 * a;
+  const int n = 4;
+  dem::ParticleArrays p;
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) p.AddSphere(dem::Vec3(i * a, j * a, k * a), r, 1000.0, 0);
+  LaguerreDomain dom;
+  dom.lo = Eigen::Vector3d::Constant(-0.5 * a);
+  dom.hi = Eigen::Vector3d(n - 0.5, n - 0.5, n) * a;
+  LaguerreCellReport plain;
+  const std::vector<double> w0 = LaguerreCellVolumes_m3(p, dom, &plain);
+  dom.surface_top_m.resize(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) dom.surface_top_m[i] = p.position_m[i].z() + p.radius_m[i];
+  LaguerreCellReport rep;
+  const std::vector<double> w = LaguerreCellVolumes_m3(p, dom, &rep);
+  int surface = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const bool top = p.position_m[i].z() > (n - 1.5) * a;
+    EXPECT_EQ(rep.surface[i], top ? 1 : 0) << i;
+    EXPECT_EQ(plain.surface[i], rep.surface[i]) << i;
+    surface += rep.surface[i];
+    EXPECT_NEAR(w0[i] / (a * a * a), top ? 1.5 : 1.0, 1e-12) << i;
+    EXPECT_NEAR(w[i] / (a * a * a), top ? 0.95 : 1.0, 1e-12) << i;
+  }
+  EXPECT_EQ(surface, n * n);
+  EXPECT_NEAR(rep.cut_m3 / (n * n * a * a * 0.55 * a), 1.0, 1e-12);
+  EXPECT_EQ(plain.cut_m3, 0.0);
+  // A surface top not above its centre, or of the wrong size, is refused.
+  dom.surface_top_m[n * n * n - 1] = p.position_m[n * n * n - 1].z();
+  EXPECT_THROW(LaguerreCellVolumes_m3(p, dom), std::invalid_argument);
+  dom.surface_top_m.resize(3);
+  EXPECT_THROW(LaguerreCellVolumes_m3(p, dom), std::invalid_argument);
+}
+
+// Session 17: laguerre_top "own" on a random packing in a cylinder. The
+// tessellation reaches the highest sphere top (the axial reference's bed
+// top, MeasureBedVoidage); the surface cells are cut at their own tops. The
+// cut cells plus the cut volume are the cylinder from the floor to that top
+// (the reference's volume) to 1e-12, every sphere lies in its cut cell (the
+// cuts remove void only), the balanced estimate's claimed volumes add up to
+// the cut cells to 1e-9 (with the option ignored they would be another
+// tessellation's), and the surface cells' particles are denser than on the
+// same tessellation uncut.
+TEST(LaguerreCells, OwnTopTilesTheReferenceVolumeLessTheExitVoid) {
+  const double d0 = 0.003, R = 4 * d0, H = 6 * d0;
+  const dem::ParticleArrays p = RandomPacking(d0, R, H, 150, 2026);
+  ASSERT_EQ(p.size(), 150u);
+  double top = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) top = std::max(top, p.position_m[i].z() + p.radius_m[i]);
+  const RevolutionProfile cyl = RevolutionProfile::Cylinder(R, -1.0, 1.0);
+  LaguerreDomain dom = LaguerreVesselDomain(p, cyl, 0.0, top);
+  dom.surface_top_m.resize(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) dom.surface_top_m[i] = p.position_m[i].z() + p.radius_m[i];
+  LaguerreCellReport rep;
+  const std::vector<double> w = LaguerreCellVolumes_m3(p, dom, &rep);
+  double sum = 0.0;
+  int surface = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    sum += w[i];
+    surface += rep.surface[i];
+    EXPECT_GE(w[i], dem::SphereVolume_m3(p.radius_m[i]) * (1 - 1e-12)) << "sphere " << i << " outside its cut cell";
+  }
+  const double reference = kPi * R * R * top;
+  std::printf("own top: %d surface cells of %zu, cut %.4g of the reference volume, cells + cut - 1 = %.2e\n", surface,
+              p.size(), rep.cut_m3 / reference, (sum + rep.cut_m3) / reference - 1.0);
+  EXPECT_NEAR((sum + rep.cut_m3) / reference, 1.0, 1e-12);
+  EXPECT_GT(surface, 10);
+  EXPECT_GT(rep.cut_m3, 1e-3 * reference);
+  // The estimate: its claimed volumes are the cut cells'.
+  ParticleVoidageOptions o;
+  o.kernel_length_m = 2 * d0;
+  o.floor_m = 0.0;
+  o.min_fluid_fraction = 0.01;
+  o.laguerre_volume = true;
+  o.laguerre_top = "own";
+  const std::vector<double> own = ParticleCentredVoidage(p, cyl, o);
+  double claimed = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) claimed += dem::SphereVolume_m3(p.radius_m[i]) / (1.0 - own[i]);
+  EXPECT_NEAR(claimed / sum, 1.0, 1e-9);
+  // Against the same tessellation uncut (the plane at the highest top,
+  // Session 16's first top): the surface particles denser.
+  o.laguerre_top = "centre";
+  o.top_m = top;
+  const std::vector<double> uncut = ParticleCentredVoidage(p, cyl, o);
+  double e_own = 0.0, e_uncut = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (rep.surface[i]) e_own += own[i], e_uncut += uncut[i];
+  std::printf("surface particles' mean eps_p: own %.4f, uncut to the highest top %.4f\n", e_own / surface,
+              e_uncut / surface);
+  EXPECT_LT(e_own / surface, e_uncut / surface - 0.01);
+  o.top_m = std::nan("");
+  // Options: a known value, only with laguerre_volume, not with a top plane.
+  std::string err;
+  o.laguerre_top = "highest";
+  EXPECT_FALSE(o.IsValid(&err));
+  EXPECT_NE(err.find("laguerre_top"), std::string::npos);
+  o.laguerre_top = "own";
+  o.top_m = top;
+  EXPECT_FALSE(o.IsValid(&err));
+  o.top_m = std::nan("");
+  o.laguerre_volume = false;
+  EXPECT_FALSE(o.IsValid(&err));
+  CouplingOptions co;
+  co.particle_voidage_cell_top = "own";
+  EXPECT_FALSE(co.IsValid(&err));  // needs voronoi
+  co.particle_voidage_cell_top = "top";
+  EXPECT_FALSE(co.IsValid(&err));
 }
 
 }  // namespace

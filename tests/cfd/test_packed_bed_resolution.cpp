@@ -254,13 +254,46 @@ TEST(FixedBedParticleCentred, NarrowColumnWithinFivePercentOfWallCorrectedErgunO
 // the narrow members' 5 % holds for this packing, not for every packing.
 constexpr double kGridSpread = 0.02;
 
+// Which path a member runs, and against which reference.
+enum class FixedBedPath {
+  // Session 10-11's final path (ParticleCentredPath with the side-wall
+  // image); reference Ergun x E&S at the bed's core voidage x H_eq.
+  kFinal,
+  // Session 17 (docs/cfd.md "Session 17: the surface layer's top"): the
+  // final path with the balanced Laguerre voidage (particle_voidage_volume
+  // voronoi), the wall term at the slab voidage (wall_drag_voidage slab),
+  // the end layers kept apart (particle_voidage_ends_m = d) and the surface
+  // cells cut at their own sphere's top (particle_voidage_cell_top own);
+  // reference Ergun x E&S summed over the bed's axial voidage profile
+  // (AxialProfileErgun_pa, the ASSUMED layer-by-layer extension; issue 13
+  // point 1's reference for the short beds).
+  kTopBounded,
+};
+
 struct FixedBedMember {
   const char* name;
   double column_m, height_m;
   std::vector<double> re_p;
-  double tolerance;  // |dp / (Ergun x E&S) - 1| on every grid and Re_p; 0: level not asserted (note)
+  double tolerance;  // |dp / reference - 1| on every grid and Re_p; 0: level not asserted (note)
   const char* note;
+  FixedBedPath path = FixedBedPath::kFinal;
 };
+
+// kTopBounded's grid spread: 3 points. Measured (Session 17, one packing per
+// bed, seed 2026): at most 2.35 points over the three grids (D/d 10.2, H 2
+// cm, Re_p 1: -1.3 / +1.0 / -0.7 %), as Sessions 15-16 measured 2.1-2.6
+// points on that bed with the other Laguerre options; D/d 8.0 at 2 and 5 cm
+// at most 1.7 points. The level's 5 % is the issue's and is not loosened.
+constexpr double kGridSpreadTopBounded = 0.03;
+
+FixedBedOptions TopBoundedPath(const FixedBedOptions& bed, double dx_m) {
+  FixedBedOptions c = ParticleCentredPath(bed, dx_m, true);
+  c.particle_voidage_volume = "voronoi";
+  c.wall_drag_voidage = "slab";
+  c.particle_voidage_ends_m = bed.particle_diameter_m;
+  c.particle_voidage_cell_top = "own";
+  return c;
+}
 
 // gtest prints a parameter in the test list (ctest -N): its name, not its bytes.
 void PrintTo(const FixedBedMember& m, std::ostream* os) { *os << m.name; }
@@ -275,11 +308,14 @@ TEST_P(FixedBedFinalPath, WithinToleranceOfWallCorrectedErgunOnThreeGrids) {
   for (double re : m.re_p) us.push_back(VelocityAtReynolds(re));
   PackedFixedBed bed = PackFixedBed(o);
   std::vector<double> lo(us.size(), 1e9), hi(us.size(), -1e9);
+  const bool top_bounded = m.path == FixedBedPath::kTopBounded;
   for (const double dx : {3.0 * d, 2.0 * d, 1.5 * d}) {
-    const std::vector<FixedBedResult> rs = SolveFixedBed(bed, ParticleCentredPath(o, dx, true), us);
+    const std::vector<FixedBedResult> rs =
+        SolveFixedBed(bed, top_bounded ? TopBoundedPath(o, dx) : ParticleCentredPath(o, dx, true), us);
     for (std::size_t k = 0; k < rs.size(); ++k) {
       const FixedBedResult& r = rs[k];
-      const double dev_w = DevFromWallCorrectedErgun(r);
+      const double dev_w = top_bounded ? r.pressure_drop_pa / r.ergun_axial_wall_corrected_pa - 1.0
+                                       : DevFromWallCorrectedErgun(r);
       std::printf("[ measured ] %s: D/d %.2f, H %.4f m, voidage %.4f, dx %.2f d, Re_p %.3g: dp %.4g Pa, "
                   "Ergun %.4g Pa (%+.4f), x E&S %.4f: dev_w %+.4f, clamped %d; over the axial profile %+.4f, "
                   "x E&S %+.4f\n",
@@ -296,7 +332,8 @@ TEST_P(FixedBedFinalPath, WithinToleranceOfWallCorrectedErgunOnThreeGrids) {
     }
   }
   for (std::size_t k = 0; k < us.size(); ++k)
-    EXPECT_LT(hi[k] - lo[k], kGridSpread) << m.name << ": the three grids at Re_p " << m.re_p[k];
+    EXPECT_LT(hi[k] - lo[k], top_bounded ? kGridSpreadTopBounded : kGridSpread)
+        << m.name << ": the three grids at Re_p " << m.re_p[k];
   if (m.tolerance == 0.0) std::printf("[ not met  ] %s: %s\n", m.name, m.note);
 }
 
@@ -353,6 +390,30 @@ INSTANTIATE_TEST_SUITE_P(
                        "Ergun x E&S on the three grids: the model's wall effect (the loose ring's own packing "
                        "against Carman's wall friction at the particles) grows faster towards small D/d than "
                        "Eisfeld & Schnitzlein's; only the grid spread is asserted"}),
+    MemberName);
+
+// Session 17 (docs/cfd.md "Session 17: the surface layer's top"): the
+// top-bounded path (kTopBounded above) on the cheap beds, seconds each (the
+// gas 0.1-0.8 s a solve; the packing 2-11 s). dev_w here is against Ergun x
+// E&S over the bed's axial profile; tolerance the issue's 5 % on every grid
+// and Re_p. Measured when written (one packing, seed 2026), at Re_p 1;
+// 58.5; 200, each as 3 d / 2 d / 1.5 d:
+//   D/d 8.0, 2 cm:  -1.1 / -0.7 / -0.1;  -0.5 / -0.1 / +0.1;  +0.8 / +1.2 / +1.1 %
+//   D/d 10.2, 2 cm: -1.3 / +1.0 / -0.7;  -2.1 / -0.4 / -1.1;  -1.8 / -0.6 / -0.7 %
+//   D/d 8.0, 5 cm:  -0.8 / -0.4 / +0.1;  -0.7 / -0.3 / -0.1;  +0.4 / +0.8 / +0.7 %
+//   D/d 10.2, 5 cm: +0.5 / +2.2 / +1.2;  -0.2 / +1.1 / +0.8;  +0.1 / +1.2 / +1.3 %
+// With the option off (particle_voidage_cell_top centre, the rest the
+// same) D/d 10.2 at 2 cm is -4.6..-5.7 % on the default grid (docs/cfd.md),
+// outside at Re_p 58.5 and 200: the member fails without the option. The
+// expensive beds (D/d 17.1, 27.3 at 5 cm, 39.9 at 1.93 cm):
+// scripts/fixed_bed_top_bounded.sh.
+INSTANTIATE_TEST_SUITE_P(
+    TopBoundedBeds, FixedBedFinalPath,
+    ::testing::Values(FixedBedMember{"Dd8_H2cm", 0.0234, 0.02, {1.0, 58.5, 200.0}, 0.05, "", FixedBedPath::kTopBounded},
+                      FixedBedMember{"Dd10_H2cm", 0.03, 0.02, {1.0, 58.5, 200.0}, 0.05, "", FixedBedPath::kTopBounded},
+                      FixedBedMember{"Dd8_H5cm", 0.0234, 0.05, {1.0, 58.5, 200.0}, 0.05, "", FixedBedPath::kTopBounded},
+                      FixedBedMember{"Dd10_H5cm", 0.03, 0.05, {1.0, 58.5, 200.0}, 0.05, "",
+                                     FixedBedPath::kTopBounded}),
     MemberName);
 
 // Expensive members (slow label: SLOW_TESTS_cfd in CMakeLists.txt; minutes

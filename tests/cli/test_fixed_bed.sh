@@ -42,6 +42,9 @@ bad slab_without_particle_wall "needs wall_drag particle and drag_evaluation res
 bad slab_without_resistance "needs wall_drag particle and drag_evaluation resistance" --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --wall-drag particle --wall-drag-voidage slab
 bad ends_without_voronoi "needs particle_voidage_volume voronoi" --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --particle-voidage centred --particle-voidage-ends-m 0.003
 bad ends_negative particle_voidage_ends_m --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --particle-voidage centred --particle-voidage-volume voronoi --particle-voidage-ends-m -0.003
+# Session 17: the surface cells' top (centre | own), only with voronoi.
+bad cell_top "must be centre or own" --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --particle-voidage centred --particle-voidage-volume voronoi --particle-voidage-cell-top highest
+bad cell_top_without_voronoi "needs particle_voidage_volume voronoi" --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --particle-voidage centred --particle-voidage-cell-top own
 bad axial_without_voronoi "needs particle_voidage_volume voronoi" --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --particle-voidage centred --particle-voidage-axial-length-m 0.0015
 bad kernel_cells cell_size_m --column-diameter-m 0.03 --bed-height-m 0.03 --superficial-velocity-m-s 0.3 --mapping kernel --cell-size-m 0.001
 
@@ -120,4 +123,11 @@ PY
 }
 check_dev voronoi particle_voidage_volume voronoi -0.046 --particle-voidage-volume voronoi
 check_dev slab wall_drag_voidage slab -0.0125 --particle-voidage-volume voronoi --wall-drag-voidage slab
+# Session 17: the surface cells cut at their own sphere's top
+# (--particle-voidage-cell-top own, docs/cfd.md "Session 17"), alone and
+# with the end layers kept apart (d): -2.84 % and -0.54 % on this bed when
+# written (the bench's fixed_bed_table gave the same figures), guarded to
+# 1.5 points as above.
+check_dev own_top particle_voidage_cell_top own -0.0284 --particle-voidage-volume voronoi --wall-drag-voidage slab --particle-voidage-cell-top own
+check_dev own_top_ends particle_voidage_cell_top own -0.0054 --particle-voidage-volume voronoi --wall-drag-voidage slab --particle-voidage-cell-top own --particle-voidage-ends-m 0.00293
 exit $fail

@@ -276,6 +276,11 @@ struct CouplingOptions {
   // ParticleVoidageOptions::ends_apart_m (the floor and surface layers kept
   // apart from the rest, layer thickness in m; 0: off). Only with "voronoi".
   double particle_voidage_ends_m = 0.0;
+  // ParticleVoidageOptions::laguerre_top (docs/cfd.md "Session 17"): the
+  // surface cells' top, "centre" (default: the plane through the highest
+  // centre) or "own" (each surface cell cut at its own sphere's top, under
+  // the plane through the highest sphere top). Only with "voronoi".
+  std::string particle_voidage_cell_top = "centre";
   // Probes, recorded after every coupling step: section-average pressure at
   // these heights, and the drop p(low) - p(high) between two sections (both
   // NaN: no drop recorded).

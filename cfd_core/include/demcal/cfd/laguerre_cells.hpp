@@ -37,14 +37,31 @@ struct LaguerreDomain {
   Eigen::Vector3d lo = Eigen::Vector3d::Zero();  // the box [m]
   Eigen::Vector3d hi = Eigen::Vector3d::Zero();
   double cylinder_radius_m = 0.0;  // > 0: also inside x^2 + y^2 < R^2; 0: the box alone
+  // Surface cells bounded (docs/cfd.md "Session 17"): when not empty (size
+  // particles.size()), the cell of particle i, if it reaches the box's top
+  // plane hi.z (a vertex within 1e-9 of the largest diameter of it: the
+  // cell is open to the free surface), is cut by the horizontal plane z =
+  // surface_top_m[i] (kept: below it); NaN or a value at or above hi.z: not
+  // cut. Must be above the particle's centre. The cut parts hold no centre:
+  // the cells then tile the domain less the region above the cuts
+  // (LaguerreCellReport::cut_m3 its volume).
+  std::vector<double> surface_top_m;
+};
+
+// What LaguerreCellVolumes_m3 did at the top (optional output).
+struct LaguerreCellReport {
+  std::vector<char> surface;  // per particle: its cell reached the top plane
+  double cut_m3 = 0.0;        // the volume cut off by surface_top_m (inside the cylinder)
 };
 
 // The volume [m3] of each sphere's Laguerre cell inside the domain, in the
 // particles' order. Throws std::invalid_argument when the domain is empty or
-// not finite, or a centre lies outside it, and std::runtime_error when voro++
+// not finite, or a centre lies outside it, or surface_top_m has the wrong
+// size or a value not above its centre, and std::runtime_error when voro++
 // returns no cell for a particle (a sphere entirely inside its neighbours'
 // power cells: strongly overlapping spheres).
-std::vector<double> LaguerreCellVolumes_m3(const dem::ParticleArrays& particles, const LaguerreDomain& domain);
+std::vector<double> LaguerreCellVolumes_m3(const dem::ParticleArrays& particles, const LaguerreDomain& domain,
+                                           LaguerreCellReport* report = nullptr);
 
 // int over the part of the planar convex polygon `face` (3-D vertices in
 // order) inside the cylinder x^2 + y^2 < R^2 of z n_z dA, n the unit normal

@@ -176,6 +176,7 @@ struct FixedBedOptions {
   std::string wall_drag_voidage = "particle";  // CouplingOptions::wall_drag_voidage: particle (default) | slab
   double particle_voidage_axial_length_m = 0.0;  // CouplingOptions::particle_voidage_axial_length_m (voronoi; 0: L)
   double particle_voidage_ends_m = 0.0;  // CouplingOptions::particle_voidage_ends_m (voronoi; 0: off)
+  std::string particle_voidage_cell_top = "centre";  // CouplingOptions::particle_voidage_cell_top (voronoi): centre | own
   double min_fluid_fraction = 0.3;           // MappingOptions::min_fluid_fraction (the clamp of the mapped eps)
   bool kernel_reflect_side_wall = false;     // MappingOptions::kernel_reflect_side_wall
   std::uint32_t seed = 2026;

@@ -112,6 +112,18 @@ struct ParticleVoidageOptions {
   // the plane at the highest sphere top, docs/cfd.md "Session 16": the 2 cm
   // fixed beds' drops 12-18 % below the axial reference).
   double top_m = std::numeric_limits<double>::quiet_NaN();
+  // With laguerre_volume (docs/cfd.md "Session 17"): how the surface
+  // layer's cells are bounded above. "centre" (default): by the plane top_m
+  // alone (NaN: through the highest centre). "own": the tessellation's top
+  // plane is the highest sphere top (the axial reference's bed top,
+  // MeasureBedVoidage), and every cell that reaches it (open to the free
+  // surface) is cut by the horizontal plane through its own sphere's top
+  // z_p + r_p; the void above the cuts is the bed's exit, claimed by no
+  // particle. Requires top_m NaN. Exploration values (Session 17, parts
+  // only): "own-centre" (the same cut under the plane through the highest
+  // centre), "local" (the cut at the mean top of the surface spheres whose
+  // centre lies within one diameter horizontally, itself included).
+  std::string laguerre_top = "centre";
   // With laguerre_volume (docs/cfd.md "Session 16 (continued)"): the
   // kernel's half-width along z, the flow direction, when > 0 (0: the same
   // as kernel_length_m). The product kernel K_L(dx) K_L(dy) K_Lz(dz) stays
