@@ -1,0 +1,77 @@
+#!/usr/bin/env bash
+# The expensive members of the top-bounded fixed-bed test (issue 13 point 1,
+# docs/cfd.md "Session 17: the surface layer's top"): the cheap members are
+# TopBoundedBeds/FixedBedFinalPath.* in the ctest suite; these beds take
+# minutes (the pour of D/d 39.9 alone 60-90 s), so they run here.
+#
+# Path: `demcal fixed-bed --mapping kernel --cut-faces open --face-drag series
+# --drag-evaluation resistance --wall-drag particle --particle-voidage centred
+# --kernel-side-wall image --particle-voidage-volume voronoi
+# --wall-drag-voidage slab --particle-voidage-ends-m d
+# --particle-voidage-cell-top own` (the same path through bench/fixed_bed_table,
+# one packing per bed and the three Re_p on it), on the default grid (3 d) and
+# two finer ones (2 d, 1.5 d), at Re_p 1, 58.5, 200. Reference: Ergun (1952) x
+# Eisfeld & Schnitzlein (2001) summed over the bed's axial voidage profile
+# (AxialProfileErgun_pa, the ASSUMED layer-by-layer extension). Passes when
+# every row is within 5 % (the issue's) and the three grids agree within 3
+# points at each Re_p (the cheap members' kGridSpreadTopBounded).
+#
+# Usage: scripts/fixed_bed_top_bounded.sh [BUILD_DIR [SEEDS [BEDS]]]
+#   BUILD_DIR  default build (needs bench/fixed_bed_table built)
+#   SEEDS      default "2026"; e.g. "2026 2027"
+#   BEDS       default "0.05:0.05 0.08:0.05 0.117:0.02" (D_m:H_m: D/d 17.1 and
+#              27.3 at 5 cm, 39.9 at 2 cm target, H_eq 1.93 cm)
+# TOP=centre (environment) runs the same path with the option off (the
+# default top, the plane through the highest centre): D/d 39.9 then fails
+# (docs/cfd.md "Session 17"), which shows the check can fail.
+# Measured (Session 17, 2-core machine beside the study queue, one thread,
+# niced): 5.5 minutes for the three beds (seed 2027), the pours most of it.
+# Output: the rows and a verdict; exit 0 pass, 1 fail, 2 usage.
+set -u
+BUILD=${1:-build}
+SEEDS=${2:-2026}
+BEDS=${3:-"0.05:0.05 0.08:0.05 0.117:0.02"}
+TABLE="$BUILD/fixed_bed_table"
+[ -x "$TABLE" ] || { echo "fixed_bed_top_bounded: $TABLE not built" >&2; exit 2; }
+d=0.00293
+top=${TOP:-own}
+case "$top" in own|centre) ;; *) echo "fixed_bed_top_bounded: TOP=$top: must be own or centre" >&2; exit 2;; esac
+path="kernel:DX:0:open:series:resistance:pwall:centred:0:notop:0.3:sidewall:volume=voronoi:wallvoid=slab:ends=$d:top=$top"
+cases=""
+for dx in 0.00879 0.00586 0.0044; do cases="$cases;${path//DX/$dx}"; done
+cases=${cases#;}
+fail=0
+for seed in $SEEDS; do
+  for bed in $BEDS; do
+    D=${bed%%:*}; H=${bed##*:}
+    out=$(OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} "$TABLE" "$D" "$H" "0.00513,0.3,1.026" "$cases" "$seed" 2>/dev/null)
+    rc=$?
+    if [ $rc -ne 0 ]; then echo "FAIL D $D H $H seed $seed: fixed_bed_table exit $rc"; fail=1; continue; fi
+    /usr/bin/python3 - "$D" "$H" "$seed" <<PY || fail=1
+import sys
+D, H, seed = sys.argv[1:4]
+rows = [l.split(",") for l in """$out""".strip().splitlines()]
+head, rows = rows[0], rows[1:]
+ix = {k: i for i, k in enumerate(head)}
+ok = True
+by_re = {}
+for r in rows:
+    dev = float(r[ix["dev_axial_wall"]])
+    re_p, cell = r[ix["Re_p"]], float(r[ix["cell_m"]])
+    conv = r[ix["converged"]] == "1"
+    by_re.setdefault(re_p, []).append(dev)
+    verdict = "ok  " if abs(dev) < 0.05 and conv else "FAIL"
+    ok &= verdict == "ok  "
+    print("%s top $top D/d %s H_eq %s m seed %s dx %.2f d Re_p %s: dp / (Ergun x E&S over the axial profile) - 1 = %+.4f%s"
+          % (verdict, r[ix["D_over_d"]], r[ix["H_m"]], seed, cell / 0.00293, re_p, dev, "" if conv else " (not converged)"))
+for re_p, devs in by_re.items():
+    spread = max(devs) - min(devs)
+    if len(devs) != 3 or spread >= 0.03:
+        ok = False
+        print("FAIL D %s H %s seed %s Re_p %s: the three grids spread %.4f (want < 0.03)" % (D, H, seed, re_p, spread))
+sys.exit(0 if ok and len(rows) == 9 else 1)
+PY
+  done
+done
+[ $fail -eq 0 ] && echo "fixed_bed_top_bounded: PASS" || echo "fixed_bed_top_bounded: FAIL"
+exit $fail
