@@ -466,6 +466,21 @@ static int PartsDiagnostic(int argc, char** argv) {
                   " (%d Sinkhorn-Knopp iterations), ParticleCentredVoidage %.1f ms (one thread unless OMP)\n",
                   variant.c_str(), cells.size(), wsum / (area * dom.hi.z()) - 1.0, ms(t0, t1), ms(t1, t2), iterations,
                   ms(t2, t3));
+      if (po.laguerre_top == "own") {
+        // Session 17: the tessellation to the highest top, the surface cells
+        // cut at their own tops: how many, and the void cut off.
+        LaguerreDomain own = LaguerreVesselDomain(p, vessel, 0.0, top);
+        own.surface_top_m.resize(p.size());
+        for (std::size_t i = 0; i < p.size(); ++i) own.surface_top_m[i] = p.position_m[i].z() + p.radius_m[i];
+        LaguerreCellReport rep;
+        double osum = 0.0;
+        for (double w : LaguerreCellVolumes_m3(p, own, &rep)) osum += w;
+        int ns = 0;
+        for (char c : rep.surface) ns += c;
+        std::printf("# top own: %d surface cells; cut %.4f of pi R^2 (top - floor), cells + cut - 1 = %.2e;"
+                    " cells to the highest centre %.4f of it\n",
+                    ns, rep.cut_m3 / (area * top), (osum + rep.cut_m3) / (area * top) - 1.0, wsum / (area * top));
+      }
     }
     if (variant == "ball" || variant == "quad") {
       std::vector<Eigen::Vector3d> pts;
