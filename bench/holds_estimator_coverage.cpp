@@ -9,8 +9,10 @@
 //          default options (logistic scale 0.01-10 m/s).
 // Prints one CSV row per (u50, s, holds, estimator): replays, intervals,
 // coverage of the truth u50, mean and median half-width, the point
-// estimate's bias and RMSE against u50, and the share of replays whose holds
-// were separated (no overlap of the classes).
+// estimate's bias and RMSE against u50, the 95 % quantile of the deviance
+// at the truth (the interval uses 3.841: a lower quantile means the interval
+// is conservative, and says what a calibrated threshold would be), and the
+// share of replays whose holds were separated (no overlap of the classes).
 //
 // Usage: holds_estimator_coverage [replays_per_cell=100] [u50_list=8.3,12.3]
 //          [s_list=0.01,0.05,0.1,0.2,0.3,0.6] [holds_list=12,24]
@@ -53,7 +55,7 @@ int main(int argc, char** argv) {
   const std::vector<double> ss = List(argc > 3 ? argv[3] : "0.01,0.05,0.1,0.2,0.3,0.6");
   const std::vector<double> holds = List(argc > 4 ? argv[4] : "12,24");
   std::printf("u50_m_s,s_m_s,width_10_90_m_s,holds,estimator,replays,intervals,covered,coverage,"
-              "mean_half_width_m_s,median_half_width_m_s,bias_m_s,rmse_m_s,separated_share\n");
+              "mean_half_width_m_s,median_half_width_m_s,bias_m_s,rmse_m_s,deviance_at_truth_q95,separated_share\n");
   for (double u50 : u50s)
     for (double s : ss)
       for (double nh : holds) {
@@ -61,6 +63,7 @@ int main(int argc, char** argv) {
           int intervals = 0, covered = 0;
           std::vector<double> half;
           double err_sum = 0, err2_sum = 0;  // u_ms - u50
+          std::vector<double> dev_truth;     // 2 (profile(u50) - min)
         } acc[2];
         int separated = 0, fits = 0;
         for (int seed = 1; seed <= replays; ++seed) {
@@ -89,6 +92,7 @@ int main(int argc, char** argv) {
               acc[e].half.push_back(0.5 * (f.ci_high_m_s - f.ci_low_m_s));
               acc[e].err_sum += f.u_ms_m_s - u50;
               acc[e].err2_sum += (f.u_ms_m_s - u50) * (f.u_ms_m_s - u50);
+              acc[e].dev_truth.push_back(2 * (ProfileNllAt(u, y, u50, o) - f.nll_min));
             }
           }
         }
@@ -100,9 +104,11 @@ int main(int argc, char** argv) {
           mean = a.half.empty() ? NAN : mean / a.half.size();
           const double median = a.half.empty() ? NAN : a.half[a.half.size() / 2];
           const double n = a.intervals ? a.intervals : NAN;
-          std::printf("%.2f,%.3f,%.3f,%d,%s,%d,%d,%d,%.3f,%.3f,%.3f,%+.3f,%.3f,%.3f\n", u50, s, 2 * std::log(9.0) * s,
+          std::sort(a.dev_truth.begin(), a.dev_truth.end());
+          const double q95 = a.dev_truth.empty() ? NAN : a.dev_truth[static_cast<std::size_t>(0.95 * (a.dev_truth.size() - 1))];
+          std::printf("%.2f,%.3f,%.3f,%d,%s,%d,%d,%d,%.3f,%.3f,%.3f,%+.3f,%.3f,%.3f,%.3f\n", u50, s, 2 * std::log(9.0) * s,
                       static_cast<int>(nh), e == 0 ? "firth" : "plain", replays, a.intervals, a.covered,
-                      a.covered / n, mean, median, a.err_sum / n, std::sqrt(a.err2_sum / n),
+                      a.covered / n, mean, median, a.err_sum / n, std::sqrt(a.err2_sum / n), q95,
                       static_cast<double>(separated) / fits);
           std::fflush(stdout);
         }

@@ -355,6 +355,11 @@ HoldRecord HoldRecordFromJson(const std::string& text, const std::string& path) 
 }
 
 // ---- fit
+double ProfileNllAt(const std::vector<double>& u, const std::vector<int>& y, double mu, const TransitionFitOptions& o) {
+  if (u.size() != y.size()) throw std::invalid_argument("ProfileNllAt: u and y sizes differ");
+  return ProfileNll(u, y, mu, o, nullptr);
+}
+
 TransitionFit FitTransition(const std::vector<double>& u, const std::vector<int>& y, const TransitionFitOptions& o) {
   if (u.size() != y.size()) throw std::invalid_argument("FitTransition: u and y sizes differ");
   if (!(o.s_min_m_s > 0 && o.s_max_m_s > o.s_min_m_s && o.grid_step_m_s > 0 && o.margin_m_s >= 0))

@@ -139,6 +139,12 @@ struct TransitionFit {
 };
 TransitionFit FitTransition(const std::vector<double>& u_m_s, const std::vector<int>& spouting,
                             const TransitionFitOptions& o = {});
+// The (penalised, as o.firth says) profile negative log-likelihood at U_ms =
+// mu, the scale minimised as in FitTransition: 2 (ProfileNllAt(mu) -
+// fit.nll_min) is the deviance the interval compares with 3.841 (used by
+// bench/holds_estimator_coverage to measure the deviance at the truth).
+double ProfileNllAt(const std::vector<double>& u_m_s, const std::vector<int>& spouting, double mu_m_s,
+                    const TransitionFitOptions& o = {});
 
 // ---- The sequential design
 struct HoldDesign {
