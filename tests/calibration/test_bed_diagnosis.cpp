@@ -381,6 +381,7 @@ TEST_F(BedDiagnosisRescaleTest, ARunThatAgreesWithItsPredictionNamesItAndOneThat
   EXPECT_TRUE(d.rescale_checks[0].consistent);
   EXPECT_NEAR(d.rescale_checks[0].difference_m_s, 0.1, 3e-3);
   EXPECT_EQ(Verdict(d, "velocity_reference_section").verdict, "named") << Verdict(d, "velocity_reference_section").why;
+  EXPECT_NE(Verdict(d, "velocity_reference_section").why.find("an assumed dimension"), std::string::npos);
   // The prediction at 400 g 1.0 m/s low and narrow (+-0.1), the run at the
   // measured value +-0.3: inside, but 1.0 [0.68, 1.32] away from its
   // prediction, so the derived studies at the other loads do not stand.

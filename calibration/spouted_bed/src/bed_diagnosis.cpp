@@ -627,6 +627,11 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
         v.verdict = "named";
         v.why = "inside at every load, the baseline outside at " + LoadsText(c.loads_outside) + "; checks kept: " +
                 cand.checks_evidence;
+        if (!cand.rescale_geometry.empty())
+          v.why += "; a velocity rescale (U x " + Fmt("%.3f", cand.u_scale) +
+                   "): the cause named is an assumed dimension, the section U is referred to, not a physical "
+                   "mechanism; the real drawing confirms or refutes it, and the loads' relative trend is unchanged "
+                   "by it";
         if (v.max_ci95_half_width_m_s > kTargetHalfWidth_m_s) {
           std::ostringstream w;
           w.precision(2);
