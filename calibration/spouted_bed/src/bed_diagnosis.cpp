@@ -630,8 +630,8 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
         if (!cand.rescale_geometry.empty())
           v.why += "; a velocity rescale (U x " + Fmt("%.3f", cand.u_scale) +
                    "): the cause named is an assumed dimension, the section U is referred to, not a physical "
-                   "mechanism; the real drawing confirms or refutes it, and the loads' relative trend is unchanged "
-                   "by it";
+                   "mechanism; the real drawing confirms or refutes it, and it scales the load trend by the same factor "
+                   "instead of removing it";
         if (v.max_ci95_half_width_m_s > kTargetHalfWidth_m_s) {
           std::ostringstream w;
           w.precision(2);
