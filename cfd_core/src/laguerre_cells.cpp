@@ -218,7 +218,9 @@ std::vector<double> LaguerreCellVolumes_m3(const dem::ParticleArrays& p, const L
       double x, y, z;
       loop.pos(x, y, z);
       const std::size_t uid = static_cast<std::size_t>(id);
-      double cut_before = 0.0;  // the cell's volume inside the cylinder before the top cut (cut cells only)
+      double cut = 0.0;  // the volume inside the cylinder the top cut removed (cut cells only)
+      double vol = 0.0;  // the cell's volume inside the cylinder, after any cut
+      bool was_cut = false;
       if (cut_top || report) {
         cell.vertices(x, y, z, v);
         double zmax = -std::numeric_limits<double>::infinity();
@@ -227,18 +229,20 @@ std::vector<double> LaguerreCellVolumes_m3(const dem::ParticleArrays& p, const L
         if (report) report->surface[uid] = surface ? 1 : 0;
         const double t = cut_top ? dom.surface_top_m[uid] * s : std::numeric_limits<double>::quiet_NaN();
         if (surface && !std::isnan(t) && t < zmax) {
-          cut_before = CellVolumeInCylinderOf(cell, x, y, z, Rs, v, faces);
+          const double before = CellVolumeInCylinderOf(cell, x, y, z, Rs, v, faces);
           // voro++'s plane(nx, ny, nz, rsq) keeps the points q (relative to
           // the centre) with q . n < rsq / 2: here q_z < t - z (> 0, checked).
           if (!cell.plane(0.0, 0.0, 1.0, 2.0 * (t - z)))
             throw std::runtime_error("Laguerre cells: the surface cut of particle " + std::to_string(id) +
                                      " removed its whole cell");
-          cut_before -= CellVolumeInCylinderOf(cell, x, y, z, Rs, v, faces);
+          vol = CellVolumeInCylinderOf(cell, x, y, z, Rs, v, faces);
+          cut = before - vol;
+          was_cut = true;
         }
       }
-      const double vol = CellVolumeInCylinderOf(cell, x, y, z, Rs, v, faces);
+      if (!was_cut) vol = CellVolumeInCylinderOf(cell, x, y, z, Rs, v, faces);
       w[uid] = vol * unit3;
-      if (report) report->cut_m3 += cut_before * unit3;
+      if (report) report->cut_m3 += cut * unit3;
       done[uid] = 1;
     } while (loop.inc());
   for (std::size_t i = 0; i < np; ++i)

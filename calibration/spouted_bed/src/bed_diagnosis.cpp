@@ -202,7 +202,13 @@ void DeriveRescaledStudies(BedDiagnosisManifest& m, const std::map<std::string, 
   std::vector<BedStudy> derived;
   for (auto& c : m.candidates) {
     if (c.rescale_geometry.empty()) continue;
+    // Read (and check) the rescale geometry when the manifest names the
+    // candidate's rescale keys or has a run of it: a manifest that does
+    // neither never uses the factor.
     const auto l = lines.find(c.name);
+    const bool has_run = std::any_of(m.studies.begin(), m.studies.end(),
+                                     [&](const BedStudy& s) { return s.candidate == c.name; });
+    if (l == lines.end() && !has_run) continue;
     c.u_scale = RescaleFactor(c, m.path, l == lines.end() ? 0 : l->second);
     if (!c.derive_from_baseline) continue;
     for (const auto& b : m.studies)
