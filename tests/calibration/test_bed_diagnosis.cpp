@@ -150,6 +150,44 @@ TEST_F(BedDiagnosisTest, ACandidateInsideAtEveryLoadWithItsChecksKeptIsNamedAndI
   EXPECT_NE(BedDiagnosisMarkdown(d, man).find("| wall_friction | full | named |"), std::string::npos);
 }
 
+// The gain per load (issue 13: before / after deviation with intervals):
+// the baseline's deviation -2.00 [-2.50, -1.50] at every load; a candidate at
+// measured + {+0.2, -0.3, -2.6} +- 0.8: after +0.20 [-0.60, +1.00], -0.30
+// [-1.10, +0.50], -2.60 [-3.40, -1.80]; gain |before| - |after| = 1.8, 1.7,
+// -0.6 (at 200 g the candidate overshoots the other way: further off, a
+// negative gain). Rows only where both studies exist.
+TEST_F(BedDiagnosisTest, GainPerLoadIsTheBeforeAndAfterDeviationWithTheirIntervals) {
+  const double shift[3] = {0.2, -0.3, -2.6};
+  const BedDiagnosisManifest man = LoadBedDiagnosisManifest(Manifest(LowBaseline() + Candidate("turbulence", shift, 0.8)));
+  const BedDiagnosis d = DiagnoseBed(man);
+  ASSERT_EQ(d.gains.size(), 3u);
+  const double gain[3] = {1.8, 1.7, -0.6};
+  for (int i = 0; i < 3; ++i) {
+    const auto& g = d.gains[i];
+    EXPECT_EQ(g.candidate, "turbulence");
+    EXPECT_EQ(g.scale, "full");
+    EXPECT_EQ(g.load_g, kLoads[i]);
+    EXPECT_NEAR(g.before_m_s, -2.0, 1e-9);
+    EXPECT_NEAR(g.before_low_m_s, -2.5, 1e-9);
+    EXPECT_NEAR(g.before_high_m_s, -1.5, 1e-9);
+    EXPECT_NEAR(g.after_m_s, shift[i], 1e-9);
+    EXPECT_NEAR(g.after_low_m_s, shift[i] - 0.8, 1e-9);
+    EXPECT_NEAR(g.after_high_m_s, shift[i] + 0.8, 1e-9);
+    EXPECT_NEAR(g.gain_m_s, gain[i], 1e-9);
+    EXPECT_FALSE(g.inside_before);
+    EXPECT_EQ(g.inside_after, i < 2);
+    EXPECT_FALSE(g.derived);
+  }
+  const nlohmann::json j = ToJson(d, man);
+  ASSERT_EQ(j["gains"].size(), 3u);
+  EXPECT_NEAR(j["gains"][2]["gain_m_s"].get<double>(), -0.6, 1e-9);
+  EXPECT_EQ(j["gains"][2]["criterion"], "fountain");
+  const std::string md = BedDiagnosisMarkdown(d, man);
+  EXPECT_NE(md.find("| turbulence | full | 300 | -2.00 [-2.50, -1.50] | -0.30 [-1.10, +0.50] | +1.70 | no / yes |"),
+            std::string::npos)
+      << md;
+}
+
 TEST_F(BedDiagnosisTest, InsideAtTwoOfThreeLoadsIsExcludedAndUncheckedOrBrokenChecksAreNotNamed) {
   const double two_of_three[3] = {0.1, 0.0, -1.5};  // 200 g: 11.83 - 1.5 +- 0.5 misses
   const double inside[3] = {0.0, 0.1, -0.1};

@@ -447,6 +447,30 @@ BedDiagnosis DiagnoseBed(const BedDiagnosisManifest& m) {
       d.deviations.push_back(v);
     }
 
+  // Before / after per load: the baseline's deviation and the candidate's,
+  // by the primary criterion, where both are bracketed.
+  auto primary_deviation = [&](const std::string& candidate, const std::string& scale, int load) -> const BedDeviation* {
+    for (const auto& v : d.deviations)
+      if (v.candidate == candidate && v.scale == scale && v.load_g == load && v.criterion == m.primary_criterion &&
+          v.bracketed)
+        return &v;
+    return nullptr;
+  };
+  for (const std::string& scale : kScales)
+    for (const auto& cand : m.candidates)
+      for (int load : d.reference_loads_g) {
+        const BedDeviation* b = primary_deviation(kBaseline, scale, load);
+        const BedDeviation* c = primary_deviation(cand.name, scale, load);
+        if (!b || !c) continue;
+        BedDiagnosis::Gain g;
+        g.candidate = cand.name, g.scale = scale, g.load_g = load, g.derived = c->derived;
+        g.before_m_s = b->deviation_m_s, g.before_low_m_s = b->deviation_low_m_s, g.before_high_m_s = b->deviation_high_m_s;
+        g.after_m_s = c->deviation_m_s, g.after_low_m_s = c->deviation_low_m_s, g.after_high_m_s = c->deviation_high_m_s;
+        g.gain_m_s = std::abs(b->deviation_m_s) - std::abs(c->deviation_m_s);
+        g.inside_before = b->measured_inside, g.inside_after = c->measured_inside;
+        d.gains.push_back(g);
+      }
+
   // The rescale candidates' runs against their derived predictions.
   for (const auto& cand : m.candidates) {
     if (cand.rescale_geometry.empty()) continue;
@@ -763,6 +787,21 @@ nlohmann::json ToJson(const BedDiagnosis& d, const BedDiagnosisManifest& m) {
                       {"run_minus_predicted_ci95_m_s", {NumOrNull(r.difference_low_m_s), NumOrNull(r.difference_high_m_s)}},
                       {"consistent", r.consistent}});
   j["rescale_checks"] = checks;
+  nlohmann::json gains = nlohmann::json::array();
+  for (const auto& g : d.gains)
+    gains.push_back({{"candidate", g.candidate},
+                     {"scale", g.scale},
+                     {"load_g", g.load_g},
+                     {"criterion", d.primary_criterion},
+                     {"derived", g.derived},
+                     {"deviation_before_m_s", NumOrNull(g.before_m_s)},
+                     {"deviation_before_ci95_m_s", {NumOrNull(g.before_low_m_s), NumOrNull(g.before_high_m_s)}},
+                     {"deviation_after_m_s", NumOrNull(g.after_m_s)},
+                     {"deviation_after_ci95_m_s", {NumOrNull(g.after_low_m_s), NumOrNull(g.after_high_m_s)}},
+                     {"gain_m_s", NumOrNull(g.gain_m_s)},
+                     {"measured_inside_before", g.inside_before},
+                     {"measured_inside_after", g.inside_after}});
+  j["gains"] = gains;
   nlohmann::json verdicts = nlohmann::json::array();
   for (const auto& v : d.verdicts) {
     nlohmann::json eff = nlohmann::json::array();
@@ -858,6 +897,21 @@ std::string BedDiagnosisMarkdown(const BedDiagnosis& d, const BedDiagnosisManife
     for (const auto& name : not_run)
       for (const auto& c : m.candidates)
         if (c.name == name) os << "- " << c.name << ": " << c.mechanism << "; to run: " << c.extension << ".\n";
+  }
+  if (!d.gains.empty()) {
+    os << "\nGain per load (" << d.primary_criterion
+       << " criterion): deviation U_ms - measured before (baseline) and after (candidate), each with its 95 % interval; "
+          "gain = |before| - |after| (> 0: closer), its uncertainty the effect's above:\n\n"
+       << "| candidate | scale | load (g) | before (m/s, 95 %) | after (m/s, 95 %) | gain (m/s) | measured inside "
+          "before / after |\n|---|---|---|---|---|---|---|\n";
+    auto dev = [&](double v, double lo, double hi) {
+      return signed2(v) + " [" + signed2(lo) + ", " + signed2(hi) + "]";
+    };
+    for (const auto& g : d.gains)
+      os << "| " << g.candidate << (g.derived ? " (derived)" : "") << " | " << g.scale << " | " << g.load_g << " | "
+         << dev(g.before_m_s, g.before_low_m_s, g.before_high_m_s) << " | "
+         << dev(g.after_m_s, g.after_low_m_s, g.after_high_m_s) << " | " << signed2(g.gain_m_s) << " | "
+         << (g.inside_before ? "yes" : "no") << " / " << (g.inside_after ? "yes" : "no") << " |\n";
   }
   if (!d.quick_minus_full.empty()) {
     os << "\nQuick minus full scale, baseline (95 %, independent studies):\n\n"

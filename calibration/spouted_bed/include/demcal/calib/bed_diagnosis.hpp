@@ -222,6 +222,27 @@ struct BedDiagnosis {
     bool consistent = false;
   };
   std::vector<RescaleCheck> rescale_checks;
+  // Issue 13's "gain reported as before/after deviation per load with
+  // intervals": per candidate, scale and load where the baseline and the
+  // candidate both have a bracketed estimate by the primary criterion, the
+  // deviation from the measured U_ms before (the baseline's) and after (the
+  // candidate's), each with its own 95 % interval, and the gain |before| -
+  // |after| of the point estimates (> 0: the candidate comes closer; its
+  // uncertainty is the effect's, BedEffect).
+  struct Gain {
+    std::string candidate, scale;
+    int load_g = 0;
+    bool derived = false;  // the candidate's study is derived (BedStudy::derived)
+    double before_m_s = std::numeric_limits<double>::quiet_NaN();
+    double before_low_m_s = std::numeric_limits<double>::quiet_NaN();
+    double before_high_m_s = std::numeric_limits<double>::quiet_NaN();
+    double after_m_s = std::numeric_limits<double>::quiet_NaN();
+    double after_low_m_s = std::numeric_limits<double>::quiet_NaN();
+    double after_high_m_s = std::numeric_limits<double>::quiet_NaN();
+    double gain_m_s = std::numeric_limits<double>::quiet_NaN();
+    bool inside_before = false, inside_after = false;
+  };
+  std::vector<Gain> gains;
   double paper_cfd_dem_trend_points = std::numeric_limits<double>::quiet_NaN();
   // Per scale: the baseline's loads outside their interval, the named cause
   // (empty: none) and a one-line conclusion.
