@@ -24,6 +24,12 @@
 # TOP=centre (environment) runs the same path with the option off (the
 # default top, the plane through the highest centre): D/d 39.9 then fails
 # (docs/cfd.md "Session 17"), which shows the check can fail.
+# RE_U (environment): the superficial velocities, comma list (m/s), default
+#   "0.00513,0.3,1.026" (Re_p 1, 58.5, 200 for d = 2.93 mm in air; U = Re_p x
+#   0.00513 m/s). The checks are the same for any list (5 % on every row, the
+#   three grids within 3 points at each Re_p).
+# CSV_DIR (environment): if set, each bed's raw fixed_bed_table CSV is also
+#   written there as D<D>_H<H>_s<seed>.csv.
 # Measured (Session 17, 2-core machine beside the study queue, one thread,
 # niced): 5.5 minutes for the three beds (seed 2027), the pours most of it.
 # Output: the rows and a verdict; exit 0 pass, 1 fail, 2 usage.
@@ -40,12 +46,15 @@ path="kernel:DX:0:open:series:resistance:pwall:centred:0:notop:0.3:sidewall:volu
 cases=""
 for dx in 0.00879 0.00586 0.0044; do cases="$cases;${path//DX/$dx}"; done
 cases=${cases#;}
+RE_U=${RE_U:-0.00513,0.3,1.026}
+n_u=$(echo "$RE_U" | tr ',' '\n' | grep -c .)
 fail=0
 for seed in $SEEDS; do
   for bed in $BEDS; do
     D=${bed%%:*}; H=${bed##*:}
-    out=$(OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} "$TABLE" "$D" "$H" "0.00513,0.3,1.026" "$cases" "$seed" 2>/dev/null)
+    out=$(OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} "$TABLE" "$D" "$H" "$RE_U" "$cases" "$seed" 2>/dev/null)
     rc=$?
+    [ -n "${CSV_DIR:-}" ] && { mkdir -p "$CSV_DIR"; printf '%s\n' "$out" > "$CSV_DIR/D${D}_H${H}_s${seed}.csv"; }
     if [ $rc -ne 0 ]; then echo "FAIL D $D H $H seed $seed: fixed_bed_table exit $rc"; fail=1; continue; fi
     /usr/bin/python3 - "$D" "$H" "$seed" <<PY || fail=1
 import sys
@@ -69,7 +78,7 @@ for re_p, devs in by_re.items():
     if len(devs) != 3 or spread >= 0.03:
         ok = False
         print("FAIL D %s H %s seed %s Re_p %s: the three grids spread %.4f (want < 0.03)" % (D, H, seed, re_p, spread))
-sys.exit(0 if ok and len(rows) == 9 else 1)
+sys.exit(0 if ok and len(rows) == 3 * $n_u else 1)
 PY
   done
 done
