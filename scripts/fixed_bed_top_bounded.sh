@@ -30,8 +30,23 @@
 #   three grids within 3 points at each Re_p).
 # CSV_DIR (environment): if set, each bed's raw fixed_bed_table CSV is also
 #   written there as D<D>_H<H>_s<seed>.csv.
+# Full range (issue 13 point 1: D/d 8-40 x 2-6 cm x Re_p 1-200; docs/cfd.md
+# "Session 18"): D/d 8.0, 10.2, 17.1, 27.3, 39.9 x 2, 3, 4, 5, 6 cm target,
+# seed 2026, in two calls (Re_p 1, 5, 20, 58.5, 117, 200 where cheap; the
+# default three at D/d 27.3 and at 39.9 between):
+#   RE_U=0.00513,0.02565,0.1026,0.3,0.6,1.026 scripts/fixed_bed_top_bounded.sh \
+#     build 2026 "0.0234:0.02 0.0234:0.03 0.0234:0.04 0.0234:0.05 0.0234:0.06
+#     0.03:0.02 0.03:0.03 0.03:0.04 0.03:0.05 0.03:0.06 0.05:0.02 0.05:0.03
+#     0.05:0.04 0.05:0.05 0.05:0.06 0.117:0.02 0.117:0.06"
+#   scripts/fixed_bed_top_bounded.sh build 2026 "0.08:0.02 0.08:0.03 0.08:0.04
+#     0.08:0.05 0.08:0.06 0.117:0.03 0.117:0.04 0.117:0.05"
+# Measured (Session 18, bed by bed, beside the study queue and one other bed,
+# one thread, niced: about half a core): 19 min for the first call (17 beds;
+# D/d 39.9 at 6 cm 12 min of it) and 30 min for the second (8 beds), 49 min
+# in all; every bed PASS (-3.1..+2.9 % at seed 2026).
 # Measured (Session 17, 2-core machine beside the study queue, one thread,
-# niced): 5.5 minutes for the three beds (seed 2027), the pours most of it.
+# niced): 5.5 minutes for the default three beds (seed 2027), the pours most
+# of it.
 # Output: the rows and a verdict; exit 0 pass, 1 fail, 2 usage.
 set -u
 BUILD=${1:-build}
